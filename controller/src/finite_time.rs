@@ -12,7 +12,7 @@
 
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
-use crate::linalg::solve::chol_forward_slice;
+use crate::linalg::solve::{chol_backward_slice, chol_forward_slice};
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmWorkspace,
     LinalgError, LyapunovForm, LyapunovWorkspace,
@@ -24,6 +24,9 @@ pub struct FiniteTimeWorkspace<const NX: usize> {
     lyap: LyapunovWorkspace<Const<NX>>,
     expm: ExpmWorkspace<Const<NX>>,
     chol: CholeskyWorkspace<Const<NX>>,
+    /// Cholesky factor of `kappa_schur` (valid when `kappa_ready`).
+    chol_kappa: CholeskyWorkspace<Const<NX>>,
+    kappa_ready: bool,
     /// Acl = A - S K-.
     pub acl: SMatrix<f64, NX, NX>,
     /// E of the algebraic Lyapunov equation (dense path; after [`Self::gain_factored`] call
@@ -67,6 +70,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             lyap: LyapunovWorkspace::new(n),
             expm: ExpmWorkspace::new(n),
             chol: CholeskyWorkspace::new(n),
+            chol_kappa: CholeskyWorkspace::new(n),
+            kappa_ready: false,
             acl: SMatrix::zeros(),
             e: SMatrix::zeros(),
             kappa: SMatrix::zeros(),
@@ -88,10 +93,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         dst: &mut SMatrix<f64, NX, NX>,
     ) -> Result<(), LinalgError> {
         chol.factor(src)?;
-        dst.fill_with_identity();
-        chol.solve_in_place(dst)?;
-        symmetrize(dst);
-        Ok(())
+        chol.inverse_to(dst)
     }
 
     /// The finite-time Riccati solution K(t) into `k`, from A, S = B R^-1 B', the
@@ -139,25 +141,43 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         })
     }
 
-    /// The finite-time Riccati solution K(t) into `k` from the factored closed loop
-    /// `cl` (Acl = A - S K- = U T U', e.g. [`crate::linalg::CareWorkspace::current_closed_loop_minus`]),
-    /// S = B R^-1 B', K-, the diagonal `f` of the terminal weight F, at `t` with horizon `tf`.
-    /// One triangular Lyapunov solve, one quasi-triangular exponential, two Cholesky inverses
-    /// and a few dense products. Also fills `acl`, `e` (the residual of the E equation is
-    /// measured in the original basis), `e_schur`, `kappa_schur` and `phi`; errors when E or
-    /// kappa is not positive definite (E > 0 is the certificate that K- + E^-1 is the
-    /// stabilising solution).
+    /// The finite-time Riccati solution K(t) into `k`: [`Self::kappa_factored`] followed by
+    /// [`Self::riccati`].
     #[allow(clippy::too_many_arguments)]
-    pub fn gain_factored(
+    pub fn gain_factored<const NU: usize>(
         &mut self,
         cl: &LyapunovWorkspace<Const<NX>>,
-        s: &SMatrix<f64, NX, NX>,
+        g: &SMatrix<f64, NX, NU>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
         t: f64,
         tf: f64,
         k: &mut SMatrix<f64, NX, NX>,
     ) -> Result<FiniteTimeReport, LinalgError> {
+        let rep = self.kappa_factored(cl, g, k_minus, f, t, tf)?;
+        self.riccati(k_minus, k)?;
+        Ok(rep)
+    }
+
+    /// kappa(t) in the Schur basis of the factored closed loop `cl` (Acl = A - S K- = U T U',
+    /// e.g. [`crate::linalg::CareWorkspace::current_closed_loop_minus`]) and its Cholesky
+    /// factor, from `g` with S = G G' ([`crate::linalg::CareWorkspace::g_matrix`]), K-, the
+    /// diagonal `f` of the terminal weight F, at `t` with horizon `tf`. One triangular Lyapunov
+    /// solve, one quasi-triangular exponential, three Cholesky factorisations and a few dense
+    /// products; K(t) then follows from [`Self::riccati`] (the matrix) or
+    /// [`Self::riccati_times`] (K(t) v, all a command needs). Also fills `acl`, `e_schur`,
+    /// `kappa_schur` and `phi`; errors when E or kappa is not positive definite (E > 0 is the
+    /// certificate that K- + E^-1 is the stabilising solution).
+    pub fn kappa_factored<const NU: usize>(
+        &mut self,
+        cl: &LyapunovWorkspace<Const<NX>>,
+        g: &SMatrix<f64, NX, NU>,
+        k_minus: &SMatrix<f64, NX, NX>,
+        f: &SVector<f64, NX>,
+        t: f64,
+        tf: f64,
+    ) -> Result<FiniteTimeReport, LinalgError> {
+        self.kappa_ready = false;
         if !cl.is_factored() {
             return Err(LinalgError::SchurFailed {
                 what: "finite-time gain: closed loop not factored",
@@ -171,23 +191,36 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         let (u, tm) = cl.schur();
         self.acl.copy_from(&cl.a);
         u.transpose_to(&mut self.ut);
-        // E~: T E~ + E~ T' = W = U' S U.
-        dense::mul(
-            s.as_slice(),
-            NX,
-            NX,
-            u.as_slice(),
-            NX,
-            self.tmp.as_mut_slice(),
-        );
-        dense::mul_sym(
-            self.ut.as_slice(),
-            NX,
-            NX,
-            self.tmp.as_slice(),
-            self.tmp2.as_mut_slice(),
-        );
-        symmetrize(&mut self.tmp2);
+        // W = U' S U = H H' with H = U' G (n x m); the leading zero rows of G (the SDC's
+        // B = [0; M^-1]) drop out of H.
+        let zero_rows = (0..NX)
+            .take_while(|&i| (0..NU).all(|j| g[(i, j)] == 0.0))
+            .count();
+        {
+            let h = &mut self.tmp.as_mut_slice()[..NX * NU];
+            dense::gemm_strided(
+                1.0,
+                &self.ut.as_slice()[zero_rows * NX..],
+                0,
+                NX,
+                NX,
+                NX - zero_rows,
+                &g.as_slice()[zero_rows..],
+                NX,
+                NU,
+                0.0,
+                h,
+                NX,
+            );
+            let ht = &mut self.phi.as_mut_slice()[..NX * NU];
+            for j in 0..NU {
+                for i in 0..NX {
+                    ht[i * NU + j] = h[j * NX + i];
+                }
+            }
+            dense::mul_sym(h, NX, NU, ht, self.tmp2.as_mut_slice());
+        }
+        // E~: T E~ + E~ T' = W.
         self.e_schur.copy_from(&self.tmp2);
         cl.solve_schur_basis(LyapunovForm::Standard, &mut self.e_schur)?;
         self.e_current = false;
@@ -202,13 +235,14 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             &self.ext,
         );
         let lyapunov_residual = {
+            let w_norm = norm_fro(&self.tmp2);
             let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
             for j in 0..NX {
                 for i in 0..NX {
                     w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
                 }
             }
-            let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + norm_fro(s);
+            let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + w_norm;
             let num = norm_fro(&self.tmp2);
             if den > 0.0 {
                 num / den
@@ -248,7 +282,6 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             self.tmp2.as_slice(),
             self.tmp.as_mut_slice(),
         );
-        symmetrize(&mut self.tmp);
         Self::spd_inverse(&mut self.chol, &self.tmp, &mut self.tmp2).map_err(|_| {
             LinalgError::NotPositiveDefinite {
                 what: "finite-time F - K- (F >= 0 and K- < 0 required)",
@@ -275,15 +308,53 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         );
         self.kappa_schur += &self.e_schur;
         symmetrize(&mut self.kappa_schur);
-        // K = K- + U kappa~^-1 U' = K- + X' X with kappa~ = L L', X = L^-1 U'.
-        self.chol
-            .factor(&self.kappa_schur)
-            .map_err(|_| LinalgError::NotPositiveDefinite {
+        self.chol_kappa.factor(&self.kappa_schur).map_err(|_| {
+            LinalgError::NotPositiveDefinite {
                 what: "finite-time kappa(t)",
                 index: 0,
-            })?;
+            }
+        })?;
+        self.kappa_ready = true;
+        Ok(FiniteTimeReport {
+            lyapunov_residual,
+            expm_squarings: ex.squarings,
+            time_to_go,
+            expm_degree: ex.degree,
+            expm_denominator_cond1: ex.denominator_cond1,
+        })
+    }
+
+    /// Mark kappa(t) as not factored ([`Self::riccati`] errors until the next
+    /// [`Self::kappa_factored`]).
+    pub fn forget_kappa(&mut self) {
+        self.kappa_ready = false;
+    }
+
+    fn require_kappa(&self) -> Result<(), LinalgError> {
+        if self.kappa_ready {
+            Ok(())
+        } else {
+            Err(LinalgError::NotPositiveDefinite {
+                what: "finite-time kappa(t) not factored (kappa_factored first)",
+                index: 0,
+            })
+        }
+    }
+
+    /// K(t) = K- + U kappa~^-1 U' into `k` after [`Self::kappa_factored`] (`k_minus` the same
+    /// K-): with kappa~ = L L' and X = L^-1 U', K(t) = K- + X' X, exactly symmetric.
+    pub fn riccati(
+        &mut self,
+        k_minus: &SMatrix<f64, NX, NX>,
+        k: &mut SMatrix<f64, NX, NX>,
+    ) -> Result<(), LinalgError> {
+        self.require_kappa()?;
         self.tmp.copy_from(&self.ut);
-        chol_forward_slice(self.chol.factor_l().as_slice(), NX, self.tmp.as_mut_slice());
+        chol_forward_slice(
+            self.chol_kappa.factor_l().as_slice(),
+            NX,
+            self.tmp.as_mut_slice(),
+        );
         self.tmp.transpose_to(&mut self.tmp2);
         dense::mul_sym(
             self.tmp2.as_slice(),
@@ -299,13 +370,31 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
                 what: "finite-time K(t)",
             });
         }
-        Ok(FiniteTimeReport {
-            lyapunov_residual,
-            expm_squarings: ex.squarings,
-            time_to_go,
-            expm_degree: ex.degree,
-            expm_denominator_cond1: ex.denominator_cond1,
-        })
+        Ok(())
+    }
+
+    /// `out = K(t) v = K- v + U kappa~^-1 U' v` after [`Self::kappa_factored`] (`k_minus` the
+    /// same K-): two matrix-vector products and two triangular solves, without forming K(t).
+    pub fn riccati_times(
+        &mut self,
+        k_minus: &SMatrix<f64, NX, NX>,
+        v: &SVector<f64, NX>,
+        out: &mut SVector<f64, NX>,
+    ) -> Result<(), LinalgError> {
+        self.require_kappa()?;
+        let mut y = SVector::<f64, NX>::zeros();
+        y.gemv(1.0, &self.ut, v, 0.0);
+        let l = self.chol_kappa.factor_l().as_slice();
+        chol_forward_slice(l, NX, y.as_mut_slice());
+        chol_backward_slice(l, NX, y.as_mut_slice());
+        out.gemv_tr(1.0, &self.ut, &y, 0.0);
+        out.gemv(1.0, k_minus, v, 1.0);
+        if !out.iter().all(|x| x.is_finite()) {
+            return Err(LinalgError::NonFinite {
+                what: "finite-time K(t) v",
+            });
+        }
+        Ok(())
     }
 }
 

@@ -107,10 +107,11 @@ pub struct Controller<const N: usize, const NX: usize, const NH: usize> {
     finite: FiniteTimeWorkspace<NX>,
     qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
-    /// Riccati matrix K of the last step.
-    pub k: SMatrix<f64, NX, NX>,
-    /// Gain X = R^-1 B' K of the last step.
-    pub gain: SMatrix<f64, N, NX>,
+    /// Riccati matrix K and gain X = R^-1 B' K of the last step when `k_formed` (see
+    /// [`Self::riccati_matrix`]).
+    k: SMatrix<f64, NX, NX>,
+    gain: SMatrix<f64, N, NX>,
+    k_formed: bool,
     /// Command of the last step.
     pub u: SVector<f64, N>,
     lqr_ready: bool,
@@ -173,6 +174,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             rm: SMatrix::from_diagonal(&config.r),
             k: SMatrix::zeros(),
             gain: SMatrix::zeros(),
+            k_formed: true,
             u: SVector::zeros(),
             lqr_ready: false,
             finite_valid: false,
@@ -193,9 +195,11 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             Ok(h) => h,
             Err(e) => {
                 self.u.fill(SAFE_COMMAND);
-                // A failed step leaves no half-updated warm start behind.
+                // A failed step leaves no half-updated warm start behind, and no K to form.
                 self.care.invalidate();
                 self.finite_valid = false;
+                self.finite.forget_kappa();
+                self.k_formed = false;
                 Health {
                     mode: Mode::Safe,
                     error: Some(e),
@@ -242,6 +246,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                     self.lqr_ready = true;
                     health.care = Some(rep);
                 }
+                self.apply_gain(x);
             }
             Law::InfiniteSdre | Law::FiniteTimeSdre => {
                 self.update_sdc(x)?;
@@ -267,16 +272,27 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                         }))?;
                     let ft = self
                         .finite
-                        .gain_factored(
+                        .kappa_factored(
                             cl,
-                            self.care.s_matrix(),
+                            self.care.g_matrix(),
                             self.care.antistabilizing(),
                             &self.config.f,
                             t,
                             self.config.tf,
-                            &mut self.k,
                         )
                         .map_err(StepError::Solver)?;
+                    // u = R^-1 B' K(t) (x_ref - x) from K(t) (x_ref - x), K(t) not formed
+                    // (`riccati_matrix` forms it on demand).
+                    let dx = self.config.x_ref - x;
+                    let mut kdx = SVector::<f64, NX>::zeros();
+                    self.finite
+                        .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)
+                        .map_err(StepError::Solver)?;
+                    self.u.gemv_tr(1.0, &self.sdc.b, &kdx, 0.0);
+                    for i in 0..N {
+                        self.u[i] /= self.config.r[i];
+                    }
+                    self.k_formed = false;
                     health.lyapunov_residual = ft.lyapunov_residual;
                     self.finite_valid = true;
                 } else {
@@ -309,13 +325,11 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                         Mode::StationKeeping
                     };
                     self.k.copy_from(self.care.stabilizing());
+                    self.set_gain();
+                    self.apply_gain(x);
                 }
-                self.set_gain();
             }
         }
-        // u = X (x_ref - x), Eq. 17.
-        let dx = self.config.x_ref - x;
-        self.u.gemv(1.0, &self.gain, &dx, 0.0);
         if self.u.iter().all(|v| v.is_finite()) {
             Ok(health)
         } else {
@@ -337,6 +351,31 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         .map_err(StepError::Dynamics)
     }
 
+    /// u = X (x_ref - x), Eq. 17.
+    fn apply_gain(&mut self, x: &SVector<f64, NX>) {
+        let dx = self.config.x_ref - x;
+        self.u.gemv(1.0, &self.gain, &dx, 0.0);
+    }
+
+    /// The Riccati matrix K of the last step (in finite-time mode the step computes
+    /// K(t) (x_ref - x) only; K(t) is formed here, once, on demand). An error after a failed
+    /// step.
+    pub fn riccati_matrix(&mut self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
+        if !self.k_formed {
+            self.finite
+                .riccati(self.care.antistabilizing(), &mut self.k)?;
+            self.set_gain();
+        }
+        Ok(&self.k)
+    }
+
+    /// The gain X = R^-1 B' K of the last successful step (Eq. 14; formed on demand as
+    /// [`Self::riccati_matrix`]).
+    pub fn gain_matrix(&mut self) -> Result<&SMatrix<f64, N, NX>, LinalgError> {
+        self.riccati_matrix()?;
+        Ok(&self.gain)
+    }
+
     /// X = R^-1 B' K (R diagonal).
     fn set_gain(&mut self) {
         self.gain.gemm_tr(1.0, &self.sdc.b, &self.k, 0.0);
@@ -346,11 +385,17 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                 self.gain[(i, j)] *= ri;
             }
         }
+        self.k_formed = true;
     }
 
     /// The anti-stabilising and stabilising CARE solutions of the last step.
     pub fn riccati_solutions(&self) -> (&SMatrix<f64, NX, NX>, &SMatrix<f64, NX, NX>) {
         (self.care.antistabilizing(), self.care.stabilizing())
+    }
+
+    /// The Riccati workspace (stored solutions and closed-loop Schur forms).
+    pub fn care_workspace(&self) -> &CareWorkspace<Const<NX>, Const<N>, Const<NH>> {
+        &self.care
     }
 
     /// Size of the controller's state and buffers, bytes (all static).

@@ -139,6 +139,12 @@ fn cholesky_solve_spd_and_rejects_indefinite() {
         assert!(rep.cond1_estimate <= kappa * (1.0 + 1e-8) && rep.cond1_estimate >= kappa / 10.0);
         let l = ws.factor_l();
         assert!(rel_diff(&(l * l.transpose()), &a) < 1e-14);
+        // The inverse from the factor: A A^-1 = I to the conditioning, and exactly symmetric.
+        let mut inv = DMatrix::zeros(n, n);
+        ws.inverse_to(&mut inv).expect("spd inverse");
+        assert_eq!(inv, inv.transpose(), "n={n}: inverse not exactly symmetric");
+        let err = (&a * &inv - DMatrix::identity(n, n)).norm() / kappa;
+        assert!(err < 1e-14, "n={n}: ||A A^-1 - I|| / kappa = {err:e}");
     }
     let mut a = DMatrix::<f64>::identity(3, 3);
     a[(2, 2)] = -1.0;

@@ -44,7 +44,15 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
         assert!(cw.antistabilizing.residual <= 1e-10, "step {k}: {cw:?}");
         assert!(hw.lyapunov_residual < 1e-12);
         assert_eq!(hw.mode, Mode::FiniteTime);
-        let dk = rel(warm.k.as_slice(), cold.k.as_slice());
+        // The step's command (from K(t) v, K(t) not formed) equals X (x_ref - x) with the
+        // gain formed from K(t).
+        let x_ref = warm.config.x_ref;
+        let u_from_gain = *warm.gain_matrix().unwrap() * (x_ref - x);
+        let dg = rel(u_from_gain.as_slice(), warm.u.as_slice());
+        assert!(dg < 1e-12, "step {k}: u from K v vs X dx: {dg:e}");
+        let kw = *warm.riccati_matrix().unwrap();
+        let kc = *cold.riccati_matrix().unwrap();
+        let dk = rel(kw.as_slice(), kc.as_slice());
         let du = rel(warm.u.as_slice(), cold.u.as_slice());
         let (km_w, _) = warm.riccati_solutions();
         let (km_c, _) = cold.riccati_solutions();
@@ -103,7 +111,8 @@ fn hand_over_to_station_keeping() {
             assert!(!care.fallback, "{care:?}");
             assert!(care.stabilizing.residual <= 1e-10);
             let (_, kp) = c.riccati_solutions();
-            assert!(rel(c.k.as_slice(), kp.as_slice()) == 0.0);
+            let kp = *kp;
+            assert!(rel(c.riccati_matrix().unwrap().as_slice(), kp.as_slice()) == 0.0);
         }
     }
 }

@@ -285,11 +285,11 @@ fn main() {
             let cl = care
                 .current_closed_loop_minus()
                 .expect("factored closed loop");
-            let (sm, km) = (care.s_matrix(), care.antistabilizing());
+            let (gm, sm, km) = (care.g_matrix(), care.s_matrix(), care.antistabilizing());
             stages.push((
                 "finite-time gain (factored)",
                 probe_fn(&mut || {
-                    fin.gain_factored(cl, sm, km, &cfg.f, t, scen.tf, &mut k)
+                    fin.gain_factored(cl, gm, km, &cfg.f, t, scen.tf, &mut k)
                         .unwrap();
                 }),
             ));

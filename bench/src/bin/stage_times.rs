@@ -341,13 +341,13 @@ fn main() {
     care.solve_warm_antistabilizing(&a1, &b1, &qm, &rm, &opts)
         .unwrap();
     if let Some(cl) = care.current_closed_loop_minus() {
-        let (sm, km) = (care.s_matrix(), care.antistabilizing());
+        let (gm, km) = (care.g_matrix(), care.antistabilizing());
         stats.push(measure(
             "controller/finite_time_gain_factored",
             budget,
             || {
                 black_box(
-                    fin.gain_factored(black_box(cl), sm, km, &cfg.f, t, tf, &mut kt)
+                    fin.gain_factored(black_box(cl), gm, km, &cfg.f, t, tf, &mut kt)
                         .unwrap(),
                 );
             },
@@ -607,7 +607,7 @@ fn problem_at(
     let h = ctrl.step(t, x);
     assert!(h.ok(), "{h:?}");
     let u = ctrl.u;
-    let k_step = Box::new(ctrl.k);
+    let k_step = Box::new(*ctrl.riccati_matrix().expect("K of the step"));
     let km_step = Box::new(*ctrl.riccati_solutions().0);
     let u_warm = match prev {
         Some((tp, xp)) => {

@@ -40,10 +40,11 @@ pub struct CareOptions {
     pub refresh_ratio: f64,
     /// Starting residual above which the warm path is not tried (default `1e-2`).
     pub warm_max_start_residual: f64,
-    /// Single-solution warm solves start from the linear extrapolation `2 K_k - K_{k-1}` of
-    /// the last two solutions instead of `K_k` (default `true`; a step of a slowly varying
-    /// problem then starts about one order of the drift closer).
-    pub extrapolate: bool,
+    /// Single-solution warm solves start from the polynomial extrapolation of this order
+    /// through the last solutions: 0 is `K_k` itself, 1 the line `2 K_k - K_{k-1}`, 2 the
+    /// parabola `3 K_k - 3 K_{k-1} + K_{k-2}` (default 2; every order starts a step of a slowly
+    /// varying problem about one order of the drift closer; orders above 2 act as 2).
+    pub extrapolation_order: usize,
 }
 
 impl Default for CareOptions {
@@ -57,7 +58,7 @@ impl Default for CareOptions {
             max_warm_iterations: 4,
             refresh_ratio: 0.1,
             warm_max_start_residual: 1e-2,
-            extrapolate: true,
+            extrapolation_order: 3,
         }
     }
 }
@@ -183,12 +184,11 @@ where
     /// current call's data (not of an earlier iterate or call).
     plus_exact: bool,
     minus_exact: bool,
-    /// The solutions of the call before the last one (extrapolated warm start), and whether
-    /// they are there.
-    kp_prev: OMatrix<f64, D, D>,
-    km_prev: OMatrix<f64, D, D>,
-    plus_prev: bool,
-    minus_prev: bool,
+    /// Solutions of the single-solution warm path before the last one, newest first
+    /// (`K_{k-1}`, `K_{k-2}`: the extrapolated warm start), how many are there, and of which.
+    history: [OMatrix<f64, D, D>; 3],
+    history_len: usize,
+    history_of: Which,
 }
 
 impl<D, M, H> CareWorkspace<D, M, H>
@@ -239,10 +239,9 @@ where
             half: 0,
             plus_exact: false,
             minus_exact: false,
-            kp_prev: z(),
-            km_prev: z(),
-            plus_prev: false,
-            minus_prev: false,
+            history: [z(), z(), z()],
+            history_len: 0,
+            history_of: Which::Minus,
         })
     }
 
@@ -274,8 +273,7 @@ where
     /// Forget the stored solutions: the next warm call runs the cold method.
     pub fn invalidate(&mut self) {
         self.valid = false;
-        self.plus_prev = false;
-        self.minus_prev = false;
+        self.history_len = 0;
     }
 
     /// Stored Schur form of the last factored `A - S K+` (reusable for Lyapunov solves).
@@ -325,7 +323,9 @@ where
         self.kp.copy_from(kp);
         symmetrize(&mut self.kp);
         self.plus_exact = false;
-        self.plus_prev = false;
+        if self.history_of == Which::Plus {
+            self.history_len = 0;
+        }
         Ok(())
     }
 
@@ -369,6 +369,9 @@ where
         symmetrize(&mut self.s);
         check_finite(&self.s, "CARE S = B R^-1 B'")?;
         self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, m);
+        // New data: no stored Schur form is that of this call's closed loop yet.
+        self.plus_exact = false;
+        self.minus_exact = false;
         Ok(())
     }
 
@@ -700,8 +703,7 @@ where
         fallback_reason: Option<LinalgError>,
     ) -> Result<CareReport, LinalgError> {
         self.valid = false;
-        self.plus_prev = false;
-        self.minus_prev = false;
+        self.history_len = 0;
         let sign_iterations = self.sign_function(a, q, opts)?;
         self.extract(Which::Plus)?;
         self.extract(Which::Minus)?;
@@ -922,8 +924,7 @@ where
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
         self.check_inputs(a, b, q, r)?;
-        self.plus_prev = false;
-        self.minus_prev = false;
+        self.history_len = 0;
         if !self.valid {
             return self.cold(a, q, opts, false, None);
         }
@@ -995,37 +996,53 @@ where
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
         self.check_inputs(a, b, q, r)?;
-        // K_k into t3; the extrapolated start 2 K_k - K_{k-1} into the solution slot.
+        // K_k into t3; the extrapolated start into the solution slot.
         let had_solution = self.valid;
+        if self.history_of != which {
+            self.history_len = 0;
+        }
         {
-            let (k, prev, have) = match which {
-                Which::Plus => (&mut self.kp, &self.kp_prev, self.plus_prev),
-                Which::Minus => (&mut self.km, &self.km_prev, self.minus_prev),
+            let k = match which {
+                Which::Plus => &mut self.kp,
+                Which::Minus => &mut self.km,
             };
             self.t3.copy_from(k);
-            if had_solution && have && opts.extrapolate {
-                for (kv, pv) in k.as_mut_slice().iter_mut().zip(prev.as_slice()) {
-                    *kv += *kv - pv;
+            let order = if had_solution {
+                self.history_len.min(opts.extrapolation_order)
+            } else {
+                0
+            };
+            let [k1, k2, k3] = &self.history;
+            let ks = k.as_mut_slice().iter_mut();
+            match order {
+                0 => {}
+                1 => {
+                    for (kv, p1) in ks.zip(k1.as_slice()) {
+                        *kv = 2.0 * *kv - p1;
+                    }
+                }
+                2 => {
+                    for ((kv, p1), p2) in ks.zip(k1.as_slice()).zip(k2.as_slice()) {
+                        *kv = 3.0 * (*kv - p1) + p2;
+                    }
+                }
+                _ => {
+                    for (((kv, p1), p2), p3) in
+                        ks.zip(k1.as_slice()).zip(k2.as_slice()).zip(k3.as_slice())
+                    {
+                        *kv = 4.0 * (*kv + p2) - 6.0 * p1 - p3;
+                    }
                 }
             }
         }
         let rep = self.solve_warm_single_inner(which, a, q, opts);
         if had_solution && rep.is_ok() {
-            match which {
-                Which::Plus => {
-                    self.kp_prev.copy_from(&self.t3);
-                    self.plus_prev = true;
-                    self.minus_prev = false;
-                }
-                Which::Minus => {
-                    self.km_prev.copy_from(&self.t3);
-                    self.minus_prev = true;
-                    self.plus_prev = false;
-                }
-            }
+            self.history.rotate_right(1);
+            self.history[0].copy_from(&self.t3);
+            self.history_len = (self.history_len + 1).min(3);
+            self.history_of = which;
         } else {
-            self.plus_prev = false;
-            self.minus_prev = false;
+            self.history_len = 0;
         }
         rep
     }

@@ -5,6 +5,28 @@
 //! dimension. Safe code only: the slices are split with `chunks_exact`, so the inner loops
 //! carry no bounds checks.
 
+/// `sum_i a[i] b[i]` over the shorter length, with four independent partial sums (a serial
+/// floating-point sum is one dependent add per element; four chains let the adds overlap and
+/// vectorise). Used by every dot-product-shaped inner loop of the solvers.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    for (x, y) in ra.iter().zip(rb) {
+        acc[0] += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 /// `C = beta C + alpha A B` with `A` `n x k`, `B` `k x m`, `C` `n x m`, all column-major and
 /// contiguous. `beta == 0` overwrites `C` (NaN in `C` does not propagate). Does nothing when a
 /// slice is shorter than its shape (callers pass matching shapes).

@@ -294,13 +294,7 @@ pub(crate) fn solve_transpose_vec(
     while k < n {
         let two = ext[k] == k + 2;
         // Row k of a' is column k of a: x[k] -= a[0..k, k] . x[0..k].
-        let dot = |c: usize, x: &[f64]| -> f64 {
-            a[c * n..c * n + k]
-                .iter()
-                .zip(&x[..k])
-                .map(|(p, q)| p * q)
-                .sum()
-        };
+        let dot = |c: usize, x: &[f64]| -> f64 { super::dense::dot(&a[c * n..c * n + k], &x[..k]) };
         if two {
             let r0 = x[k] - dot(k, x);
             let r1 = x[k + 1] - dot(k + 1, x);

@@ -202,7 +202,7 @@ fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
             let v = &left[k * n + k + 1..k * n + n];
             for c in right.chunks_exact_mut(n) {
                 let c = &mut c[k + 1..n];
-                let d: f64 = f * c.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+                let d = f * super::dense::dot(c, v);
                 for (ci, vi) in c.iter_mut().zip(v) {
                     *ci -= d * vi;
                 }

@@ -4,6 +4,7 @@
 //!
 //! The kernels work in place on column-major slices; the workspace types own the buffers.
 
+use super::dense::dot;
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -111,14 +112,14 @@ pub(crate) fn lu_solve_t_slice(lu: &[f64], n: usize, ipiv: &[usize], b: &mut [f6
         // U' y = b: forward, column k of U is row k of U'.
         for k in 0..n {
             let u = &lu[k * n..k * n + k];
-            let dot: f64 = u.iter().zip(&x[..k]).map(|(a, b)| a * b).sum();
-            x[k] = (x[k] - dot) / lu[k * n + k];
+            let d = dot(u, &x[..k]);
+            x[k] = (x[k] - d) / lu[k * n + k];
         }
         // L' z = y: backward.
         for k in (0..n).rev() {
             let l = &lu[k * n + k + 1..k * n + n];
-            let dot: f64 = l.iter().zip(&x[k + 1..]).map(|(a, b)| a * b).sum();
-            x[k] -= dot;
+            let d = dot(l, &x[k + 1..]);
+            x[k] -= d;
         }
         for k in (0..n).rev() {
             let p = ipiv[k];
@@ -355,12 +356,47 @@ pub(crate) fn chol_backward_slice(l: &[f64], n: usize, b: &mut [f64]) {
     }
     for x in b.chunks_exact_mut(n) {
         for k in (0..n).rev() {
-            let dot: f64 = l[k * n + k + 1..k * n + n]
-                .iter()
-                .zip(&x[k + 1..])
-                .map(|(a, b)| a * b)
-                .sum();
-            x[k] = (x[k] - dot) / l[k * n + k];
+            let d = dot(&l[k * n + k + 1..k * n + n], &x[k + 1..]);
+            x[k] = (x[k] - d) / l[k * n + k];
+        }
+    }
+}
+
+/// `A^-1` into `out` from the Cholesky factor `L` of `A` (`n x n`, lower triangle): first
+/// `L^-1` by forward substitution on the identity (column `j` of `L^-1` is zero above row `j`,
+/// n^3/6 multiply-adds), then `A^-1 = L^-T L^-1` in place, entry `(i, j)`, `i >= j`, the dot
+/// product of columns `i` and `j` of `L^-1` from row `i` (another n^3/6); the upper triangle is
+/// the mirror, so the result is exactly symmetric. Golub & Van Loan 4th ed. 4.2.
+pub(crate) fn chol_inverse_slice(l: &[f64], n: usize, out: &mut [f64]) {
+    if l.len() < n * n || out.len() < n * n {
+        return;
+    }
+    out[..n * n].fill(0.0);
+    for (j, x) in out.chunks_exact_mut(n).enumerate().take(n) {
+        x[j] = 1.0;
+        for k in j..n {
+            let xk = x[k] / l[k * n + k];
+            x[k] = xk;
+            for (xi, li) in x[k + 1..].iter_mut().zip(&l[k * n + k + 1..k * n + n]) {
+                *xi -= xk * li;
+            }
+        }
+    }
+    // Ascending i within column j: entry (i, j) overwrites L^-1[i, j], which no later entry of
+    // the column (rows > i) reads; columns > j are read only.
+    for j in 0..n {
+        let (left, right) = out.split_at_mut((j + 1) * n);
+        let colj = &mut left[j * n..];
+        colj[j] = dot(&colj[j..], &colj[j..]);
+        for i in (j + 1)..n {
+            let coli = &right[(i - j - 1) * n..(i - j) * n];
+            colj[i] = dot(&coli[i..], &colj[i..]);
+        }
+    }
+    for j in 1..n {
+        let (left, right) = out.split_at_mut(j * n);
+        for (i, v) in right[..j].iter_mut().enumerate() {
+            *v = left[i * n + j];
         }
     }
 }
@@ -686,6 +722,21 @@ where
         &self.l
     }
 
+    /// `A^-1` of the factored matrix into `out` (exactly symmetric; n^3/3 multiply-adds, a
+    /// third of solving with the identity).
+    pub fn inverse_to(&self, out: &mut OMatrix<f64, D, D>) -> Result<(), LinalgError> {
+        if !self.factored {
+            return Err(LinalgError::NotPositiveDefinite {
+                what: "Cholesky (not factored)",
+                index: 0,
+            });
+        }
+        let n = self.l.nrows();
+        check_shape(out, n, n, "Cholesky inverse output")?;
+        chol_inverse_slice(self.l.as_slice(), n, out.as_mut_slice());
+        check_finite(out, "Cholesky inverse")
+    }
+
     /// Solve `A X = B` in place.
     pub fn solve_in_place<C: Dim>(&self, b: &mut OMatrix<f64, D, C>) -> Result<(), LinalgError>
     where
@@ -800,8 +851,7 @@ pub(crate) fn qr_lstsq_slice(
         let v = &left[k * ld + k..k * ld + rows];
         let apply = |col: &mut [f64]| {
             let c = &mut col[k..rows];
-            let dot: f64 = c.iter().zip(v).map(|(a, b)| a * b).sum();
-            let f = tau * dot;
+            let f = tau * dot(c, v);
             if f != 0.0 {
                 for (ci, vi) in c.iter_mut().zip(v) {
                     *ci -= f * vi;
