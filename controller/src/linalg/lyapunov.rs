@@ -467,9 +467,10 @@ fn block(t: &[f64], n: usize, k: usize, b: usize) -> [[f64; 2]; 2] {
 }
 
 /// Solve `Tk' X + X Tl = R` for `X` (`kb x lb`, both at most 2; matrices as `[col][row]`):
-/// closed form for 1x1, otherwise Gaussian elimination with partial pivoting on the (at most
-/// 4x4) Kronecker system, unrolled on fixed arrays. Errors when a pivot is below `smin` (the
-/// operator is singular to working precision).
+/// closed form for 1x1 and, when it is well conditioned, for 2x2 by 2x2 ([`sylvester_2x2`]);
+/// otherwise Gaussian elimination with partial pivoting on the (at most 4x4) Kronecker system,
+/// unrolled on fixed arrays. Errors when a pivot is below `smin` (the operator is singular to
+/// working precision).
 #[inline]
 fn small_sylvester(
     tk: &[[f64; 2]; 2],
@@ -488,6 +489,25 @@ fn small_sylvester(
         x[0][0] = r[0][0] / d;
         return Ok(x);
     }
+    if kb == 2 && lb == 2 {
+        if let Some(x) = sylvester_2x2(tk, tl, r) {
+            return Ok(x);
+        }
+    }
+    sylvester_kronecker(tk, kb, tl, lb, r, smin)
+}
+
+/// `Tk' X + X Tl = R` by Gaussian elimination with partial pivoting on the Kronecker system.
+#[inline]
+fn sylvester_kronecker(
+    tk: &[[f64; 2]; 2],
+    kb: usize,
+    tl: &[[f64; 2]; 2],
+    lb: usize,
+    r: &[[f64; 2]; 2],
+    smin: f64,
+) -> Result<[[f64; 2]; 2], ()> {
+    let mut x = [[0.0; 2]; 2];
     let m = kb * lb;
     // a[row][col], unknown u = ai + kb * b is X[ai, b].
     let mut a = [[0.0f64; 4]; 4];
@@ -546,4 +566,111 @@ fn small_sylvester(
         x[u / kb][u % kb] = v;
     }
     Ok(x)
+}
+
+/// `A X + X B = C` for 2x2 `A = Tk'`, `B = Tl` (`[col][row]` arrays) by eliminating one column
+/// of `X`: with `P = (A + b11 I)(A + b22 I) - b12 b21 I = A^2 + tr(B) A + det(B) I`,
+/// `P x1 = (A + b22 I) c1 - b21 c2` and `P x2 = (A + b11 I) c2 - b12 c1` (the two factors of
+/// `P` commute), one 2x2 inverse for both columns; `det P` is the product of the four
+/// eigenvalue sums `lambda_i(A) + mu_j(B)`, the Kronecker system's determinant. `None` when
+/// rounding in forming `P` could be amplified more than 64 times (cancellation, or a nearly
+/// singular operator): the caller then eliminates the 4x4 system with pivoting instead.
+#[inline]
+fn sylvester_2x2(
+    tk: &[[f64; 2]; 2],
+    tl: &[[f64; 2]; 2],
+    r: &[[f64; 2]; 2],
+) -> Option<[[f64; 2]; 2]> {
+    // A = Tk' as rows: a[i][j] = A[i, j] = Tk[j, i] = tk[i][j] (tk is [col][row]).
+    let (a11, a12, a21, a22) = (tk[0][0], tk[0][1], tk[1][0], tk[1][1]);
+    let (b11, b12, b21, b22) = (tl[0][0], tl[1][0], tl[0][1], tl[1][1]);
+    let (tr, det) = (b11 + b22, b11 * b22 - b12 * b21);
+    // P = A^2 + tr A + det I.
+    let p11 = a11 * a11 + a12 * a21 + tr * a11 + det;
+    let p12 = a11 * a12 + a12 * a22 + tr * a12;
+    let p21 = a21 * a11 + a22 * a21 + tr * a21;
+    let p22 = a21 * a12 + a22 * a22 + tr * a22 + det;
+    // Rounding in P is about eps times the sum of the magnitudes of its terms (`sigma`), so the
+    // solution's relative error is about eps sigma |P| / |det P|: take the closed form while
+    // that amplification is at most 64.
+    let (at, dt) = (tr.abs(), b11.abs() * b22.abs() + b12.abs() * b21.abs());
+    let sigma = (a11 * a11 + (a12 * a21).abs() + at * a11.abs() + dt)
+        .max((a11 * a12).abs() + (a12 * a22).abs() + at * a12.abs())
+        .max((a21 * a11).abs() + (a22 * a21).abs() + at * a21.abs())
+        .max((a21 * a12).abs() + a22 * a22 + at * a22.abs() + dt);
+    let pmax = p11.abs().max(p12.abs()).max(p21.abs()).max(p22.abs());
+    let dp = p11 * p22 - p12 * p21;
+    if !(dp.abs() * 64.0 > sigma * pmax) || !dp.is_finite() {
+        return None;
+    }
+    // Columns of C: c1 = r[0], c2 = r[1].
+    let (c1, c2) = (r[0], r[1]);
+    let y1 = [
+        (a11 + b22) * c1[0] + a12 * c1[1] - b21 * c2[0],
+        a21 * c1[0] + (a22 + b22) * c1[1] - b21 * c2[1],
+    ];
+    let y2 = [
+        (a11 + b11) * c2[0] + a12 * c2[1] - b12 * c1[0],
+        a21 * c2[0] + (a22 + b11) * c2[1] - b12 * c1[1],
+    ];
+    let inv = 1.0 / dp;
+    let solve = |y: [f64; 2]| {
+        [
+            (p22 * y[0] - p12 * y[1]) * inv,
+            (p11 * y[1] - p21 * y[0]) * inv,
+        ]
+    };
+    Some([solve(y1), solve(y2)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{sylvester_2x2, sylvester_kronecker};
+
+    /// The 2x2 closed form agrees with pivoted elimination of the Kronecker system, and declines
+    /// the nearly singular problems.
+    #[test]
+    fn closed_form_2x2_equals_kronecker_elimination() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (mut solved, mut declined) = (0, 0);
+        for trial in 0..2000 {
+            let scale = [1e-3, 1.0, 300.0][trial % 3];
+            let mut m = || {
+                [
+                    [rnd() * scale, rnd() * scale],
+                    [rnd() * scale, rnd() * scale],
+                ]
+            };
+            let (tk, tl, r) = (m(), m(), m());
+            let reference = sylvester_kronecker(&tk, 2, &tl, 2, &r, 0.0).unwrap();
+            match sylvester_2x2(&tk, &tl, &r) {
+                Some(x) => {
+                    solved += 1;
+                    let xmax = reference
+                        .iter()
+                        .flatten()
+                        .fold(0.0f64, |a, v| a.max(v.abs()));
+                    for c in 0..2 {
+                        for i in 0..2 {
+                            let d = (x[c][i] - reference[c][i]).abs();
+                            assert!(d <= 1e-12 * xmax, "trial {trial}: {x:?} vs {reference:?}");
+                        }
+                    }
+                }
+                None => declined += 1,
+            }
+        }
+        assert!(solved > 1000, "closed form used for {solved} of 2000");
+        // A singular operator (Tl = -Tk', so lambda_i + mu_j = 0) is declined, never divided by.
+        let tk = [[1.0, 2.0], [-3.0, 0.5]];
+        let tl = [[-1.0, 3.0], [-2.0, -0.5]];
+        assert!(sylvester_2x2(&tk, &tl, &[[1.0, 0.0], [0.0, 1.0]]).is_none());
+        let _ = declined;
+    }
 }
