@@ -59,14 +59,17 @@ pub struct FiniteTimeReport {
     pub time_to_go: f64,
     /// Pade degree of the exponential.
     pub expm_degree: usize,
-    /// 1-norm condition estimate of the Pade denominator.
+    /// Leading block of the exponential's Parlett split (0: none).
+    pub expm_split: usize,
+    /// 1-norm condition estimate of the Pade denominator: NaN, not estimated in the step (the
+    /// degree choice bounds it; `ExpmWorkspace::estimate_condition`).
     pub expm_denominator_cond1: f64,
 }
 
 impl<const NX: usize> FiniteTimeWorkspace<NX> {
     pub fn new() -> Self {
         let n = Const::<NX>;
-        FiniteTimeWorkspace {
+        let mut ws = FiniteTimeWorkspace {
             lyap: LyapunovWorkspace::new(n),
             expm: ExpmWorkspace::new(n),
             chol: CholeskyWorkspace::new(n),
@@ -83,7 +86,10 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             tmp: SMatrix::zeros(),
             tmp2: SMatrix::zeros(),
             ext: [0; NX],
-        }
+        };
+        // The step needs the exponential only (the report's expm_denominator_cond1 is NaN).
+        ws.expm.estimate_condition = false;
+        ws
     }
 
     /// Inverse of the symmetric positive definite `src` into `dst` by Cholesky.
@@ -137,6 +143,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             expm_squarings: ex.squarings,
             time_to_go,
             expm_degree: ex.degree,
+            expm_split: ex.split,
             expm_denominator_cond1: ex.denominator_cond1,
         })
     }
@@ -163,11 +170,10 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     /// e.g. [`crate::linalg::CareWorkspace::current_closed_loop_minus`]) and its Cholesky
     /// factor, from `g` with S = G G' ([`crate::linalg::CareWorkspace::g_matrix`]), K-, the
     /// diagonal `f` of the terminal weight F, at `t` with horizon `tf`. One triangular Lyapunov
-    /// solve, one quasi-triangular exponential, three Cholesky factorisations and a few dense
+    /// solve, one quasi-triangular exponential, two Cholesky factorisations and a few dense
     /// products; K(t) then follows from [`Self::riccati`] (the matrix) or
     /// [`Self::riccati_times`] (K(t) v, all a command needs). Also fills `acl`, `e_schur`,
-    /// `kappa_schur` and `phi`; errors when E or kappa is not positive definite (E > 0 is the
-    /// certificate that K- + E^-1 is the stabilising solution).
+    /// `kappa_schur` and `phi`; errors when F - K- or kappa(t) is not positive definite.
     pub fn kappa_factored<const NU: usize>(
         &mut self,
         cl: &LyapunovWorkspace<Const<NX>>,
@@ -255,12 +261,9 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
                 what: "finite-time E",
             });
         }
-        // Certificate E > 0.
-        self.chol
-            .factor(&self.e_schur)
-            .map_err(|_| LinalgError::NoAntiStabilizingSolution {
-                what: "finite-time E = (K+ - K-)^-1 is not positive definite",
-            })?;
+        // E > 0 needs no factorisation here: Acl is certified anti-Hurwitz and S >= 0, so
+        // E = int_0^inf exp(-Acl s) S exp(-Acl' s) ds; kappa(t) (factored below) is checked,
+        // and the hand-over's K- + E^-1 factors E.
         // U' kappa_f U = (U' (F - K-) U)^-1.
         self.tmp.copy_from(k_minus);
         self.tmp.neg_mut();
@@ -320,6 +323,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             expm_squarings: ex.squarings,
             time_to_go,
             expm_degree: ex.degree,
+            expm_split: ex.split,
             expm_denominator_cond1: ex.denominator_cond1,
         })
     }

@@ -476,3 +476,43 @@ fn structured_residual_equals_generic() {
         );
     });
 }
+
+/// The warm start extrapolates through the refined solutions by their ages. With Q = a(s) Q0
+/// and R = a(s) R0 the solutions are exactly a(s) K0, so for a cubic a(s) the extrapolated
+/// start is the solution to rounding once four refined solutions are stored: the calls then take
+/// no iteration but every fourth (which renews the nodes), and the skipped calls leave gaps
+/// between the nodes that the extrapolation accounts for.
+#[test]
+fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
+    let mut rng = Rng(99);
+    let (a, b, q0, r0) = robot_like(4, &mut rng);
+    let opts = CareOptions {
+        extrapolation_order: 3,
+        ..CareOptions::default()
+    };
+    let mut ws = CareWorkspace::new(Dyn(8), Dyn(4), Dyn(16)).unwrap();
+    let alpha = |s: f64| 1.0 + 2e-3 * s + 1e-4 * s * s - 2e-6 * s * s * s;
+    let (mut skipped, mut exact_starts) = (0, 0);
+    for step in 0..60 {
+        let al = alpha(step as f64);
+        let (q, r) = (&q0 * al, &r0 * al);
+        let rep = ws
+            .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+            .unwrap();
+        let one = rep.antistabilizing;
+        assert!(one.residual <= opts.accept, "step {step}: {rep:?}");
+        if step >= 6 {
+            assert_eq!(rep.path, CarePath::Warm, "step {step}: {rep:?}");
+            if one.iterations == 0 {
+                skipped += 1;
+            }
+            if one.start_residual < 1e-13 {
+                exact_starts += 1;
+            }
+        }
+    }
+    // Of the 54 calls after the first refined solutions all start exact, and three in four
+    // skip the iteration.
+    assert!(exact_starts == 54, "exact starts {exact_starts} of 54");
+    assert!(skipped >= 39, "calls without iteration {skipped} of 54");
+}

@@ -178,6 +178,8 @@ fn quasi_triangular_equals_dense() {
         let mut degrees = std::collections::BTreeSet::new();
         for &tau in &[1e-4, 1e-2, 0.1, 0.3, 1.0, -2.0, 5.0, -40.0] {
             let mut ws = ExpmWorkspace::new(Dyn(n));
+            // One scaling and squaring for the whole T (the split is tested below).
+            ws.allow_split = false;
             let mut eq = DMatrix::zeros(n, n);
             let mut ed = DMatrix::zeros(n, n);
             let rq = expm_quasi_triangular(&mut ws, &t, tau, &mut eq).expect("quasi-triangular");
@@ -211,6 +213,99 @@ fn quasi_triangular_equals_dense() {
         }
         assert!(degrees.len() >= 3, "{degrees:?}");
     }
+}
+
+/// An upper quasi-triangular matrix whose diagonal blocks (complex pairs as non-standardised
+/// 2x2 blocks, every third a real eigenvalue) have the real parts `re`, with a random strictly
+/// upper part of size `coupling`.
+fn quasi_triangular(rng: &mut Rng, re: &[f64], coupling: f64) -> DMatrix<f64> {
+    let sizes: Vec<usize> = (0..re.len())
+        .map(|k| if k % 3 == 2 { 1 } else { 2 })
+        .collect();
+    let n: usize = sizes.iter().sum();
+    let mut t = rng.matrix(n, n) * coupling;
+    for j in 0..n {
+        for i in (j + 1)..n {
+            t[(i, j)] = 0.0;
+        }
+    }
+    let mut k = 0;
+    for (&a, &b) in re.iter().zip(&sizes) {
+        if b == 2 {
+            // [[a + d, w], [-w / 2, a - d]]: eigenvalues a +- i sqrt(w^2 / 2 - d^2).
+            let w = 0.5 + 3.0 * rng.next().abs();
+            let d = 0.2 * w * rng.next();
+            t[(k, k)] = a + d;
+            t[(k + 1, k + 1)] = a - d;
+            t[(k, k + 1)] = w;
+            t[(k + 1, k)] = -w / 2.0;
+        } else {
+            t[(k, k)] = a;
+        }
+        k += b;
+    }
+    t
+}
+
+/// The block Parlett split of the quasi-triangular exponential (fast leading modes, slow
+/// trailing ones, as the closed loops of the finite-time controller) equals one scaling and
+/// squaring of the whole matrix and the dense exponential, and is taken where it saves work.
+#[test]
+fn parlett_split_equals_the_whole_exponential() {
+    use controller::linalg::expm_quasi_triangular;
+    let mut rng = Rng(7);
+    let mut splits = 0;
+    let cases: [(&[f64], f64); 4] = [
+        (
+            &[
+                240.0, 95.0, 34.0, 24.0, 12.0, 3.0, 2.9, 2.8, 1.0, 0.4, 0.2, 2.85,
+            ],
+            20.0,
+        ),
+        (&[60.0, 40.0, 30.0, 1.5, 1.2, 0.9, 0.5], 5.0),
+        (&[0.3, 0.5, 0.2, 30.0, 45.0], 3.0),
+        (&[-200.0, -80.0, -1.0, -0.5, -2.0], 10.0),
+    ];
+    for (re, coupling) in cases {
+        let t = quasi_triangular(&mut rng, re, coupling);
+        let n = t.nrows();
+        // The decaying sign of tau (as exp(Acl (t - Tf)) with Acl anti-stable), and a short
+        // step of the growing one.
+        let decay = if re[0] > 0.0 { -1.0 } else { 1.0 };
+        for tau in [10.0, 5.0, 1.0, 0.1, 1e-3, 0.0, -1e-3].map(|x: f64| decay * x) {
+            let mut ws = ExpmWorkspace::new(Dyn(n));
+            let (mut es, mut ew, mut ed) = (
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, n),
+            );
+            let rs = expm_quasi_triangular(&mut ws, &t, tau, &mut es);
+            ws.allow_split = false;
+            let rw = expm_quasi_triangular(&mut ws, &t, tau, &mut ew);
+            let rd = expm_scaled(&mut ws, &t, tau, &mut ed);
+            let (rs, rw) = (rs.unwrap(), rw.unwrap());
+            rd.unwrap();
+            if rs.split > 0 {
+                splits += 1;
+                assert!(rs.split < n && t[(rs.split, rs.split - 1)] == 0.0, "{rs:?}");
+            }
+            let scale = ew.norm().max(1e-300);
+            let d = (&es - &ew).norm() / scale;
+            let dd = (&es - &ed).norm() / ed.norm().max(1e-300);
+            assert!(
+                d < 1e-11 * (1.0 + rw.squarings as f64) && dd < 1e-10,
+                "n {n} tau {tau}: split {} vs whole {d:e}, vs dense {dd:e}",
+                rs.split
+            );
+            // Quasi-triangular with T's structure.
+            for j in 0..n {
+                for i in (j + 2)..n {
+                    assert_eq!(es[(i, j)], 0.0);
+                }
+            }
+        }
+    }
+    assert!(splits >= 8, "split taken {splits} times");
 }
 
 #[test]

@@ -19,6 +19,15 @@ use super::{
 };
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
+/// Highest order of the warm start's polynomial extrapolation.
+pub const MAX_EXTRAPOLATION_ORDER: usize = 5;
+/// Solutions kept for the extrapolation.
+const HISTORY: usize = MAX_EXTRAPOLATION_ORDER + 1;
+/// Solutions older than this many calls are not extrapolated from.
+const MAX_HISTORY_AGE: usize = 16;
+/// A call whose newest refined solution is this many calls old iterates at least once.
+const REFRESH_AGE: usize = 4;
+
 /// Tuning of the Riccati solver. `Default` gives the values documented on each field.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CareOptions {
@@ -40,10 +49,13 @@ pub struct CareOptions {
     pub refresh_ratio: f64,
     /// Starting residual above which the warm path is not tried (default `1e-2`).
     pub warm_max_start_residual: f64,
-    /// Single-solution warm solves start from the polynomial extrapolation of this order
-    /// through the last solutions: 0 is `K_k` itself, 1 the line `2 K_k - K_{k-1}`, 2 the
-    /// parabola `3 K_k - 3 K_{k-1} + K_{k-2}` (default 2; every order starts a step of a slowly
-    /// varying problem about one order of the drift closer; orders above 2 act as 2).
+    /// Single-solution warm solves start from the polynomial of this degree through the last
+    /// `extrapolation_order + 1` solutions that were refined by an iteration (or the cold
+    /// method) in their own call, evaluated at the current call (the solutions' ages in calls
+    /// are the nodes): 0 is the last solution itself, 1 the line `2 K_k - K_{k-1}` when the last
+    /// two calls iterated (default 5; each order starts a step of a smoothly varying problem
+    /// about one order of the drift closer; orders above [`MAX_EXTRAPOLATION_ORDER`] act as
+    /// it). A solution accepted as extrapolated, without an iteration, is not a node.
     pub extrapolation_order: usize,
 }
 
@@ -58,7 +70,7 @@ impl Default for CareOptions {
             max_warm_iterations: 4,
             refresh_ratio: 0.1,
             warm_max_start_residual: 1e-2,
-            extrapolation_order: 3,
+            extrapolation_order: 5,
         }
     }
 }
@@ -184,9 +196,11 @@ where
     /// current call's data (not of an earlier iterate or call).
     plus_exact: bool,
     minus_exact: bool,
-    /// Solutions of the single-solution warm path before the last one, newest first
-    /// (`K_{k-1}`, `K_{k-2}`: the extrapolated warm start), how many are there, and of which.
-    history: [OMatrix<f64, D, D>; 3],
+    /// Refined solutions of the single-solution warm path (the extrapolated warm start), newest
+    /// first, with their ages in calls (1 = the last call's), how many are there, and of
+    /// which solution.
+    history: [OMatrix<f64, D, D>; HISTORY],
+    history_age: [usize; HISTORY],
     history_len: usize,
     history_of: Which,
 }
@@ -239,7 +253,8 @@ where
             half: 0,
             plus_exact: false,
             minus_exact: false,
-            history: [z(), z(), z()],
+            history: core::array::from_fn(|_| z()),
+            history_age: [0; HISTORY],
             history_len: 0,
             history_of: Which::Minus,
         })
@@ -928,9 +943,9 @@ where
         if !self.valid {
             return self.cold(a, q, opts, false, None);
         }
-        let plus = self.warm_one(Which::Plus, a, q, opts);
+        let plus = self.warm_one(Which::Plus, a, q, opts, 0);
         let minus = match plus {
-            Ok(_) => self.warm_one(Which::Minus, a, q, opts),
+            Ok(_) => self.warm_one(Which::Minus, a, q, opts, 0),
             Err(e) => Err(e),
         };
         let gap = match (&plus, &minus) {
@@ -996,53 +1011,65 @@ where
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
         self.check_inputs(a, b, q, r)?;
-        // K_k into t3; the extrapolated start into the solution slot.
-        let had_solution = self.valid;
-        if self.history_of != which {
+        // The start: the polynomial through the last refined solutions (see `history`),
+        // evaluated at this call, into the solution slot.
+        if self.history_of != which || !self.valid {
             self.history_len = 0;
         }
-        {
+        for age in self.history_age[..self.history_len].iter_mut() {
+            *age += 1;
+        }
+        while self.history_len > 0 && self.history_age[self.history_len - 1] > MAX_HISTORY_AGE {
+            self.history_len -= 1;
+        }
+        let nodes = self.history_len.min(opts.extrapolation_order + 1);
+        if nodes >= 2 {
             let k = match which {
                 Which::Plus => &mut self.kp,
                 Which::Minus => &mut self.km,
             };
-            self.t3.copy_from(k);
-            let order = if had_solution {
-                self.history_len.min(opts.extrapolation_order)
-            } else {
-                0
-            };
-            let [k1, k2, k3] = &self.history;
-            let ks = k.as_mut_slice().iter_mut();
-            match order {
-                0 => {}
-                1 => {
-                    for (kv, p1) in ks.zip(k1.as_slice()) {
-                        *kv = 2.0 * *kv - p1;
-                    }
-                }
-                2 => {
-                    for ((kv, p1), p2) in ks.zip(k1.as_slice()).zip(k2.as_slice()) {
-                        *kv = 3.0 * (*kv - p1) + p2;
-                    }
-                }
-                _ => {
-                    for (((kv, p1), p2), p3) in
-                        ks.zip(k1.as_slice()).zip(k2.as_slice()).zip(k3.as_slice())
-                    {
-                        *kv = 4.0 * (*kv + p2) - 6.0 * p1 - p3;
-                    }
+            k.fill(0.0);
+            let ages = &self.history_age[..nodes];
+            for (j, past) in self.history[..nodes].iter().enumerate() {
+                // Lagrange weight of node -age_j at 0.
+                let aj = ages[j] as f64;
+                let w = ages
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| i != j)
+                    .fold(1.0, |w, (_, &ai)| w * ai as f64 / (ai as f64 - aj));
+                for (v, pv) in k.as_mut_slice().iter_mut().zip(past.as_slice()) {
+                    *v += w * pv;
                 }
             }
         }
-        let rep = self.solve_warm_single_inner(which, a, q, opts);
-        if had_solution && rep.is_ok() {
-            self.history.rotate_right(1);
-            self.history[0].copy_from(&self.t3);
-            self.history_len = (self.history_len + 1).min(3);
-            self.history_of = which;
-        } else {
-            self.history_len = 0;
+        // Renew the nodes before they are all far away: a call whose newest refined solution is
+        // REFRESH_AGE calls old (or that has none) iterates at least once.
+        let min_iterations =
+            usize::from(self.history_len == 0 || self.history_age[0] >= REFRESH_AGE);
+        let rep = self.solve_warm_single_inner(which, a, q, opts, min_iterations);
+        match &rep {
+            Ok(r) => {
+                let one = match which {
+                    Which::Plus => &r.stabilizing,
+                    Which::Minus => &r.antistabilizing,
+                };
+                // A solution an iteration (or the cold method) produced in this call joins
+                // the history; one accepted as extrapolated does not (its error would be
+                // amplified by every later extrapolation).
+                if one.iterations > 0 || r.path == CarePath::Cold {
+                    self.history.rotate_right(1);
+                    self.history_age.rotate_right(1);
+                    self.history[0].copy_from(match which {
+                        Which::Plus => &self.kp,
+                        Which::Minus => &self.km,
+                    });
+                    self.history_age[0] = 0;
+                    self.history_len = (self.history_len + 1).min(HISTORY);
+                    self.history_of = which;
+                }
+            }
+            Err(_) => self.history_len = 0,
         }
         rep
     }
@@ -1053,16 +1080,19 @@ where
         a: &OMatrix<f64, D, D>,
         q: &OMatrix<f64, D, D>,
         opts: &CareOptions,
+        min_iterations: usize,
     ) -> Result<CareReport, LinalgError> {
         let mut rep = if self.valid {
-            let warm = self.warm_one(which, a, q, opts).and_then(|mut one| {
-                // `warm_one` returned right after `residual_of` of the final iterate.
-                if !self.is_exact(which) {
-                    one.closed_loop_real_part = self.factor_closed_loop(which, a)?;
-                    one.schur_factorizations += 1;
-                }
-                Ok(one)
-            });
+            let warm = self
+                .warm_one(which, a, q, opts, min_iterations)
+                .and_then(|mut one| {
+                    // `warm_one` returned right after `residual_of` of the final iterate.
+                    if !self.is_exact(which) {
+                        one.closed_loop_real_part = self.factor_closed_loop(which, a)?;
+                        one.schur_factorizations += 1;
+                    }
+                    Ok(one)
+                });
             match warm {
                 Ok(one) => {
                     let (stabilizing, antistabilizing) = match which {
@@ -1117,12 +1147,15 @@ where
 
     /// Chord steps with the stored closed-loop Schur form; a fresh factorisation (a true
     /// Newton-Kleinman step) when the contraction is poor.
+    /// `min_iterations` (0 or 1) forces a refinement even when the start meets `tol` (to renew
+    /// the extrapolation's nodes).
     fn warm_one(
         &mut self,
         which: Which,
         a: &OMatrix<f64, D, D>,
         q: &OMatrix<f64, D, D>,
         opts: &CareOptions,
+        min_iterations: usize,
     ) -> Result<SolutionReport, LinalgError> {
         let lyap = match which {
             Which::Plus => &self.lyap_p,
@@ -1155,7 +1188,7 @@ where
                     what: "CARE warm iterate",
                 });
             }
-            if rel <= opts.tol {
+            if rel <= opts.tol && rep.iterations >= min_iterations {
                 return Ok(rep);
             }
             if rep.iterations == 0 && rel > opts.warm_max_start_residual {

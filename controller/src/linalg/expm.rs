@@ -2,6 +2,8 @@
 //! 9 or 13, chosen by the 1-norm (Higham, "The scaling and squaring method for the matrix
 //! exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Algorithm 2.3).
 
+use super::dense;
+use super::lyapunov::tri_sylvester_split;
 use super::quasi_triangular as qt;
 use super::solve::{inv_norm1_estimate, lu_factor_slice, lu_solve_slice, norm1_estimate};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
@@ -64,8 +66,11 @@ pub struct ExpmReport {
     /// `||t A||_1`.
     pub norm1: f64,
     /// 1-norm condition estimate of the Pade denominator `q_m(A / 2^s)`: the accuracy of the
-    /// single linear solve (close to 1 by construction of the degree choice).
+    /// single linear solve (close to 1 by construction of the degree choice); NaN when the
+    /// workspace's `estimate_condition` is off.
     pub denominator_cond1: f64,
+    /// Size of the leading block of a Parlett split ([`expm_quasi_triangular`]; 0: none).
+    pub split: usize,
 }
 
 /// Buffers of one `n x n` exponential.
@@ -85,6 +90,16 @@ where
     x2: OVector<f64, D>,
     /// Column extents of the quasi-triangular input (see `quasi_triangular.rs`).
     ext: OVector<usize, D>,
+    /// Estimate the condition of the Pade denominator (default `true`). Off, the report's
+    /// `denominator_cond1` is NaN: the degree choice bounds it anyway (Higham 2005, 2.5), so a
+    /// caller that only needs the exponential saves the estimate's triangular solves.
+    pub estimate_condition: bool,
+    /// Allow the block Parlett split of [`expm_quasi_triangular`] (default `true`; off, one
+    /// scaling and squaring for the whole matrix).
+    pub allow_split: bool,
+    /// Blocks of the split.
+    b1: OMatrix<f64, D, D>,
+    b2: OMatrix<f64, D, D>,
 }
 
 impl<D: Dim> ExpmWorkspace<D>
@@ -105,6 +120,10 @@ where
             x1: OVector::zeros_generic(n, nalgebra::Const::<1>),
             x2: OVector::zeros_generic(n, nalgebra::Const::<1>),
             ext: OVector::from_element_generic(n, nalgebra::Const::<1>, 0usize),
+            estimate_condition: true,
+            allow_split: true,
+            b1: z(),
+            b2: z(),
         }
     }
 }
@@ -153,6 +172,7 @@ where
         ipiv,
         x1,
         x2,
+        estimate_condition,
         ..
     } = ws;
     a2.gemm(1.0, a, a, 0.0);
@@ -228,13 +248,18 @@ where
             rcond: 0.0,
         });
     }
-    let (inv_est, _) = inv_norm1_estimate(
-        tmp.as_slice(),
-        n,
-        ipiv.as_slice(),
-        x1.as_mut_slice(),
-        x2.as_mut_slice(),
-    );
+    let inv_est = if *estimate_condition {
+        inv_norm1_estimate(
+            tmp.as_slice(),
+            n,
+            ipiv.as_slice(),
+            x1.as_mut_slice(),
+            x2.as_mut_slice(),
+        )
+        .0
+    } else {
+        f64::NAN
+    };
     lu_solve_slice(tmp.as_slice(), n, ipiv.as_slice(), out.as_mut_slice());
     for _ in 0..s {
         a2.gemm(1.0, out, out, 0.0);
@@ -246,6 +271,7 @@ where
         squarings: s,
         norm1: norm,
         denominator_cond1: den_norm * inv_est,
+        split: 0,
     })
 }
 
@@ -309,6 +335,7 @@ where
             squarings: 0,
             norm1: 0.0,
             denominator_cond1: 1.0,
+            split: 0,
         }));
     }
     let (degree, squarings) = degree_and_scaling(norm)?;
@@ -350,6 +377,13 @@ fn degree_and_scaling(norm: f64) -> Result<(usize, u32), LinalgError> {
 /// product a quasi-triangular one and the Pade denominator solved by block back
 /// substitution, about a sixth of the dense flops. `out` is quasi-triangular with the block
 /// structure of `t`. With `A = U T U'`, `exp(tau A) = U exp(tau T) U'`.
+///
+/// When the spectrum falls into a leading group and a trailing group well apart in real part
+/// (the fast and slow modes of a closed loop), and that saves work, the exponential is split
+/// by the block Parlett recurrence (Parlett 1976; Davies & Higham, SIAM J. Matrix Anal. Appl.
+/// 25(2), 2003, with two blocks and no reordering): `F11 = exp(tau T11)` and `F22 = exp(tau T22)`
+/// each by its own scaling and squaring (the slow block needs few squarings), and `F12` from
+/// `T11 F12 - F12 T22 = F11 T12 - T12 F22`. The report's `split` says where (0: no split).
 pub fn expm_quasi_triangular<D: Dim>(
     ws: &mut ExpmWorkspace<D>,
     t: &OMatrix<f64, D, D>,
@@ -380,15 +414,12 @@ where
             });
         }
     }
-    qt::extents(ts, n, ws.ext.as_mut_slice());
-    let (degree, s, norm) = match scale_input(&mut ws.a, t, tau, out)? {
-        Scaled::Zero(report) => return Ok(report),
-        Scaled::Pade {
-            degree,
-            squarings,
-            norm,
-        } => (degree, squarings, norm),
+    let split = if ws.allow_split {
+        parlett_split(ts, n, tau)
+    } else {
+        None
     };
+    let estimate = ws.estimate_condition;
     let ExpmWorkspace {
         a,
         a2,
@@ -400,12 +431,125 @@ where
         x1,
         x2,
         ext,
+        b1,
+        b2,
         ..
     } = ws;
-    let ext = ext.as_slice();
-    let mul = |x: &OMatrix<f64, D, D>, y: &OMatrix<f64, D, D>, z: &mut OMatrix<f64, D, D>| {
-        qt::mul(x.as_slice(), y.as_slice(), z.as_mut_slice(), n, ext)
+    let mut bufs = QtBuffers {
+        a: a.as_mut_slice(),
+        a2: a2.as_mut_slice(),
+        a4: a4.as_mut_slice(),
+        a6: a6.as_mut_slice(),
+        u: u.as_mut_slice(),
+        v: v.as_mut_slice(),
+        tmp: tmp.as_mut_slice(),
+        x1: x1.as_mut_slice(),
+        x2: x2.as_mut_slice(),
+        ext: ext.as_mut_slice(),
     };
+    let Some(m) = split else {
+        return qt_scaling_squaring(&mut bufs, ts, n, tau, out.as_mut_slice(), estimate);
+    };
+    let p = n - m;
+    let (b1, b2) = (b1.as_mut_slice(), b2.as_mut_slice());
+    // F11 into b2[..m^2], F22 into b2[m^2..m^2 + p^2] (T11, then T22, copied into b1).
+    for j in 0..m {
+        b1[j * m..j * m + m].copy_from_slice(&ts[j * n..j * n + m]);
+    }
+    let (f11, rest) = b2.split_at_mut(m * m);
+    let r11 = qt_scaling_squaring(&mut bufs, &b1[..m * m], m, tau, f11, estimate)?;
+    for j in 0..p {
+        b1[j * p..j * p + p].copy_from_slice(&ts[(m + j) * n + m..(m + j) * n + n]);
+    }
+    let f22 = &mut rest[..p * p];
+    let r22 = qt_scaling_squaring(&mut bufs, &b1[..p * p], p, tau, f22, estimate)?;
+    let o = out.as_mut_slice();
+    o.fill(0.0);
+    for j in 0..m {
+        o[j * n..j * n + m].copy_from_slice(&f11[j * m..j * m + m]);
+    }
+    for j in 0..p {
+        o[(m + j) * n + m..(m + j) * n + n].copy_from_slice(&f22[j * p..j * p + p]);
+    }
+    // C = F11 T12 - T12 F22 in the place of F12, then T11 F12 - F12 T22 = C.
+    let (_, o12) = o.split_at_mut(m * n);
+    dense::gemm_strided(1.0, f11, 0, m, m, m, &ts[m * n..], n, p, 0.0, o12, n);
+    dense::gemm_strided(-1.0, &ts[m * n..], 0, n, m, p, f22, p, p, 1.0, o12, n);
+    // The Sylvester solve reads T's blocks and writes F12 where T12 is in `t`.
+    tri_sylvester_split(ts, n, m, o).map_err(|_| LinalgError::SingularLyapunovOperator {
+        what: "expm Parlett split: T11 and T22 share an eigenvalue",
+    })?;
+    check_finite(out, "expm result (overflow)")?;
+    Ok(ExpmReport {
+        degree: r11.degree.max(r22.degree),
+        squarings: r11.squarings.max(r22.squarings),
+        norm1: norm1_slice(ts, n) * tau.abs(),
+        denominator_cond1: r11.denominator_cond1.max(r22.denominator_cond1),
+        split: m,
+    })
+}
+
+/// The workspace's buffers as `m x m` column-major slices (`m <= n`).
+struct QtBuffers<'a> {
+    a: &'a mut [f64],
+    a2: &'a mut [f64],
+    a4: &'a mut [f64],
+    a6: &'a mut [f64],
+    u: &'a mut [f64],
+    v: &'a mut [f64],
+    tmp: &'a mut [f64],
+    x1: &'a mut [f64],
+    x2: &'a mut [f64],
+    ext: &'a mut [usize],
+}
+
+/// `out = exp(tau T)` for the `m x m` quasi-triangular `t` (contiguous, checked by the caller)
+/// by scaling and squaring with quasi-triangular products.
+fn qt_scaling_squaring(
+    w: &mut QtBuffers,
+    t: &[f64],
+    m: usize,
+    tau: f64,
+    out: &mut [f64],
+    estimate: bool,
+) -> Result<ExpmReport, LinalgError> {
+    let mm = m * m;
+    let ext = &mut w.ext[..m];
+    qt::extents(t, m, ext);
+    let ext = &*ext;
+    let (a, a2, a4, a6) = (
+        &mut w.a[..mm],
+        &mut w.a2[..mm],
+        &mut w.a4[..mm],
+        &mut w.a6[..mm],
+    );
+    let (u, v, tmp) = (&mut w.u[..mm], &mut w.v[..mm], &mut w.tmp[..mm]);
+    let out = &mut out[..mm];
+    for (x, y) in a.iter_mut().zip(t) {
+        *x = tau * y;
+    }
+    let norm = norm1_slice(a, m);
+    if !norm.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "expm input (t A overflows)",
+        });
+    }
+    if norm == 0.0 {
+        identity(out, m, 1.0);
+        return Ok(ExpmReport {
+            degree: 0,
+            squarings: 0,
+            norm1: 0.0,
+            denominator_cond1: 1.0,
+            split: 0,
+        });
+    }
+    let (degree, s) = degree_and_scaling(norm)?;
+    if s > 0 {
+        let f = libm::pow(2.0, -(s as f64));
+        a.iter_mut().for_each(|x| *x *= f);
+    }
+    let mul = |x: &[f64], y: &[f64], z: &mut [f64]| qt::mul(x, y, z, m, ext);
     mul(a, a, a2);
     match degree {
         3 | 5 | 7 | 9 => {
@@ -415,21 +559,19 @@ where
                 7 => &B7,
                 _ => &B9,
             };
-            tmp.fill_with_identity();
-            tmp.scale_mut(b[1]);
-            v.fill_with_identity();
-            v.scale_mut(b[0]);
-            a4.copy_from(a2);
+            identity(tmp, m, b[1]);
+            identity(v, m, b[0]);
+            a4.copy_from_slice(a2);
             let mut k = 2;
             while k < b.len() {
-                axpy(v, b[k], a4);
+                axpy_slice(v, b[k], a4);
                 if k + 1 < b.len() {
-                    axpy(tmp, b[k + 1], a4);
+                    axpy_slice(tmp, b[k + 1], a4);
                 }
                 k += 2;
                 if k < b.len() {
                     mul(a4, a2, a6);
-                    core::mem::swap(a4, a6);
+                    a4.copy_from_slice(a6);
                 }
             }
             mul(a, tmp, u);
@@ -438,56 +580,59 @@ where
             let b = &B13;
             mul(a2, a2, a4);
             mul(a4, a2, a6);
-            tmp.copy_from(a6);
-            tmp.scale_mut(b[13]);
-            axpy(tmp, b[11], a4);
-            axpy(tmp, b[9], a2);
+            for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+                *x = b[13] * p6 + b[11] * p4 + b[9] * p2;
+            }
             mul(a6, tmp, v);
-            axpy(v, b[7], a6);
-            axpy(v, b[5], a4);
-            axpy(v, b[3], a2);
-            for i in 0..n {
-                v[(i, i)] += b[1];
+            for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+                *x += b[7] * p6 + b[5] * p4 + b[3] * p2;
+            }
+            for i in 0..m {
+                v[i * m + i] += b[1];
             }
             mul(a, v, u);
-            tmp.copy_from(a6);
-            tmp.scale_mut(b[12]);
-            axpy(tmp, b[10], a4);
-            axpy(tmp, b[8], a2);
+            for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+                *x = b[12] * p6 + b[10] * p4 + b[8] * p2;
+            }
             mul(a6, tmp, v);
-            axpy(v, b[6], a6);
-            axpy(v, b[4], a4);
-            axpy(v, b[2], a2);
-            for i in 0..n {
-                v[(i, i)] += b[0];
+            for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+                *x += b[6] * p6 + b[4] * p4 + b[2] * p2;
+            }
+            for i in 0..m {
+                v[i * m + i] += b[0];
             }
         }
     }
     // Solve (V - U) X = (V + U), both quasi-triangular.
-    tmp.copy_from(v);
-    *tmp -= &*u;
-    out.copy_from(v);
-    *out += &*u;
-    let den_norm = norm1_slice(tmp.as_slice(), n);
-    if let Err(index) = qt::solve(tmp.as_slice(), out.as_mut_slice(), n, ext) {
+    for (((d, x), vv), uu) in tmp.iter_mut().zip(out.iter_mut()).zip(&*v).zip(&*u) {
+        *d = vv - uu;
+        *x = vv + uu;
+    }
+    let den_norm = norm1_slice(tmp, m);
+    if let Err(index) = qt::solve(tmp, out, m, ext) {
         return Err(LinalgError::Singular {
             what: "expm Pade denominator",
             index,
             rcond: 0.0,
         });
     }
-    let den = tmp.as_slice();
-    let (inv_est, _) = norm1_estimate(
-        n,
-        x1.as_mut_slice(),
-        x2.as_mut_slice(),
-        |x| {
-            let _ = qt::solve_vec(den, x, n, ext);
-        },
-        |x| {
-            let _ = qt::solve_transpose_vec(den, x, n, ext);
-        },
-    );
+    let den = &*tmp;
+    let inv_est = if estimate {
+        norm1_estimate(
+            m,
+            &mut w.x1[..m],
+            &mut w.x2[..m],
+            |x| {
+                let _ = qt::solve_vec(den, x, m, ext);
+            },
+            |x| {
+                let _ = qt::solve_transpose_vec(den, x, m, ext);
+            },
+        )
+        .0
+    } else {
+        f64::NAN
+    };
     // Squarings, ping-ponging between `out` and `a2` (one copy at the end when `s` is odd).
     for i in 0..s {
         if i % 2 == 0 {
@@ -497,15 +642,124 @@ where
         }
     }
     if s % 2 == 1 {
-        out.copy_from(a2);
+        out.copy_from_slice(a2);
     }
-    check_finite(out, "expm result (overflow)")?;
+    if !out.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite {
+            what: "expm result (overflow)",
+        });
+    }
     Ok(ExpmReport {
         degree,
         squarings: s,
         norm1: norm,
         denominator_cond1: den_norm * inv_est,
+        split: 0,
     })
+}
+
+/// `x = c I` (`m x m`).
+fn identity(x: &mut [f64], m: usize, c: f64) {
+    x.fill(0.0);
+    for i in 0..m {
+        x[i * m + i] = c;
+    }
+}
+
+/// `y += alpha x` on slices.
+fn axpy_slice(y: &mut [f64], alpha: f64, x: &[f64]) {
+    for (yv, xv) in y.iter_mut().zip(x) {
+        *yv += alpha * xv;
+    }
+}
+
+/// Where to split the quasi-triangular `t` for `exp(tau t)`, if anywhere: the block boundary
+/// `m` where the real parts of the eigenvalues of `T11 = t[..m, ..m]` and `T22 = t[m.., m..]`
+/// are apart by at least half the smaller group's largest magnitude (the Sylvester equation
+/// for `F12` is then well conditioned), choosing the cheapest such split by a flop model of
+/// the scaling and squaring of each block, when it beats the whole matrix by a fifth.
+fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
+    if n < 4 {
+        return None;
+    }
+    // Real-part range of the diagonal block starting at k, and its size.
+    let block = |k: usize| -> (f64, f64, usize) {
+        if k + 1 < n && t[k * n + k + 1] != 0.0 {
+            let (p, r) = (t[k * n + k], t[(k + 1) * n + k]);
+            let (q, s) = (t[k * n + k + 1], t[(k + 1) * n + k + 1]);
+            let half = 0.5 * (p + s);
+            let disc = 0.25 * (p - s) * (p - s) + r * q;
+            if disc >= 0.0 {
+                let d = libm::sqrt(disc);
+                (half - d, half + d, 2)
+            } else {
+                (half, half, 2)
+            }
+        } else {
+            (t[k * n + k], t[k * n + k], 1)
+        }
+    };
+    let squarings = |norm: f64| -> f64 {
+        match degree_and_scaling(norm * tau.abs()) {
+            Ok((_, s)) => s as f64,
+            Err(_) => MAX_SQUARINGS as f64,
+        }
+    };
+    // Block Pade + squarings ~ (s + 8) products of m^3 / 6.
+    let cost = |m: usize, s: f64| (s + 8.0) * (m * m * m) as f64 / 6.0;
+    let block_norm1 = |r0: usize, r1: usize| -> f64 {
+        (r0..r1)
+            .map(|j| {
+                t[j * n + r0..j * n + r1.min(j + 2)]
+                    .iter()
+                    .map(|v| v.abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    };
+    let full = cost(n, squarings(norm1_slice(t, n)));
+    let mut best: Option<(usize, f64)> = None;
+    let mut m = 0;
+    let (mut lo1, mut hi1) = (f64::INFINITY, f64::NEG_INFINITY);
+    while m < n {
+        let (lo, hi, b) = block(m);
+        lo1 = lo1.min(lo);
+        hi1 = hi1.max(hi);
+        m += b;
+        if m >= n {
+            break;
+        }
+        let (mut lo2, mut hi2) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut k = m;
+        while k < n {
+            let (lo, hi, b) = block(k);
+            lo2 = lo2.min(lo);
+            hi2 = hi2.max(hi);
+            k += b;
+        }
+        // Gap between the two real-part ranges, and the smaller group's magnitude.
+        let (gap, small) = if lo1 > hi2 {
+            (lo1 - hi2, hi2.abs().max(lo2.abs()))
+        } else if lo2 > hi1 {
+            (lo2 - hi1, hi1.abs().max(lo1.abs()))
+        } else {
+            continue;
+        };
+        if !(gap >= 0.5 * small && gap > 0.0) {
+            continue;
+        }
+        let p = n - m;
+        let c = cost(m, squarings(block_norm1(0, m)))
+            + cost(p, squarings(block_norm1(m, n)))
+            + 2.0 * (m * p * n) as f64;
+        if best.is_none_or(|(_, bc)| c < bc) {
+            best = Some((m, c));
+        }
+    }
+    match best {
+        Some((m, c)) if c < 0.8 * full => Some(m),
+        _ => None,
+    }
 }
 
 /// `y += alpha x` on whole matrices.

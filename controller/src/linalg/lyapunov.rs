@@ -110,6 +110,11 @@ where
         self.min_real
     }
 
+    /// The matrix last given to [`Self::factor`] (or factored by the Riccati solver).
+    pub fn matrix(&self) -> &OMatrix<f64, D, D> {
+        &self.a
+    }
+
     /// The factored matrix, its Schur vectors `U` and quasi-triangular `T` (`A = U T U'`).
     pub fn schur(&self) -> (&OMatrix<f64, D, D>, &OMatrix<f64, D, D>) {
         (&self.u, &self.t)
@@ -450,6 +455,85 @@ pub(crate) fn tri_lyap(
             }
         }
         lc += lb;
+    }
+    Ok(())
+}
+
+/// Solve the Sylvester equation `A X - X B = C` in place for the diagonal blocks `A = T[..m, ..m]`
+/// and `B = T[m.., m..]` of the upper quasi-triangular `t` (`n x n`, column-major), `X` the
+/// `m x (n - m)` block `T[..m, m..]`'s place in `x` (leading dimension `n`; `C` on entry).
+/// Bartels-Stewart back-substitution: column blocks of `B` left to right, row blocks of `A`
+/// bottom up, each a 1x1..2x2 Sylvester solve. Errors when a block equation is singular to
+/// working precision (`A` and `B` share an eigenvalue); the split that calls it keeps the
+/// spectra apart.
+pub(crate) fn tri_sylvester_split(t: &[f64], n: usize, m: usize, x: &mut [f64]) -> Result<(), ()> {
+    if m == 0 || m >= n || t.len() < n * n || x.len() < n * n {
+        return Err(());
+    }
+    let tmax = t.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let smin = (8.0 * f64::EPSILON * tmax).max(f64::MIN_POSITIVE);
+    let mut jc = m;
+    while jc < n {
+        let jb = block_size(t, n, jc);
+        // Known terms: C[:, c] + sum_{m <= k < jc} X[:, k] B[k, c].
+        for c in jc..jc + jb {
+            for k in m..jc {
+                let f = t[c * n + k];
+                if f != 0.0 {
+                    let (head, tail) = x.split_at_mut(c * n);
+                    let xk = &head[k * n..k * n + m];
+                    for (xi, yi) in tail[..m].iter_mut().zip(xk) {
+                        *xi += f * yi;
+                    }
+                }
+            }
+        }
+        // -B_jj as [col][row] (the small solver's `Tl`).
+        let mut tl = [[0.0; 2]; 2];
+        for (cc, col) in tl.iter_mut().enumerate().take(jb) {
+            for (r, v) in col.iter_mut().enumerate().take(jb) {
+                *v = -t[(jc + cc) * n + jc + r];
+            }
+        }
+        // Row blocks of A from the bottom.
+        let mut ic_end = m;
+        while ic_end > 0 {
+            // The block ending at ic_end - 1 starts at ic_end - 2 when T[ic_end-1, ic_end-2] != 0.
+            let ib = if ic_end >= 2 && t[(ic_end - 2) * n + ic_end - 1] != 0.0 {
+                2
+            } else {
+                1
+            };
+            let ic = ic_end - ib;
+            // rhs = X[ic.., c] - sum_{r >= ic_end} A[ic.., r] X[r, c].
+            let mut rr = [[0.0; 2]; 2];
+            for (cc, rcol) in rr.iter_mut().enumerate().take(jb) {
+                let xc = &x[(jc + cc) * n..(jc + cc) * n + m];
+                for (a, v) in rcol.iter_mut().enumerate().take(ib) {
+                    let row = ic + a;
+                    let mut sum = xc[row];
+                    for (r, xr) in xc.iter().enumerate().take(m).skip(ic_end) {
+                        sum -= t[r * n + row] * xr;
+                    }
+                    *v = sum;
+                }
+            }
+            // A_ii as the small solver's Tk' : tk[c][r] = Tk[r, c] = A[ic + c, ic + r].
+            let mut tk = [[0.0; 2]; 2];
+            for (c, col) in tk.iter_mut().enumerate().take(ib) {
+                for (r, v) in col.iter_mut().enumerate().take(ib) {
+                    *v = t[(ic + r) * n + ic + c];
+                }
+            }
+            let y = small_sylvester(&tk, ib, &tl, jb, &rr, smin)?;
+            for (cc, ycol) in y.iter().enumerate().take(jb) {
+                for (a, &v) in ycol.iter().enumerate().take(ib) {
+                    x[(jc + cc) * n + ic + a] = v;
+                }
+            }
+            ic_end = ic;
+        }
+        jc += jb;
     }
     Ok(())
 }

@@ -82,8 +82,7 @@ pub(crate) fn mul(a: &[f64], b: &[f64], c: &mut [f64], n: usize, ext: &[usize]) 
         let (cl, cr) = c.split_at_mut(j * n + n);
         let c0 = &mut cl[j * n..];
         let c1: &mut [f64] = if two { &mut cr[..n] } else { &mut [] };
-        c0.fill(0.0);
-        c1.fill(0.0);
+        // Rows 0..e are all written below, the rows past each column's extent zeroed after.
         let mut i0 = 0;
         while i0 < e {
             let p0 = i0.saturating_sub(1);
