@@ -174,3 +174,46 @@ fn singular_operator_and_bad_input_are_errors() {
         .solve_factored(LyapunovForm::Standard, &c, &mut x)
         .is_err());
 }
+
+/// The real Schur form behind every solve: `U` orthogonal, `U T U' = A`, `T` upper
+/// quasi-triangular (1x1 and 2x2 blocks, no two consecutive subdiagonal entries), and its
+/// eigenvalues' real parts those of nalgebra's independent eigenvalue routine.
+#[test]
+fn real_schur_form_invariants() {
+    let mut rng = Rng(5);
+    for &n in &[2usize, 5, 12, 40] {
+        for trial in 0..3 {
+            let a = rng.matrix(n, n) * (1.0 + 10.0 * trial as f64);
+            let mut ws = LyapunovWorkspace::new(Dyn(n));
+            ws.factor(&a).unwrap();
+            let (u, t) = ws.schur();
+            let eps = f64::EPSILON * n as f64;
+            let orth = (u.transpose() * u - DMatrix::identity(n, n)).norm();
+            assert!(orth < 10.0 * eps, "n {n}: ||U'U - I|| = {orth:e}");
+            let back = (u * t * u.transpose() - &a).norm() / a.norm();
+            assert!(
+                back < 10.0 * eps,
+                "n {n}: ||U T U' - A|| / ||A|| = {back:e}"
+            );
+            for j in 0..n {
+                for i in (j + 2)..n {
+                    assert_eq!(t[(i, j)], 0.0, "n {n}: T[{i},{j}]");
+                }
+                if j + 2 < n {
+                    assert!(t[(j + 1, j)] == 0.0 || t[(j + 2, j + 1)] == 0.0);
+                }
+            }
+            let mut ours = real_parts(t);
+            let mut truth = real_parts(&a);
+            ours.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            truth.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            let scale = a.norm();
+            for (x, y) in ours.iter().zip(&truth) {
+                assert!(
+                    (x - y).abs() < 1e-10 * scale,
+                    "n {n}: {ours:?} vs {truth:?}"
+                );
+            }
+        }
+    }
+}

@@ -7,7 +7,7 @@
 //! below the subdiagonal.
 
 /// Reduce `t` (n x n, column-major) to real Schur form in place, accumulating the orthogonal
-/// transformation into `u` (set to the identity first); `work` is length-`n` scratch. Returns the number of QR sweeps, or
+/// transformation into `u` (set to the identity first); `work` is `n x n` scratch. Returns the number of QR sweeps, or
 /// `Err(sweeps)` when `max_sweeps` is exceeded or a non-finite value appears.
 pub(crate) fn real_schur_slice(
     t: &mut [f64],
@@ -16,7 +16,7 @@ pub(crate) fn real_schur_slice(
     max_sweeps: usize,
     work: &mut [f64],
 ) -> Result<usize, usize> {
-    if t.len() < n * n || u.len() < n * n || work.len() < n {
+    if t.len() < n * n || u.len() < n * n || work.len() < n * n {
         return Err(0);
     }
     for (k, v) in u.iter_mut().enumerate().take(n * n) {
@@ -174,9 +174,16 @@ fn right_apply(m: &mut [f64], n: usize, k: usize, nr: usize, rows: usize, v: &[f
     }
 }
 
-/// Householder reduction to upper Hessenberg form, `t <- P' t P`, `u <- u P`.
+/// Householder reduction to upper Hessenberg form, `t <- P' t P`, `u <- P` (Golub & Van Loan
+/// 4th ed., Alg. 7.4.2). The reflectors are kept in `work` (`n x n`: `v_k` below the diagonal of
+/// column `k`, `2 / v_k'v_k` on it; its last column is scratch) and `P = P_0 ... P_{n-3}` is
+/// accumulated backwards (`P_k` applied to `P_{k+1} ... P_{n-3}`, which is the identity outside
+/// rows and columns `k + 2..`), two thirds of the work of accumulating forwards.
 fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
-    for k in 0..n.saturating_sub(2) {
+    let (refl, scratch) = work.split_at_mut((n - 1) * n);
+    let kmax = n.saturating_sub(2);
+    for k in 0..kmax {
+        refl[k * n + k] = 0.0;
         // Reflector for t[k+1.., k].
         let col = &t[k * n + k + 1..k * n + n];
         let norm = super::fro_slice(col);
@@ -185,7 +192,6 @@ fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
         }
         let x0 = col[0];
         let alpha = if x0 > 0.0 { -norm } else { norm };
-        // v stored in place of the column (v[0] = x0 - alpha), then the column is set.
         let v0 = x0 - alpha;
         let mut vtv = v0 * v0;
         for x in &col[1..] {
@@ -195,47 +201,54 @@ fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
             continue;
         }
         let f = 2.0 / vtv;
-        t[k * n + k + 1] = v0;
-        // Left: rows k+1..n, columns k+1..n.
         {
-            let (left, right) = t.split_at_mut((k + 1) * n);
-            let v = &left[k * n + k + 1..k * n + n];
-            for c in right.chunks_exact_mut(n) {
-                let c = &mut c[k + 1..n];
-                let d = f * super::dense::dot(c, v);
-                for (ci, vi) in c.iter_mut().zip(v) {
-                    *ci -= d * vi;
-                }
+            let v = &mut refl[k * n + k + 1..k * n + n];
+            v.copy_from_slice(&t[k * n + k + 1..k * n + n]);
+            v[0] = v0;
+        }
+        refl[k * n + k] = f;
+        let v = &refl[k * n + k + 1..k * n + n];
+        // Left: rows k+1..n, columns k+1..n.
+        for c in t[(k + 1) * n..n * n].chunks_exact_mut(n) {
+            let c = &mut c[k + 1..n];
+            let d = f * super::dense::dot(c, v);
+            for (ci, vi) in c.iter_mut().zip(v) {
+                *ci -= d * vi;
             }
         }
-        // Right: columns k+1..n, all rows, of t and u: d = M v (column axpys), M -= f d v'.
-        for mat_is_u in [false, true] {
-            let (head, tail) = t.split_at_mut((k + 1) * n);
-            let v = &head[k * n + k + 1..k * n + n];
-            let m: &mut [f64] = if mat_is_u {
-                &mut u[(k + 1) * n..n * n]
-            } else {
-                tail
-            };
-            let d = &mut work[..n];
-            for x in d.iter_mut() {
-                *x = 0.0;
+        // Right: columns k+1..n, all rows: d = M v (column axpys), M -= f d v'.
+        let m = &mut t[(k + 1) * n..n * n];
+        let d = &mut scratch[..n];
+        d.fill(0.0);
+        for (col, vr) in m.chunks_exact(n).zip(v) {
+            for (di, ci) in d.iter_mut().zip(col) {
+                *di += ci * vr;
             }
-            for (col, vr) in m.chunks_exact(n).zip(v) {
-                for (di, ci) in d.iter_mut().zip(col) {
-                    *di += ci * vr;
-                }
-            }
-            for (col, vr) in m.chunks_exact_mut(n).zip(v) {
-                let fv = f * vr;
-                for (ci, di) in col.iter_mut().zip(d.iter()) {
-                    *ci -= fv * di;
-                }
+        }
+        for (col, vr) in m.chunks_exact_mut(n).zip(v) {
+            let fv = f * vr;
+            for (ci, di) in col.iter_mut().zip(d.iter()) {
+                *ci -= fv * di;
             }
         }
         t[k * n + k + 1] = alpha;
-        for v in t[k * n + k + 2..k * n + n].iter_mut() {
-            *v = 0.0;
+        for x in t[k * n + k + 2..k * n + n].iter_mut() {
+            *x = 0.0;
+        }
+    }
+    // u = P_0 (P_1 (... P_{n-3})), u the identity on entry.
+    for k in (0..kmax).rev() {
+        let f = refl[k * n + k];
+        if f == 0.0 {
+            continue;
+        }
+        let v = &refl[k * n + k + 1..k * n + n];
+        for c in u[(k + 1) * n..n * n].chunks_exact_mut(n) {
+            let c = &mut c[k + 1..n];
+            let d = f * super::dense::dot(c, v);
+            for (ci, vi) in c.iter_mut().zip(v) {
+                *ci -= d * vi;
+            }
         }
     }
 }

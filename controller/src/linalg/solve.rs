@@ -296,36 +296,51 @@ fn argmax_abs(x: &[f64]) -> usize {
 }
 
 /// In-place Cholesky `A = L L'` (lower triangle; the strict upper triangle is zeroed).
-/// Returns the index of the first non-positive (or non-finite) pivot as error.
+/// Returns the index of the first non-positive (or non-finite) pivot as error. Left-looking
+/// (Golub & Van Loan 4th ed., Alg. 4.2.2, gaxpy form): column `j` is `A[j.., j]` less the
+/// combination of the columns `k < j` of `L` with coefficients `L[j, k]`, four columns per pass
+/// over column `j`, then scaled by its pivot.
 pub(crate) fn chol_factor_slice(a: &mut [f64], n: usize) -> Result<(), usize> {
     if a.len() < n * n {
         return Err(0);
     }
-    for k in 0..n {
-        let (left, right) = a.split_at_mut((k + 1) * n);
-        let colk = &mut left[k * n..];
-        let d = colk[k];
+    for j in 0..n {
+        let (left, right) = a.split_at_mut(j * n);
+        let colj = &mut right[..n];
+        colj[..j].fill(0.0);
+        let mut k = 0;
+        while k + 4 <= j {
+            let (c0, c1, c2, c3) = (
+                left[k * n + j],
+                left[(k + 1) * n + j],
+                left[(k + 2) * n + j],
+                left[(k + 3) * n + j],
+            );
+            let l0 = &left[k * n + j..k * n + n];
+            let l1 = &left[(k + 1) * n + j..(k + 1) * n + n];
+            let l2 = &left[(k + 2) * n + j..(k + 2) * n + n];
+            let l3 = &left[(k + 3) * n + j..(k + 3) * n + n];
+            for ((((x, a0), a1), a2), a3) in colj[j..].iter_mut().zip(l0).zip(l1).zip(l2).zip(l3) {
+                *x -= c0 * a0 + c1 * a1 + c2 * a2 + c3 * a3;
+            }
+            k += 4;
+        }
+        while k < j {
+            let c = left[k * n + j];
+            for (x, lk) in colj[j..].iter_mut().zip(&left[k * n + j..k * n + n]) {
+                *x -= c * lk;
+            }
+            k += 1;
+        }
+        let d = colj[j];
         if !(d > 0.0) || !d.is_finite() {
-            return Err(k);
+            return Err(j);
         }
         let l = libm::sqrt(d);
-        colk[k] = l;
+        colj[j] = l;
         let inv = 1.0 / l;
-        for v in colk[k + 1..].iter_mut() {
+        for v in colj[j + 1..].iter_mut() {
             *v *= inv;
-        }
-        for v in colk[..k].iter_mut() {
-            *v = 0.0;
-        }
-        let colk = &colk[..];
-        for (jj, colj) in right.chunks_exact_mut(n).enumerate() {
-            let j = k + 1 + jj;
-            let f = colk[j];
-            if f != 0.0 {
-                for (x, lk) in colj[j..].iter_mut().zip(&colk[j..]) {
-                    *x -= f * lk;
-                }
-            }
         }
     }
     Ok(())
@@ -337,15 +352,43 @@ pub(crate) fn chol_forward_slice(l: &[f64], n: usize, b: &mut [f64]) {
         return;
     }
     for x in b.chunks_exact_mut(n) {
-        for k in 0..n {
-            let xk = x[k] / l[k * n + k];
-            x[k] = xk;
-            if xk != 0.0 {
-                for (xi, li) in x[k + 1..].iter_mut().zip(&l[k * n + k + 1..k * n + n]) {
-                    *xi -= xk * li;
-                }
+        forward_from(l, n, x, 0);
+    }
+}
+
+/// `L y = x` in place for one column whose entries above `start` are zero (so are those of the
+/// solution): four unknowns at a time, then one pass of their combined update over the rest.
+#[inline]
+fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize) {
+    let mut k = start;
+    while k + 4 <= n {
+        // The 4x4 diagonal block, in order.
+        for q in 0..4 {
+            let c = k + q;
+            let xc = x[c] / l[c * n + c];
+            x[c] = xc;
+            for r in (c + 1)..(k + 4) {
+                x[r] -= xc * l[c * n + r];
             }
         }
+        let (x0, x1, x2, x3) = (x[k], x[k + 1], x[k + 2], x[k + 3]);
+        let r0 = k + 4;
+        let l0 = &l[k * n + r0..k * n + n];
+        let l1 = &l[(k + 1) * n + r0..(k + 1) * n + n];
+        let l2 = &l[(k + 2) * n + r0..(k + 2) * n + n];
+        let l3 = &l[(k + 3) * n + r0..(k + 3) * n + n];
+        for ((((xi, a0), a1), a2), a3) in x[r0..n].iter_mut().zip(l0).zip(l1).zip(l2).zip(l3) {
+            *xi -= x0 * a0 + x1 * a1 + x2 * a2 + x3 * a3;
+        }
+        k += 4;
+    }
+    while k < n {
+        let xk = x[k] / l[k * n + k];
+        x[k] = xk;
+        for (xi, li) in x[k + 1..n].iter_mut().zip(&l[k * n + k + 1..k * n + n]) {
+            *xi -= xk * li;
+        }
+        k += 1;
     }
 }
 
@@ -374,13 +417,7 @@ pub(crate) fn chol_inverse_slice(l: &[f64], n: usize, out: &mut [f64]) {
     out[..n * n].fill(0.0);
     for (j, x) in out.chunks_exact_mut(n).enumerate().take(n) {
         x[j] = 1.0;
-        for k in j..n {
-            let xk = x[k] / l[k * n + k];
-            x[k] = xk;
-            for (xi, li) in x[k + 1..].iter_mut().zip(&l[k * n + k + 1..k * n + n]) {
-                *xi -= xk * li;
-            }
-        }
+        forward_from(l, n, x, j);
     }
     // Ascending i within column j: entry (i, j) overwrites L^-1[i, j], which no later entry of
     // the column (rows > i) reads; columns > j are read only.
