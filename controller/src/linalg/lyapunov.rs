@@ -385,18 +385,33 @@ pub(crate) fn tri_lyap(
     while lc < n {
         let lb = block_size(t, n, lc);
         let (left, right) = w.split_at_mut(lc * n);
-        // Rows above the diagonal block: subtract Y[0..lc, j] T[j, c] for j < lc.
+        // Rows above the diagonal block: subtract Y[0..lc, j] T[j, c] for j < lc (a
+        // matrix-vector product, four columns of Y per pass over the right-hand side).
         for cc in 0..lb {
             let c = lc + cc;
-            let rc = &mut right[cc * n..cc * n + n];
+            let rc = &mut right[cc * n..cc * n + lc];
             let tcol = &t[c * n..c * n + lc];
-            for (j, &f) in tcol.iter().enumerate() {
+            let mut j = 0;
+            while j + 4 <= lc {
+                let (f0, f1, f2, f3) = (tcol[j], tcol[j + 1], tcol[j + 2], tcol[j + 3]);
+                let y0 = &left[j * n..j * n + lc];
+                let y1 = &left[(j + 1) * n..(j + 1) * n + lc];
+                let y2 = &left[(j + 2) * n..(j + 2) * n + lc];
+                let y3 = &left[(j + 3) * n..(j + 3) * n + lc];
+                for ((((ri, a0), a1), a2), a3) in rc.iter_mut().zip(y0).zip(y1).zip(y2).zip(y3) {
+                    *ri -= f0 * a0 + f1 * a1 + f2 * a2 + f3 * a3;
+                }
+                j += 4;
+            }
+            while j < lc {
+                let f = tcol[j];
                 if f != 0.0 {
                     let yj = &left[j * n..j * n + lc];
-                    for (ri, yi) in rc[..lc].iter_mut().zip(yj) {
+                    for (ri, yi) in rc.iter_mut().zip(yj) {
                         *ri -= f * yi;
                     }
                 }
+                j += 1;
             }
         }
         let tl = block(t, n, lc, lb);
@@ -431,16 +446,14 @@ pub(crate) fn tri_lyap(
             }
             kc += kb;
         }
-        // Diagonal block: subtract Y[lc.., j] T[j, c] for j < lc (the mirrored entries).
+        // Diagonal block: subtract Y[lc + b, j] T[j, c] for j < lc; by symmetry Y[lc + b, j]
+        // is Y[j, lc + b], the solved rows 0..lc of column lc + b (contiguous).
         let mut r = [[0.0; 2]; 2];
         for (cc, rcol) in r.iter_mut().enumerate().take(lb) {
             let c = lc + cc;
             for (b, v) in rcol.iter_mut().enumerate().take(lb) {
-                let mut s = right[cc * n + lc + b];
-                for j in 0..lc {
-                    s -= left[j * n + lc + b] * t[c * n + j];
-                }
-                *v = s;
+                *v = right[cc * n + lc + b]
+                    - super::dense::dot(&right[b * n..b * n + lc], &t[c * n..c * n + lc]);
             }
         }
         let mut x = small_sylvester(&tl, lb, &tl, lb, &r, smin)?;
