@@ -30,8 +30,8 @@ use controller::crba::crba;
 use controller::finite_time::FiniteTimeWorkspace;
 use controller::fk::forward_kinematics;
 use controller::linalg::{
-    expm_quasi_triangular, expm_scaled, lyapunov, CarePath, CareWorkspace, ExpmWorkspace,
-    LyapunovForm, LyapunovWorkspace,
+    expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CarePath, CareWorkspace,
+    ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
 use controller::mass_matrix::mass_matrix_rnea;
 use controller::models::SMS20;
@@ -267,6 +267,12 @@ fn main() {
             wc[2] += 1;
         }
     };
+    // x and x' alternate: no trajectory to extrapolate along, each solve starts from the
+    // other's solution (the trajectory/ stages below extrapolate along consecutive states).
+    let alt_opts = CareOptions {
+        extrapolation_order: 0,
+        ..opts
+    };
     stats.push(measure(
         "controller/care_warm_antistabilizing",
         budget,
@@ -274,7 +280,7 @@ fn main() {
             flip = !flip;
             let (a, b) = if flip { (&a2, &b2) } else { (&a1, &b1) };
             let rep = care
-                .solve_warm_antistabilizing(black_box(a), b, &qm, &rm, &opts)
+                .solve_warm_antistabilizing(black_box(a), b, &qm, &rm, &alt_opts)
                 .unwrap();
             count(rep, &mut warm_counts);
         },
@@ -369,6 +375,8 @@ fn main() {
     ctrl.step(t, &x);
     let mut step_counts = [0usize; 3];
     flip = false;
+    // Alternating x / x' as above: start from the other's solution, no extrapolation.
+    ctrl.config.care.extrapolation_order = 0;
     let note = |h: &Health, wc: &mut [usize; 3]| {
         assert!(h.ok(), "{h:?}");
         if let Some(c) = h.care {
@@ -386,6 +394,7 @@ fn main() {
     }));
 
     // Our answer at (t, x) for the cross-check: cold step, then the warm step from x'.
+    ctrl.config.care.extrapolation_order = cfg.care.extrapolation_order;
     ctrl.reset();
     let h_cold = ctrl.step(t, &x);
     let u_cold = ctrl.u;

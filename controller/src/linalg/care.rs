@@ -199,7 +199,10 @@ where
     /// Refined solutions of the single-solution warm path (the extrapolated warm start), newest
     /// first, with their ages in calls (1 = the last call's), how many are there, and of
     /// which solution.
+    /// (A ring: `history_slot[j]` is the slot of the j-th newest, so a new solution moves no
+    /// matrix.)
     history: [OMatrix<f64, D, D>; HISTORY],
+    history_slot: [usize; HISTORY],
     history_age: [usize; HISTORY],
     history_len: usize,
     history_of: Which,
@@ -254,6 +257,7 @@ where
             plus_exact: false,
             minus_exact: false,
             history: core::array::from_fn(|_| z()),
+            history_slot: core::array::from_fn(|j| j),
             history_age: [0; HISTORY],
             history_len: 0,
             history_of: Which::Minus,
@@ -1030,7 +1034,8 @@ where
             };
             k.fill(0.0);
             let ages = &self.history_age[..nodes];
-            for (j, past) in self.history[..nodes].iter().enumerate() {
+            for (j, &slot) in self.history_slot[..nodes].iter().enumerate() {
+                let past = &self.history[slot];
                 // Lagrange weight of node -age_j at 0.
                 let aj = ages[j] as f64;
                 let w = ages
@@ -1058,9 +1063,9 @@ where
                 // the history; one accepted as extrapolated does not (its error would be
                 // amplified by every later extrapolation).
                 if one.iterations > 0 || r.path == CarePath::Cold {
-                    self.history.rotate_right(1);
+                    self.history_slot.rotate_right(1);
                     self.history_age.rotate_right(1);
-                    self.history[0].copy_from(match which {
+                    self.history[self.history_slot[0]].copy_from(match which {
                         Which::Plus => &self.kp,
                         Which::Minus => &self.km,
                     });
