@@ -128,6 +128,36 @@ where
     }
 }
 
+impl<D: Dim> ExpmWorkspace<D>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    fn buffers(&mut self) -> Buffers<'_> {
+        self.buffers_and_blocks().0
+    }
+
+    /// The buffers of one scaling and squaring, and the two blocks of a split.
+    fn buffers_and_blocks(&mut self) -> (Buffers<'_>, &mut [f64], &mut [f64]) {
+        (
+            Buffers {
+                a: self.a.as_mut_slice(),
+                a2: self.a2.as_mut_slice(),
+                a4: self.a4.as_mut_slice(),
+                a6: self.a6.as_mut_slice(),
+                u: self.u.as_mut_slice(),
+                v: self.v.as_mut_slice(),
+                tmp: self.tmp.as_mut_slice(),
+                x1: self.x1.as_mut_slice(),
+                x2: self.x2.as_mut_slice(),
+                ext: self.ext.as_mut_slice(),
+                ipiv: self.ipiv.as_mut_slice(),
+            },
+            self.b1.as_mut_slice(),
+            self.b2.as_mut_slice(),
+        )
+    }
+}
+
 /// `out = exp(a)`.
 pub fn expm<D: Dim>(
     ws: &mut ExpmWorkspace<D>,
@@ -152,127 +182,16 @@ where
 {
     let n = ws.a.nrows();
     check_input(n, a, t, out)?;
-    let (degree, s, norm) = match scale_input(&mut ws.a, a, t, out)? {
-        Scaled::Zero(report) => return Ok(report),
-        Scaled::Pade {
-            degree,
-            squarings,
-            norm,
-        } => (degree, squarings, norm),
-    };
-
-    let ExpmWorkspace {
-        a,
-        a2,
-        a4,
-        a6,
-        u,
-        v,
-        tmp,
-        ipiv,
-        x1,
-        x2,
-        estimate_condition,
-        ..
-    } = ws;
-    a2.gemm(1.0, a, a, 0.0);
-    match degree {
-        3 | 5 | 7 | 9 => {
-            let b: &[f64] = match degree {
-                3 => &B3,
-                5 => &B5,
-                7 => &B7,
-                _ => &B9,
-            };
-            // tmp = sum_{k odd} b_k A^{k-1},  v = sum_{k even} b_k A^k, powers by repeated A2.
-            tmp.fill_with_identity();
-            tmp.scale_mut(b[1]);
-            v.fill_with_identity();
-            v.scale_mut(b[0]);
-            a4.copy_from(a2); // current even power A^{2j}
-            let mut k = 2;
-            while k < b.len() {
-                axpy(v, b[k], a4);
-                if k + 1 < b.len() {
-                    axpy(tmp, b[k + 1], a4);
-                }
-                k += 2;
-                if k < b.len() {
-                    a6.gemm(1.0, a4, a2, 0.0);
-                    core::mem::swap(a4, a6);
-                }
-            }
-            u.gemm(1.0, a, tmp, 0.0);
-        }
-        _ => {
-            let b = &B13;
-            a4.gemm(1.0, a2, a2, 0.0);
-            a6.gemm(1.0, a4, a2, 0.0);
-            // U = A [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I]
-            tmp.copy_from(a6);
-            tmp.scale_mut(b[13]);
-            axpy(tmp, b[11], a4);
-            axpy(tmp, b[9], a2);
-            v.gemm(1.0, a6, tmp, 0.0);
-            axpy(v, b[7], a6);
-            axpy(v, b[5], a4);
-            axpy(v, b[3], a2);
-            for i in 0..n {
-                v[(i, i)] += b[1];
-            }
-            u.gemm(1.0, a, v, 0.0);
-            // V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I
-            tmp.copy_from(a6);
-            tmp.scale_mut(b[12]);
-            axpy(tmp, b[10], a4);
-            axpy(tmp, b[8], a2);
-            v.gemm(1.0, a6, tmp, 0.0);
-            axpy(v, b[6], a6);
-            axpy(v, b[4], a4);
-            axpy(v, b[2], a2);
-            for i in 0..n {
-                v[(i, i)] += b[0];
-            }
-        }
-    }
-    // Solve (V - U) X = (V + U).
-    tmp.copy_from(v);
-    *tmp -= &*u;
-    out.copy_from(v);
-    *out += &*u;
-    let den_norm = norm1_slice(tmp.as_slice(), n);
-    if let Err(index) = lu_factor_slice(tmp.as_mut_slice(), n, ipiv.as_mut_slice()) {
-        return Err(LinalgError::Singular {
-            what: "expm Pade denominator",
-            index,
-            rcond: 0.0,
-        });
-    }
-    let inv_est = if *estimate_condition {
-        inv_norm1_estimate(
-            tmp.as_slice(),
-            n,
-            ipiv.as_slice(),
-            x1.as_mut_slice(),
-            x2.as_mut_slice(),
-        )
-        .0
-    } else {
-        f64::NAN
-    };
-    lu_solve_slice(tmp.as_slice(), n, ipiv.as_slice(), out.as_mut_slice());
-    for _ in 0..s {
-        a2.gemm(1.0, out, out, 0.0);
-        out.copy_from(a2);
-    }
-    check_finite(out, "expm result (overflow)")?;
-    Ok(ExpmReport {
-        degree,
-        squarings: s,
-        norm1: norm,
-        denominator_cond1: den_norm * inv_est,
-        split: 0,
-    })
+    let estimate = ws.estimate_condition;
+    scaling_squaring(
+        &mut ws.buffers(),
+        a.as_slice(),
+        n,
+        t,
+        out.as_mut_slice(),
+        estimate,
+        Structure::Dense,
+    )
 }
 
 /// Shapes of the input and the output, finite input and time scale (both exponentials).
@@ -294,59 +213,6 @@ where
         });
     }
     Ok(())
-}
-
-/// The scaled input of an exponential: `exp(0) = I` written straight to the output, or the Pade
-/// degree, the squarings and `||t A||_1`.
-enum Scaled {
-    Zero(ExpmReport),
-    Pade {
-        degree: usize,
-        squarings: u32,
-        norm: f64,
-    },
-}
-
-/// `dst = 2^-s t src` with the degree and `s` of Algorithm 2.3 (shared by the dense and the
-/// quasi-triangular exponential); `out = I` when `t src = 0`.
-fn scale_input<D: Dim>(
-    dst: &mut OMatrix<f64, D, D>,
-    src: &OMatrix<f64, D, D>,
-    t: f64,
-    out: &mut OMatrix<f64, D, D>,
-) -> Result<Scaled, LinalgError>
-where
-    DefaultAllocator: Allocator<D, D>,
-{
-    dst.copy_from(src);
-    if t != 1.0 {
-        dst.scale_mut(t);
-    }
-    let norm = norm1_slice(dst.as_slice(), dst.nrows());
-    if !norm.is_finite() {
-        return Err(LinalgError::NonFinite {
-            what: "expm input (t A overflows)",
-        });
-    }
-    if norm == 0.0 {
-        out.fill_with_identity();
-        return Ok(Scaled::Zero(ExpmReport {
-            degree: 0,
-            squarings: 0,
-            norm1: 0.0,
-            denominator_cond1: 1.0,
-            split: 0,
-        }));
-    }
-    let (degree, squarings) = degree_and_scaling(norm)?;
-    if squarings > 0 {
-        dst.scale_mut(libm::pow(2.0, -(squarings as f64)));
-    }
-    Ok(Scaled::Pade {
-        degree,
-        squarings,
-        norm,
-    })
 }
 
 /// Pade degree and number of squarings for `||A||_1 = norm` (Higham 2005, Algorithm 2.3).
@@ -420,49 +286,31 @@ where
         None
     };
     let estimate = ws.estimate_condition;
-    let ExpmWorkspace {
-        a,
-        a2,
-        a4,
-        a6,
-        u,
-        v,
-        tmp,
-        x1,
-        x2,
-        ext,
-        b1,
-        b2,
-        ..
-    } = ws;
-    let mut bufs = QtBuffers {
-        a: a.as_mut_slice(),
-        a2: a2.as_mut_slice(),
-        a4: a4.as_mut_slice(),
-        a6: a6.as_mut_slice(),
-        u: u.as_mut_slice(),
-        v: v.as_mut_slice(),
-        tmp: tmp.as_mut_slice(),
-        x1: x1.as_mut_slice(),
-        x2: x2.as_mut_slice(),
-        ext: ext.as_mut_slice(),
-    };
+    let (mut bufs, b1, b2) = ws.buffers_and_blocks();
     let Some(m) = split else {
-        return qt_scaling_squaring(&mut bufs, ts, n, tau, out.as_mut_slice(), estimate);
+        return scaling_squaring(
+            &mut bufs,
+            ts,
+            n,
+            tau,
+            out.as_mut_slice(),
+            estimate,
+            Structure::QuasiTriangular,
+        );
     };
     let p = n - m;
-    let (b1, b2) = (b1.as_mut_slice(), b2.as_mut_slice());
     // F11 into b2[..m^2], F22 into b2[m^2..m^2 + p^2] (T11, then T22, copied into b1).
     for j in 0..m {
         b1[j * m..j * m + m].copy_from_slice(&ts[j * n..j * n + m]);
     }
     let (f11, rest) = b2.split_at_mut(m * m);
-    let r11 = qt_scaling_squaring(&mut bufs, &b1[..m * m], m, tau, f11, estimate)?;
+    let qt = Structure::QuasiTriangular;
+    let r11 = scaling_squaring(&mut bufs, &b1[..m * m], m, tau, f11, estimate, qt)?;
     for j in 0..p {
         b1[j * p..j * p + p].copy_from_slice(&ts[(m + j) * n + m..(m + j) * n + n]);
     }
     let f22 = &mut rest[..p * p];
-    let r22 = qt_scaling_squaring(&mut bufs, &b1[..p * p], p, tau, f22, estimate)?;
+    let r22 = scaling_squaring(&mut bufs, &b1[..p * p], p, tau, f22, estimate, qt)?;
     let o = out.as_mut_slice();
     o.fill(0.0);
     for j in 0..m {
@@ -490,7 +338,7 @@ where
 }
 
 /// The workspace's buffers as `m x m` column-major slices (`m <= n`).
-struct QtBuffers<'a> {
+struct Buffers<'a> {
     a: &'a mut [f64],
     a2: &'a mut [f64],
     a4: &'a mut [f64],
@@ -501,21 +349,35 @@ struct QtBuffers<'a> {
     x1: &'a mut [f64],
     x2: &'a mut [f64],
     ext: &'a mut [usize],
+    ipiv: &'a mut [usize],
 }
 
-/// `out = exp(tau T)` for the `m x m` quasi-triangular `t` (contiguous, checked by the caller)
-/// by scaling and squaring with quasi-triangular products.
-fn qt_scaling_squaring(
-    w: &mut QtBuffers,
+/// The matrices a scaling and squaring works on.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Structure {
+    /// General: dense products, LU for the Pade denominator.
+    Dense,
+    /// Upper quasi-triangular (a real Schur form): products and solves that skip the zeros.
+    QuasiTriangular,
+}
+
+/// `out = exp(tau T)` for the `m x m` `t` (contiguous, checked by the caller) by scaling and
+/// squaring with the Pade degree of Higham 2005, Algorithm 2.3; with `QuasiTriangular`, every
+/// product and the denominator's solve keep the quasi-triangular structure of `t`.
+fn scaling_squaring(
+    w: &mut Buffers,
     t: &[f64],
     m: usize,
     tau: f64,
     out: &mut [f64],
     estimate: bool,
+    structure: Structure,
 ) -> Result<ExpmReport, LinalgError> {
     let mm = m * m;
     let ext = &mut w.ext[..m];
-    qt::extents(t, m, ext);
+    if structure == Structure::QuasiTriangular {
+        qt::extents(t, m, ext);
+    }
     let ext = &*ext;
     let (a, a2, a4, a6) = (
         &mut w.a[..mm],
@@ -549,7 +411,10 @@ fn qt_scaling_squaring(
         let f = libm::pow(2.0, -(s as f64));
         a.iter_mut().for_each(|x| *x *= f);
     }
-    let mul = |x: &[f64], y: &[f64], z: &mut [f64]| qt::mul(x, y, z, m, ext);
+    let mul = |x: &[f64], y: &[f64], z: &mut [f64]| match structure {
+        Structure::Dense => dense::mul(x, m, m, y, m, z),
+        Structure::QuasiTriangular => qt::mul(x, y, z, m, ext),
+    };
     mul(a, a, a2);
     match degree {
         3 | 5 | 7 | 9 => {
@@ -603,35 +468,50 @@ fn qt_scaling_squaring(
             }
         }
     }
-    // Solve (V - U) X = (V + U), both quasi-triangular.
+    // Solve (V - U) X = (V + U).
     for (((d, x), vv), uu) in tmp.iter_mut().zip(out.iter_mut()).zip(&*v).zip(&*u) {
         *d = vv - uu;
         *x = vv + uu;
     }
     let den_norm = norm1_slice(tmp, m);
-    if let Err(index) = qt::solve(tmp, out, m, ext) {
-        return Err(LinalgError::Singular {
-            what: "expm Pade denominator",
-            index,
-            rcond: 0.0,
-        });
-    }
-    let den = &*tmp;
-    let inv_est = if estimate {
-        norm1_estimate(
-            m,
-            &mut w.x1[..m],
-            &mut w.x2[..m],
-            |x| {
-                let _ = qt::solve_vec(den, x, m, ext);
-            },
-            |x| {
-                let _ = qt::solve_transpose_vec(den, x, m, ext);
-            },
-        )
-        .0
-    } else {
-        f64::NAN
+    let singular = |index| LinalgError::Singular {
+        what: "expm Pade denominator",
+        index,
+        rcond: 0.0,
+    };
+    let (x1, x2) = (&mut w.x1[..m], &mut w.x2[..m]);
+    let inv_est = match structure {
+        Structure::Dense => {
+            let ipiv = &mut w.ipiv[..m];
+            lu_factor_slice(tmp, m, ipiv).map_err(singular)?;
+            let est = if estimate {
+                inv_norm1_estimate(tmp, m, ipiv, x1, x2).0
+            } else {
+                f64::NAN
+            };
+            lu_solve_slice(tmp, m, ipiv, out);
+            est
+        }
+        Structure::QuasiTriangular => {
+            qt::solve(tmp, out, m, ext).map_err(singular)?;
+            let den = &*tmp;
+            if estimate {
+                norm1_estimate(
+                    m,
+                    x1,
+                    x2,
+                    |x| {
+                        let _ = qt::solve_vec(den, x, m, ext);
+                    },
+                    |x| {
+                        let _ = qt::solve_transpose_vec(den, x, m, ext);
+                    },
+                )
+                .0
+            } else {
+                f64::NAN
+            }
+        }
     };
     // Squarings, ping-ponging between `out` and `a2` (one copy at the end when `s` is odd).
     for i in 0..s {
@@ -759,16 +639,5 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
     match best {
         Some((m, c)) if c < 0.8 * full => Some(m),
         _ => None,
-    }
-}
-
-/// `y += alpha x` on whole matrices.
-#[inline]
-fn axpy<D: Dim>(y: &mut OMatrix<f64, D, D>, alpha: f64, x: &OMatrix<f64, D, D>)
-where
-    DefaultAllocator: Allocator<D, D>,
-{
-    for (yv, xv) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
-        *yv += alpha * xv;
     }
 }
