@@ -65,9 +65,8 @@ pub fn sdc<const N: usize, const NX: usize>(
     data.chol
         .factor(&data.mass)
         .map_err(|_| DynamicsError::MassMatrixNotPositiveDefinite)?;
-    data.mass_inv.fill_with_identity();
     data.chol
-        .solve_in_place(&mut data.mass_inv)
+        .inverse_to(&mut data.mass_inv)
         .map_err(|_| DynamicsError::Overflow)?;
     match choice {
         // C = c qd' / (qd' qd) is rank one: -M^-1 C = -(M^-1 c) qd' / (qd' qd), no N^3 product.
