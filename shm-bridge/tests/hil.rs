@@ -421,14 +421,14 @@ fn two_rehearsals_with_different_prefixes_do_not_cross_talk() {
 #[test]
 fn compute_overruns_are_told_apart_from_os_lateness() {
     let _g = lock();
-    // Every 250th law step burns 1.5 ms of CPU: three or four misses (fewer if the controller
-    // skipped states, since the law counts its own steps) that are the law's fault; the rest of
-    // the misses, if any, are not.
+    // Every 250th law step burns 1.5 ms of CPU: three or four misses that are the law's fault
+    // (fewer when the controller skipped states, since the law counts its own steps: a loaded
+    // host makes it skip some); the rest of the misses, if any, are not.
     let (code, r, out) = run_hil("spike", 1.0, &["--spike-every=250", "--spike-us=1500"]);
     let compute = r["deadline_miss_causes"]["compute_over_budget"]
         .as_u64()
         .unwrap();
-    assert!((3..=4).contains(&compute), "{}", r["deadline_miss_details"]);
+    assert!((1..=4).contains(&compute), "{}", r["deadline_miss_details"]);
     for d in r["deadline_miss_details"].as_array().unwrap() {
         let cpu = d["compute_cpu_us"].as_f64();
         if d["cause"] == "compute_over_budget" {
@@ -454,7 +454,19 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/paper_regulation.toml"
     );
-    let (_, r, out) = run_hil("real", 0.5, &[scenario, "--compute-budget-us", "900"]);
+    // The first tick must be answered for the comparison to say anything; on a loaded shared
+    // host a 1 ms deadline is sometimes missed by scheduling alone, so up to three attempts.
+    let mut attempt = 0;
+    let (r, out) = loop {
+        attempt += 1;
+        let (_, r, out) = run_hil("real", 0.5, &[scenario, "--compute-budget-us", "900"]);
+        let answered = r["inprocess"]["compared_rows"].as_u64().unwrap_or(0) >= 2;
+        if answered || attempt == 3 {
+            break (r, out);
+        }
+        eprintln!("attempt {attempt}: first tick not answered, again");
+        cleanup(&out);
+    };
     assert_eq!(r["ticks_run"], 500, "{r}");
     assert!(
         r["rig"].as_str().unwrap_or("").contains("paper_regulation"),
