@@ -393,11 +393,6 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         (self.care.antistabilizing(), self.care.stabilizing())
     }
 
-    /// The Riccati workspace (stored solutions and closed-loop Schur forms).
-    pub fn care_workspace(&self) -> &CareWorkspace<Const<NX>, Const<N>, Const<NH>> {
-        &self.care
-    }
-
     /// Size of the controller's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
 }

@@ -4,7 +4,8 @@
 //! determinantal scaling (Byers, "Solving the algebraic Riccati equation with the matrix sign
 //! function", Linear Algebra Appl. 85, 1987; Gardiner & Laub, Int. J. Control 44, 1986), both
 //! solutions from the one sign computation, then Newton-Kleinman refinement (Kleinman, IEEE TAC
-//! 13, 1968). Warm start: Newton / chord iterations from the previous solutions, whose Lyapunov
+//! 13, 1968). Warm start: Newton / chord iterations from the previous solutions (for a single
+//! solution, from a polynomial extrapolation through the last refined ones), whose Lyapunov
 //! equations reuse the stored real Schur form of the previous closed loop.
 //!
 //! Residuals are relative: `||A'K + KA - KSK + Q||_F / (||A'K||_F + ||KA||_F + ||KSK||_F +

@@ -110,11 +110,6 @@ where
         self.min_real
     }
 
-    /// The matrix last given to [`Self::factor`] (or factored by the Riccati solver).
-    pub fn matrix(&self) -> &OMatrix<f64, D, D> {
-        &self.a
-    }
-
     /// The factored matrix, its Schur vectors `U` and quasi-triangular `T` (`A = U T U'`).
     pub fn schur(&self) -> (&OMatrix<f64, D, D>, &OMatrix<f64, D, D>) {
         (&self.u, &self.t)
