@@ -12,7 +12,8 @@
 
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
-use crate::linalg::solve::{chol_backward_slice, chol_forward_slice};
+use crate::linalg::solve::chol_forward_slice;
+use crate::linalg::symmetrize;
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmWorkspace,
     LinalgError, LyapunovForm, LyapunovWorkspace,
@@ -353,22 +354,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         k: &mut SMatrix<f64, NX, NX>,
     ) -> Result<(), LinalgError> {
         self.require_kappa()?;
-        self.tmp.copy_from(&self.ut);
-        chol_forward_slice(
-            self.chol_kappa.factor_l().as_slice(),
-            NX,
-            self.tmp.as_mut_slice(),
-        );
-        self.tmp.transpose_to(&mut self.tmp2);
-        dense::mul_sym(
-            self.tmp2.as_slice(),
-            NX,
-            NX,
-            self.tmp.as_slice(),
-            k.as_mut_slice(),
-        );
-        *k += k_minus;
-        symmetrize(k);
+        self.k_minus_plus_inverse(true, k_minus, k);
         if !k.iter().all(|v| v.is_finite()) {
             return Err(LinalgError::NonFinite {
                 what: "finite-time K(t)",
@@ -388,9 +374,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         self.require_kappa()?;
         let mut y = SVector::<f64, NX>::zeros();
         y.gemv(1.0, &self.ut, v, 0.0);
-        let l = self.chol_kappa.factor_l().as_slice();
-        chol_forward_slice(l, NX, y.as_mut_slice());
-        chol_backward_slice(l, NX, y.as_mut_slice());
+        self.chol_kappa.solve_in_place(&mut y)?;
         out.gemv_tr(1.0, &self.ut, &y, 0.0);
         out.gemv(1.0, k_minus, v, 1.0);
         if !out.iter().all(|x| x.is_finite()) {
@@ -422,30 +406,37 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
     ) -> Result<(), LinalgError> {
-        // U E~^-1 U' = X' X with E~ = L L', X = L^-1 U'.
         self.chol.factor(&self.e_schur)?;
+        self.k_minus_plus_inverse(false, k_minus, out);
+        Ok(())
+    }
+
+    /// `out = K- + U M^-1 U'` for `M` = kappa~ (`kappa`, factored in `chol_kappa`) or E~
+    /// (factored in `chol`): with `M = L L'` and `X = L^-1 U'`, `K- + X' X`, exactly symmetric.
+    fn k_minus_plus_inverse(
+        &mut self,
+        kappa: bool,
+        k_minus: &SMatrix<f64, NX, NX>,
+        out: &mut SMatrix<f64, NX, NX>,
+    ) {
+        let l = if kappa { &self.chol_kappa } else { &self.chol }.factor_l();
         self.tmp.copy_from(&self.ut);
-        chol_forward_slice(self.chol.factor_l().as_slice(), NX, self.tmp.as_mut_slice());
+        chol_forward_slice(l.as_slice(), NX, self.tmp.as_mut_slice());
         self.tmp.transpose_to(&mut self.tmp2);
-        self.tmp2.mul_to(&self.tmp, out);
+        dense::mul_sym(
+            self.tmp2.as_slice(),
+            NX,
+            NX,
+            self.tmp.as_slice(),
+            out.as_mut_slice(),
+        );
         *out += k_minus;
         symmetrize(out);
-        Ok(())
     }
 }
 
 impl<const NX: usize> Default for FiniteTimeWorkspace<NX> {
     fn default() -> Self {
         Self::new()
-    }
-}
-
-fn symmetrize<const NX: usize>(m: &mut SMatrix<f64, NX, NX>) {
-    for j in 0..NX {
-        for i in (j + 1)..NX {
-            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
-            m[(i, j)] = v;
-            m[(j, i)] = v;
-        }
     }
 }

@@ -27,6 +27,39 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// `y += alpha x` over the shorter length.
+#[inline(always)]
+pub(crate) fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// `y += sum_k coef(k) col(k)` for `k` in `k0..k1`, four columns per pass over `y` (a
+/// matrix-vector product by columns; every column at least as long as `y`).
+#[inline(always)]
+pub(crate) fn add_columns<'a>(
+    y: &mut [f64],
+    coef: impl Fn(usize) -> f64,
+    col: impl Fn(usize) -> &'a [f64],
+    k0: usize,
+    k1: usize,
+) {
+    let mut k = k0;
+    while k + 4 <= k1 {
+        let (c0, c1, c2, c3) = (coef(k), coef(k + 1), coef(k + 2), coef(k + 3));
+        let (x0, x1, x2, x3) = (col(k), col(k + 1), col(k + 2), col(k + 3));
+        for ((((yi, a0), a1), a2), a3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+            *yi += c0 * a0 + c1 * a1 + c2 * a2 + c3 * a3;
+        }
+        k += 4;
+    }
+    while k < k1 {
+        axpy(y, coef(k), col(k));
+        k += 1;
+    }
+}
+
 /// `C = beta C + alpha A B` with `A` `n x k`, `B` `k x m`, `C` `n x m`, all column-major and
 /// contiguous. `beta == 0` overwrites `C` (NaN in `C` does not propagate). Does nothing when a
 /// slice is shorter than its shape (callers pass matching shapes).

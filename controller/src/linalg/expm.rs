@@ -5,6 +5,7 @@
 use super::dense;
 use super::lyapunov::tri_sylvester_split;
 use super::quasi_triangular as qt;
+use super::schur::block_real_parts;
 use super::solve::{inv_norm1_estimate, lu_factor_slice, lu_solve_slice, norm1_estimate};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
@@ -429,9 +430,9 @@ fn scaling_squaring(
             a4.copy_from_slice(a2);
             let mut k = 2;
             while k < b.len() {
-                axpy_slice(v, b[k], a4);
+                dense::axpy(v, b[k], a4);
                 if k + 1 < b.len() {
-                    axpy_slice(tmp, b[k + 1], a4);
+                    dense::axpy(tmp, b[k + 1], a4);
                 }
                 k += 2;
                 if k < b.len() {
@@ -546,13 +547,6 @@ fn identity(x: &mut [f64], m: usize, c: f64) {
     }
 }
 
-/// `y += alpha x` on slices.
-fn axpy_slice(y: &mut [f64], alpha: f64, x: &[f64]) {
-    for (yv, xv) in y.iter_mut().zip(x) {
-        *yv += alpha * xv;
-    }
-}
-
 /// Where to split the quasi-triangular `t` for `exp(tau t)`, if anywhere: the block boundary
 /// `m` where the real parts of the eigenvalues of `T11 = t[..m, ..m]` and `T22 = t[m.., m..]`
 /// are apart by at least half the smaller group's largest magnitude (the Sylvester equation
@@ -562,23 +556,7 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
     if n < 4 {
         return None;
     }
-    // Real-part range of the diagonal block starting at k, and its size.
-    let block = |k: usize| -> (f64, f64, usize) {
-        if k + 1 < n && t[k * n + k + 1] != 0.0 {
-            let (p, r) = (t[k * n + k], t[(k + 1) * n + k]);
-            let (q, s) = (t[k * n + k + 1], t[(k + 1) * n + k + 1]);
-            let half = 0.5 * (p + s);
-            let disc = 0.25 * (p - s) * (p - s) + r * q;
-            if disc >= 0.0 {
-                let d = libm::sqrt(disc);
-                (half - d, half + d, 2)
-            } else {
-                (half, half, 2)
-            }
-        } else {
-            (t[k * n + k], t[k * n + k], 1)
-        }
-    };
+    let block = |k: usize| block_real_parts(t, n, k);
     let squarings = |norm: f64| -> f64 {
         match degree_and_scaling(norm * tau.abs()) {
             Ok((_, s)) => s as f64,

@@ -386,28 +386,8 @@ pub(crate) fn tri_lyap(
             let c = lc + cc;
             let rc = &mut right[cc * n..cc * n + lc];
             let tcol = &t[c * n..c * n + lc];
-            let mut j = 0;
-            while j + 4 <= lc {
-                let (f0, f1, f2, f3) = (tcol[j], tcol[j + 1], tcol[j + 2], tcol[j + 3]);
-                let y0 = &left[j * n..j * n + lc];
-                let y1 = &left[(j + 1) * n..(j + 1) * n + lc];
-                let y2 = &left[(j + 2) * n..(j + 2) * n + lc];
-                let y3 = &left[(j + 3) * n..(j + 3) * n + lc];
-                for ((((ri, a0), a1), a2), a3) in rc.iter_mut().zip(y0).zip(y1).zip(y2).zip(y3) {
-                    *ri -= f0 * a0 + f1 * a1 + f2 * a2 + f3 * a3;
-                }
-                j += 4;
-            }
-            while j < lc {
-                let f = tcol[j];
-                if f != 0.0 {
-                    let yj = &left[j * n..j * n + lc];
-                    for (ri, yi) in rc.iter_mut().zip(yj) {
-                        *ri -= f * yi;
-                    }
-                }
-                j += 1;
-            }
+            let left: &[f64] = left;
+            dense::add_columns(rc, |j| -tcol[j], |j| &left[j * n..j * n + lc], 0, lc);
         }
         let tl = block(t, n, lc, lb);
         // Row blocks strictly above the diagonal block.
@@ -485,16 +465,15 @@ pub(crate) fn tri_sylvester_split(t: &[f64], n: usize, m: usize, x: &mut [f64]) 
         let jb = block_size(t, n, jc);
         // Known terms: C[:, c] + sum_{m <= k < jc} X[:, k] B[k, c].
         for c in jc..jc + jb {
-            for k in m..jc {
-                let f = t[c * n + k];
-                if f != 0.0 {
-                    let (head, tail) = x.split_at_mut(c * n);
-                    let xk = &head[k * n..k * n + m];
-                    for (xi, yi) in tail[..m].iter_mut().zip(xk) {
-                        *xi += f * yi;
-                    }
-                }
-            }
+            let (head, tail) = x.split_at_mut(c * n);
+            let head: &[f64] = head;
+            dense::add_columns(
+                &mut tail[..m],
+                |k| t[c * n + k],
+                |k| &head[k * n..k * n + m],
+                m,
+                jc,
+            );
         }
         // -B_jj as [col][row] (the small solver's `Tl`).
         let mut tl = [[0.0; 2]; 2];

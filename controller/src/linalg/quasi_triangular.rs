@@ -7,6 +7,8 @@
 //! nonzero (`ext[j] = j + 2` for the first column of a 2x2 block, `j + 1` otherwise). Products
 //! and solves of matrices with one block structure keep it.
 
+use super::dense::axpy;
+
 /// Column extents of the upper quasi-triangular `t` (n x n): a 2x2 block starts at `j` when the
 /// subdiagonal entry `t[j + 1, j]` is nonzero.
 pub(crate) fn extents(t: &[f64], n: usize, ext: &mut [usize]) {
@@ -16,14 +18,6 @@ pub(crate) fn extents(t: &[f64], n: usize, ext: &mut [usize]) {
         } else {
             j + 1
         };
-    }
-}
-
-/// `y[..] += alpha x[..]` (equal lengths).
-#[inline(always)]
-fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
     }
 }
 

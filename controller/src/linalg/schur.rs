@@ -258,25 +258,29 @@ pub(crate) fn real_part_range(t: &[f64], n: usize) -> (f64, f64) {
     let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut k = 0;
     while k < n {
-        if k + 1 < n && t[k * n + k + 1] != 0.0 {
-            let (a, b) = (t[k * n + k], t[(k + 1) * n + k]);
-            let (c, d) = (t[k * n + k + 1], t[(k + 1) * n + k + 1]);
-            let half = 0.5 * (a + d);
-            let disc = 0.25 * (a - d) * (a - d) + b * c;
-            let (lo, hi) = if disc >= 0.0 {
-                let r = libm::sqrt(disc);
-                (half - r, half + r)
-            } else {
-                (half, half)
-            };
-            mn = mn.min(lo);
-            mx = mx.max(hi);
-            k += 2;
-        } else {
-            mn = mn.min(t[k * n + k]);
-            mx = mx.max(t[k * n + k]);
-            k += 1;
-        }
+        let (lo, hi, b) = block_real_parts(t, n, k);
+        mn = mn.min(lo);
+        mx = mx.max(hi);
+        k += b;
     }
     (mn, mx)
+}
+
+/// The diagonal block of the quasi-triangular `t` (`n x n`) starting at `k`: the smallest and
+/// largest real part of its eigenvalues, and its size (1 or 2).
+pub(crate) fn block_real_parts(t: &[f64], n: usize, k: usize) -> (f64, f64, usize) {
+    if k + 1 < n && t[k * n + k + 1] != 0.0 {
+        let (a, b) = (t[k * n + k], t[(k + 1) * n + k]);
+        let (c, d) = (t[k * n + k + 1], t[(k + 1) * n + k + 1]);
+        let half = 0.5 * (a + d);
+        let disc = 0.25 * (a - d) * (a - d) + b * c;
+        if disc >= 0.0 {
+            let r = libm::sqrt(disc);
+            (half - r, half + r, 2)
+        } else {
+            (half, half, 2)
+        }
+    } else {
+        (t[k * n + k], t[k * n + k], 1)
+    }
 }

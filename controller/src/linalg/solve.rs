@@ -4,7 +4,7 @@
 //!
 //! The kernels work in place on column-major slices; the workspace types own the buffers.
 
-use super::dense::dot;
+use super::dense::{add_columns, axpy, dot};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -308,30 +308,14 @@ pub(crate) fn chol_factor_slice(a: &mut [f64], n: usize) -> Result<(), usize> {
         let (left, right) = a.split_at_mut(j * n);
         let colj = &mut right[..n];
         colj[..j].fill(0.0);
-        let mut k = 0;
-        while k + 4 <= j {
-            let (c0, c1, c2, c3) = (
-                left[k * n + j],
-                left[(k + 1) * n + j],
-                left[(k + 2) * n + j],
-                left[(k + 3) * n + j],
-            );
-            let l0 = &left[k * n + j..k * n + n];
-            let l1 = &left[(k + 1) * n + j..(k + 1) * n + n];
-            let l2 = &left[(k + 2) * n + j..(k + 2) * n + n];
-            let l3 = &left[(k + 3) * n + j..(k + 3) * n + n];
-            for ((((x, a0), a1), a2), a3) in colj[j..].iter_mut().zip(l0).zip(l1).zip(l2).zip(l3) {
-                *x -= c0 * a0 + c1 * a1 + c2 * a2 + c3 * a3;
-            }
-            k += 4;
-        }
-        while k < j {
-            let c = left[k * n + j];
-            for (x, lk) in colj[j..].iter_mut().zip(&left[k * n + j..k * n + n]) {
-                *x -= c * lk;
-            }
-            k += 1;
-        }
+        let left: &[f64] = left;
+        add_columns(
+            &mut colj[j..],
+            |k| -left[k * n + j],
+            |k| &left[k * n + j..k * n + n],
+            0,
+            j,
+        );
         let d = colj[j];
         if !(d > 0.0) || !d.is_finite() {
             return Err(j);
@@ -371,23 +355,21 @@ fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize) {
                 x[r] -= xc * l[c * n + r];
             }
         }
-        let (x0, x1, x2, x3) = (x[k], x[k + 1], x[k + 2], x[k + 3]);
+        let c = [-x[k], -x[k + 1], -x[k + 2], -x[k + 3]];
         let r0 = k + 4;
-        let l0 = &l[k * n + r0..k * n + n];
-        let l1 = &l[(k + 1) * n + r0..(k + 1) * n + n];
-        let l2 = &l[(k + 2) * n + r0..(k + 2) * n + n];
-        let l3 = &l[(k + 3) * n + r0..(k + 3) * n + n];
-        for ((((xi, a0), a1), a2), a3) in x[r0..n].iter_mut().zip(l0).zip(l1).zip(l2).zip(l3) {
-            *xi -= x0 * a0 + x1 * a1 + x2 * a2 + x3 * a3;
-        }
+        add_columns(
+            &mut x[r0..n],
+            |q| c[q],
+            |q| &l[(k + q) * n + r0..(k + q) * n + n],
+            0,
+            4,
+        );
         k += 4;
     }
     while k < n {
         let xk = x[k] / l[k * n + k];
         x[k] = xk;
-        for (xi, li) in x[k + 1..n].iter_mut().zip(&l[k * n + k + 1..k * n + n]) {
-            *xi -= xk * li;
-        }
+        axpy(&mut x[k + 1..n], -xk, &l[k * n + k + 1..k * n + n]);
         k += 1;
     }
 }
