@@ -140,7 +140,7 @@ fn bench(c: &mut Criterion) {
     // Lyapunov and exponential of the finite-time closed loop Acl = A - S K- at mid-trajectory.
     care.solve_warm_antistabilizing(&mid.a, &mid.b, &q, &r, &opts)
         .unwrap();
-    let s = Box::new(*care.s_matrix());
+    let s = Box::new(care.s_matrix());
     let acl = Box::new(*mid.a - *s * *care.antistabilizing());
     let mut lws = Box::new(LyapunovWorkspace::<U40>::new(U40));
     let mut x = Box::new(M40::zeros());

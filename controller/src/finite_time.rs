@@ -265,34 +265,42 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         // E > 0 needs no factorisation here: Acl is certified anti-Hurwitz and S >= 0, so
         // E = int_0^inf exp(-Acl s) S exp(-Acl' s) ds; kappa(t) (factored below) is checked,
         // and the hand-over's K- + E^-1 factors E.
-        // U' kappa_f U = (U' (F - K-) U)^-1.
+        // U' kappa_f U = U' (F - K-)^-1 U = Z' Z with F - K- = L L' and Z = L^-1 U (one
+        // Cholesky factorisation, one triangular solve and one symmetric product; no inverse).
         self.tmp.copy_from(k_minus);
         self.tmp.neg_mut();
         for i in 0..NX {
             self.tmp[(i, i)] += f[i];
         }
-        dense::mul(
-            self.tmp.as_slice(),
-            NX,
-            NX,
-            u.as_slice(),
+        self.chol
+            .factor(&self.tmp)
+            .map_err(|_| LinalgError::NotPositiveDefinite {
+                what: "finite-time F - K- (F >= 0 and K- < 0 required)",
+                index: 0,
+            })?;
+        self.tmp2.copy_from(u);
+        chol_forward_slice(
+            self.chol.factor_l().as_slice(),
             NX,
             self.tmp2.as_mut_slice(),
         );
+        self.tmp2.transpose_to(&mut self.tmp);
         dense::mul_sym(
-            self.ut.as_slice(),
+            self.tmp.as_slice(),
             NX,
             NX,
             self.tmp2.as_slice(),
-            self.tmp.as_mut_slice(),
+            self.kappa_schur.as_mut_slice(),
         );
-        Self::spd_inverse(&mut self.chol, &self.tmp, &mut self.tmp2).map_err(|_| {
-            LinalgError::NotPositiveDefinite {
-                what: "finite-time F - K- (F >= 0 and K- < 0 required)",
-                index: 0,
-            }
-        })?;
-        self.tmp2 -= &self.e_schur;
+        // kappa_f~ - E~.
+        for ((d, k), e) in self
+            .tmp2
+            .iter_mut()
+            .zip(self.kappa_schur.iter())
+            .zip(self.e_schur.iter())
+        {
+            *d = k - e;
+        }
         // P = exp(T (t - Tf)); kappa~ = E~ + P (kappa_f~ - E~) P'.
         let time_to_go = tf - t;
         let ex = expm_quasi_triangular(&mut self.expm, tm, -time_to_go, &mut self.phi)?;
@@ -303,15 +311,15 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             NX,
             &self.ext,
         );
+        // P (kappa_f~ - E~) P' is symmetric: its lower half, mirrored.
         qt::full_mul_transpose(
             self.tmp.as_slice(),
             self.phi.as_slice(),
             self.kappa_schur.as_mut_slice(),
             NX,
-            &self.ext,
+            true,
         );
         self.kappa_schur += &self.e_schur;
-        symmetrize(&mut self.kappa_schur);
         self.chol_kappa.factor(&self.kappa_schur).map_err(|_| {
             LinalgError::NotPositiveDefinite {
                 what: "finite-time kappa(t)",

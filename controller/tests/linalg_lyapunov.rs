@@ -217,3 +217,95 @@ fn real_schur_form_invariants() {
         }
     }
 }
+
+/// Defective matrices: A = Q J Q' with a Jordan block of size 2 to 4 (eigenvalue -20, unit
+/// superdiagonal) among distinct eigenvalues and large couplings, Q orthogonal,
+/// like the CAREX 1.6 closed loop whose triple eigenvalue -20 stalled the QR iteration for 900
+/// sweeps: a Jordan block's computed subdiagonals stay above the local deflation threshold.
+/// The factorisation must converge, backward stable, with the block's eigenvalues near -20.
+/// The CAREX closed loop itself (`schur_stall_carex_1_6.json`) is the first case.
+#[test]
+fn real_schur_form_of_defective_matrices() {
+    let stalled = mat(&load_json("schur_stall_carex_1_6.json")["A"]).unwrap();
+    let n = stalled.nrows();
+    let mut ws = LyapunovWorkspace::new(Dyn(n));
+    ws.factor(&stalled)
+        .expect("CAREX 1.6 closed loop: Schur form");
+    let (u, t) = ws.schur();
+    let eps = f64::EPSILON * n as f64;
+    assert!((u.transpose() * u - DMatrix::identity(n, n)).norm() < 10.0 * eps);
+    let back = (u * t * u.transpose() - &stalled).norm() / stalled.norm();
+    assert!(
+        back < 10.0 * eps,
+        "CAREX 1.6: ||U T U' - A|| / ||A|| = {back:e}"
+    );
+    let mut rng = Rng(11);
+    // Couplings as large as the conditioning of the other eigenvalues allows.
+    for &(n, jordan, coupling) in &[
+        (6usize, 2usize, 1e4),
+        (10, 3, 1e3),
+        (30, 3, 30.0),
+        (30, 4, 30.0),
+    ] {
+        for _ in 0..4 {
+            let mut j = DMatrix::zeros(n, n);
+            for c in 0..n {
+                j[(c, c)] = if c < jordan {
+                    -20.0
+                } else {
+                    -50.0 * (c + 1) as f64
+                };
+                for r in 0..c {
+                    j[(r, c)] = if c < jordan {
+                        if r + 1 == c {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    } else {
+                        coupling * rng.next()
+                    };
+                }
+            }
+            let q = rng.matrix(n, n).qr().q();
+            let a = &q * &j * q.transpose();
+            let mut ws = LyapunovWorkspace::new(Dyn(n));
+            ws.factor(&a)
+                .unwrap_or_else(|e| panic!("n {n}, Jordan block {jordan}: {e}"));
+            let (u, t) = ws.schur();
+            let eps = f64::EPSILON * n as f64;
+            let orth = (u.transpose() * u - DMatrix::identity(n, n)).norm();
+            assert!(orth < 10.0 * eps, "n {n}: ||U'U - I|| = {orth:e}");
+            let back = (u * t * u.transpose() - &a).norm() / a.norm();
+            assert!(
+                back < 10.0 * eps,
+                "n {n}: ||U T U' - A|| / ||A|| = {back:e}"
+            );
+            for c in 0..n {
+                for r in (c + 2)..n {
+                    assert_eq!(t[(r, c)], 0.0);
+                }
+            }
+            // Real parts of the eigenvalues of T's diagonal blocks.
+            let mut re = Vec::new();
+            let mut k = 0;
+            while k < n {
+                if k + 1 < n && t[(k + 1, k)] != 0.0 {
+                    let (p, q2) = (t[(k, k)], t[(k + 1, k + 1)]);
+                    let disc = 0.25 * (p - q2) * (p - q2) + t[(k, k + 1)] * t[(k + 1, k)];
+                    let h = 0.5 * (p + q2);
+                    let r = disc.max(0.0).sqrt();
+                    re.extend([h - r, h + r]);
+                    k += 2;
+                } else {
+                    re.push(t[(k, k)]);
+                    k += 1;
+                }
+            }
+            // A Jordan block's eigenvalues move by about (eps ||A|| / its coupling)^(1/k); the
+            // other eigenvalues are at least 80 away.
+            let near = re.iter().filter(|&&x| (x + 20.0).abs() < 0.5).count();
+            assert_eq!(near, jordan, "n {n}: {re:?}");
+        }
+    }
+}

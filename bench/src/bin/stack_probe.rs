@@ -285,7 +285,8 @@ fn main() {
             let cl = care
                 .current_closed_loop_minus()
                 .expect("factored closed loop");
-            let (gm, sm, km) = (care.g_matrix(), care.s_matrix(), care.antistabilizing());
+            let sm = &*Box::new(care.s_matrix());
+            let (gm, km) = (care.g_matrix(), care.antistabilizing());
             stages.push((
                 "finite-time gain (factored)",
                 probe_fn(&mut || {

@@ -247,7 +247,7 @@ fn main() {
         cold_rep.sign_iterations, cold_rep.stabilizing.residual, cold_rep.antistabilizing.residual
     );
     let k_minus = Box::new(*care.antistabilizing());
-    let s_mat = Box::new(*care.s_matrix());
+    let s_mat = Box::new(care.s_matrix());
     stats.push(measure("controller/care_cold", budget, || {
         black_box(
             care.solve_cold(black_box(&a1), &b1, &qm, &rm, &opts)
@@ -460,8 +460,8 @@ fn main() {
     ));
     care.solve_cold(ma, mb, &qm, &rm, &opts).unwrap();
     let mut acl_m = Box::new(**ma);
-    acl_m.gemm(-1.0, care.s_matrix(), care.antistabilizing(), 1.0);
-    let s_m = Box::new(*care.s_matrix());
+    acl_m.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);
+    let s_m = Box::new(care.s_matrix());
     stats.push(measure("trajectory/lyapunov", budget, || {
         black_box(
             lyapunov(
@@ -597,13 +597,13 @@ fn problem_at(
     care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care)
         .expect("cold CARE");
     let mut acl = Box::new(sd.a);
-    acl.gemm(-1.0, care.s_matrix(), care.antistabilizing(), 1.0);
+    acl.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);
     let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));
     let mut e = Box::new(M40::zeros());
     lyapunov(
         &mut lws,
         &acl,
-        care.s_matrix(),
+        &care.s_matrix(),
         LyapunovForm::Standard,
         &mut e,
     )
@@ -634,7 +634,7 @@ fn problem_at(
         "A": rows(&sd.a), "B": rows(&sd.b),
         "Q_diag": vecv(&cfg.q), "R_diag": vecv(&cfg.r), "F_diag": vecv(&cfg.f), "x_ref": vecv(&cfg.x_ref),
         "M": rows(&mass), "c": vecv(&cvec), "C_christoffel": rows(&c_christoffel), "tau_rnea": vecv(&tau_rnea),
-        "K_minus": rows(care.antistabilizing()), "K_plus": rows(care.stabilizing()), "S": rows(care.s_matrix()),
+        "K_minus": rows(care.antistabilizing()), "K_plus": rows(care.stabilizing()), "S": rows(&care.s_matrix()),
         "Acl": rows(&*acl), "E": rows(&*e), "tau": tau, "Phi": rows(&*phi),
         "K_step": rows(&*k_step), "K_minus_step": rows(&*km_step),
         "u": vecv(&u), "u_warm": vecv(&u_warm), "u_warm_care_report": warm_care,

@@ -275,9 +275,19 @@ where
         &self.km
     }
 
-    /// `S = B R^-1 B'` of the last call.
-    pub fn s_matrix(&self) -> &OMatrix<f64, D, D> {
-        &self.s
+    /// `S = B R^-1 B' = G G'` of the last call, formed on demand (the warm path works with
+    /// `G`; not for the control loop: a 40 x 40 product and a matrix on the stack).
+    pub fn s_matrix(&self) -> OMatrix<f64, D, D> {
+        let mut s = self.s.clone();
+        let (n, m) = (self.g.nrows(), self.g.ncols());
+        dense::mul_sym(
+            self.g.as_slice(),
+            n,
+            m,
+            self.gt.as_slice(),
+            s.as_mut_slice(),
+        );
+        s
     }
 
     /// `G = B L^-T` with `R = L L'`, so that `S = G G'` (last call).
@@ -379,15 +389,7 @@ where
         b.transpose_to(&mut self.gt);
         chol_forward_slice(self.rl.as_slice(), m, self.gt.as_mut_slice());
         self.gt.transpose_to(&mut self.g);
-        dense::mul_sym(
-            self.g.as_slice(),
-            n,
-            m,
-            self.gt.as_slice(),
-            self.s.as_mut_slice(),
-        );
-        symmetrize(&mut self.s);
-        check_finite(&self.s, "CARE S = B R^-1 B'")?;
+        check_finite(&self.g, "CARE G = B L^-T (R = L L')")?;
         self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, m);
         // New data: no stored Schur form is that of this call's closed loop yet.
         self.plus_exact = false;
@@ -724,6 +726,16 @@ where
     ) -> Result<CareReport, LinalgError> {
         self.valid = false;
         self.history_len = 0;
+        // S = G G' only for the Hamiltonian (the warm path works with G).
+        let (n, m) = (self.s.nrows(), self.g.ncols());
+        dense::mul_sym(
+            self.g.as_slice(),
+            n,
+            m,
+            self.gt.as_slice(),
+            self.s.as_mut_slice(),
+        );
+        check_finite(&self.s, "CARE S = B R^-1 B'")?;
         let sign_iterations = self.sign_function(a, q, opts)?;
         self.extract(Which::Plus)?;
         self.extract(Which::Minus)?;

@@ -24,6 +24,7 @@ pub(crate) fn extents(t: &[f64], n: usize, ext: &mut [usize]) {
 /// `out[0..len] = sum_k coef[k] a[:, k]` over a run of columns `k0..k1` of `a` whose extents are
 /// at most `len`, four columns at a time (one pass over `out` per four columns).
 #[inline(always)]
+#[cfg(test)]
 fn combine_columns(
     out: &mut [f64],
     a: &[f64],
@@ -142,47 +143,106 @@ pub(crate) fn mul_columns(a: &[f64], b: &[f64], c: &mut [f64], n: usize, ext: &[
     }
 }
 
-/// `c = a d` for upper quasi-triangular `a` (structure `ext`) and a full `d`.
-pub(crate) fn mul_full(a: &[f64], d: &[f64], c: &mut [f64], n: usize, ext: &[usize]) {
-    for j in 0..n {
-        let cj = &mut c[j * n..j * n + n];
-        for v in cj.iter_mut() {
-            *v = 0.0;
+/// `c = a d` for upper quasi-triangular `a` (stored with exact zeros below its structure) and
+/// a full `d`: 8 x 2 register blocks of `c`, each accumulated over the inner indices where its
+/// rows of `a` can be nonzero (`p >= i0 - 1` for rows `i0..i0 + 8`).
+pub(crate) fn mul_full(a: &[f64], d: &[f64], c: &mut [f64], n: usize, _ext: &[usize]) {
+    if a.len() < n * n || d.len() < n * n || c.len() < n * n {
+        return;
+    }
+    let mut j = 0;
+    while j < n {
+        let two = j + 1 < n;
+        let d0 = &d[j * n..j * n + n];
+        let d1 = if two {
+            &d[(j + 1) * n..(j + 1) * n + n]
+        } else {
+            d0
+        };
+        let (cl, cr) = c.split_at_mut(j * n + n);
+        let c1: &mut [f64] = if two { &mut cr[..n] } else { &mut [] };
+        let mut i0 = 0;
+        while i0 < n {
+            let p0 = i0.saturating_sub(1);
+            let cols = a[p0 * n..n * n].chunks_exact(n);
+            let b = d0[p0..].iter().zip(&d1[p0..]).map(|(&x0, &x1)| (x0, x1));
+            accumulate_rows(cols.zip(b), i0, n, &mut cl[j * n..], c1);
+            i0 += 8;
         }
-        let dj = &d[j * n..j * n + n];
-        combine_columns(cj, a, n, ext, |k| dj[k], 0, n);
+        j += 2;
     }
 }
 
-/// `c = x p'` for a full `x` and upper quasi-triangular `p` (structure `ext`):
-/// column `j` of `c` is `sum_k p[j, k] x[:, k]` over the `k` with `ext[k] > j`.
-pub(crate) fn full_mul_transpose(x: &[f64], p: &[f64], c: &mut [f64], n: usize, ext: &[usize]) {
-    for j in 0..n {
-        let k0 = if j > 0 && ext[j - 1] > j { j - 1 } else { j };
-        let cj = &mut c[j * n..j * n + n];
-        for v in cj.iter_mut() {
-            *v = 0.0;
+/// `c = x p'` for a full `x` and upper quasi-triangular `p` (stored with exact zeros below its
+/// structure): column `j` of `c` is `sum_k p[j, k] x[:, k]` over `k >= j - 1`, by 8 x 2
+/// register blocks of `c`. With `symmetric` (the caller knows `x p'` is symmetric, e.g.
+/// `x = p d` for a symmetric `d`) only the blocks on and below the diagonal are computed and
+/// the upper triangle is their mirror, so `c` is exactly symmetric.
+pub(crate) fn full_mul_transpose(x: &[f64], p: &[f64], c: &mut [f64], n: usize, symmetric: bool) {
+    if x.len() < n * n || p.len() < n * n || c.len() < n * n {
+        return;
+    }
+    let mut j = 0;
+    while j < n {
+        let two = j + 1 < n;
+        let j1 = if two { j + 1 } else { j };
+        let k0 = j.saturating_sub(1);
+        let (cl, cr) = c.split_at_mut(j * n + n);
+        let c1: &mut [f64] = if two { &mut cr[..n] } else { &mut [] };
+        let mut i0 = if symmetric { (j / 8) * 8 } else { 0 };
+        while i0 < n {
+            let cols = x[k0 * n..n * n].chunks_exact(n);
+            let b = p[k0 * n..n * n].chunks_exact(n).map(|pc| (pc[j], pc[j1]));
+            accumulate_rows(cols.zip(b), i0, n, &mut cl[j * n..], c1);
+            i0 += 8;
         }
-        let mut k = k0;
-        while k + 4 <= n {
-            let (c0, c1, c2, c3) = (
-                p[k * n + j],
-                p[(k + 1) * n + j],
-                p[(k + 2) * n + j],
-                p[(k + 3) * n + j],
-            );
-            let x0 = &x[k * n..k * n + n];
-            let x1 = &x[(k + 1) * n..(k + 1) * n + n];
-            let x2 = &x[(k + 2) * n..(k + 2) * n + n];
-            let x3 = &x[(k + 3) * n..(k + 3) * n + n];
-            for ((((o, y0), y1), y2), y3) in cj.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
-                *o += c0 * y0 + c1 * y1 + c2 * y2 + c3 * y3;
+        j += 2;
+    }
+    if symmetric {
+        for j in 1..n {
+            let (left, right) = c.split_at_mut(j * n);
+            for (i, v) in right[..j].iter_mut().enumerate() {
+                *v = left[i * n + j];
             }
-            k += 4;
         }
-        while k < n {
-            axpy(cj, p[k * n + j], &x[k * n..k * n + n]);
-            k += 1;
+    }
+}
+
+/// `c0[i0..i0 + 8] = sum a_col[i0..i0 + 8] b0`, `c1[..] = sum a_col[..] b1` over the pairs
+/// `(a_col, (b0, b1))` (fewer rows at the bottom; `c1` empty for a single column).
+#[inline(always)]
+fn accumulate_rows<'a>(
+    terms: impl Iterator<Item = (&'a [f64], (f64, f64))> + Clone,
+    i0: usize,
+    n: usize,
+    c0: &mut [f64],
+    c1: &mut [f64],
+) {
+    if i0 + 8 <= n {
+        let mut s0 = [0.0f64; 8];
+        let mut s1 = [0.0f64; 8];
+        for (acol, (x0, x1)) in terms {
+            let blk = &acol[i0..i0 + 8];
+            for r in 0..8 {
+                s0[r] += blk[r] * x0;
+                s1[r] += blk[r] * x1;
+            }
+        }
+        c0[i0..i0 + 8].copy_from_slice(&s0);
+        if !c1.is_empty() {
+            c1[i0..i0 + 8].copy_from_slice(&s1);
+        }
+    } else {
+        for i in i0..n {
+            let (mut s0, mut s1) = (0.0, 0.0);
+            for (acol, (x0, x1)) in terms.clone() {
+                s0 += acol[i] * x0;
+                s1 += acol[i] * x1;
+            }
+            c0[i] = s0;
+            if !c1.is_empty() {
+                c1[i] = s1;
+            }
         }
     }
 }
@@ -379,6 +439,44 @@ mod blocked_tests {
                     }
                 }
                 assert!(c1[n * n..].iter().all(|&v| v == 9.0));
+                // With a full matrix on either side, against the dense triple loop.
+                let full: [f64; 1600] = core::array::from_fn(|_| rnd());
+                let mut c3 = [9.0; 1600];
+                mul_full(&a, &full, &mut c3, n, &ext);
+                let mut c4 = [9.0; 1600];
+                full_mul_transpose(&full, &a, &mut c4, n, false);
+                // x p' symmetric: x = p d with d symmetric.
+                let mut d = full;
+                for j in 0..n {
+                    for i in 0..j {
+                        d[j * n + i] = d[i * n + j];
+                    }
+                }
+                let mut x = [0.0; 1600];
+                mul_full(&a, &d, &mut x, n, &ext);
+                let mut c5 = [9.0; 1600];
+                full_mul_transpose(&x, &a, &mut c5, n, true);
+                for j in 0..n {
+                    for i in 0..n {
+                        let (mut e3, mut e4) = (0.0, 0.0);
+                        for k in 0..n {
+                            e3 += a[k * n + i] * full[j * n + k];
+                            e4 += full[k * n + i] * a[k * n + j];
+                        }
+                        let (g3, g4) = (c3[j * n + i], c4[j * n + i]);
+                        assert!((g3 - e3).abs() <= 1e-14 * (1.0 + e3.abs()), "{n} {i} {j}");
+                        assert!((g4 - e4).abs() <= 1e-14 * (1.0 + e4.abs()), "{n} {i} {j}");
+                        let mut e5 = 0.0;
+                        for k in 0..n {
+                            e5 += x[k * n + i] * a[k * n + j];
+                        }
+                        assert!((c5[j * n + i] - e5).abs() <= 1e-13 * (1.0 + e5.abs()));
+                        assert_eq!(c5[j * n + i], c5[i * n + j]);
+                    }
+                }
+                assert!(c3[n * n..].iter().all(|&v| v == 9.0));
+                assert!(c4[n * n..].iter().all(|&v| v == 9.0));
+                assert!(c5[n * n..].iter().all(|&v| v == 9.0));
             }
         }
     }

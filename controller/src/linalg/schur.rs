@@ -9,6 +9,10 @@
 /// Reduce `t` (n x n, column-major) to real Schur form in place, accumulating the orthogonal
 /// transformation into `u` (set to the identity first); `work` is `n x n` scratch. Returns the number of QR sweeps, or
 /// `Err(sweeps)` when `max_sweeps` is exceeded or a non-finite value appears.
+///
+/// The QR sweeps work on a row-major copy of the Hessenberg matrix (in `work`): the reflectors'
+/// left products, which run over every column to the right of the bulge, then touch
+/// contiguous rows and vectorise; the right products touch only the rows down to the bulge.
 pub(crate) fn real_schur_slice(
     t: &mut [f64],
     u: &mut [f64],
@@ -26,20 +30,72 @@ pub(crate) fn real_schur_slice(
         return Ok(0);
     }
     hessenberg(t, u, n, work);
+    // r = t in row-major order: r[i n + j] = T(i, j).
+    let r = &mut work[..n * n];
+    for j in 0..n {
+        for i in 0..n {
+            r[i * n + j] = t[j * n + i];
+        }
+    }
+    let result = francis_qr(r, u, n, max_sweeps);
+    for j in 0..n {
+        for i in 0..n {
+            // Exact zeros below the subdiagonal.
+            t[j * n + i] = if i > j + 1 { 0.0 } else { r[i * n + j] };
+        }
+    }
+    result
+}
+
+/// Implicit double-shift QR sweeps on the row-major upper Hessenberg `r` (`r[i n + j]`),
+/// accumulating the right products into the column-major `u`.
+fn francis_qr(r: &mut [f64], u: &mut [f64], n: usize, max_sweeps: usize) -> Result<usize, usize> {
+    let at = |i: usize, j: usize| i * n + j;
     let eps = f64::EPSILON;
     let small = f64::MIN_POSITIVE * (n as f64 / eps);
+    let hnorm = super::fro_slice(&r[..n * n]);
     let mut sweeps = 0usize;
     let mut its = 0usize;
     let mut hi = n - 1;
     loop {
-        // Deflation: find the start `l` of the unreduced block ending at `hi`.
+        // Deflation (LAPACK dlahqr): find the start `l` of the unreduced block ending at `hi`.
+        // A subdiagonal entry is negligible against its diagonal neighbours (or, when both
+        // vanish, the adjacent subdiagonals), confirmed by the Ahues-Tisseur test, which
+        // declines when setting it to zero would perturb an eigenvalue by more than rounding.
         let mut l = hi;
         while l > 0 {
-            let sub = t[(l - 1) * n + l].abs();
-            let diag = t[(l - 1) * n + l - 1].abs() + t[l * n + l].abs();
-            if sub <= small || sub <= eps * diag {
-                t[(l - 1) * n + l] = 0.0;
+            let sub = r[at(l, l - 1)].abs();
+            if sub <= small {
+                r[at(l, l - 1)] = 0.0;
                 break;
+            }
+            let (hkk, hk1) = (r[at(l, l)], r[at(l - 1, l - 1)]);
+            let mut tst = hk1.abs() + hkk.abs();
+            if tst == 0.0 {
+                if l >= 2 {
+                    tst += r[at(l - 1, l - 2)].abs();
+                }
+                if l + 1 < n {
+                    tst += r[at(l + 1, l)].abs();
+                }
+            }
+            // A block that has not deflated for STALLED sweeps (a defective eigenvalue: the
+            // subdiagonals of a Jordan block stall above the local threshold) deflates at the
+            // norm-wise backward-stable level eps ||H||.
+            if its >= STALLED && sub <= eps * hnorm {
+                r[at(l, l - 1)] = 0.0;
+                break;
+            }
+            if sub <= eps * tst {
+                let up = r[at(l - 1, l)].abs();
+                let (ab, ba) = (sub.max(up), sub.min(up));
+                let gap = (hk1 - hkk).abs();
+                let (aa, bb) = (hkk.abs().max(gap), hkk.abs().min(gap));
+                let scale = aa + ab;
+                if ba * (ab / scale) <= small.max(eps * (bb * (aa / scale))) {
+                    r[at(l, l - 1)] = 0.0;
+                    break;
+                }
             }
             l -= 1;
         }
@@ -66,122 +122,181 @@ pub(crate) fn real_schur_slice(
         }
         sweeps += 1;
         its += 1;
-        // Shifts: trace s and determinant p of the trailing 2x2 (exceptional every 10 sweeps).
-        let (s, p) = if its % 10 == 0 {
-            let e = t[(hi - 1) * n + hi].abs() + t[(hi - 2) * n + hi - 1].abs();
-            let h11 = 0.75 * e + t[hi * n + hi];
-            (2.0 * h11, h11 * h11 + 0.4375 * e * e)
+        // Shifts: trace s and determinant p of the trailing 2x2; exceptional shifts (LAPACK
+        // dlahqr) from the bottom every 20 and from the top every 10 sweeps without a
+        // deflation.
+        let (h11, h12, h21, h22) = if its % 20 == 0 {
+            let e = r[at(hi, hi - 1)].abs() + r[at(hi - 1, hi - 2)].abs();
+            let h = 0.75 * e + r[at(hi, hi)];
+            (h, -0.4375 * e, e, h)
+        } else if its % 10 == 0 {
+            let e = r[at(l + 1, l)].abs() + r[at(l + 2, l + 1)].abs();
+            let h = 0.75 * e + r[at(l, l)];
+            (h, -0.4375 * e, e, h)
         } else {
-            let (h11, h12) = (t[(hi - 1) * n + hi - 1], t[hi * n + hi - 1]);
-            let (h21, h22) = (t[(hi - 1) * n + hi], t[hi * n + hi]);
-            (h11 + h22, h11 * h22 - h12 * h21)
+            (
+                r[at(hi - 1, hi - 1)],
+                r[at(hi - 1, hi)],
+                r[at(hi, hi - 1)],
+                r[at(hi, hi)],
+            )
         };
+        let (s, p) = (h11 + h22, h11 * h22 - h12 * h21);
         // First column of (H - s1 I)(H - s2 I).
-        let (h00, h01) = (t[l * n + l], t[(l + 1) * n + l]);
-        let (h10, h11) = (t[l * n + l + 1], t[(l + 1) * n + l + 1]);
-        let h21 = t[(l + 1) * n + l + 2];
+        let (h00, h01) = (r[at(l, l)], r[at(l, l + 1)]);
+        let (h10, h11) = (r[at(l + 1, l)], r[at(l + 1, l + 1)]);
+        let h21 = r[at(l + 2, l + 1)];
         let mut x = h00 * h00 + h01 * h10 - s * h00 + p;
         let mut y = h10 * (h00 + h11 - s);
         let mut z = h10 * h21;
         for k in l..hi {
             let nr = if k + 2 <= hi { 3 } else { 2 };
             if k > l {
-                x = t[(k - 1) * n + k];
-                y = t[(k - 1) * n + k + 1];
-                z = if nr == 3 { t[(k - 1) * n + k + 2] } else { 0.0 };
+                x = r[at(k, k - 1)];
+                y = r[at(k + 1, k - 1)];
+                z = if nr == 3 { r[at(k + 2, k - 1)] } else { 0.0 };
             }
-            let scale = x.abs() + y.abs() + z.abs();
-            if scale == 0.0 {
+            let Some((refl, beta)) = reflector(x, y, z) else {
                 continue;
-            }
-            let (vx, vy, vz) = (x / scale, y / scale, z / scale);
-            let norm = libm::sqrt(vx * vx + vy * vy + vz * vz);
-            let alpha = if vx > 0.0 { -norm } else { norm };
-            // Reflector P = I - 2 v v' / (v'v), v = x - alpha e1 (scaled).
-            let v = [vx - alpha, vy, vz];
-            let vtv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-            if vtv == 0.0 {
-                continue;
-            }
-            let f = 2.0 / vtv;
+            };
             if k > l {
-                t[(k - 1) * n + k] = alpha * scale;
-                t[(k - 1) * n + k + 1] = 0.0;
+                r[at(k, k - 1)] = beta;
+                r[at(k + 1, k - 1)] = 0.0;
                 if nr == 3 {
-                    t[(k - 1) * n + k + 2] = 0.0;
+                    r[at(k + 2, k - 1)] = 0.0;
                 }
             }
-            // Left: rows k..k+nr, columns k..n (full Schur form).
-            if nr == 3 {
-                let (v0, v1, v2) = (v[0], v[1], v[2]);
-                for col in t[k * n..n * n].chunks_exact_mut(n) {
-                    if let [c0, c1, c2, ..] = &mut col[k..] {
-                        let d = f * (*c0 * v0 + *c1 * v1 + *c2 * v2);
-                        *c0 -= d * v0;
-                        *c1 -= d * v1;
-                        *c2 -= d * v2;
-                    }
-                }
-            } else {
-                let (v0, v1) = (v[0], v[1]);
-                for col in t[k * n..n * n].chunks_exact_mut(n) {
-                    if let [c0, c1, ..] = &mut col[k..] {
-                        let d = f * (*c0 * v0 + *c1 * v1);
-                        *c0 -= d * v0;
-                        *c1 -= d * v1;
-                    }
-                }
-            }
-            // Right: columns k..k+nr, rows 0..min(k+nr+1, hi+1).
-            let rmax = (k + nr + 1).min(hi + 1);
-            right_apply(t, n, k, nr, rmax, &v, f);
-            right_apply(u, n, k, nr, n, &v, f);
+            // Left: rows k..k+nr, columns k..n (full Schur form): contiguous in `r`.
+            reflect_lines(r, n, k, nr, k, n, refl);
+            // Right: columns k..k+nr, rows 0..=min(k+nr, hi).
+            reflect_rows(r, n, k, nr, 0, (k + nr).min(hi) + 1, refl);
+            // U: columns k..k+nr, all rows (contiguous in the column-major `u`).
+            reflect_lines(u, n, k, nr, 0, n, refl);
         }
-        if !t[l * n + l].is_finite() || !t[hi * n + hi].is_finite() {
+        if !r[at(l, l)].is_finite() || !r[at(hi, hi)].is_finite() {
             return Err(sweeps);
-        }
-    }
-    // Exact zeros below the subdiagonal.
-    for j in 0..n {
-        for i in (j + 2)..n {
-            t[j * n + i] = 0.0;
         }
     }
     Ok(sweeps)
 }
 
-/// `M[0..rows, k..k+nr] <- M[0..rows, k..k+nr] (I - f v v')`.
+/// Sweeps without a deflation after which the norm-wise deflation test applies.
+const STALLED: usize = 30;
+
+/// The reflector that maps `[x, y, z]` to `[beta, 0, 0]`, or `None` for the zero vector.
 #[inline]
-fn right_apply(m: &mut [f64], n: usize, k: usize, nr: usize, rows: usize, v: &[f64; 3], f: f64) {
+fn reflector(x: f64, y: f64, z: f64) -> Option<(Reflector, f64)> {
+    // Scaled only when the squares could overflow or underflow (the common case has no
+    // division before the square root).
+    let big = x.abs().max(y.abs()).max(z.abs());
+    if big == 0.0 {
+        return None;
+    }
+    let scale = if (1e-150..=1e150).contains(&big) {
+        1.0
+    } else {
+        big
+    };
+    let (vx, vy, vz) = (x / scale, y / scale, z / scale);
+    let norm = libm::sqrt(vx * vx + vy * vy + vz * vz);
+    let alpha = if vx > 0.0 { -norm } else { norm };
+    // w = (x - alpha e1) / v0 with v0 = x0 - alpha (|v0| >= norm > 0); tau = 2 v0^2 / v'v
+    // = 1 - x0 / alpha.
+    let inv_v0 = 1.0 / (vx - alpha);
+    let (w1, w2) = (vy * inv_v0, vz * inv_v0);
+    let tau = 1.0 - vx / alpha;
+    let refl = Reflector {
+        w1,
+        w2,
+        tau,
+        t1: tau * w1,
+        t2: tau * w2,
+    };
+    Some((refl, alpha * scale))
+}
+
+/// Right product on the row-major `r`: columns `k..k+nr`, rows `lo..hi` (one strided triple
+/// per row).
+#[inline]
+fn reflect_rows(r: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: usize, p: Reflector) {
+    let Reflector {
+        w1,
+        w2,
+        tau,
+        t1,
+        t2,
+    } = p;
+    for row in r[lo * n..hi * n].chunks_exact_mut(n) {
+        if nr == 3 {
+            if let [a0, a1, a2, ..] = &mut row[k..] {
+                let s = *a0 + w1 * *a1 + w2 * *a2;
+                *a0 -= tau * s;
+                *a1 -= t1 * s;
+                *a2 -= t2 * s;
+            }
+        } else if let [a0, a1, ..] = &mut row[k..] {
+            let s = *a0 + w1 * *a1;
+            *a0 -= tau * s;
+            *a1 -= t1 * s;
+        }
+    }
+}
+
+/// A 3-element Householder reflector `I - tau w w'` with `w = [1, w1, w2]` (`w2` unused for a
+/// 2-element one); `t1 = tau w1`, `t2 = tau w2`.
+#[derive(Clone, Copy)]
+struct Reflector {
+    w1: f64,
+    w2: f64,
+    tau: f64,
+    t1: f64,
+    t2: f64,
+}
+
+/// Apply the reflector to the `nr` (2 or 3) consecutive storage lines `k..k+nr` (lines of
+/// length `n`: columns of a column-major or rows of a row-major matrix), entries `lo..hi`.
+#[inline]
+fn reflect_lines(m: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: usize, p: Reflector) {
+    let Reflector {
+        w1,
+        w2,
+        tau,
+        t1,
+        t2,
+    } = p;
     let (a, rest) = m.split_at_mut((k + 1) * n);
-    let c0 = &mut a[k * n..k * n + rows];
+    let x0 = &mut a[k * n + lo..k * n + hi];
     let (b, rest) = rest.split_at_mut(n);
-    let c1 = &mut b[..rows];
+    let x1 = &mut b[lo..hi];
     if nr == 3 {
-        let c2 = &mut rest[..rows];
-        for ((x0, x1), x2) in c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()) {
-            let d = f * (*x0 * v[0] + *x1 * v[1] + *x2 * v[2]);
-            *x0 -= d * v[0];
-            *x1 -= d * v[1];
-            *x2 -= d * v[2];
+        let x2 = &mut rest[lo..hi];
+        for ((a0, a1), a2) in x0.iter_mut().zip(x1.iter_mut()).zip(x2.iter_mut()) {
+            let s = *a0 + w1 * *a1 + w2 * *a2;
+            *a0 -= tau * s;
+            *a1 -= t1 * s;
+            *a2 -= t2 * s;
         }
     } else {
-        for (x0, x1) in c0.iter_mut().zip(c1.iter_mut()) {
-            let d = f * (*x0 * v[0] + *x1 * v[1]);
-            *x0 -= d * v[0];
-            *x1 -= d * v[1];
+        for (a0, a1) in x0.iter_mut().zip(x1.iter_mut()) {
+            let s = *a0 + w1 * *a1;
+            *a0 -= tau * s;
+            *a1 -= t1 * s;
         }
     }
 }
 
 /// Householder reduction to upper Hessenberg form, `t <- P' t P`, `u <- P` (Golub & Van Loan
-/// 4th ed., Alg. 7.4.2). The reflectors are kept in `work` (`n x n`: `v_k` below the diagonal of
-/// column `k`, `2 / v_k'v_k` on it; its last column is scratch) and `P = P_0 ... P_{n-3}` is
-/// accumulated backwards (`P_k` applied to `P_{k+1} ... P_{n-3}`, which is the identity outside
-/// rows and columns `k + 2..`), two thirds of the work of accumulating forwards.
+/// 4th ed., Alg. 7.4.2). Each two-sided step `H t H` (`H = I - f v v'`) is one rank-2 update,
+/// `t - v (f w' - f^2 g v') - f d v'` with `w = t' v`, `d = t v`, `g = v' d`: two passes over the
+/// trailing columns instead of four. The reflectors are kept in `work` (`n x n`: `v_k` below the
+/// diagonal of column `k`, `2 / v_k'v_k` on it; its last two columns are scratch) and
+/// `P = P_0 ... P_{n-3}` is accumulated backwards (`P_k` applied to `P_{k+1} ... P_{n-3}`, which
+/// is the identity outside rows and columns `k + 2..`), two thirds of the work of accumulating
+/// forwards.
 fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
-    let (refl, scratch) = work.split_at_mut((n - 1) * n);
     let kmax = n.saturating_sub(2);
+    let (refl, scratch) = work.split_at_mut(kmax * n);
+    let (d, w) = scratch.split_at_mut(n);
     for k in 0..kmax {
         refl[k * n + k] = 0.0;
         // Reflector for t[k+1.., k].
@@ -208,29 +323,8 @@ fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
         }
         refl[k * n + k] = f;
         let v = &refl[k * n + k + 1..k * n + n];
-        // Left: rows k+1..n, columns k+1..n.
-        for c in t[(k + 1) * n..n * n].chunks_exact_mut(n) {
-            let c = &mut c[k + 1..n];
-            let d = f * super::dense::dot(c, v);
-            for (ci, vi) in c.iter_mut().zip(v) {
-                *ci -= d * vi;
-            }
-        }
-        // Right: columns k+1..n, all rows: d = M v (column axpys), M -= f d v'.
         let m = &mut t[(k + 1) * n..n * n];
-        let d = &mut scratch[..n];
-        d.fill(0.0);
-        for (col, vr) in m.chunks_exact(n).zip(v) {
-            for (di, ci) in d.iter_mut().zip(col) {
-                *di += ci * vr;
-            }
-        }
-        for (col, vr) in m.chunks_exact_mut(n).zip(v) {
-            let fv = f * vr;
-            for (ci, di) in col.iter_mut().zip(d.iter()) {
-                *ci -= fv * di;
-            }
-        }
+        two_sided_reflect(m, n, k + 1, v, f, d, w);
         t[k * n + k + 1] = alpha;
         for x in t[k * n + k + 2..k * n + n].iter_mut() {
             *x = 0.0;
@@ -246,9 +340,68 @@ fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
         for c in u[(k + 1) * n..n * n].chunks_exact_mut(n) {
             let c = &mut c[k + 1..n];
             let d = f * super::dense::dot(c, v);
-            for (ci, vi) in c.iter_mut().zip(v) {
-                *ci -= d * vi;
-            }
+            super::dense::axpy(c, -d, v);
+        }
+    }
+}
+
+/// `M <- H M H` restricted to the trailing columns: `m` holds columns `r0..n` of an `n x n`
+/// column-major matrix, `H = I - f v v'` acts on rows and columns `r0..n` (`v` has `n - r0`
+/// entries). `d` (`n`) and `w` (`n`) are scratch.
+fn two_sided_reflect(
+    m: &mut [f64],
+    n: usize,
+    r0: usize,
+    v: &[f64],
+    f: f64,
+    d: &mut [f64],
+    w: &mut [f64],
+) {
+    let nc = n - r0;
+    d[..n].fill(0.0);
+    // Pass 1, four columns at a time: w_j = v' m_j (rows r0..n) and d = M v (all rows).
+    let mut j = 0;
+    while j + 4 <= nc {
+        let c = &m[j * n..(j + 4) * n];
+        let (c0, c1, c2, c3) = (&c[..n], &c[n..2 * n], &c[2 * n..3 * n], &c[3 * n..]);
+        let (v0, v1, v2, v3) = (v[j], v[j + 1], v[j + 2], v[j + 3]);
+        let (top, bottom) = d.split_at_mut(r0);
+        for ((((di, x0), x1), x2), x3) in top.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+            *di += x0 * v0 + x1 * v1 + x2 * v2 + x3 * v3;
+        }
+        let mut s = [0.0f64; 4];
+        for (((((di, vi), x0), x1), x2), x3) in bottom
+            .iter_mut()
+            .zip(v)
+            .zip(&c0[r0..])
+            .zip(&c1[r0..])
+            .zip(&c2[r0..])
+            .zip(&c3[r0..])
+        {
+            *di += x0 * v0 + x1 * v1 + x2 * v2 + x3 * v3;
+            s[0] += x0 * vi;
+            s[1] += x1 * vi;
+            s[2] += x2 * vi;
+            s[3] += x3 * vi;
+        }
+        w[j..j + 4].copy_from_slice(&s);
+        j += 4;
+    }
+    while j < nc {
+        let c = &m[j * n..(j + 1) * n];
+        w[j] = super::dense::dot(&c[r0..], v);
+        super::dense::axpy(&mut d[..n], v[j], c);
+        j += 1;
+    }
+    let g = super::dense::dot(&d[r0..n], v);
+    // Pass 2: m_j -= (f v_j) d + (f w_j - f^2 g v_j) v (the second term on rows r0..n only).
+    for (j, c) in m.chunks_exact_mut(n).take(nc).enumerate() {
+        let b = f * v[j];
+        let a = f * w[j] - f * b * g;
+        let (top, bottom) = c.split_at_mut(r0);
+        super::dense::axpy(top, -b, &d[..r0]);
+        for ((ci, di), vi) in bottom.iter_mut().zip(&d[r0..n]).zip(v) {
+            *ci -= b * di + a * vi;
         }
     }
 }

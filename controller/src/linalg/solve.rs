@@ -907,3 +907,45 @@ pub(crate) fn qr_lstsq_slice(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Forward substitution (four unknowns per block, then their combined update) against the
+    /// residual `L Y - B` of every column, for orders on and off the block size.
+    #[test]
+    fn forward_substitution_solves_every_column() {
+        let mut seed = 0x3c6e_f372_fe94_f82bu64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for &n in &[1usize, 5, 8, 13, 40] {
+            let mut l = [0.0; 40 * 40];
+            for j in 0..n {
+                l[j * n + j] = 1.0 + rnd().abs();
+                for i in j + 1..n {
+                    l[j * n + i] = rnd();
+                }
+            }
+            for &m in &[1usize, 7, 40, 70] {
+                let b0: [f64; 40 * 70] = core::array::from_fn(|_| rnd());
+                let mut y = b0;
+                chol_forward_slice(&l, n, &mut y[..n * m]);
+                for j in 0..m {
+                    for i in 0..n {
+                        let mut r = -b0[j * n + i];
+                        for k in 0..=i {
+                            r += l[k * n + i] * y[j * n + k];
+                        }
+                        assert!(r.abs() <= 1e-12, "residual {r} at {i},{j} (n {n}, m {m})");
+                    }
+                }
+                assert_eq!(&y[n * m..], &b0[n * m..]);
+            }
+        }
+    }
+}
