@@ -269,7 +269,8 @@ fn solve2(a: f64, b: f64, c: f64, d: f64, r0: f64, r1: f64) -> Option<(f64, f64)
     Some((x0, x1))
 }
 
-/// Back substitution `a x = x` in place on `x[0..e]` for upper quasi-triangular `a`.
+/// Back substitution `a x = x` in place on `x[0..e]` for upper quasi-triangular `a`; `inv`
+/// holds `1 / a[k, k]` for the 1x1 blocks (empty: divide).
 #[inline]
 fn back_substitute(
     a: &[f64],
@@ -277,6 +278,7 @@ fn back_substitute(
     ext: &[usize],
     x: &mut [f64],
     e: usize,
+    inv: &[f64],
 ) -> Result<(), usize> {
     let mut i = e;
     while i > 0 {
@@ -307,7 +309,11 @@ fn back_substitute(
             if d == 0.0 {
                 return Err(k);
             }
-            let v = x[k] / d;
+            let v = if inv.len() == n {
+                x[k] * inv[k]
+            } else {
+                x[k] / d
+            };
             x[k] = v;
             let (head, _) = x.split_at_mut(k);
             axpy(head, -v, &a[k * n..k * n + k]);
@@ -320,9 +326,20 @@ fn back_substitute(
 /// Solve `a X = B` in place (`b` overwritten by `X`) for upper quasi-triangular `a` and `b` of
 /// one block structure `ext` (`X` has it too). `Err(index)` of a singular diagonal block.
 pub(crate) fn solve(a: &[f64], b: &mut [f64], n: usize, ext: &[usize]) -> Result<(), usize> {
+    // Reciprocal pivots: one division per row instead of one per row and column.
+    let mut buf = [0.0f64; RECIPROCALS];
+    let inv: &[f64] = if n <= RECIPROCALS {
+        for (k, v) in buf.iter_mut().enumerate().take(n) {
+            let d = a[k * n + k];
+            *v = if d == 0.0 { 0.0 } else { 1.0 / d };
+        }
+        &buf[..n]
+    } else {
+        &[]
+    };
     for j in 0..n {
         let e = ext[j];
-        back_substitute(a, n, ext, &mut b[j * n..j * n + n], e)?;
+        back_substitute(a, n, ext, &mut b[j * n..j * n + n], e, inv)?;
         let nonfinite = b[j * n..j * n + e].iter().any(|v| !v.is_finite());
         if nonfinite {
             return Err(j);
@@ -333,8 +350,11 @@ pub(crate) fn solve(a: &[f64], b: &mut [f64], n: usize, ext: &[usize]) -> Result
 
 /// `a x = x` for one full vector (used by the condition estimate).
 pub(crate) fn solve_vec(a: &[f64], x: &mut [f64], n: usize, ext: &[usize]) -> Result<(), usize> {
-    back_substitute(a, n, ext, x, n)
+    back_substitute(a, n, ext, x, n, &[])
 }
+
+/// Orders up to which [`solve`] keeps reciprocal pivots on the stack.
+const RECIPROCALS: usize = 64;
 
 /// `a' x = x` for one full vector (forward substitution on the transpose).
 pub(crate) fn solve_transpose_vec(

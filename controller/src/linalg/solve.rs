@@ -335,21 +335,46 @@ pub(crate) fn chol_forward_slice(l: &[f64], n: usize, b: &mut [f64]) {
     if n == 0 || l.len() < n * n {
         return;
     }
+    let mut inv = [0.0f64; RECIPROCALS];
+    let inv = reciprocal_diagonal(l, n, &mut inv);
     for x in b.chunks_exact_mut(n) {
-        forward_from(l, n, x, 0);
+        forward_from(l, n, x, 0, inv);
     }
+}
+
+/// Pivots kept as reciprocals by the many-column substitutions (a division per row instead
+/// of one per row and column); larger orders divide.
+const RECIPROCALS: usize = 64;
+
+/// `1 / L[k, k]` for `k < n` into `buf` when `n <= RECIPROCALS` (else an empty slice).
+fn reciprocal_diagonal<'a>(l: &[f64], n: usize, buf: &'a mut [f64; RECIPROCALS]) -> &'a [f64] {
+    if n > RECIPROCALS {
+        return &[];
+    }
+    for (k, v) in buf.iter_mut().enumerate().take(n) {
+        *v = 1.0 / l[k * n + k];
+    }
+    &buf[..n]
 }
 
 /// `L y = x` in place for one column whose entries above `start` are zero (so are those of the
 /// solution): four unknowns at a time, then one pass of their combined update over the rest.
+/// `inv` holds the reciprocal pivots (empty: divide).
 #[inline]
-fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize) {
+fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize, inv: &[f64]) {
+    let pivot = |x: f64, c: usize| {
+        if inv.len() == n {
+            x * inv[c]
+        } else {
+            x / l[c * n + c]
+        }
+    };
     let mut k = start;
     while k + 4 <= n {
         // The 4x4 diagonal block, in order.
         for q in 0..4 {
             let c = k + q;
-            let xc = x[c] / l[c * n + c];
+            let xc = pivot(x[c], c);
             x[c] = xc;
             for r in (c + 1)..(k + 4) {
                 x[r] -= xc * l[c * n + r];
@@ -367,7 +392,7 @@ fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize) {
         k += 4;
     }
     while k < n {
-        let xk = x[k] / l[k * n + k];
+        let xk = pivot(x[k], k);
         x[k] = xk;
         axpy(&mut x[k + 1..n], -xk, &l[k * n + k + 1..k * n + n]);
         k += 1;
@@ -397,9 +422,11 @@ pub(crate) fn chol_inverse_slice(l: &[f64], n: usize, out: &mut [f64]) {
         return;
     }
     out[..n * n].fill(0.0);
+    let mut inv = [0.0f64; RECIPROCALS];
+    let inv = reciprocal_diagonal(l, n, &mut inv);
     for (j, x) in out.chunks_exact_mut(n).enumerate().take(n) {
         x[j] = 1.0;
-        forward_from(l, n, x, j);
+        forward_from(l, n, x, j, inv);
     }
     // Ascending i within column j: entry (i, j) overwrites L^-1[i, j], which no later entry of
     // the column (rows > i) reads; columns > j are read only.
