@@ -1045,20 +1045,34 @@ where
                 Which::Plus => &mut self.kp,
                 Which::Minus => &mut self.km,
             };
-            k.fill(0.0);
+            // Lagrange weight of node -age_j at 0.
             let ages = &self.history_age[..nodes];
-            for (j, &slot) in self.history_slot[..nodes].iter().enumerate() {
-                let past = &self.history[slot];
-                // Lagrange weight of node -age_j at 0.
+            let mut w = [0.0f64; HISTORY];
+            for (j, wj) in w.iter_mut().enumerate().take(nodes) {
                 let aj = ages[j] as f64;
-                let w = ages
+                *wj = ages
                     .iter()
                     .enumerate()
                     .filter(|&(i, _)| i != j)
                     .fold(1.0, |w, (_, &ai)| w * ai as f64 / (ai as f64 - aj));
-                for (v, pv) in k.as_mut_slice().iter_mut().zip(past.as_slice()) {
-                    *v += w * pv;
+            }
+            // Two nodes per pass over the solution (the first pass assigns).
+            let mut j = 0;
+            while j < nodes {
+                let h0 = self.history[self.history_slot[j]].as_slice();
+                let ks = k.as_mut_slice();
+                if j + 1 < nodes {
+                    let h1 = self.history[self.history_slot[j + 1]].as_slice();
+                    let (w0, w1) = (w[j], w[j + 1]);
+                    for ((v, x0), x1) in ks.iter_mut().zip(h0).zip(h1) {
+                        *v = if j == 0 { 0.0 } else { *v } + w0 * x0 + w1 * x1;
+                    }
+                } else {
+                    for (v, x0) in ks.iter_mut().zip(h0) {
+                        *v += w[j] * x0;
+                    }
                 }
+                j += 2;
             }
         }
         // Renew the nodes before they are all far away: a call whose newest refined solution is

@@ -149,10 +149,14 @@ where
         check_finite(&self.t, "Schur form")?;
         self.u.transpose_to(&mut self.ut);
         self.t.transpose_to(&mut self.tt);
-        self.t2.copy_from(&self.tt);
-        self.t2.as_mut_slice().reverse();
-        self.t2t.copy_from(&self.t);
-        self.t2t.as_mut_slice().reverse();
+        // t2 = J T' J and t2t = J T J (J reverses the index order), each in one pass.
+        let (ts, tts) = (self.t.as_slice(), self.tt.as_slice());
+        for (d, s) in self.t2.as_mut_slice().iter_mut().zip(tts.iter().rev()) {
+            *d = *s;
+        }
+        for (d, s) in self.t2t.as_mut_slice().iter_mut().zip(ts.iter().rev()) {
+            *d = *s;
+        }
         let ts = self.t.as_slice();
         self.tmax = ts.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let (mn, mx) = real_part_range(ts, n);
