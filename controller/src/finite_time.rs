@@ -28,7 +28,7 @@ pub struct FiniteTimeWorkspace<const NX: usize> {
     /// Cholesky factor of `kappa_schur` (valid when `kappa_ready`).
     chol_kappa: CholeskyWorkspace<Const<NX>>,
     kappa_ready: bool,
-    /// Acl = A - S K-.
+    /// Acl = A - S K- (dense reference path [`Self::gain`]).
     pub acl: SMatrix<f64, NX, NX>,
     /// E of the algebraic Lyapunov equation (dense path; after [`Self::gain_factored`] call
     /// [`Self::e_matrix`], which forms it from `e_schur`).
@@ -195,9 +195,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
                 what: "finite-time gain: t or Tf",
             });
         }
-        let (u, tm) = cl.schur();
-        self.acl.copy_from(&cl.a);
-        u.transpose_to(&mut self.ut);
+        let (_, tm) = cl.schur();
+        self.ut.copy_from(&cl.ut);
         // W = U' S U = H H' with H = U' G (n x m); the leading zero rows of G (the SDC's
         // B = [0; M^-1]) drop out of H.
         let zero_rows = (0..NX)
@@ -278,7 +277,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
                 what: "finite-time F - K- (F >= 0 and K- < 0 required)",
                 index: 0,
             })?;
-        self.tmp2.copy_from(u);
+        self.tmp2.copy_from(&cl.u);
         chol_forward_slice(
             self.chol.factor_l().as_slice(),
             NX,
