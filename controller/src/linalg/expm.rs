@@ -553,10 +553,9 @@ fn identity(x: &mut [f64], m: usize, c: f64) {
 /// for `F12` is then well conditioned), choosing the cheapest such split by a flop model of
 /// the scaling and squaring of each block, when it beats the whole matrix by a fifth.
 fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
-    if n < 4 {
+    if !(4..=MAX_SPLIT_ORDER).contains(&n) {
         return None;
     }
-    let block = |k: usize| block_real_parts(t, n, k);
     let squarings = |norm: f64| -> f64 {
         match degree_and_scaling(norm * tau.abs()) {
             Ok((_, s)) => s as f64,
@@ -575,26 +574,37 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
             })
             .fold(0.0, f64::max)
     };
-    let full = cost(n, squarings(norm1_slice(t, n)));
+    // Real-part range of the blocks from position k to the end, for every block start k (one
+    // backward pass; a block ending at row i - 1 is 2x2 when t[i - 1, i - 2] != 0).
+    let mut tail_lo = [f64::INFINITY; MAX_SPLIT_ORDER];
+    let mut tail_hi = [f64::NEG_INFINITY; MAX_SPLIT_ORDER];
+    let (mut lo2, mut hi2) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut i = n;
+    while i > 0 {
+        let k = if i >= 2 && t[(i - 2) * n + i - 1] != 0.0 {
+            i - 2
+        } else {
+            i - 1
+        };
+        let (l, h, _) = block_real_parts(t, n, k);
+        lo2 = lo2.min(l);
+        hi2 = hi2.max(h);
+        (tail_lo[k], tail_hi[k]) = (lo2, hi2);
+        i = k;
+    }
+    let full = cost(n, squarings(block_norm1(0, n)));
     let mut best: Option<(usize, f64)> = None;
-    let mut m = 0;
     let (mut lo1, mut hi1) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut m = 0;
     while m < n {
-        let (lo, hi, b) = block(m);
-        lo1 = lo1.min(lo);
-        hi1 = hi1.max(hi);
+        let (l, h, b) = block_real_parts(t, n, m);
+        lo1 = lo1.min(l);
+        hi1 = hi1.max(h);
         m += b;
         if m >= n {
             break;
         }
-        let (mut lo2, mut hi2) = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut k = m;
-        while k < n {
-            let (lo, hi, b) = block(k);
-            lo2 = lo2.min(lo);
-            hi2 = hi2.max(hi);
-            k += b;
-        }
+        let (lo2, hi2) = (tail_lo[m], tail_hi[m]);
         // Gap between the two real-part ranges, and the smaller group's magnitude.
         let (gap, small) = if lo1 > hi2 {
             (lo1 - hi2, hi2.abs().max(lo2.abs()))
@@ -619,3 +629,7 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
         _ => None,
     }
 }
+
+/// Largest order [`parlett_split`] considers (its two tables of real parts are on the stack;
+/// larger matrices take one scaling and squaring).
+const MAX_SPLIT_ORDER: usize = 64;
