@@ -173,7 +173,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     /// diagonal `f` of the terminal weight F, at `t` with horizon `tf`. One triangular Lyapunov
     /// solve, one quasi-triangular exponential, two Cholesky factorisations and a few dense
     /// products; K(t) then follows from [`Self::riccati`] (the matrix) or
-    /// [`Self::riccati_times`] (K(t) v, all a command needs). Also fills `acl`, `e_schur`,
+    /// [`Self::riccati_times`] (K(t) v, all a command needs). Also fills `e_schur`,
     /// `kappa_schur` and `phi`; errors when F - K- or kappa(t) is not positive definite.
     pub fn kappa_factored<const NU: usize>(
         &mut self,

@@ -175,6 +175,35 @@ fn singular_operator_and_bad_input_are_errors() {
         .is_err());
 }
 
+/// The real Schur form of `a` in `ws`: U'U = I and U T U' = A to 10 n eps (backward stable),
+/// T quasi-triangular (exact zeros below the subdiagonal, no two consecutive subdiagonal
+/// entries). Returns T.
+fn assert_real_schur_form<'a>(
+    what: &str,
+    a: &DMatrix<f64>,
+    ws: &'a LyapunovWorkspace<Dyn>,
+) -> &'a DMatrix<f64> {
+    let n = a.nrows();
+    let (u, t) = ws.schur();
+    let eps = f64::EPSILON * n as f64;
+    let orth = (u.transpose() * u - DMatrix::identity(n, n)).norm();
+    assert!(orth < 10.0 * eps, "{what}: ||U'U - I|| = {orth:e}");
+    let back = (u * t * u.transpose() - a).norm() / a.norm();
+    assert!(
+        back < 10.0 * eps,
+        "{what}: ||U T U' - A|| / ||A|| = {back:e}"
+    );
+    for j in 0..n {
+        for i in (j + 2)..n {
+            assert_eq!(t[(i, j)], 0.0, "{what}: T[{i},{j}]");
+        }
+        if j + 2 < n {
+            assert!(t[(j + 1, j)] == 0.0 || t[(j + 2, j + 1)] == 0.0, "{what}");
+        }
+    }
+    t
+}
+
 /// The real Schur form behind every solve: `U` orthogonal, `U T U' = A`, `T` upper
 /// quasi-triangular (1x1 and 2x2 blocks, no two consecutive subdiagonal entries), and its
 /// eigenvalues' real parts those of nalgebra's independent eigenvalue routine.
@@ -186,23 +215,7 @@ fn real_schur_form_invariants() {
             let a = rng.matrix(n, n) * (1.0 + 10.0 * trial as f64);
             let mut ws = LyapunovWorkspace::new(Dyn(n));
             ws.factor(&a).unwrap();
-            let (u, t) = ws.schur();
-            let eps = f64::EPSILON * n as f64;
-            let orth = (u.transpose() * u - DMatrix::identity(n, n)).norm();
-            assert!(orth < 10.0 * eps, "n {n}: ||U'U - I|| = {orth:e}");
-            let back = (u * t * u.transpose() - &a).norm() / a.norm();
-            assert!(
-                back < 10.0 * eps,
-                "n {n}: ||U T U' - A|| / ||A|| = {back:e}"
-            );
-            for j in 0..n {
-                for i in (j + 2)..n {
-                    assert_eq!(t[(i, j)], 0.0, "n {n}: T[{i},{j}]");
-                }
-                if j + 2 < n {
-                    assert!(t[(j + 1, j)] == 0.0 || t[(j + 2, j + 1)] == 0.0);
-                }
-            }
+            let t = assert_real_schur_form(&format!("n {n}"), &a, &ws);
             let mut ours = real_parts(t);
             let mut truth = real_parts(&a);
             ours.sort_by(|x, y| x.partial_cmp(y).unwrap());
@@ -231,14 +244,7 @@ fn real_schur_form_of_defective_matrices() {
     let mut ws = LyapunovWorkspace::new(Dyn(n));
     ws.factor(&stalled)
         .expect("CAREX 1.6 closed loop: Schur form");
-    let (u, t) = ws.schur();
-    let eps = f64::EPSILON * n as f64;
-    assert!((u.transpose() * u - DMatrix::identity(n, n)).norm() < 10.0 * eps);
-    let back = (u * t * u.transpose() - &stalled).norm() / stalled.norm();
-    assert!(
-        back < 10.0 * eps,
-        "CAREX 1.6: ||U T U' - A|| / ||A|| = {back:e}"
-    );
+    assert_real_schur_form("CAREX 1.6 closed loop", &stalled, &ws);
     let mut rng = Rng(11);
     // Couplings as large as the conditioning of the other eigenvalues allows.
     for &(n, jordan, coupling) in &[
@@ -272,20 +278,7 @@ fn real_schur_form_of_defective_matrices() {
             let mut ws = LyapunovWorkspace::new(Dyn(n));
             ws.factor(&a)
                 .unwrap_or_else(|e| panic!("n {n}, Jordan block {jordan}: {e}"));
-            let (u, t) = ws.schur();
-            let eps = f64::EPSILON * n as f64;
-            let orth = (u.transpose() * u - DMatrix::identity(n, n)).norm();
-            assert!(orth < 10.0 * eps, "n {n}: ||U'U - I|| = {orth:e}");
-            let back = (u * t * u.transpose() - &a).norm() / a.norm();
-            assert!(
-                back < 10.0 * eps,
-                "n {n}: ||U T U' - A|| / ||A|| = {back:e}"
-            );
-            for c in 0..n {
-                for r in (c + 2)..n {
-                    assert_eq!(t[(r, c)], 0.0);
-                }
-            }
+            let t = assert_real_schur_form(&format!("n {n}, Jordan block {jordan}"), &a, &ws);
             // Real parts of the eigenvalues of T's diagonal blocks.
             let mut re = Vec::new();
             let mut k = 0;
