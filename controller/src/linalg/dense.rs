@@ -300,13 +300,7 @@ mod tests {
 
     #[test]
     fn matches_naive_product() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = crate::linalg::test_uniform(0x2545_f491_4f6c_dd1du64);
         for &(n, k, m) in &[
             (40, 40, 40),
             (40, 20, 40),
@@ -339,13 +333,7 @@ mod tests {
 
     #[test]
     fn strided_product_matches_naive_on_blocks() {
-        let mut seed = 0x1234_5678_9abc_def1u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = crate::linalg::test_uniform(0x1234_5678_9abc_def1u64);
         // Blocks of 40 x 40 storage: A = X[20.., 0..20], B = Y[20.., 20..], C = Z[0.., 20..].
         let x: [f64; 1600] = core::array::from_fn(|_| rnd());
         let y: [f64; 1600] = core::array::from_fn(|_| rnd());
@@ -385,13 +373,7 @@ mod tests {
 
     #[test]
     fn symmetric_product_matches_full() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = crate::linalg::test_uniform(0x9e37_79b9_7f4a_7c15u64);
         for &(n, k) in &[
             (40, 40),
             (40, 20),

@@ -261,3 +261,15 @@ where
 {
     fro_slice(m.as_slice())
 }
+
+/// Deterministic uniform numbers in [-0.5, 0.5) (xorshift64) for the unit tests' random
+/// matrices.
+#[cfg(test)]
+pub(crate) fn test_uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}

@@ -943,13 +943,7 @@ mod tests {
     /// residual `L Y - B` of every column, for orders on and off the block size.
     #[test]
     fn forward_substitution_solves_every_column() {
-        let mut seed = 0x3c6e_f372_fe94_f82bu64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = crate::linalg::test_uniform(0x3c6e_f372_fe94_f82bu64);
         for &n in &[1usize, 5, 8, 13, 40] {
             let mut l = [0.0; 40 * 40];
             for j in 0..n {
