@@ -219,25 +219,13 @@ fn reflector(x: f64, y: f64, z: f64) -> Option<(Reflector, f64)> {
 /// per row).
 #[inline]
 fn reflect_rows(r: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: usize, p: Reflector) {
-    let Reflector {
-        w1,
-        w2,
-        tau,
-        t1,
-        t2,
-    } = p;
     for row in r[lo * n..hi * n].chunks_exact_mut(n) {
         if nr == 3 {
             if let [a0, a1, a2, ..] = &mut row[k..] {
-                let s = *a0 + w1 * *a1 + w2 * *a2;
-                *a0 -= tau * s;
-                *a1 -= t1 * s;
-                *a2 -= t2 * s;
+                p.apply3(a0, a1, a2);
             }
         } else if let [a0, a1, ..] = &mut row[k..] {
-            let s = *a0 + w1 * *a1;
-            *a0 -= tau * s;
-            *a1 -= t1 * s;
+            p.apply2(a0, a1);
         }
     }
 }
@@ -253,17 +241,29 @@ struct Reflector {
     t2: f64,
 }
 
+impl Reflector {
+    /// `[a0, a1, a2] <- (I - tau w w') [a0, a1, a2]`.
+    #[inline(always)]
+    fn apply3(&self, a0: &mut f64, a1: &mut f64, a2: &mut f64) {
+        let s = *a0 + self.w1 * *a1 + self.w2 * *a2;
+        *a0 -= self.tau * s;
+        *a1 -= self.t1 * s;
+        *a2 -= self.t2 * s;
+    }
+
+    /// The 2-element reflector on `[a0, a1]`.
+    #[inline(always)]
+    fn apply2(&self, a0: &mut f64, a1: &mut f64) {
+        let s = *a0 + self.w1 * *a1;
+        *a0 -= self.tau * s;
+        *a1 -= self.t1 * s;
+    }
+}
+
 /// Apply the reflector to the `nr` (2 or 3) consecutive storage lines `k..k+nr` (lines of
 /// length `n`: columns of a column-major or rows of a row-major matrix), entries `lo..hi`.
 #[inline]
 fn reflect_lines(m: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: usize, p: Reflector) {
-    let Reflector {
-        w1,
-        w2,
-        tau,
-        t1,
-        t2,
-    } = p;
     let (a, rest) = m.split_at_mut((k + 1) * n);
     let x0 = &mut a[k * n + lo..k * n + hi];
     let (b, rest) = rest.split_at_mut(n);
@@ -271,16 +271,11 @@ fn reflect_lines(m: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: us
     if nr == 3 {
         let x2 = &mut rest[lo..hi];
         for ((a0, a1), a2) in x0.iter_mut().zip(x1.iter_mut()).zip(x2.iter_mut()) {
-            let s = *a0 + w1 * *a1 + w2 * *a2;
-            *a0 -= tau * s;
-            *a1 -= t1 * s;
-            *a2 -= t2 * s;
+            p.apply3(a0, a1, a2);
         }
     } else {
         for (a0, a1) in x0.iter_mut().zip(x1.iter_mut()) {
-            let s = *a0 + w1 * *a1;
-            *a0 -= tau * s;
-            *a1 -= t1 * s;
+            p.apply2(a0, a1);
         }
     }
 }
