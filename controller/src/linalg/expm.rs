@@ -564,16 +564,28 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
     };
     // Block Pade + squarings ~ (s + 8) products of m^3 / 6.
     let cost = |m: usize, s: f64| (s + 8.0) * (m * m * m) as f64 / 6.0;
-    let block_norm1 = |r0: usize, r1: usize| -> f64 {
-        (r0..r1)
-            .map(|j| {
-                t[j * n + r0..j * n + r1.min(j + 2)]
-                    .iter()
-                    .map(|v| v.abs())
-                    .sum::<f64>()
-            })
-            .fold(0.0, f64::max)
-    };
+    // 1-norms of the leading block t[..m, ..m] and of the trailing block t[m.., m..] for every
+    // m (the split points are block boundaries, where t[m, m - 1] = 0): the leading one is a
+    // running maximum of column sums; the trailing one keeps, for each column j >= m, the sum
+    // of rows m..=j+1, one row added per step down (O(n^2) in all).
+    let mut lead_norm = [0.0f64; MAX_SPLIT_ORDER + 1];
+    let mut run = 0.0f64;
+    for j in 0..n {
+        let col = &t[j * n..j * n + (j + 2).min(n)];
+        run = run.max(col.iter().map(|v| v.abs()).sum::<f64>());
+        lead_norm[j + 1] = run;
+    }
+    let mut trail_norm = [0.0f64; MAX_SPLIT_ORDER];
+    let mut partial = [0.0f64; MAX_SPLIT_ORDER];
+    for m in (0..n).rev() {
+        partial[m] = t[m * n + m].abs() + if m + 1 < n { t[m * n + m + 1].abs() } else { 0.0 };
+        let mut best = partial[m];
+        for (j, pj) in partial.iter_mut().enumerate().take(n).skip(m + 1) {
+            *pj += t[j * n + m].abs();
+            best = best.max(*pj);
+        }
+        trail_norm[m] = best;
+    }
     // Real-part range of the blocks from position k to the end, for every block start k (one
     // backward pass; a block ending at row i - 1 is 2x2 when t[i - 1, i - 2] != 0).
     let mut tail_lo = [f64::INFINITY; MAX_SPLIT_ORDER];
@@ -592,7 +604,7 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
         (tail_lo[k], tail_hi[k]) = (lo2, hi2);
         i = k;
     }
-    let full = cost(n, squarings(block_norm1(0, n)));
+    let full = cost(n, squarings(lead_norm[n]));
     let mut best: Option<(usize, f64)> = None;
     let (mut lo1, mut hi1) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut m = 0;
@@ -617,8 +629,8 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
             continue;
         }
         let p = n - m;
-        let c = cost(m, squarings(block_norm1(0, m)))
-            + cost(p, squarings(block_norm1(m, n)))
+        let c = cost(m, squarings(lead_norm[m]))
+            + cost(p, squarings(trail_norm[m]))
             + 2.0 * (m * p * n) as f64;
         if best.is_none_or(|(_, bc)| c < bc) {
             best = Some((m, c));

@@ -184,7 +184,7 @@ where
         Ok(())
     } else {
         let asymmetry = if den > 0.0 {
-            libm::sqrt(num / den)
+            sqrt(num / den)
         } else {
             f64::INFINITY
         };
@@ -218,6 +218,10 @@ pub(crate) fn norm1_slice(a: &[f64], nrows: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Correctly rounded square root: the CPU's own instruction where there is one (see the
+/// `native-sqrt` crate for why not `libm::sqrt` on x86-64), else `libm`.
+pub(crate) use native_sqrt::sqrt;
+
 /// Frobenius norm of a slice.
 pub(crate) fn fro_slice(a: &[f64]) -> f64 {
     // Plain sum of squares (four accumulators) when it neither overflows nor underflows;
@@ -235,7 +239,7 @@ pub(crate) fn fro_slice(a: &[f64]) -> f64 {
     }
     let s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     if s.is_finite() && s > 1e-280 && s < 1e280 {
-        return libm::sqrt(s);
+        return sqrt(s);
     }
     let amax = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if amax == 0.0 || !amax.is_finite() {
@@ -243,7 +247,7 @@ pub(crate) fn fro_slice(a: &[f64]) -> f64 {
     }
     let inv = 1.0 / amax;
     let s: f64 = a.iter().map(|v| (v * inv) * (v * inv)).sum();
-    amax * libm::sqrt(s)
+    amax * sqrt(s)
 }
 
 /// Matrix 1-norm.

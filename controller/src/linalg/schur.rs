@@ -198,7 +198,7 @@ fn reflector(x: f64, y: f64, z: f64) -> Option<(Reflector, f64)> {
         big
     };
     let (vx, vy, vz) = (x / scale, y / scale, z / scale);
-    let norm = libm::sqrt(vx * vx + vy * vy + vz * vz);
+    let norm = super::sqrt(vx * vx + vy * vy + vz * vz);
     let alpha = if vx > 0.0 { -norm } else { norm };
     // w = (x - alpha e1) / v0 with v0 = x0 - alpha (|v0| >= norm > 0); tau = 2 v0^2 / v'v
     // = 1 - x0 / alpha.
@@ -423,7 +423,7 @@ pub(crate) fn block_real_parts(t: &[f64], n: usize, k: usize) -> (f64, f64, usiz
         let half = 0.5 * (a + d);
         let disc = 0.25 * (a - d) * (a - d) + b * c;
         if disc >= 0.0 {
-            let r = libm::sqrt(disc);
+            let r = super::sqrt(disc);
             (half - r, half + r, 2)
         } else {
             (half, half, 2)

@@ -320,7 +320,7 @@ pub(crate) fn chol_factor_slice(a: &mut [f64], n: usize) -> Result<(), usize> {
         if !(d > 0.0) || !d.is_finite() {
             return Err(j);
         }
-        let l = libm::sqrt(d);
+        let l = super::sqrt(d);
         colj[j] = l;
         let inv = 1.0 / l;
         for v in colj[j + 1..].iter_mut() {
