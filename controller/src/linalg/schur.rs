@@ -23,8 +23,9 @@ pub(crate) fn real_schur_slice(
     if t.len() < n * n || u.len() < n * n || work.len() < n * n {
         return Err(0);
     }
-    for (k, v) in u.iter_mut().enumerate().take(n * n) {
-        *v = if k % (n + 1) == 0 { 1.0 } else { 0.0 };
+    u[..n * n].fill(0.0);
+    for i in 0..n {
+        u[i * n + i] = 1.0;
     }
     if n <= 1 {
         return Ok(0);
@@ -186,25 +187,40 @@ const STALLED: usize = 30;
 /// The reflector that maps `[x, y, z]` to `[beta, 0, 0]`, or `None` for the zero vector.
 #[inline]
 fn reflector(x: f64, y: f64, z: f64) -> Option<(Reflector, f64)> {
-    // Scaled only when the squares could overflow or underflow (the common case has no
-    // division before the square root).
+    // Scaled only when the squares could overflow or underflow.
     let big = x.abs().max(y.abs()).max(z.abs());
     if big == 0.0 {
         return None;
     }
-    let scale = if (1e-150..=1e150).contains(&big) {
-        1.0
+    if (1e-150..=1e150).contains(&big) {
+        Some(reflector_in_range(x, y, z))
     } else {
-        big
-    };
-    let (vx, vy, vz) = (x / scale, y / scale, z / scale);
-    let norm = super::sqrt(vx * vx + vy * vy + vz * vz);
-    let alpha = if vx > 0.0 { -norm } else { norm };
+        Some(reflector_scaled(x, y, z, big))
+    }
+}
+
+/// [`reflector`] of `[x, y, z] / big` (largest magnitude 1), its `beta` scaled back.
+#[cold]
+fn reflector_scaled(x: f64, y: f64, z: f64, big: f64) -> (Reflector, f64) {
+    let (refl, beta) = reflector_in_range(x / big, y / big, z / big);
+    (refl, beta * big)
+}
+
+/// [`reflector`] for a nonzero `[x, y, z]` whose largest magnitude is in `[1e-150, 1e150]`:
+/// one division and one square root on the sweep's critical path (each reflector needs the
+/// previous one's products).
+#[inline(always)]
+fn reflector_in_range(x: f64, y: f64, z: f64) -> (Reflector, f64) {
+    let norm = super::sqrt(x * x + y * y + z * z);
+    let alpha = if x > 0.0 { -norm } else { norm };
     // w = (x - alpha e1) / v0 with v0 = x0 - alpha (|v0| >= norm > 0); tau = 2 v0^2 / v'v
-    // = 1 - x0 / alpha.
-    let inv_v0 = 1.0 / (vx - alpha);
-    let (w1, w2) = (vy * inv_v0, vz * inv_v0);
-    let tau = 1.0 - vx / alpha;
+    // = -v0 / alpha. 1 / v0 and 1 / alpha come from the one reciprocal of alpha v0, which is
+    // between 1e-300 and 3.4e300 in magnitude in this range (no overflow or underflow).
+    let v0 = x - alpha;
+    let inv = 1.0 / (alpha * v0);
+    let inv_v0 = alpha * inv;
+    let (w1, w2) = (y * inv_v0, z * inv_v0);
+    let tau = -v0 * (v0 * inv);
     let refl = Reflector {
         w1,
         w2,
@@ -212,7 +228,7 @@ fn reflector(x: f64, y: f64, z: f64) -> Option<(Reflector, f64)> {
         t1: tau * w1,
         t2: tau * w2,
     };
-    Some((refl, alpha * scale))
+    (refl, alpha)
 }
 
 /// Right product on the row-major `r`: columns `k..k+nr`, rows `lo..hi` (one strided triple
