@@ -337,8 +337,68 @@ pub(crate) fn chol_forward_slice(l: &[f64], n: usize, b: &mut [f64]) {
     }
     let mut inv = [0.0f64; RECIPROCALS];
     let inv = reciprocal_diagonal(l, n, &mut inv);
-    for x in b.chunks_exact_mut(n) {
-        forward_from(l, n, x, 0, inv);
+    // Two columns at a time: two independent substitution chains per pass over L.
+    let mut pairs = b.chunks_exact_mut(2 * n);
+    for xy in &mut pairs {
+        let (x, y) = xy.split_at_mut(n);
+        forward_pair(l, n, x, y, inv);
+    }
+    let rest = pairs.into_remainder();
+    if rest.len() >= n {
+        forward_from(l, n, &mut rest[..n], 0, inv);
+    }
+}
+
+/// [`forward_from`] from row 0 for two columns `x` and `y` at once: the two chains of the
+/// diagonal blocks interleave and the combined updates share the loads of `L`.
+#[inline]
+fn forward_pair(l: &[f64], n: usize, x: &mut [f64], y: &mut [f64], inv: &[f64]) {
+    let (x, y) = (&mut x[..n], &mut y[..n]);
+    let pivot = |v: f64, c: usize| {
+        if inv.len() == n {
+            v * inv[c]
+        } else {
+            v / l[c * n + c]
+        }
+    };
+    let mut k = 0;
+    while k + 4 <= n {
+        for q in 0..4 {
+            let c = k + q;
+            let (xc, yc) = (pivot(x[c], c), pivot(y[c], c));
+            x[c] = xc;
+            y[c] = yc;
+            for r in (c + 1)..(k + 4) {
+                let lrc = l[c * n + r];
+                x[r] -= xc * lrc;
+                y[r] -= yc * lrc;
+            }
+        }
+        let (cx, cy) = ([x[k], x[k + 1], x[k + 2], x[k + 3]], [y[k], y[k + 1], y[k + 2], y[k + 3]]);
+        let r0 = k + 4;
+        let col = |q: usize| &l[(k + q) * n + r0..(k + q) * n + n];
+        let (l0, l1, l2, l3) = (col(0), col(1), col(2), col(3));
+        for (((((xr, yr), a0), a1), a2), a3) in x[r0..]
+            .iter_mut()
+            .zip(y[r0..].iter_mut())
+            .zip(l0)
+            .zip(l1)
+            .zip(l2)
+            .zip(l3)
+        {
+            *xr -= cx[0] * a0 + cx[1] * a1 + cx[2] * a2 + cx[3] * a3;
+            *yr -= cy[0] * a0 + cy[1] * a1 + cy[2] * a2 + cy[3] * a3;
+        }
+        k += 4;
+    }
+    while k < n {
+        let (xk, yk) = (pivot(x[k], k), pivot(y[k], k));
+        x[k] = xk;
+        y[k] = yk;
+        let lk = &l[k * n + k + 1..k * n + n];
+        axpy(&mut x[k + 1..n], -xk, lk);
+        axpy(&mut y[k + 1..n], -yk, lk);
+        k += 1;
     }
 }
 
