@@ -242,14 +242,36 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         );
         let lyapunov_residual = {
             let w_norm = norm_fro(&self.tmp2);
-            let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
+            // The residual P + P' - W (P = T E~) is symmetric: its Frobenius norm from the
+            // lower triangle, the off-diagonal squares counted twice.
+            let (p, w) = (self.tmp.as_slice(), self.tmp2.as_slice());
+            let (mut diag, mut off) = (0.0f64, 0.0f64);
             for j in 0..NX {
-                for i in 0..NX {
-                    w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
+                let d = 2.0 * p[j * NX + j] - w[j * NX + j];
+                diag += d * d;
+                for ((pij, wij), i) in p[j * NX + j + 1..(j + 1) * NX]
+                    .iter()
+                    .zip(&w[j * NX + j + 1..(j + 1) * NX])
+                    .zip(j + 1..NX)
+                {
+                    let r = pij + p[i * NX + j] - wij;
+                    off += r * r;
                 }
             }
+            let sum = diag + 2.0 * off;
+            let num = if sum.is_finite() && sum > 1e-280 {
+                crate::linalg::sqrt(sum)
+            } else {
+                // Squares out of range: the residual matrix itself and its scaled norm.
+                let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
+                for j in 0..NX {
+                    for i in 0..NX {
+                        w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
+                    }
+                }
+                norm_fro(&self.tmp2)
+            };
             let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + w_norm;
-            let num = norm_fro(&self.tmp2);
             if den > 0.0 {
                 num / den
             } else {
