@@ -80,6 +80,8 @@ def main():
     ap.add_argument("--ours", default=os.path.join(ROOT, "target", "peers", "ours.json"))
     ap.add_argument("--problem", default=os.path.join(ROOT, "target", "peers", "problem.json"))
     ap.add_argument("--distribution", default=None)
+    ap.add_argument("--distribution-v3", default=None,
+                    help="step_distribution JSON of the x86-64-v3 build (optional)")
     ap.add_argument("--memory", default=None)
     ap.add_argument("--out-md", default=os.path.join(HERE, "results.md"))
     ap.add_argument("--out-json", default=os.path.join(HERE, "results.json"))
@@ -176,6 +178,8 @@ def main():
     load_after = os.getloadavg()[0]
 
     dist = json.load(open(args.distribution)) if args.distribution and os.path.exists(args.distribution) else None
+    dist_v3 = (json.load(open(args.distribution_v3))
+               if args.distribution_v3 and os.path.exists(args.distribution_v3) else None)
     mem = json.load(open(args.memory)) if args.memory and os.path.exists(args.memory) else None
 
     def pk(name):
@@ -223,6 +227,10 @@ def main():
     if traj_p50 is not None:
         table.append(("whole step along the paper's trajectory (p50)", traj_p50,
                       f"step_distribution p50 ({dist['steps']} steps)", "Pinocchio + scipy step from x",
+                      pk("Pinocchio + scipy SDRE step from x")))
+    if dist_v3 is not None:
+        table.append(("whole step along the paper's trajectory (p50), x86-64-v3 build", dist_v3["us"]["p50"],
+                      f"step_distribution p50 ({dist_v3['steps']} steps)", "Pinocchio + scipy step from x",
                       pk("Pinocchio + scipy SDRE step from x")))
     if pt is not None:
         table += [
@@ -369,7 +377,21 @@ def main():
                          f"{dist['states_with_median_over_1ms']} of {dist['trajectory_states']} (a tail that is not "
                          "repeatable state by state is preemption by other work on the shared core).")
             lines.append("")
-        lines.append("(us; `bench/results/step_distribution.json`.)")
+        if dist_v3:
+            v = dist_v3["us"]
+            lines.append("The same distribution from a build for this machine's instruction set "
+                         "(`RUSTFLAGS=\"-C target-cpu=x86-64-v3\"`: AVX2, 4-wide vectors; the default build is "
+                         "portable x86-64 with SSE2), run right after it:")
+            lines.append("")
+            lines.append("| build | p50 | p90 | p99 | p99.9 | max | mean | cold steps | errors |")
+            lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+            for name, d in (("x86-64 (default)", dist), ("x86-64-v3", dist_v3)):
+                w = d["us"]
+                lines.append(f"| {name} | {f(w['p50'])} | {f(w['p90'])} | {f(w['p99'])} | {f(w['p99_9'])} | "
+                             f"{f(w['max'])} | {f(w['mean'])} | {d['cold_steps']} | {d['errors']} |")
+            lines.append("")
+        lines.append("(us; `bench/results/step_distribution.json`"
+                     + (", `bench/results/step_distribution_x86-64-v3.json`" if dist_v3 else "") + ".)")
     if mem:
         lines.append("")
         lines.append("## Memory of one control step")
@@ -408,6 +430,8 @@ def main():
               "peer_timings": peer, "ours": ours, "cross_check": check, "cross_check_trajectory": check_traj, "agreement_1e-6": agree,
               "step_distribution": dist and {k: dist[k] for k in ("steps", "us", "cold_steps", "fallbacks",
                                                                   "errors", "steps_over_1ms", "pinned_cpu")},
+              "step_distribution_x86_64_v3": dist_v3 and {k: dist_v3[k] for k in (
+                  "steps", "us", "cold_steps", "fallbacks", "errors", "steps_over_1ms", "pinned_cpu")},
               "memory": mem and {"static_bytes": mem["static_bytes"]["Sms20Controller"],
                                  "stack_worst_bytes": mem["stack"]["worst_bytes"]}}
     with open(args.out_json, "w") as fh:

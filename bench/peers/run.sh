@@ -11,7 +11,8 @@
 # bench::state() and at the criterion bench's trajectory states; exports both problems to
 # target/peers/problem*.json: state, A, B, Q, R, F, Acl, S and our K-, E, K, u); step_distribution (STEPS steps along
 # the paper's regulation); stack_probe (memory budget); bench/peers/peers.py (Pinocchio, scipy,
-# slycot and the scipy SDRE step, pinned to the same CPU; cross-check of u; the table).
+# slycot and the scipy SDRE step, pinned to the same CPU; cross-check of u; the table). On an
+# x86-64 machine with AVX2 the step distribution is also run from an x86-64-v3 build.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 started=$(date +%s)
@@ -36,9 +37,20 @@ bin=target/release
 $bin/stage_times --out target/peers/ours.json --export target/peers/problem.json \
     ${BUDGET_MS:+--budget-ms "$BUDGET_MS"} > /dev/null
 $bin/step_distribution --steps "${STEPS:-100000}" --out bench/results/step_distribution.json
+# The same step distribution from a build for these machines' instruction set (x86-64-v3: AVX2,
+# 4-wide vectors instead of SSE2's 2) in its own target directory; the default build stays
+# portable x86-64. Skipped on other architectures.
+dist_v3=""
+if [ "$(uname -m)" = x86_64 ] && grep -qw avx2 /proc/cpuinfo; then
+    RUSTFLAGS="-C target-cpu=x86-64-v3" CARGO_TARGET_DIR=target/x86-64-v3 \
+        cargo build --release --quiet -p bench --bin step_distribution
+    target/x86-64-v3/release/step_distribution --steps "${STEPS:-100000}" \
+        --out bench/results/step_distribution_x86-64-v3.json
+    dist_v3="--distribution-v3 bench/results/step_distribution_x86-64-v3.json"
+fi
 $bin/stack_probe --out bench/results/memory.json > /dev/null
 "$PY" bench/peers/peers.py --ours target/peers/ours.json --problem target/peers/problem.json \
-    --distribution bench/results/step_distribution.json --memory bench/results/memory.json \
+    --distribution bench/results/step_distribution.json $dist_v3 --memory bench/results/memory.json \
     --out-md bench/peers/results.md --out-json bench/peers/results.json \
     --budget "${PEER_BUDGET:-1.5}" --started "$started"
 echo "bench/peers/run.sh: $(( $(date +%s) - started )) s; wrote bench/peers/results.md, bench/peers/results.json" >&2
