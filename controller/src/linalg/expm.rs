@@ -282,7 +282,7 @@ where
         }
     }
     let split = if ws.allow_split {
-        parlett_split(ts, n, tau)
+        parlett_split(ts, n, tau, ws.x1.as_mut_slice(), ws.x2.as_mut_slice())
     } else {
         None
     };
@@ -552,8 +552,15 @@ fn identity(x: &mut [f64], m: usize, c: f64) {
 /// are apart by at least half the smaller group's largest magnitude (the Sylvester equation
 /// for `F12` is then well conditioned), choosing the cheapest such split by a flop model of
 /// the scaling and squaring of each block, when it beats the whole matrix by a fifth.
-fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
-    if !(4..=MAX_SPLIT_ORDER).contains(&n) {
+/// `trail_norm` and `partial` (`n` each) are scratch.
+fn parlett_split(
+    t: &[f64],
+    n: usize,
+    tau: f64,
+    trail_norm: &mut [f64],
+    partial: &mut [f64],
+) -> Option<usize> {
+    if !(4..=MAX_SPLIT_ORDER).contains(&n) || trail_norm.len() < n || partial.len() < n {
         return None;
     }
     let squarings = |norm: f64| -> f64 {
@@ -564,19 +571,17 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
     };
     // Block Pade + squarings ~ (s + 8) products of m^3 / 6.
     let cost = |m: usize, s: f64| (s + 8.0) * (m * m * m) as f64 / 6.0;
-    // 1-norms of the leading block t[..m, ..m] and of the trailing block t[m.., m..] for every
-    // m (the split points are block boundaries, where t[m, m - 1] = 0): the leading one is a
-    // running maximum of column sums; the trailing one keeps, for each column j >= m, the sum
-    // of rows m..=j+1, one row added per step down (O(n^2) in all).
-    let mut lead_norm = [0.0f64; MAX_SPLIT_ORDER + 1];
-    let mut run = 0.0f64;
-    for j in 0..n {
-        let col = &t[j * n..j * n + (j + 2).min(n)];
-        run = run.max(col.iter().map(|v| v.abs()).sum::<f64>());
-        lead_norm[j + 1] = run;
-    }
-    let mut trail_norm = [0.0f64; MAX_SPLIT_ORDER];
-    let mut partial = [0.0f64; MAX_SPLIT_ORDER];
+    // 1-norms of the leading block t[..m, ..m] and of the trailing block t[m.., m..] at the
+    // split points m (block boundaries, where t[m, m - 1] = 0), O(n^2) in all: the leading one
+    // is a running maximum of whole column sums (`column_sum`), kept as the candidate loop
+    // below advances; the trailing one keeps, for each column j >= m, the sum of rows
+    // m..=j+1, one row added per step down.
+    let column_sum = |j: usize| -> f64 {
+        t[j * n..j * n + (j + 2).min(n)]
+            .iter()
+            .map(|v| v.abs())
+            .sum::<f64>()
+    };
     for m in (0..n).rev() {
         partial[m] = t[m * n + m].abs() + if m + 1 < n { t[m * n + m + 1].abs() } else { 0.0 };
         let mut best = partial[m];
@@ -604,14 +609,18 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
         (tail_lo[k], tail_hi[k]) = (lo2, hi2);
         i = k;
     }
-    let full = cost(n, squarings(lead_norm[n]));
+    let full = cost(n, squarings((0..n).map(column_sum).fold(0.0, f64::max)));
     let mut best: Option<(usize, f64)> = None;
     let (mut lo1, mut hi1) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut lead_norm = 0.0f64;
     let mut m = 0;
     while m < n {
         let (l, h, b) = block_real_parts(t, n, m);
         lo1 = lo1.min(l);
         hi1 = hi1.max(h);
+        for j in m..(m + b).min(n) {
+            lead_norm = lead_norm.max(column_sum(j));
+        }
         m += b;
         if m >= n {
             break;
@@ -629,7 +638,7 @@ fn parlett_split(t: &[f64], n: usize, tau: f64) -> Option<usize> {
             continue;
         }
         let p = n - m;
-        let c = cost(m, squarings(lead_norm[m]))
+        let c = cost(m, squarings(lead_norm))
             + cost(p, squarings(trail_norm[m]))
             + 2.0 * (m * p * n) as f64;
         if best.is_none_or(|(_, bc)| c < bc) {
