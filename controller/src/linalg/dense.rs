@@ -35,6 +35,15 @@ pub(crate) fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
     }
 }
 
+/// What a kernel does with its output when the slices do not fit the shape it was given (a
+/// caller's bug, never data): every output entry becomes NaN, so the finiteness checks
+/// downstream (every solver checks its result) report an error instead of the step flying on
+/// stale numbers.
+#[cold]
+pub(crate) fn poison(out: &mut [f64]) {
+    out.fill(f64::NAN);
+}
+
 /// `y += sum_k coef(k) col(k)` for `k` in `k0..k1`, four columns per pass over `y` (a
 /// matrix-vector product by columns; every column at least as long as `y`).
 #[inline(always)]
@@ -61,8 +70,8 @@ pub(crate) fn add_columns<'a>(
 }
 
 /// `C = beta C + alpha A B` with `A` `n x k`, `B` `k x m`, `C` `n x m`, all column-major and
-/// contiguous. `beta == 0` overwrites `C` (NaN in `C` does not propagate). Does nothing when a
-/// slice is shorter than its shape (callers pass matching shapes).
+/// contiguous. `beta == 0` overwrites `C` (NaN in `C` does not propagate). A slice shorter than
+/// its shape poisons `C` ([`poison`]).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gemm(
     alpha: f64,
@@ -82,6 +91,7 @@ pub(crate) fn gemm(
 /// so `C` is exactly symmetric and costs a little over half a product.
 pub(crate) fn mul_sym(a: &[f64], n: usize, k: usize, b: &[f64], c: &mut [f64]) {
     if c.len() < n * n {
+        poison(c);
         return;
     }
     gemm_impl(1.0, a, n, k, b, n, 0.0, c, true);
@@ -105,7 +115,11 @@ fn gemm_impl(
     c: &mut [f64],
     lower: bool,
 ) {
-    if n == 0 || m == 0 || a.len() < n * k || b.len() < k * m || c.len() < n * m {
+    if n == 0 || m == 0 {
+        return;
+    }
+    if a.len() < n * k || b.len() < k * m || c.len() < n * m {
+        poison(c);
         return;
     }
     gemm_ld(alpha, a, 0, n, n, k, b, k, m, beta, c, n, lower);
@@ -114,7 +128,8 @@ fn gemm_impl(
 /// `C = beta C + alpha A B` on sub-blocks: `A` `n x k` starting at row `a_row` of a
 /// column-major array with leading dimension `lda` and at least `k` whole columns (column `p`
 /// of `A` is `a[p lda + a_row..p lda + a_row + n]`), `B` `k x m` with leading dimension `ldb`,
-/// `C` `n x m` with `ldc`. Does nothing when a slice is too short or a block does not fit.
+/// `C` `n x m` with `ldc`. A slice too short or a block that does not fit poisons `C`
+/// ([`poison`]).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gemm_strided(
     alpha: f64,
@@ -149,7 +164,11 @@ fn gemm_ld(
     ldc: usize,
     lower: bool,
 ) {
-    if n == 0 || m == 0 || a_row + n > lda || ldb < k || ldc < n {
+    if n == 0 || m == 0 {
+        return;
+    }
+    if a_row + n > lda || ldb < k || ldc < n {
+        poison(c);
         return;
     }
     let need = |rows: usize, ld: usize, cols: usize| {
@@ -160,6 +179,7 @@ fn gemm_ld(
         }
     };
     if a.len() < k * lda || b.len() < need(k, ldb, m) || c.len() < need(n, ldc, m) {
+        poison(c);
         return;
     }
     if k == 0 {
@@ -296,6 +316,33 @@ mod tests {
                 };
             }
         }
+    }
+
+    /// A shape the slices cannot hold is a caller's bug: the output becomes NaN (so the solvers'
+    /// finiteness checks report it), never a silently unchanged buffer.
+    #[test]
+    fn misfit_shapes_poison_the_output() {
+        let a = [1.0; 16];
+        let b = [1.0; 16];
+        let mut c = [2.0; 16];
+        gemm(1.0, &a, 4, 4, &b[..8], 4, 0.0, &mut c); // B shorter than 4 x 4
+        assert!(c.iter().all(|v| v.is_nan()));
+        let mut c = [2.0; 16];
+        gemm_strided(1.0, &a, 2, 4, 3, 4, &b, 4, 4, 0.0, &mut c, 4); // rows 2..5 of lda 4
+        assert!(c.iter().all(|v| v.is_nan()));
+        let mut c = [2.0; 8];
+        mul_sym(&a, 4, 4, &b, &mut c); // C shorter than 4 x 4
+        assert!(c.iter().all(|v| v.is_nan()));
+        let mut c = [2.0; 16];
+        crate::linalg::quasi_triangular::mul(&a, &b[..8], &mut c, 4, &[1, 2, 3, 4]);
+        assert!(c.iter().all(|v| v.is_nan()));
+        let mut x = [2.0; 8];
+        crate::linalg::solve::chol_forward_slice(&a[..8], 4, &mut x); // L shorter than 4 x 4
+        assert!(x.iter().all(|v| v.is_nan()));
+        // Empty shapes are not misfits: nothing to write.
+        let mut c = [2.0; 4];
+        gemm(1.0, &a, 0, 4, &b, 4, 0.0, &mut c);
+        assert_eq!(c, [2.0; 4]);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! nonzero (`ext[j] = j + 2` for the first column of a 2x2 block, `j + 1` otherwise). Products
 //! and solves of matrices with one block structure keep it.
 
-use super::dense::axpy;
+use super::dense::{axpy, poison};
 
 /// Column extents of the upper quasi-triangular `t` (n x n): a 2x2 block starts at `j` when the
 /// subdiagonal entry `t[j + 1, j]` is nonzero.
@@ -68,6 +68,7 @@ fn combine_columns(
 /// nonzero (`p >= i0 - 1` for rows `i0..i0 + 8` of `a`, `p < ext[j]` for column `j` of `b`).
 pub(crate) fn mul(a: &[f64], b: &[f64], c: &mut [f64], n: usize, ext: &[usize]) {
     if a.len() < n * n || b.len() < n * n || c.len() < n * n || ext.len() < n {
+        poison(c);
         return;
     }
     let mut j = 0;
@@ -148,6 +149,7 @@ pub(crate) fn mul_columns(a: &[f64], b: &[f64], c: &mut [f64], n: usize, ext: &[
 /// rows of `a` can be nonzero (`p >= i0 - 1` for rows `i0..i0 + 8`).
 pub(crate) fn mul_full(a: &[f64], d: &[f64], c: &mut [f64], n: usize, _ext: &[usize]) {
     if a.len() < n * n || d.len() < n * n || c.len() < n * n {
+        poison(c);
         return;
     }
     let mut j = 0;
@@ -180,6 +182,7 @@ pub(crate) fn mul_full(a: &[f64], d: &[f64], c: &mut [f64], n: usize, _ext: &[us
 /// the upper triangle is their mirror, so `c` is exactly symmetric.
 pub(crate) fn full_mul_transpose(x: &[f64], p: &[f64], c: &mut [f64], n: usize, symmetric: bool) {
     if x.len() < n * n || p.len() < n * n || c.len() < n * n {
+        poison(c);
         return;
     }
     let mut j = 0;

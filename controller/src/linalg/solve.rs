@@ -4,7 +4,7 @@
 //!
 //! The kernels work in place on column-major slices; the workspace types own the buffers.
 
-use super::dense::{add_columns, axpy, dot};
+use super::dense::{add_columns, axpy, dot, poison};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -69,7 +69,11 @@ pub(crate) fn lu_factor_slice(a: &mut [f64], n: usize, ipiv: &mut [usize]) -> Re
 
 /// Solve `A X = B` in place for `nrhs` columns, given the LU factors of `A`.
 pub(crate) fn lu_solve_slice(lu: &[f64], n: usize, ipiv: &[usize], b: &mut [f64]) {
-    if n == 0 || lu.len() < n * n || ipiv.len() < n {
+    if n == 0 {
+        return;
+    }
+    if lu.len() < n * n || ipiv.len() < n {
+        poison(b);
         return;
     }
     for x in b.chunks_exact_mut(n) {
@@ -105,7 +109,11 @@ pub(crate) fn lu_solve_slice(lu: &[f64], n: usize, ipiv: &[usize], b: &mut [f64]
 
 /// Solve `A' x = b` in place (one or more columns), given the LU factors of `A`.
 pub(crate) fn lu_solve_t_slice(lu: &[f64], n: usize, ipiv: &[usize], b: &mut [f64]) {
-    if n == 0 || lu.len() < n * n || ipiv.len() < n {
+    if n == 0 {
+        return;
+    }
+    if lu.len() < n * n || ipiv.len() < n {
+        poison(b);
         return;
     }
     for x in b.chunks_exact_mut(n) {
@@ -132,7 +140,11 @@ pub(crate) fn lu_solve_t_slice(lu: &[f64], n: usize, ipiv: &[usize], b: &mut [f6
 
 /// `out = A^{-1}` from the LU factors (`A^{-1} = U^{-1} L^{-1} P`, LAPACK `dgetri` order).
 pub(crate) fn lu_inverse_slice(lu: &[f64], n: usize, ipiv: &[usize], out: &mut [f64]) {
-    if n == 0 || lu.len() < n * n || ipiv.len() < n || out.len() < n * n {
+    if n == 0 {
+        return;
+    }
+    if lu.len() < n * n || ipiv.len() < n || out.len() < n * n {
+        poison(out);
         return;
     }
     for (j, x) in out.chunks_exact_mut(n).enumerate() {
@@ -332,7 +344,11 @@ pub(crate) fn chol_factor_slice(a: &mut [f64], n: usize) -> Result<(), usize> {
 
 /// Solve `L y = b` in place (forward substitution) for every column of `b`.
 pub(crate) fn chol_forward_slice(l: &[f64], n: usize, b: &mut [f64]) {
-    if n == 0 || l.len() < n * n {
+    if n == 0 {
+        return;
+    }
+    if l.len() < n * n {
+        poison(b);
         return;
     }
     let mut inv = [0.0f64; RECIPROCALS];
@@ -461,7 +477,11 @@ fn forward_from(l: &[f64], n: usize, x: &mut [f64], start: usize, inv: &[f64]) {
 
 /// Solve `L' x = y` in place (backward substitution) for every column of `b`.
 pub(crate) fn chol_backward_slice(l: &[f64], n: usize, b: &mut [f64]) {
-    if n == 0 || l.len() < n * n {
+    if n == 0 {
+        return;
+    }
+    if l.len() < n * n {
+        poison(b);
         return;
     }
     for x in b.chunks_exact_mut(n) {
@@ -479,6 +499,7 @@ pub(crate) fn chol_backward_slice(l: &[f64], n: usize, b: &mut [f64]) {
 /// the mirror, so the result is exactly symmetric. Golub & Van Loan 4th ed. 4.2.
 pub(crate) fn chol_inverse_slice(l: &[f64], n: usize, out: &mut [f64]) {
     if l.len() < n * n || out.len() < n * n {
+        poison(out);
         return;
     }
     out[..n * n].fill(0.0);
