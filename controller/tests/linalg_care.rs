@@ -388,6 +388,21 @@ fn errors_not_panics() {
         ws.solve_cold(&a, &b, &qu, &r, &opts),
         Err(LinalgError::NotSymmetric { .. })
     ));
+    // The workspace keeps the checks of the last accepted weights (bit for bit): good weights
+    // solve again after the rejected ones, and a bad R right after them is still rejected.
+    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
+    assert!(ws.solve_warm(&a, &b, &q, &r, &opts).is_ok());
+    assert!(matches!(
+        ws.solve_warm(&a, &b, &q, &rneg, &opts),
+        Err(LinalgError::NotPositiveDefinite { .. })
+    ));
+    let mut q_nan = q.clone();
+    q_nan[(1, 1)] = f64::NAN;
+    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
+    assert!(matches!(
+        ws.solve_warm(&a, &b, &q_nan, &r, &opts),
+        Err(LinalgError::NonFinite { .. })
+    ));
     // Wrong shapes.
     assert!(matches!(
         ws.solve_cold(&a, &DMatrix::zeros(3, 1), &q, &r, &opts),

@@ -173,6 +173,11 @@ where
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
     rl: OMatrix<f64, M, M>,
+    /// The weights of the last call that passed their checks (finite, symmetric, R positive
+    /// definite, factored in `rl`), bit for bit: a call with the same weights skips those checks.
+    q_checked: OMatrix<f64, D, D>,
+    r_checked: OMatrix<f64, M, M>,
+    weights_checked: bool,
     kp: OMatrix<f64, D, D>,
     km: OMatrix<f64, D, D>,
     kg: OMatrix<f64, D, M>,
@@ -238,6 +243,9 @@ where
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
             rl: OMatrix::zeros_generic(m, m),
+            q_checked: z(),
+            r_checked: OMatrix::zeros_generic(m, m),
+            weights_checked: false,
             kp: z(),
             km: z(),
             kg: OMatrix::zeros_generic(n, m),
@@ -374,18 +382,30 @@ where
         check_shape(r, m, m, "CARE R")?;
         check_finite(a, "CARE A")?;
         check_finite(b, "CARE B")?;
-        check_finite(q, "CARE Q")?;
-        check_finite(r, "CARE R")?;
-        check_symmetric(q, 1e-10, "CARE Q")?;
-        check_symmetric(r, 1e-10, "CARE R")?;
-        // R = L L', G' = L^-1 B', S = G G'.
-        self.rl.copy_from(r);
-        chol_factor_slice(self.rl.as_mut_slice(), m).map_err(|index| {
-            LinalgError::NotPositiveDefinite {
-                what: "CARE R",
-                index,
-            }
-        })?;
+        // The weights are usually the same every call: bit for bit the last checked ones (a
+        // NaN never is) keep their checks and the factor L of R.
+        let same = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
+        if !(self.weights_checked
+            && same(q.as_slice(), self.q_checked.as_slice())
+            && same(r.as_slice(), self.r_checked.as_slice()))
+        {
+            self.weights_checked = false;
+            check_finite(q, "CARE Q")?;
+            check_finite(r, "CARE R")?;
+            check_symmetric(q, 1e-10, "CARE Q")?;
+            check_symmetric(r, 1e-10, "CARE R")?;
+            // R = L L', G' = L^-1 B', S = G G'.
+            self.rl.copy_from(r);
+            chol_factor_slice(self.rl.as_mut_slice(), m).map_err(|index| {
+                LinalgError::NotPositiveDefinite {
+                    what: "CARE R",
+                    index,
+                }
+            })?;
+            self.q_checked.copy_from(q);
+            self.r_checked.copy_from(r);
+            self.weights_checked = true;
+        }
         b.transpose_to(&mut self.gt);
         chol_forward_slice(self.rl.as_slice(), m, self.gt.as_mut_slice());
         self.gt.transpose_to(&mut self.g);
