@@ -1290,19 +1290,19 @@ fn sdc_half(a: &[f64], g: &[f64], n: usize, m: usize) -> usize {
     if p == 0 || 2 * p != n || a.len() < n * n || g.len() < n * m {
         return 0;
     }
-    if a[..p * n].iter().any(|&v| v != 0.0) {
+    // Exact zeros (and ones) by sums of magnitudes, which vectorise and propagate a NaN.
+    let zero = |x: &[f64]| x.iter().map(|v| v.abs()).sum::<f64>() == 0.0;
+    if !zero(&a[..p * n]) {
         return 0;
     }
     for j in 0..p {
         let c = &a[(p + j) * n..(p + j) * n + p];
-        for (i, &v) in c.iter().enumerate() {
-            if v != if i == j { 1.0 } else { 0.0 } {
-                return 0;
-            }
+        if !(zero(&c[..j]) && c[j] == 1.0 && zero(&c[j + 1..])) {
+            return 0;
         }
     }
     for j in 0..m {
-        if g[j * n..j * n + p].iter().any(|&v| v != 0.0) {
+        if !zero(&g[j * n..j * n + p]) {
             return 0;
         }
     }
