@@ -583,7 +583,12 @@ fn parlett_split(
             .sum::<f64>()
     };
     for m in (0..n).rev() {
-        partial[m] = t[m * n + m].abs() + if m + 1 < n { t[m * n + m + 1].abs() } else { 0.0 };
+        let below = if m + 1 < n {
+            t[m * n + m + 1].abs()
+        } else {
+            0.0
+        };
+        partial[m] = t[m * n + m].abs() + below;
         let mut best = partial[m];
         for (j, pj) in partial.iter_mut().enumerate().take(n).skip(m + 1) {
             *pj += t[j * n + m].abs();

@@ -390,7 +390,10 @@ fn forward_pair(l: &[f64], n: usize, x: &mut [f64], y: &mut [f64], inv: &[f64]) 
                 y[r] -= yc * lrc;
             }
         }
-        let (cx, cy) = ([x[k], x[k + 1], x[k + 2], x[k + 3]], [y[k], y[k + 1], y[k + 2], y[k + 3]]);
+        let (cx, cy) = (
+            [x[k], x[k + 1], x[k + 2], x[k + 3]],
+            [y[k], y[k + 1], y[k + 2], y[k + 3]],
+        );
         let r0 = k + 4;
         let col = |q: usize| &l[(k + q) * n + r0..(k + q) * n + n];
         let (l0, l1, l2, l3) = (col(0), col(1), col(2), col(3));
