@@ -73,27 +73,21 @@ fn run_hil(name: &str, duration_s: f64, extra: &[&str]) -> (i32, Value, PathBuf)
     (o.status.code().unwrap_or(-1), r, out)
 }
 
-/// [`run_hil`] with one injected controller fault of `kind`, run once more when the report says
-/// the fault was not handled (`ok` false). On this shared VM the host can take the plant's
-/// virtual CPU away for milliseconds right at the fault and push its reaction past the limit
-/// (seen about once in 35 runs). A real regression fails both runs. The test's own
-/// assertions apply to the run returned.
-fn run_fault_rehearsal(
-    name: &str,
-    duration_s: f64,
-    extra: &[&str],
-    kind: &str,
-) -> (i32, Value, PathBuf) {
-    let first = run_hil(name, duration_s, extra);
-    if fault(&first.1, kind)["ok"] == true {
+/// [`run_hil`] with one injected controller fault (`--fault SPEC`, its kind the part of `spec`
+/// before `@`), run once more when the report says the fault was not handled (`ok` false). On
+/// this shared VM the host can take the plant's virtual CPU away for milliseconds right at the
+/// fault and push its reaction past the limit (seen about once in 35 runs). A real regression
+/// fails both runs. The test's own assertions apply to the run returned.
+fn run_fault_rehearsal(name: &str, duration_s: f64, spec: &str) -> (i32, Value, PathBuf) {
+    let kind = spec.split('@').next().unwrap_or(spec);
+    let first = run_hil(name, duration_s, &["--fault", spec]);
+    let handled = fault(&first.1, kind);
+    if handled["ok"] == true {
         return first;
     }
-    eprintln!(
-        "WARNING: fault {kind} not handled in the first rehearsal ({}); running it once more",
-        fault(&first.1, kind)
-    );
+    eprintln!("WARNING: fault {kind} not handled in the first rehearsal ({handled}); running it once more");
     cleanup(&first.2);
-    run_hil(name, duration_s, extra)
+    run_hil(name, duration_s, &["--fault", spec])
 }
 
 fn fault<'a>(r: &'a Value, kind: &str) -> &'a Value {
@@ -224,12 +218,7 @@ fn bridge_trajectory_equals_in_process_simulation() {
 #[test]
 fn controller_killed_plant_applies_safe_command_within_two_ticks() {
     let _g = lock();
-    let (code, r, out) = run_fault_rehearsal(
-        "kill",
-        1.5,
-        &["--fault", "kill-controller@0.5"],
-        "kill-controller",
-    );
+    let (code, r, out) = run_fault_rehearsal("kill", 1.5, "kill-controller@0.5");
     let f = fault(&r, "kill-controller");
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();
@@ -257,12 +246,7 @@ fn controller_killed_plant_applies_safe_command_within_two_ticks() {
 #[test]
 fn controller_stalled_then_continued_resumes() {
     let _g = lock();
-    let (code, r, out) = run_fault_rehearsal(
-        "stall",
-        1.5,
-        &["--fault", "stall-controller@0.5:0.3"],
-        "stall-controller",
-    );
+    let (code, r, out) = run_fault_rehearsal("stall", 1.5, "stall-controller@0.5:0.3");
     let f = fault(&r, "stall-controller");
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();
@@ -288,12 +272,7 @@ fn controller_stalled_then_continued_resumes() {
 #[test]
 fn controller_restarted_resumes() {
     let _g = lock();
-    let (code, r, out) = run_fault_rehearsal(
-        "restart",
-        1.5,
-        &["--fault", "restart-controller@0.5:0.2"],
-        "restart-controller",
-    );
+    let (code, r, out) = run_fault_rehearsal("restart", 1.5, "restart-controller@0.5:0.2");
     let f = fault(&r, "restart-controller");
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();

@@ -614,7 +614,8 @@ fn parlett_split(
         (tail_lo[k], tail_hi[k]) = (lo2, hi2);
         i = k;
     }
-    let full = cost(n, squarings((0..n).map(column_sum).fold(0.0, f64::max)));
+    // The trailing block from 0 is the whole matrix.
+    let full = cost(n, squarings(trail_norm[0]));
     let mut best: Option<(usize, f64)> = None;
     let (mut lo1, mut hi1) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut lead_norm = 0.0f64;
