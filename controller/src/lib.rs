@@ -18,6 +18,7 @@ pub mod joint;
 pub mod linalg;
 pub mod mass_matrix;
 pub mod model;
+pub mod paper;
 pub mod rnea;
 pub mod sdc;
 pub mod spatial;

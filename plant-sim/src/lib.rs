@@ -13,3 +13,4 @@ pub mod plant;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod stats;

@@ -119,6 +119,18 @@ fn lqr() -> &'static Outcome {
     static CELL: OnceLock<Outcome> = OnceLock::new();
     CELL.get_or_init(|| run_once("lqr_comparison"))
 }
+fn depleted_fuel() -> &'static Outcome {
+    static CELL: OnceLock<Outcome> = OnceLock::new();
+    CELL.get_or_init(|| run_once("depleted_fuel"))
+}
+fn model_mismatch() -> &'static Outcome {
+    static CELL: OnceLock<Outcome> = OnceLock::new();
+    CELL.get_or_init(|| run_once("model_mismatch"))
+}
+fn open_loop_fl() -> &'static Outcome {
+    static CELL: OnceLock<Outcome> = OnceLock::new();
+    CELL.get_or_init(|| run_once("open_loop_fl"))
+}
 
 /// Regression bound of a joint: twice the magnitude observed when the test was written, and no
 /// tighter than a floor per group (so that a tiny observed error does not make a brittle bound):
@@ -462,4 +474,70 @@ fn a_run_that_fails_mid_way_writes_what_it_computed() {
         - 1;
     assert_eq!(rows as u64, s["steps_run"].as_u64().unwrap());
     assert!(out.join("positions.png").exists());
+}
+
+/// The trajectory of a run, as bits: FNV-1a (64 bit) over the text of every `trajectory.csv`
+/// column up to the health fields (t, q, qd, u, qdd and, open loop, the desired accelerations;
+/// shortest round-trip decimals, so equal text is equal bits) and of the final errors in
+/// `summary.json`. Health, residuals and wall times are left out: they are reports, not motion.
+fn trajectory_hash(o: &Outcome) -> u64 {
+    let text = std::fs::read_to_string(o.dir.join("trajectory.csv")).expect("trajectory.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let motion = header.iter().position(|c| *c == "mode").expect("mode column");
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut feed = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for line in lines {
+        for field in line.split(',').take(motion) {
+            feed(field.as_bytes());
+            feed(b",");
+        }
+        feed(b"\n");
+    }
+    for (name, e) in o.errors() {
+        feed(name.as_bytes());
+        feed(&e.to_bits().to_le_bytes());
+    }
+    h
+}
+
+/// Refactorings keep behaviour bit for bit: every shipped scenario's trajectory hashes to what it
+/// did when this test was written (commit 5814bf3, x86-64 release build). A change that is meant
+/// to move a trajectory (a new method, new weights) updates the hash in the same commit, and says
+/// why; `PRINT_TRAJECTORY_HASHES=1` prints the current ones.
+#[test]
+fn every_scenario_trajectory_is_bit_identical_to_the_recorded_one() {
+    let recorded: [(&str, fn() -> &'static Outcome, u64); 6] = [
+        ("paper_regulation", f20, 0xae23375a4eef1758),
+        ("paper_regulation_f100", f100, 0x8c2111de451a6dcb),
+        ("lqr_comparison", lqr, 0xb2c7a91b14f6a9d9),
+        ("depleted_fuel", depleted_fuel, 0x2bd3c8582f46adc9),
+        ("model_mismatch", model_mismatch, 0xe328e569ed06a12b),
+        ("open_loop_fl", open_loop_fl, 0xd798e08fe2f5d8c5),
+    ];
+    // Two runs at a time (the CI machine has two cores); each is its own process.
+    std::thread::scope(|s| {
+        for pair in recorded.chunks(2) {
+            let handles: Vec<_> = pair.iter().map(|(_, f, _)| s.spawn(move || f())).collect();
+            for h in handles {
+                h.join().expect("scenario run");
+            }
+        }
+    });
+    let mut bad = Vec::new();
+    for (name, outcome, want) in recorded {
+        let got = trajectory_hash(outcome());
+        if std::env::var_os("PRINT_TRAJECTORY_HASHES").is_some() {
+            println!("(\"{name}\", {got:#018x}),");
+        }
+        if got != want {
+            bad.push(format!("{name}: trajectory hash {got:#018x}, recorded {want:#018x}"));
+        }
+    }
+    assert!(bad.is_empty(), "trajectories changed:\n{}", bad.join("\n"));
 }

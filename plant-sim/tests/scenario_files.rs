@@ -113,3 +113,25 @@ fn bad_fields_are_named_with_their_value() {
     ));
     assert!(e.contains("target.q") && e.contains("19 entries"), "{e}");
 }
+
+/// The scenario files spell the paper's problem out for their readers; it is defined once, in
+/// `controller::paper`, and the files must say the same.
+#[test]
+fn paper_scenarios_state_the_problem_of_controller_paper() {
+    use controller::paper;
+    for name in [
+        "paper_regulation.toml",
+        "paper_regulation_f100.toml",
+        "lqr_comparison.toml",
+        "depleted_fuel.toml",
+        "model_mismatch.toml",
+    ] {
+        let s = load(name);
+        assert_eq!(s.q, paper::Q_DIAG, "{name}: Q");
+        assert_eq!(s.r, paper::R_DIAG, "{name}: R");
+        assert_eq!(s.tf, paper::TF, "{name}: Tf");
+        assert_eq!(s.q_ref, paper::target_q().as_slice(), "{name}: target");
+    }
+    let s = load("paper_regulation.toml");
+    assert!(s.f.iter().zip(&s.q).all(|(f, q)| *f == paper::F_OVER_Q * q));
+}
