@@ -9,7 +9,10 @@ pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
     if sorted.is_empty() {
         return None;
     }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    // p n / 100 in that order, and a few ulps off before the ceiling: 99.9 % of 1,000 samples is
+    // rank 999, not the 1,000 that (0.999 * 1000 = 999.0000000000001).ceil() would give.
+    let exact = p * sorted.len() as f64 / 100.0;
+    let rank = (exact - exact * 4.0 * f64::EPSILON).ceil() as usize;
     Some(sorted[rank.clamp(1, sorted.len()) - 1])
 }
 
@@ -56,6 +59,11 @@ mod tests {
         assert_eq!(percentile(&v, 99.9), Some(100.0));
         assert_eq!(percentile(&v, 0.0), Some(1.0));
         assert_eq!(percentile(&v[..1], 99.0), Some(1.0));
+        let thousand: Vec<f64> = (1..=1000).map(f64::from).collect();
+        assert_eq!(percentile(&thousand, 99.9), Some(999.0));
+        let ten_thousand: Vec<f64> = (1..=10_000).map(f64::from).collect();
+        assert_eq!(percentile(&ten_thousand, 99.9), Some(9990.0));
+        assert_eq!(percentile(&ten_thousand, 99.99), Some(9999.0));
         assert_eq!(percentile(&[], 50.0), None);
     }
 
