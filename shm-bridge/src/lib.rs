@@ -7,7 +7,9 @@
 //!   and the demonstration plant and law; [`rig::build`] picks the pair a rehearsal runs.
 //! * [`plant`], [`flight`], [`hil`]: the three programs `sms-plant`, `sms-flight`, `sms-hil`.
 //! * [`sim`]: the in-process reference run and the trajectory file.
-//! * [`report`], [`plot`]: `hil-report.json` and the latency figure.
+//! * [`records`]: every file that crosses a process boundary, one typed definition each
+//!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
+//! * [`report`], [`plot`]: from the records to `hil-report.json`, the verdict and the figure.
 //! * [`timing`], [`transport`]: clocks and real-time set-up; iceoryx2 plumbing and cleanup.
 
 pub mod faults;
@@ -17,6 +19,7 @@ pub mod messages;
 pub mod model;
 pub mod plant;
 pub mod plot;
+pub mod records;
 pub mod report;
 pub mod rig;
 pub mod robot;

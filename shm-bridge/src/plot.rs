@@ -142,14 +142,17 @@ fn draw_panel(area: &Area, p: &Panel) {
         area,
         left,
         32,
-        &format!(
-            "N={}  P50={}  P99={}  P99.9={}  MAX={} US",
-            s.count,
-            fmt_num(s.p50),
-            fmt_num(s.p99),
-            fmt_num(s.p999),
-            fmt_num(s.max)
-        ),
+        &match &s {
+            Some(s) => format!(
+                "N={}  P50={}  P99={}  P99.9={}  MAX={} US",
+                s.count,
+                fmt_num(s.p50),
+                fmt_num(s.p99),
+                fmt_num(s.p999),
+                fmt_num(s.max)
+            ),
+            None => "N=0".to_string(),
+        },
         1,
         &BLACK,
     );
@@ -157,10 +160,10 @@ fn draw_panel(area: &Area, p: &Panel) {
         [(left, top), (left + pw, top + ph)],
         BLACK.stroke_width(1),
     ));
-    if p.values_ns.is_empty() {
+    let Some(s) = s else {
         text(area, left + 20, top + ph / 2, "NO DATA", 2, &GREY);
         return;
-    }
+    };
     // x range: up to the 99.9th percentile with room, the rest in an overflow bar.
     let mut xmax = (s.p999 * 1.3).max(s.p50 * 3.0).max(1.0);
     if let Some((_, r)) = p.reference {

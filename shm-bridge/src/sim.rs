@@ -242,7 +242,7 @@ pub fn read_trajectory_csv(path: &Path) -> Result<Vec<TrajectoryRow>, String> {
 }
 
 /// Result of comparing a bridge trajectory with the in-process one.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Comparison {
     /// Rows compared: up to and including the first row whose command was not `Fresh` in the
     /// bridge run (after it the two runs legitimately differ), or all rows.

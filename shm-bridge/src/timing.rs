@@ -4,7 +4,7 @@
 //! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, so a late wake-up does not shift the grid
 //! (iceoryx2's WaitSet interval would round the period up to whole milliseconds).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Current `CLOCK_MONOTONIC` time in nanoseconds.
@@ -93,7 +93,7 @@ pub struct RtRequest {
 }
 
 /// What the real-time set-up achieved; each entry is "ok", "not requested" or the error.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RtReport {
     /// Scheduling policy result.
     pub sched_fifo: String,

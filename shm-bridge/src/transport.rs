@@ -12,7 +12,7 @@ use crate::messages::{
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The iceoryx2 service variant used: inter-process, single-threaded ports.
 pub type Svc = ipc::Service;
@@ -174,7 +174,7 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
 }
 
 /// One node seen in iceoryx2's node list.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NodeEntry {
     /// Node name ("" when its details are unreadable).
     pub name: String,
@@ -220,7 +220,7 @@ fn details(
 }
 
 /// What the start-up cleanup found and did.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CleanupReport {
     /// Dead nodes found (any owner).
     pub dead_nodes_found: usize,

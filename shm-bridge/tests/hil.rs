@@ -135,7 +135,7 @@ fn assert_passed_but_for_host_steal(code: i32, r: &Value) {
 const HOST_STEAL_MISSES: u64 = 3;
 
 fn timing_sources(out: &Path) -> Vec<u8> {
-    let rows = shm_bridge::plant::read_timing_csv(&out.join("timing.csv")).expect("timing.csv");
+    let rows = shm_bridge::records::read_timing_csv(&out.join("timing.csv")).expect("timing.csv");
     rows.iter().map(|r| r.source as u8).collect()
 }
 

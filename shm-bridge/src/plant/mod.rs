@@ -1,0 +1,276 @@
+//! `sms-plant`: the plant process. Owns the clock of the rehearsal.
+//!
+//! Tick loop (period T, absolute grid `t0 + k T`):
+//! 1. `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` to the tick; record the wake-up lateness.
+//!    A wake-up later than a whole period skips the missed grid points (the simulation does one
+//!    step per executed tick; simulated time never jumps).
+//! 2. Take the command that answers the previous tick's state (`seq_echo == k - 1`, same
+//!    session): if valid, apply it; if it withheld its command (rejected state), apply the safe
+//!    command; if it is missing, hold the last valid one for `--hold-ticks` ticks (default 0) and
+//!    then apply the safe command. Older answers arriving now are counted as late commands.
+//! 3. Advance the plant by one step with that command held (zero-order hold) and publish state k.
+//! 4. Poll for the answer for up to `--answer-window-us` (measures the round trip precisely),
+//!    then sleep to the next tick. An answer that comes later is still applied at the next tick
+//!    if it arrives before that tick's wake-up.
+//!
+//! Everything the loop records lives in memory allocated before the clock starts; the files
+//! (`trajectory.csv`, `timing.csv`, `plant-stats.json`) are written after the run.
+
+mod inbox;
+mod ticks;
+
+use crate::faults::Corruption;
+use crate::messages::{health, status, StateMsg};
+use crate::model::SafeCommand;
+use crate::records::{write_json, write_timing_csv, PlantExit, PlantStats};
+use crate::rig::{build, RigArgs};
+use crate::sim::write_trajectory_csv;
+use crate::timing::{
+    install_stop_handler, now_ns, setup_realtime, sleep_ns, stop_requested, RtRequest,
+};
+use crate::transport::{open_plant, quiet_iceoryx_logs, PlantPorts};
+use std::io::Write as _;
+use std::path::PathBuf;
+use ticks::{Clock, TickLoop};
+
+fn parse_corruption(s: &str) -> Result<(u64, Corruption), String> {
+    let (tick, kind) = s
+        .split_once(':')
+        .ok_or_else(|| format!("--corrupt: expected TICK:nan|inf|range, got `{s}`"))?;
+    let tick: u64 = tick
+        .parse()
+        .map_err(|e| format!("--corrupt: tick `{tick}`: {e}"))?;
+    let kind = match kind {
+        "nan" => Corruption::Nan,
+        "inf" => Corruption::Inf,
+        "range" => Corruption::OutOfRange,
+        _ => return Err(format!("--corrupt: kind `{kind}` is not nan, inf or range")),
+    };
+    Ok((tick, kind))
+}
+
+/// Command line of `sms-plant`.
+#[derive(clap::Parser, Debug, Clone)]
+#[command(
+    name = "sms-plant",
+    about = "Plant process of the HIL rehearsal: fixed-rate clock, zero-order hold, safe command"
+)]
+pub struct PlantArgs {
+    /// Service prefix of this rehearsal (must match the controller's).
+    #[arg(long, default_value = "sms")]
+    pub prefix: String,
+    /// Tick rate in Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Number of integration steps (ticks after tick 0).
+    #[arg(long, default_value_t = 10_000)]
+    pub ticks: u64,
+    /// Directory for trajectory.csv, timing.csv and plant-stats.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Safe command: `zero`, `hold-last` or 20 comma-separated generalized forces.
+    #[arg(long, default_value = "zero")]
+    pub safe: String,
+    /// Consecutive missing commands during which the last valid command is held before the safe
+    /// command is applied.
+    #[arg(long, default_value_t = 0)]
+    pub hold_ticks: u32,
+    /// How long to poll for the answer after publishing a state (microseconds, capped at T/2).
+    #[arg(long, default_value_t = 250)]
+    pub answer_window_us: u64,
+    /// How long to wait for a controller at start (seconds).
+    #[arg(long, default_value_t = 10.0)]
+    pub connect_timeout_s: f64,
+    /// Corrupt the state published at TICK: `TICK:nan`, `TICK:inf` or `TICK:range` (repeatable).
+    #[arg(long = "corrupt", value_parser = parse_corruption)]
+    pub corrupt: Vec<(u64, Corruption)>,
+    /// SCHED_FIFO priority (omit to stay SCHED_OTHER).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// CPU to pin the process to.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Lock all memory (mlockall).
+    #[arg(long)]
+    pub mlock: bool,
+    /// Plant and law selection.
+    #[command(flatten)]
+    pub rig: RigArgs,
+}
+
+impl PlantExit {
+    /// The process exit code of this ending.
+    pub fn code(self) -> i32 {
+        match self {
+            PlantExit::Finished => 0,
+            PlantExit::Terminated => 130,
+            PlantExit::PlantFault => 5,
+        }
+    }
+}
+
+/// Why the plant stopped before its clock started (exit code in brackets).
+enum NotStarted {
+    /// SIGTERM / SIGINT (130).
+    Stopped,
+    /// No controller, or no answer to the arming state, in time (4).
+    NoController,
+}
+
+impl NotStarted {
+    fn code(self) -> i32 {
+        match self {
+            NotStarted::Stopped => 130,
+            NotStarted::NoController => 4,
+        }
+    }
+}
+
+fn publish(ports: &PlantPorts, mut msg: StateMsg) -> Result<u64, String> {
+    let sample = ports
+        .states
+        .loan_uninit()
+        .map_err(|e| format!("loan state sample: {e:?}"))?;
+    let pub_ns = now_ns();
+    msg.pub_ns = pub_ns;
+    sample
+        .write_payload(msg)
+        .send()
+        .map_err(|e| format!("send state: {e:?}"))?;
+    Ok(pub_ns)
+}
+
+/// Runs the plant process; returns its exit code.
+pub fn run(args: PlantArgs) -> i32 {
+    match run_inner(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("sms-plant: error: {e}");
+            2
+        }
+    }
+}
+
+fn run_inner(args: PlantArgs) -> Result<i32, String> {
+    install_stop_handler();
+    quiet_iceoryx_logs();
+    if !(args.rate_hz.is_finite() && args.rate_hz >= 1.0 && args.rate_hz <= 100_000.0) {
+        return Err(format!(
+            "--rate-hz: must be in [1, 100000], got {}",
+            args.rate_hz
+        ));
+    }
+    let safe = SafeCommand::parse(&args.safe)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let period_ns = (1e9 / args.rate_hz).round() as u64;
+    let clock = Clock {
+        period_ns,
+        dt: 1.0 / args.rate_hz,
+        answer_window_ns: (args.answer_window_us * 1000).min(period_ns / 2),
+        ticks: args.ticks,
+    };
+
+    let rt = setup_realtime(&RtRequest {
+        fifo_priority: args.rt_priority,
+        lock_memory: args.mlock,
+        cpu: args.cpu,
+    });
+    eprintln!("sms-plant: real-time set-up: {}", rt.summary());
+
+    let rig = build(&args.rig)?;
+    drop(rig.law);
+    // Everything the loop writes is allocated here.
+    let mut run = TickLoop::new(&args, clock, safe, rig.plant);
+
+    let ports = open_plant(&args.prefix)?;
+    let session = (now_ns() << 16) ^ ((std::process::id() as u64) << 1) | 1;
+    let connect_deadline = now_ns() + (args.connect_timeout_s * 1e9) as u64;
+    if let Some(why) = connect_and_arm(&ports, &args, &run, session, connect_deadline)? {
+        return Ok(why.code());
+    }
+
+    let t0 = now_ns() + 2 * period_ns;
+    println!(
+        "sms-plant: started t0_ns={t0} period_ns={period_ns} ticks={} session={session}",
+        clock.ticks
+    );
+    let _ = std::io::stdout().flush();
+
+    let exit = run.run(&ports, session, t0)?;
+    run.linger(&ports, session);
+    let stats = run.stats(&args, rt, t0, session, exit);
+    write_outputs(&args, &run, &stats)?;
+    drop(ports);
+    Ok(exit.code())
+}
+
+/// Waits for a controller, then hand-shakes (the arming state and its acknowledgement) so that
+/// the first tick already has a listener whose law is armed.
+fn connect_and_arm(
+    ports: &PlantPorts,
+    args: &PlantArgs,
+    run: &TickLoop,
+    session: u64,
+    deadline_ns: u64,
+) -> Result<Option<NotStarted>, String> {
+    while !ports.controller_attached() {
+        if stop_requested() {
+            return Ok(Some(NotStarted::Stopped));
+        }
+        if now_ns() > deadline_ns {
+            eprintln!(
+                "sms-plant: no controller attached to prefix `{}`",
+                args.prefix
+            );
+            return Ok(Some(NotStarted::NoController));
+        }
+        sleep_ns(1_000_000);
+    }
+    let (q0, qd0) = run.plant_state();
+    let msg = StateMsg {
+        seq: 0,
+        session,
+        t: 0.0,
+        q: q0,
+        qd: qd0,
+        status: status::ARMING,
+        reserved: 0,
+        period_ns: run.clock().period_ns,
+        tick_ns: 0,
+        pub_ns: 0,
+    };
+    let mut last_arm_ns = 0;
+    loop {
+        if stop_requested() {
+            return Ok(Some(NotStarted::Stopped));
+        }
+        let now = now_ns();
+        if now > deadline_ns {
+            eprintln!("sms-plant: controller attached but never answered the arming state");
+            return Ok(Some(NotStarted::NoController));
+        }
+        if now - last_arm_ns > 5_000_000 {
+            publish(ports, msg)?;
+            last_arm_ns = now;
+        }
+        let mut armed = false;
+        while let Ok(Some(s)) = ports.commands.receive() {
+            let c = *s.payload();
+            if c.session_echo == session && c.health.flags & health::ARMING_ACK != 0 {
+                armed = true;
+            }
+        }
+        if armed {
+            return Ok(None);
+        }
+        sleep_ns(100_000);
+    }
+}
+
+fn write_outputs(args: &PlantArgs, run: &TickLoop, stats: &PlantStats) -> Result<(), String> {
+    let traj_path = args.out.join("trajectory.csv");
+    write_trajectory_csv(&traj_path, run.trajectory())
+        .map_err(|e| format!("{}: {e}", traj_path.display()))?;
+    write_timing_csv(&args.out.join("timing.csv"), run.timing())?;
+    write_json(&args.out.join("plant-stats.json"), stats)
+}

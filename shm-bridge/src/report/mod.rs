@@ -1,0 +1,265 @@
+//! From the raw records of a rehearsal to `hil-report.json` ([`HilReport`]) and the verdict.
+//!
+//! Definitions (period T, tick k applies the answer to state k - 1):
+//! * **missing command**: tick k had no valid-or-withheld answer to state k - 1 (it held or
+//!   applied the safe command).
+//! * **deadline miss**: a missing command outside an injected controller fault. Its cause
+//!   ([`crate::records::MissCause`], chosen by [`misses::classify`]):
+//!   - `compute_over_budget`: the answer came later and its compute time exceeded the budget;
+//!   - `os_wakeup_lateness`: the answer came later with compute time within budget (the plant
+//!     woke late, the controller was scheduled late, or delivery was late), or the controller
+//!     skipped the state because it found a newer one waiting (it was scheduled late);
+//!   - `unexplained`: no answer ever arrived and the controller did not report skipping it.
+//! * **late command**: an answer that arrived after the tick that needed it.
+//! * **reaction time** of a controller fault: see [`fault_outcomes`].
+//!
+//! Percentiles are exact nearest-rank over every recorded sample (`plant_sim::stats`).
+
+pub mod fault_outcomes;
+pub mod misses;
+mod verdict;
+
+use crate::faults::InjectedFault;
+use crate::messages::DOF;
+use crate::records::{
+    ControllerEntry, FinalError, FlightStats, HilReport, LateCommand, PlantOverruns, PlantStats,
+    RealtimeSummary, TimingRow,
+};
+use crate::sim::{compare, TrajectoryRow};
+use crate::transport::{CleanupReport, NodeEntry};
+use plant_sim::stats::Percentiles;
+
+/// One controller process of the run.
+#[derive(Debug, Clone)]
+pub struct FlightRun {
+    /// Process id.
+    pub pid: u32,
+    /// Its statistics file, if it wrote one (a killed controller does not).
+    pub stats: Option<FlightStats>,
+    /// How it ended ("exit 0", "killed", ...).
+    pub exit: String,
+}
+
+/// Everything a rehearsal recorded.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// Service prefix.
+    pub prefix: String,
+    /// Rig description.
+    pub description: String,
+    /// Tick rate.
+    pub rate_hz: f64,
+    /// Tick period.
+    pub period_ns: u64,
+    /// Planned integration steps.
+    pub ticks_planned: u64,
+    /// Plant's hold setting.
+    pub hold_ticks: u32,
+    /// Controller's plant-loss timeout.
+    pub plant_timeout_ticks: u32,
+    /// Compute budget per step.
+    pub compute_budget_ns: u64,
+    /// plant-stats.json, if written.
+    pub plant_stats: Option<PlantStats>,
+    /// How the plant ended.
+    pub plant_exit: String,
+    /// timing.csv.
+    pub timing: Vec<TimingRow>,
+    /// trajectory.csv.
+    pub traj: Vec<TrajectoryRow>,
+    /// Controllers, in start order.
+    pub flights: Vec<FlightRun>,
+    /// Injected faults.
+    pub faults: Vec<InjectedFault>,
+    /// Start-up cleanup.
+    pub cleanup: CleanupReport,
+    /// Nodes of this prefix left after a `kill-all`.
+    pub stale_after_kill: Option<Vec<NodeEntry>>,
+    /// In-process reference trajectory of the same rig.
+    pub reference: Option<Vec<TrajectoryRow>>,
+    /// Target positions.
+    pub target_q: [f64; DOF],
+    /// Coordinate names.
+    pub joint_names: Vec<String>,
+    /// Real-time set-up requested.
+    pub realtime_requested: bool,
+}
+
+/// The samples behind the report's distributions (nanoseconds).
+#[derive(Debug, Clone, Default)]
+pub struct Samples {
+    /// Controller wall time per step: applied answers, then late ones.
+    pub compute_ns: Vec<u64>,
+    /// Controller CPU time per step, the same answers.
+    pub compute_cpu_ns: Vec<u64>,
+    /// State publish to answer, applied answers.
+    pub round_trip_ns: Vec<u64>,
+    /// Of those, observed by the plant's poll.
+    pub round_trip_exact: usize,
+    /// Plant wake-up lateness per tick.
+    pub lateness_ns: Vec<u64>,
+    /// |period - T| between successive wake-ups.
+    pub jitter_ns: Vec<u64>,
+    /// State publish to controller receive, applied answers.
+    pub delivery_ns: Vec<u64>,
+}
+
+/// Result of the analysis.
+pub struct Analysis {
+    /// The report (hil-report.json), verdict included.
+    pub report: HilReport,
+    /// Its samples, for the figure.
+    pub samples: Samples,
+}
+
+/// Exact percentiles, in microseconds, of nanosecond samples (`None` for no sample).
+pub fn percentiles_us(values_ns: &[u64]) -> Option<Percentiles> {
+    let us: Vec<f64> = values_ns.iter().map(|&v| v as f64 * 1e-3).collect();
+    Percentiles::of(&us)
+}
+
+/// The timing samples of a run, from the per-tick rows and the late answers.
+pub fn samples(timing: &[TimingRow], late: &[LateCommand], period_ns: u64) -> Samples {
+    let present = |v: i64| (v >= 0).then_some(v as u64);
+    let mut compute_ns: Vec<u64> = timing
+        .iter()
+        .filter_map(|r| present(r.compute_ns))
+        .collect();
+    compute_ns.extend(late.iter().map(|l| l.compute_ns));
+    let mut compute_cpu_ns: Vec<u64> = timing
+        .iter()
+        .filter_map(|r| present(r.compute_cpu_ns))
+        .collect();
+    compute_cpu_ns.extend(late.iter().map(|l| l.compute_cpu_ns));
+    Samples {
+        compute_ns,
+        compute_cpu_ns,
+        round_trip_ns: timing.iter().filter_map(|r| present(r.rt_ns)).collect(),
+        round_trip_exact: timing.iter().filter(|r| r.rt_ns >= 0 && r.rt_exact).count(),
+        lateness_ns: timing
+            .iter()
+            .map(|r| r.wake_ns.saturating_sub(r.sched_ns))
+            .collect(),
+        jitter_ns: timing
+            .windows(2)
+            .map(|w| (w[1].wake_ns as i64 - w[0].wake_ns as i64 - period_ns as i64).unsigned_abs())
+            .collect(),
+        delivery_ns: timing
+            .iter()
+            .filter_map(|r| present(r.flight_rx_delay_ns))
+            .collect(),
+    }
+}
+
+/// The last state against the target.
+fn final_error(d: &RunData) -> Option<FinalError> {
+    let r = d.traj.last()?;
+    let mut per_joint = std::collections::BTreeMap::new();
+    let (mut max_q, mut max_qd) = (0.0f64, 0.0f64);
+    for i in 0..DOF {
+        let e = r.q[i] - d.target_q[i];
+        max_q = max_q.max(e.abs());
+        max_qd = max_qd.max(r.qd[i].abs());
+        let name = d.joint_names.get(i).cloned().unwrap_or(format!("q{i}"));
+        per_joint.insert(name, e);
+    }
+    Some(FinalError {
+        t: r.t,
+        max_abs_q_error: max_q,
+        max_abs_qd: max_qd,
+        per_joint,
+    })
+}
+
+fn realtime(d: &RunData) -> RealtimeSummary {
+    RealtimeSummary {
+        requested: d.realtime_requested,
+        plant: d.plant_stats.as_ref().map(|s| s.realtime.clone()),
+        controllers: d
+            .flights
+            .iter()
+            .filter_map(|f| f.stats.as_ref().map(|s| s.realtime.clone()))
+            .collect(),
+    }
+}
+
+/// Builds the report from the records, then judges it.
+pub fn analyze(d: &RunData) -> Analysis {
+    let late: &[LateCommand] = d
+        .plant_stats
+        .as_ref()
+        .map(|s| s.late_commands.as_slice())
+        .unwrap_or(&[]);
+    let tally = misses::tally(d, late);
+    let s = samples(&d.timing, late, d.period_ns);
+    let budget = d.compute_budget_ns;
+    let plant = d.plant_stats.as_ref();
+    let mut report = HilReport {
+        rate_hz: d.rate_hz,
+        period_us: d.period_ns as f64 * 1e-3,
+        prefix: d.prefix.clone(),
+        rig: d.description.clone(),
+        ticks: d.ticks_planned,
+        ticks_run: plant.map(|s| s.ticks_done).unwrap_or(0),
+        deadline_misses: tally.causes.total(),
+        deadline_miss_causes: tally.causes,
+        deadline_miss_details: tally.details,
+        missing_commands: tally.missing,
+        late_commands: late.len() as u64,
+        held_commands: tally.held,
+        safe_commands: tally.safe,
+        foreign_commands: plant.map(|s| s.foreign_commands).unwrap_or(0),
+        controllers: d
+            .flights
+            .iter()
+            .map(|f| ControllerEntry {
+                pid: f.pid,
+                exit: f.exit.clone(),
+                exit_reason: f.stats.as_ref().map(|s| s.exit_reason),
+            })
+            .collect(),
+        plant_exit: d.plant_exit.clone(),
+        plant_overruns: PlantOverruns {
+            ticks: plant.map(|s| s.overrun_ticks).unwrap_or(0),
+            skipped_periods: plant.map(|s| s.skipped_periods).unwrap_or(0),
+        },
+        compute_budget_us: budget as f64 * 1e-3,
+        compute_over_budget_total: s.compute_ns.iter().filter(|&&c| c > budget).count() as u64,
+        compute_us: percentiles_us(&s.compute_ns),
+        compute_cpu_us: percentiles_us(&s.compute_cpu_ns),
+        controller_stalls: d
+            .flights
+            .iter()
+            .filter_map(|f| f.stats.as_ref())
+            .map(|s| s.stalls)
+            .sum(),
+        round_trip_us: percentiles_us(&s.round_trip_ns),
+        round_trip_exact_fraction: if s.round_trip_ns.is_empty() {
+            0.0
+        } else {
+            s.round_trip_exact as f64 / s.round_trip_ns.len() as f64
+        },
+        period_jitter_us: percentiles_us(&s.jitter_ns),
+        wake_lateness_us: percentiles_us(&s.lateness_ns),
+        state_delivery_us: percentiles_us(&s.delivery_ns),
+        final_error: final_error(d),
+        faults: d
+            .faults
+            .iter()
+            .map(|f| fault_outcomes::fault_report(d, f, late))
+            .collect(),
+        inprocess: d
+            .reference
+            .as_ref()
+            .filter(|_| !d.traj.is_empty())
+            .map(|r| compare(&d.traj, r)),
+        stale_cleanup: d.cleanup.clone(),
+        realtime: realtime(d),
+        pass: false,
+        verdict: vec![],
+    };
+    let (pass, lines) = verdict::judge(d, &report);
+    report.pass = pass;
+    report.verdict = lines;
+    Analysis { report, samples: s }
+}
