@@ -59,7 +59,12 @@ fn report_of(out: &Path, o: &Output) -> Value {
             String::from_utf8_lossy(&o.stderr)
         )
     });
-    serde_json::from_str(&text).expect("report is JSON")
+    let v: Value = serde_json::from_str(&text).expect("report is JSON");
+    // The typed reader reads every real report, and loses nothing of it.
+    let typed = shm_bridge::records::HilReport::read(&out.join("hil-report.json"))
+        .unwrap_or_else(|e| panic!("typed reader: {e}"));
+    assert_eq!(serde_json::to_value(&typed).unwrap(), v);
+    v
 }
 
 /// Runs one rehearsal; returns (exit code, report).
@@ -396,13 +401,10 @@ fn nonfinite_and_out_of_range_states_are_rejected() {
         );
     }
     // The law never ran on a bad state, and nothing else was withheld.
-    let fl: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("flight-0.json")).unwrap()).unwrap();
-    assert_eq!(fl["rejected_states"].as_array().unwrap().len(), 3);
-    assert_eq!(
-        fl["law_calls"].as_u64().unwrap() + 3,
-        fl["commands_sent"].as_u64().unwrap()
-    );
+    let fl: shm_bridge::records::FlightStats =
+        shm_bridge::records::read_json(&out.join("flight-0.json")).unwrap();
+    assert_eq!(fl.rejected_states.len(), 3);
+    assert_eq!(fl.law_calls + 3, fl.commands_sent);
     let withheld = r["safe_commands"]["withheld_by_controller"]
         .as_u64()
         .unwrap();

@@ -51,3 +51,157 @@ pub fn read_json_if_present<T: DeserializeOwned>(path: &Path) -> Result<Option<T
         Ok(None)
     }
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::faults::Corruption;
+    use crate::flight::WaitMode;
+    use crate::timing::RtReport;
+    use plant_sim::stats::Percentiles;
+
+    /// A scratch directory of this test process.
+    pub fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("shm-bridge-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    pub fn rt() -> RtReport {
+        RtReport {
+            sched_fifo: "ok".into(),
+            mlockall: "not requested".into(),
+            cpu_affinity: "EPERM".into(),
+        }
+    }
+
+    pub fn late(seq_echo: u64, compute_ns: u64, compute_cpu_ns: u64) -> LateCommand {
+        LateCommand {
+            seq_echo,
+            observed_tick: seq_echo + 2,
+            observed_ns: 5_000_123,
+            compute_ns,
+            compute_cpu_ns,
+            state_pub_ns: 4_000_000,
+            rx_ns: 4_000_900,
+            tx_ns: 4_900_000,
+            controller_pid: 77,
+            health: 1 << 6,
+        }
+    }
+
+    pub fn plant_stats() -> PlantStats {
+        PlantStats {
+            prefix: "t".into(),
+            rate_hz: 1000.0,
+            period_ns: 1_000_000,
+            dt: 1e-3,
+            ticks_planned: 5,
+            ticks_done: 5,
+            t0_ns: 1_000_000,
+            session: 0xdead_beef,
+            pid: 42,
+            safe_command: "zero".into(),
+            hold_ticks: 0,
+            answer_window_ns: 250_000,
+            realtime: rt(),
+            exit_reason: PlantExit::Finished,
+            fault: Some("an error, quoted \"like this\"".into()),
+            overrun_ticks: 1,
+            skipped_periods: 2,
+            invalid_commands: 3,
+            foreign_commands: 0,
+            foreign_pids: vec![9, 10],
+            receive_errors: 0,
+            late_commands: vec![late(2, 900_000, 700_000)],
+            controller_stalls_ns: vec![[1, 2], [3, u64::MAX]],
+            corruptions: vec![CorruptionRecord {
+                tick: 3,
+                kind: Corruption::OutOfRange,
+            }],
+        }
+    }
+
+    pub fn flight_stats() -> FlightStats {
+        FlightStats {
+            pid: 77,
+            prefix: "t".into(),
+            realtime: rt(),
+            wait: WaitMode::Hybrid,
+            plant_timeout_ticks: 3,
+            compute_budget_ns: 500_000,
+            exit_reason: FlightExit::PlantLost,
+            exit_code: FlightExit::PlantLost.code(),
+            start_ns: 1,
+            first_command_tx_ns: 2,
+            last_command_tx_ns: 3,
+            states_received: 6,
+            commands_sent: 4,
+            law_calls: 3,
+            arming_acks: 1,
+            over_budget: 1,
+            receive_errors: 0,
+            skipped_states: 1,
+            stall_threshold_ns: 100_000,
+            stalls: 1,
+            stall_windows_ns: vec![[10, 20]],
+            skipped_seqs: vec![1],
+            rejected_states: vec![RejectedState {
+                seq: 3,
+                flags: 5,
+                rx_ns: 4,
+            }],
+            plant_lost: vec![PlantLost {
+                detected_ns: 9,
+                last_rx_ns: 5,
+                last_seq: 4,
+            }],
+            plant_recovered: vec![PlantRecovered {
+                at_ns: 11,
+                seq: 5,
+                lost_for_ns: 2,
+            }],
+            compute_us: Percentiles::of(&[0.25, 1.5, 3.0]),
+        }
+    }
+
+    /// The writer's value, written by the writer's function and read by the reader's, is the
+    /// same value; and the names the README and the report's reader rely on are the file's.
+    #[test]
+    fn process_statistics_round_trip_through_their_files() {
+        let dir = scratch("stats");
+        let p = plant_stats();
+        write_json(&dir.join("plant-stats.json"), &p).unwrap();
+        assert_eq!(
+            read_json::<PlantStats>(&dir.join("plant-stats.json")).unwrap(),
+            p
+        );
+        let f = flight_stats();
+        write_json(&dir.join("flight-0.json"), &f).unwrap();
+        assert_eq!(
+            read_json_if_present::<FlightStats>(&dir.join("flight-0.json")).unwrap(),
+            Some(f)
+        );
+        let text = std::fs::read_to_string(dir.join("flight-0.json")).unwrap();
+        for key in [
+            "\"exit_reason\": \"plant-lost\"",
+            "\"wait\": \"hybrid\"",
+            "\"skipped_seqs\"",
+            "\"stall_windows_ns\"",
+        ] {
+            assert!(text.contains(key), "{key} not in {text}");
+        }
+        let text = std::fs::read_to_string(dir.join("plant-stats.json")).unwrap();
+        assert!(text.contains("\"kind\": \"range\""), "{text}");
+        assert!(text.contains("\"exit_reason\": \"finished\""), "{text}");
+        // Absent is not an error; a file cut short is, and names the file.
+        assert_eq!(
+            read_json_if_present::<FlightStats>(&dir.join("flight-9.json")).unwrap(),
+            None
+        );
+        std::fs::write(dir.join("cut.json"), "{\"pid\": 77, \"pre").unwrap();
+        let e = read_json::<FlightStats>(&dir.join("cut.json")).unwrap_err();
+        assert!(e.contains("cut.json"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -263,3 +263,243 @@ pub fn analyze(d: &RunData) -> Analysis {
     report.verdict = lines;
     Analysis { report, samples: s }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::faults::{Corruption, FaultKind, FaultSpec};
+    use crate::messages::health;
+    use crate::records::tests::{flight_stats, plant_stats, scratch};
+    use crate::records::{
+        ControllerFaultOutcome, FaultOutcome, FaultReport, KillAllOutcome, MissCause, MissReason,
+        PlantKillOutcome, ResumeOutcome,
+    };
+    use crate::sim::CommandSource;
+
+    const T: u64 = 1_000_000;
+
+    /// Six ticks: 1, 2 and 5 fresh; 3 missing (the answer to state 2 came late, its CPU time
+    /// over the 500 us budget); 4 withheld (state 3 was corrupted out of range and rejected).
+    fn run_data() -> RunData {
+        let source = [
+            CommandSource::Final,
+            CommandSource::Fresh,
+            CommandSource::Fresh,
+            CommandSource::SafeMissing,
+            CommandSource::SafeInvalid,
+            CommandSource::Fresh,
+        ];
+        let timing: Vec<TimingRow> = (0..6u64)
+            .map(|k| {
+                let sched = T + k * T;
+                let mut r = TimingRow::woken(k, sched, sched + 10_000 + k, 0);
+                r.pub_ns = r.wake_ns + 5_000;
+                r.source = source[k as usize];
+                if r.source == CommandSource::Fresh || r.source == CommandSource::SafeInvalid {
+                    r.cmd_pid = 77;
+                    r.rt_ns = 20_000 + k as i64;
+                    r.rt_exact = k != 2;
+                    r.compute_ns = 1_000 * k as i64;
+                    r.compute_cpu_ns = 900 * k as i64;
+                    r.flight_rx_delay_ns = 1_500;
+                }
+                if r.source == CommandSource::SafeInvalid {
+                    r.health = health::COMMAND_INVALID | health::STATE_OUT_OF_RANGE;
+                }
+                r
+            })
+            .collect();
+        let traj: Vec<TrajectoryRow> = (0..6)
+            .map(|k| TrajectoryRow {
+                t: k as f64 * 1e-3,
+                q: [0.5 - 0.01 * k as f64; DOF],
+                qd: [-0.125; DOF],
+                u: [1.0; DOF],
+                source: source[(k + 1).min(5)],
+                health: 0,
+            })
+            .collect();
+        let mut plant = plant_stats();
+        plant.fault = None;
+        RunData {
+            prefix: "t".into(),
+            description: "constructed".into(),
+            rate_hz: 1000.0,
+            period_ns: T,
+            ticks_planned: 5,
+            hold_ticks: 0,
+            plant_timeout_ticks: 3,
+            compute_budget_ns: T / 2,
+            plant_stats: Some(plant),
+            plant_exit: "exit 0".into(),
+            timing,
+            reference: Some(traj.clone()),
+            traj,
+            flights: vec![FlightRun {
+                pid: 77,
+                stats: Some(flight_stats()),
+                exit: "exit 0".into(),
+            }],
+            faults: vec![InjectedFault {
+                spec: FaultSpec {
+                    kind: FaultKind::CorruptState(Corruption::OutOfRange),
+                    at_s: 0.003,
+                    duration_s: 0.0,
+                },
+                inject_ns: None,
+                resume_ns: None,
+                old_pid: None,
+                new_pid: None,
+                tick: Some(3),
+            }],
+            cleanup: CleanupReport::default(),
+            stale_after_kill: None,
+            target_q: [0.25; DOF],
+            joint_names: (0..DOF).map(|i| format!("j{i}")).collect(),
+            realtime_requested: true,
+        }
+    }
+
+    /// The constructed run, by hand: one compute-caused miss, one rejected corrupted state
+    /// handled in one tick, exact percentiles of the applied and late compute times, and a
+    /// failed verdict because of the miss.
+    #[test]
+    fn analysis_of_a_constructed_run() {
+        let r = analyze(&run_data()).report;
+        assert_eq!(r.deadline_misses, 1);
+        assert_eq!(r.deadline_miss_causes.compute_over_budget, 1);
+        let m = &r.deadline_miss_details[0];
+        assert_eq!(
+            (m.tick, m.cause, m.why),
+            (3, MissCause::ComputeOverBudget, MissReason::CpuOverBudget)
+        );
+        let a = m.answer.expect("the late answer's timing");
+        assert_eq!(
+            (a.compute_us, a.compute_cpu_us, a.state_delivery_us),
+            (900.0, 700.0, 0.9)
+        );
+        assert_eq!(m.plant_wake_lateness_us_of_previous_tick, Some(10.002));
+        assert_eq!(
+            (
+                r.safe_commands.missing,
+                r.safe_commands.withheld_by_controller
+            ),
+            (1, 1)
+        );
+        assert_eq!((r.missing_commands.total, r.late_commands), (1, 1));
+        // Compute: ticks 1, 2, 4, 5 (1, 2, 4, 5 us) and the late answer (900 us).
+        let c = r.compute_us.unwrap();
+        assert_eq!((c.count, c.p50, c.max), (5, 4.0, 900.0));
+        assert_eq!(r.compute_over_budget_total, 1);
+        assert_eq!(r.round_trip_exact_fraction, 0.75);
+        assert_eq!(r.period_jitter_us.unwrap().max, 0.001);
+        let f = &r.faults[0];
+        assert!(f.ok, "{f:?}");
+        match &f.outcome {
+            FaultOutcome::RangeState(o) => {
+                assert_eq!((o.tick, o.reaction_ticks), (Some(3), Some(1)));
+                assert!(o.rejected_by_controller && o.answer_in_time == Some(true));
+                assert_eq!(o.health_flags, ["COMMAND_INVALID", "STATE_OUT_OF_RANGE"]);
+            }
+            other => panic!("{other:?}"),
+        }
+        let fe = r.final_error.as_ref().unwrap();
+        assert!((fe.max_abs_q_error - 0.2).abs() < 1e-12);
+        assert_eq!(fe.per_joint.len(), DOF);
+        assert!(r.inprocess.as_ref().unwrap().bitwise_equal);
+        assert!(!r.pass);
+        assert!(r.verdict[0].starts_with("FAIL  1 deadline misses caused by compute"));
+        assert!(r
+            .verdict
+            .iter()
+            .any(|l| l.starts_with("ok    fault range-state")));
+    }
+
+    /// The report as `sms-hil` writes it, read back by the reader's function, is the same
+    /// value: with a fault outcome of every shape, and with the key names of the README.
+    #[test]
+    fn hil_report_round_trips_through_its_file() {
+        let mut r = analyze(&run_data()).report;
+        let controller = ControllerFaultOutcome {
+            signal: "SIGSTOP".into(),
+            controller_pid: Some(77),
+            first_tick_after_fault: Some(4),
+            safe_command_tick: Some(5),
+            reaction_ticks: Some(2),
+            reaction_ms: Some(1.25),
+            reaction_limit_ticks: Some(2),
+            plant_kept_simulating: true,
+            resume: Some(ResumeOutcome {
+                resume_signal: "SIGCONT".into(),
+                resumed: true,
+                resume_tick: Some(9),
+                resume_ticks: Some(3),
+                resume_ms: Some(2.5),
+                resumed_controller_pid: Some(77),
+                fresh_commands_after_resume: Some(12),
+                restarted_pid: None,
+            }),
+            safe_command_ticks: Some(4),
+        };
+        let killed = ControllerFaultOutcome {
+            resume: None,
+            reaction_ticks: None,
+            ..controller.clone()
+        };
+        for outcome in [
+            FaultOutcome::StallController(controller),
+            FaultOutcome::KillController(killed),
+            FaultOutcome::KillPlant(PlantKillOutcome {
+                signal: "SIGKILL".into(),
+                detected_by_controller: true,
+                reaction_ticks: Some(4),
+                reaction_ms: Some(3.5),
+                reaction_limit_ticks: Some(5),
+                periods_since_last_state: Some(3.25),
+                stopped_commanding: Some(true),
+                commands_after_detection: Some(0),
+                controller_exit: Some(crate::records::FlightExit::PlantLost),
+            }),
+            FaultOutcome::KillAll(KillAllOutcome {
+                signal: "SIGKILL (plant and controller)".into(),
+                stale_nodes_left: 1,
+                stale_nodes: vec![NodeEntry {
+                    name: "t/plant".into(),
+                    pid: 5,
+                    state: "dead".into(),
+                }],
+                note: "n".into(),
+            }),
+        ] {
+            r.faults.push(FaultReport {
+                outcome,
+                at_s: 0.5,
+                ok: true,
+            });
+        }
+        let dir = scratch("report");
+        let path = dir.join("hil-report.json");
+        r.write(&path).unwrap();
+        assert_eq!(HilReport::read(&path).unwrap(), r);
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(v["deadline_miss_causes"]["compute_over_budget"], 1);
+        assert_eq!(
+            v["deadline_miss_details"][0]["cause"],
+            "compute_over_budget"
+        );
+        assert_eq!(
+            v["deadline_miss_details"][0]["why"],
+            "controller CPU time over budget"
+        );
+        assert_eq!(v["deadline_miss_details"][0]["compute_cpu_us"], 700.0);
+        assert_eq!(v["faults"][0]["kind"], "range-state");
+        assert_eq!(v["faults"][1]["kind"], "stall-controller");
+        assert_eq!(v["faults"][1]["resume_ticks"], 3);
+        assert_eq!(v["faults"][2]["reaction_ticks"], serde_json::Value::Null);
+        assert_eq!(v["faults"][3]["controller_exit"], "plant-lost");
+        assert_eq!(v["compute_us"]["p999"], 900.0);
+        assert_eq!(v["controllers"][0]["exit_reason"], "plant-lost");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
