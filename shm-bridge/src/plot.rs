@@ -5,6 +5,7 @@
 //! any machine with no font installed.
 
 use crate::report::percentiles_us;
+use plant_sim::stats::Percentiles;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -131,6 +132,40 @@ const GREY: RGBColor = RGBColor(150, 150, 150);
 const LIGHT: RGBColor = RGBColor(225, 225, 225);
 const GREEN: RGBColor = RGBColor(44, 160, 44);
 
+/// Histogram bins inside the axis (one more, drawn apart, holds what lies beyond it).
+const BINS: usize = 100;
+/// Width of the overflow bar.
+const OVERFLOW_W: i32 = 12;
+
+/// Where a panel's plot sits and how values and counts map to pixels.
+struct Frame {
+    left: i32,
+    top: i32,
+    pw: i32,
+    ph: i32,
+    /// Width of the bars' area (the overflow bar is right of it).
+    plot_w: i32,
+    /// Value at the right end of the axis (microseconds).
+    xmax: f64,
+    /// Decades of the logarithmic count axis.
+    decades: f64,
+}
+
+impl Frame {
+    fn x_of(&self, v: f64) -> i32 {
+        self.left + 1 + (v / self.xmax * self.plot_w as f64) as i32
+    }
+
+    fn y_of(&self, c: f64) -> i32 {
+        let f = if c <= 0.0 {
+            0.0
+        } else {
+            (c.log10() + 1.0) / (self.decades + 1.0)
+        };
+        self.top + self.ph - (f * self.ph as f64).round() as i32
+    }
+}
+
 fn draw_panel(area: &Area, p: &Panel) {
     let (w, h) = area.dim_in_pixel();
     let (w, h) = (w as i32, h as i32);
@@ -138,24 +173,18 @@ fn draw_panel(area: &Area, p: &Panel) {
     let (left, right, top, bottom) = (70, 20, 58, 62);
     let (pw, ph) = (w - left - right, h - top - bottom);
     text(area, left, 10, p.title, 2, &BLACK);
-    text(
-        area,
-        left,
-        32,
-        &match &s {
-            Some(s) => format!(
-                "N={}  P50={}  P99={}  P99.9={}  MAX={} US",
-                s.count,
-                fmt_num(s.p50),
-                fmt_num(s.p99),
-                fmt_num(s.p999),
-                fmt_num(s.max)
-            ),
-            None => "N=0".to_string(),
-        },
-        1,
-        &BLACK,
-    );
+    let header = match &s {
+        Some(s) => format!(
+            "N={}  P50={}  P99={}  P99.9={}  MAX={} US",
+            s.count,
+            fmt_num(s.p50),
+            fmt_num(s.p99),
+            fmt_num(s.p999),
+            fmt_num(s.max)
+        ),
+        None => "N=0".to_string(),
+    };
+    text(area, left, 32, &header, 1, &BLACK);
     let _ = area.draw(&Rectangle::new(
         [(left, top), (left + pw, top + ph)],
         BLACK.stroke_width(1),
@@ -164,77 +193,105 @@ fn draw_panel(area: &Area, p: &Panel) {
         text(area, left + 20, top + ph / 2, "NO DATA", 2, &GREY);
         return;
     };
-    // x range: up to the 99.9th percentile with room, the rest in an overflow bar.
+    let xmax = x_range(&s, p.reference);
+    let counts = histogram(p.values_ns, xmax);
+    let cmax = *counts.iter().max().unwrap_or(&1) as f64;
+    let f = Frame {
+        left,
+        top,
+        pw,
+        ph,
+        plot_w: pw - OVERFLOW_W - 4,
+        xmax,
+        decades: (cmax.max(1.0).log10().ceil()).max(1.0),
+    };
+    draw_count_axis(area, &f);
+    draw_bars(area, &f, &counts);
+    draw_value_axis(area, &f);
+    draw_markers(area, &f, &s, p.reference);
+}
+
+/// The axis runs up to the 99.9th percentile with room (the rest goes to the overflow bar),
+/// stretched to show a reference line that is near.
+fn x_range(s: &Percentiles, reference: Option<(&str, f64)>) -> f64 {
     let mut xmax = (s.p999 * 1.3).max(s.p50 * 3.0).max(1.0);
-    if let Some((_, r)) = p.reference {
+    if let Some((_, r)) = reference {
         if r > xmax && r < 4.0 * xmax {
             xmax = r * 1.1;
         }
     }
-    let xmax = nice_ceil(xmax);
-    let bins = 100usize;
-    let mut counts = vec![0u64; bins + 1];
-    for &v in p.values_ns {
+    nice_ceil(xmax)
+}
+
+/// Counts per bin of `xmax / BINS` microseconds; the last bin holds everything beyond.
+fn histogram(values_ns: &[u64], xmax: f64) -> Vec<u64> {
+    let mut counts = vec![0u64; BINS + 1];
+    for &v in values_ns {
         let us = v as f64 * 1e-3;
-        let b = ((us / xmax) * bins as f64).floor();
-        let b = if b >= bins as f64 {
-            bins
+        let b = ((us / xmax) * BINS as f64).floor();
+        let b = if b >= BINS as f64 {
+            BINS
         } else {
             b.max(0.0) as usize
         };
         counts[b] += 1;
     }
-    let cmax = *counts.iter().max().unwrap_or(&1) as f64;
-    let decades = (cmax.max(1.0).log10().ceil()).max(1.0);
-    let y_of = |c: f64| -> i32 {
-        let f = if c <= 0.0 {
-            0.0
-        } else {
-            (c.log10() + 1.0) / (decades + 1.0)
-        };
-        top + ph - (f * ph as f64).round() as i32
-    };
-    // Grid and y labels: 1, 10, 100, ...
-    for d in 0..=(decades as i32) {
+    counts
+}
+
+/// Grid and count labels: 1, 10, 100, ...
+fn draw_count_axis(area: &Area, f: &Frame) {
+    for d in 0..=(f.decades as i32) {
         let c = 10f64.powi(d);
-        let y = y_of(c);
+        let y = f.y_of(c);
         let _ = area.draw(&PathElement::new(
-            vec![(left + 1, y), (left + pw - 1, y)],
+            vec![(f.left + 1, y), (f.left + f.pw - 1, y)],
             LIGHT,
         ));
         let lbl = format!("{}", c as u64);
-        text(area, left - 6 - text_width(&lbl, 1), y - 3, &lbl, 1, &BLACK);
+        text(
+            area,
+            f.left - 6 - text_width(&lbl, 1),
+            y - 3,
+            &lbl,
+            1,
+            &BLACK,
+        );
     }
-    text(area, 6, top + ph / 2 - 20, "COUNT", 1, &GREY);
-    text(area, 6, top + ph / 2 - 8, "(LOG)", 1, &GREY);
-    // Bars.
-    let overflow_w = 12;
-    let plot_w = pw - overflow_w - 4;
-    for (b, &c) in counts.iter().enumerate().take(bins) {
+    text(area, 6, f.top + f.ph / 2 - 20, "COUNT", 1, &GREY);
+    text(area, 6, f.top + f.ph / 2 - 8, "(LOG)", 1, &GREY);
+}
+
+fn draw_bars(area: &Area, f: &Frame, counts: &[u64]) {
+    let (left, top, ph, plot_w) = (f.left, f.top, f.ph, f.plot_w);
+    for (b, &c) in counts.iter().enumerate().take(BINS) {
         if c == 0 {
             continue;
         }
-        let x0 = left + 1 + (b as f64 * plot_w as f64 / bins as f64) as i32;
-        let x1 = left + 1 + ((b + 1) as f64 * plot_w as f64 / bins as f64) as i32 - 1;
+        let x0 = left + 1 + (b as f64 * plot_w as f64 / BINS as f64) as i32;
+        let x1 = left + 1 + ((b + 1) as f64 * plot_w as f64 / BINS as f64) as i32 - 1;
         let _ = area.draw(&Rectangle::new(
-            [(x0, y_of(c as f64)), (x1.max(x0), top + ph - 1)],
+            [(x0, f.y_of(c as f64)), (x1.max(x0), top + ph - 1)],
             BLUE.mix(0.75).filled(),
         ));
     }
-    if counts[bins] > 0 {
-        let x0 = left + pw - overflow_w - 1;
+    if counts[BINS] > 0 {
+        let x0 = left + f.pw - OVERFLOW_W - 1;
         let _ = area.draw(&Rectangle::new(
             [
-                (x0, y_of(counts[bins] as f64)),
-                (left + pw - 2, top + ph - 1),
+                (x0, f.y_of(counts[BINS] as f64)),
+                (left + f.pw - 2, top + ph - 1),
             ],
             RED.filled(),
         ));
     }
-    // x labels.
+}
+
+fn draw_value_axis(area: &Area, f: &Frame) {
+    let (left, top, pw, ph) = (f.left, f.top, f.pw, f.ph);
     for i in 0..=5 {
-        let v = xmax * i as f64 / 5.0;
-        let x = left + 1 + (v / xmax * plot_w as f64) as i32;
+        let v = f.xmax * i as f64 / 5.0;
+        let x = f.x_of(v);
         let _ = area.draw(&PathElement::new(
             vec![(x, top + ph), (x, top + ph + 4)],
             BLACK,
@@ -251,7 +308,7 @@ fn draw_panel(area: &Area, p: &Panel) {
     }
     text(
         area,
-        left + pw - overflow_w - 6,
+        left + pw - OVERFLOW_W - 6,
         top + ph + 20,
         ">",
         1,
@@ -266,10 +323,14 @@ fn draw_panel(area: &Area, p: &Panel) {
         1,
         &BLACK,
     );
-    // Markers.
+}
+
+/// Percentile lines, the dashed reference line, and their legend.
+fn draw_markers(area: &Area, f: &Frame, s: &Percentiles, reference: Option<(&str, f64)>) {
+    let (top, ph) = (f.top, f.ph);
     let marker = |v: f64, color: &RGBColor| {
-        if v <= xmax {
-            let x = left + 1 + (v / xmax * plot_w as f64) as i32;
+        if v <= f.xmax {
+            let x = f.x_of(v);
             let _ = area.draw(&PathElement::new(
                 vec![(x, top + 1), (x, top + ph - 1)],
                 color.stroke_width(2),
@@ -279,7 +340,7 @@ fn draw_panel(area: &Area, p: &Panel) {
     marker(s.p50, &GREEN);
     marker(s.p99, &ORANGE);
     marker(s.p999, &RED);
-    let mut lx = left;
+    let mut lx = f.left;
     let ly = top + ph + 38;
     let mut legend = |label: &str, color: &RGBColor| {
         let _ = area.draw(&Rectangle::new(
@@ -293,9 +354,9 @@ fn draw_panel(area: &Area, p: &Panel) {
     legend("P99", &ORANGE);
     legend("P99.9", &RED);
     legend("> BEYOND AXIS", &RED);
-    if let Some((label, r)) = p.reference {
-        if r <= xmax {
-            let x = left + 1 + (r / xmax * plot_w as f64) as i32;
+    if let Some((label, r)) = reference {
+        if r <= f.xmax {
+            let x = f.x_of(r);
             for yy in (top + 1..top + ph - 1).step_by(8) {
                 let _ = area.draw(&PathElement::new(
                     vec![(x, yy), (x, (yy + 4).min(top + ph - 1))],
