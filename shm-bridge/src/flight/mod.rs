@@ -20,23 +20,12 @@ mod control_loop;
 mod recorder;
 
 use crate::records::write_json;
+pub use crate::records::WaitMode;
 use crate::rig::{build, RigArgs};
 use crate::timing::{install_stop_handler, setup_realtime, RtRequest};
 use crate::transport::{open_flight, quiet_iceoryx_logs};
 use control_loop::ControlLoop;
 use std::path::PathBuf;
-
-/// How the controller waits for the next state.
-#[derive(
-    clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum WaitMode {
-    /// Sleep until shortly before the next expected state, then busy-poll.
-    Hybrid,
-    /// Busy-poll all the time.
-    Spin,
-}
 
 /// Command line of `sms-flight`.
 #[derive(clap::Parser, Debug, Clone)]

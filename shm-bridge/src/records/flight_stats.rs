@@ -1,9 +1,20 @@
 //! `flight-N.json`: what one `sms-flight` process recorded, written at its exit.
 
-use crate::flight::WaitMode;
 use crate::timing::RtReport;
 use plant_sim::stats::Percentiles;
 use serde::{Deserialize, Serialize};
+
+/// How the controller waits for the next state.
+#[derive(
+    clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum WaitMode {
+    /// Sleep until shortly before the next expected state, then busy-poll.
+    Hybrid,
+    /// Busy-poll all the time.
+    Spin,
+}
 
 /// Why the controller ended (its exit code in brackets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -15,7 +15,9 @@ mod hil_report;
 mod plant_stats;
 mod timing_csv;
 
-pub use flight_stats::{FlightExit, FlightStats, PlantLost, PlantRecovered, RejectedState};
+pub use flight_stats::{
+    FlightExit, FlightStats, PlantLost, PlantRecovered, RejectedState, WaitMode,
+};
 pub use hil_report::{
     AnswerTiming, ControllerEntry, ControllerFaultOutcome, CorruptStateOutcome, FaultOutcome,
     FaultReport, FinalError, HilReport, KillAllOutcome, MissCause, MissCounts, MissDetail,
@@ -56,7 +58,6 @@ pub fn read_json_if_present<T: DeserializeOwned>(path: &Path) -> Result<Option<T
 pub(crate) mod tests {
     use super::*;
     use crate::faults::Corruption;
-    use crate::flight::WaitMode;
     use crate::timing::RtReport;
     use plant_sim::stats::Percentiles;
 
