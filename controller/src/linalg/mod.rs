@@ -70,6 +70,9 @@ pub enum LinalgError {
         what: &'static str,
         max_real_part: f64,
     },
+    /// API misuse, not a numerical failure: a call that needs an earlier one (a factorisation,
+    /// a solution, a Schur form) came before it. `what` names the missing prerequisite.
+    NotReady { what: &'static str },
 }
 
 impl fmt::Display for LinalgError {
@@ -112,6 +115,9 @@ impl fmt::Display for LinalgError {
             }
             LinalgError::NotStable { what, max_real_part } => {
                 write!(f, "{what} is not stable as required (max real part {max_real_part:e})")
+            }
+            LinalgError::NotReady { what } => {
+                write!(f, "called out of order: {what} is not available yet")
             }
         }
     }
