@@ -13,13 +13,13 @@
 #[path = "../../controller/tests/regulator_common/mod.rs"]
 mod regulator_common;
 
+use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CareWorkspace, ExpmWorkspace,
     LyapunovForm, LyapunovWorkspace,
 };
 use controller::models::SMS20;
 use controller::regulator::Law;
-use controller::sdc::{sdc, Sdc};
 use controller::Data;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{SMatrix, SVector, U20, U40, U80};

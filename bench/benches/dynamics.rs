@@ -7,14 +7,14 @@
 //! Medians are in target/criterion/dynamics/<name>/new/estimates.json; the Pinocchio
 //! side-by-side is `python3 scripts/pinocchio_bench.py` at the same state.
 
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
-use controller::crba::crba;
-use controller::fk::forward_kinematics;
-use controller::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
+use controller::dynamics::crba::crba;
+use controller::dynamics::fk::forward_kinematics;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
+use controller::dynamics::sdc::sdc;
 use controller::models::SMS20;
-use controller::rnea::rnea;
-use controller::sdc::sdc;
 use controller::{CoriolisChoice, Data, Sdc};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

@@ -10,9 +10,9 @@
 //! kappa = U [E~ + e^{T tau} (U' kappa_f U - E~) e^{T' tau}] U', so only a few dense products
 //! remain. [`FiniteTimeWorkspace::gain`] is the dense reference (own Schur, dense expm).
 
+use crate::linalg::cholesky::chol_forward_slice;
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
-use crate::linalg::solve::chol_forward_slice;
 use crate::linalg::symmetrize;
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmWorkspace,

@@ -7,31 +7,20 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
-pub mod christoffel;
-pub mod coriolis;
-pub mod crba;
-pub mod data;
-pub mod energy;
-pub mod error;
-pub mod fk;
-pub mod joint;
+pub mod dynamics;
 pub mod linalg;
-pub mod mass_matrix;
-pub mod model;
+pub mod multibody;
 pub mod paper;
-pub mod rnea;
-pub mod sdc;
-pub mod spatial;
 
-pub use data::Data;
-pub use error::{DynamicsError, Input};
-pub use model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
-pub use rnea::ToolWrench;
-pub use sdc::{CoriolisChoice, Sdc};
+pub use dynamics::error::{DynamicsError, Input};
+pub use dynamics::rnea::ToolWrench;
+pub use dynamics::sdc::{CoriolisChoice, Sdc};
+pub use multibody::data::Data;
+pub use multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
 
 /// Robots built at compile time from the workspace's `models/*.urdf` (one constant per file).
 pub mod models {
-    use crate::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
+    use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 pub mod finite_time;

@@ -5,11 +5,11 @@
 //! X = R^-1 B' K (Eq. 14) -> u = X (x_ref - x) (Eq. 17). Past Tf the infinite-horizon SDRE (K+)
 //! keeps station. LQR: A, B frozen at the first state, K+ solved once.
 
-use crate::data::Data;
+use crate::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
 use crate::finite_time::FiniteTimeWorkspace;
 use crate::linalg::{CareOptions, CarePath, CareReport, CareWorkspace, LinalgError};
-use crate::model::Model;
-use crate::sdc::{sdc, CoriolisChoice, Sdc};
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
 use crate::DynamicsError;
 use nalgebra::{Const, SMatrix, SVector};
 
@@ -135,7 +135,7 @@ pub enum ConfigError {
         index: usize,
         value: f64,
     },
-    Model(crate::model::ModelError),
+    Model(crate::multibody::model::ModelError),
     Solver(LinalgError),
 }
 

@@ -5,9 +5,9 @@
 mod common;
 
 use common::Rng;
+use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
 use controller::linalg::{lyapunov, CareOptions, CareWorkspace, LyapunovForm, LyapunovWorkspace};
 use controller::models::SMS20;
-use controller::sdc::{sdc, CoriolisChoice, Sdc};
 use controller::Data;
 use nalgebra::{DMatrix, SMatrix, U20, U40, U80};
 
@@ -45,7 +45,8 @@ fn care_on_the_robot_sdc_at_random_states() {
             .solve_cold(&out.a, &out.b, &q_w, &r_w, &CareOptions::default())
             .unwrap();
         assert!(
-            rep.stabilizing.residual <= 1e-10 && rep.antistabilizing.residual <= 1e-10,
+            rep.stabilizing.unwrap().residual <= 1e-10
+                && rep.antistabilizing.unwrap().residual <= 1e-10,
             "{rep:?}"
         );
 

@@ -3,15 +3,15 @@
 mod common;
 
 use common::{rel_err, Rng};
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
-use controller::crba::crba;
-use controller::energy::kinetic_energy;
-use controller::fk::forward_kinematics;
-use controller::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
+use controller::dynamics::crba::crba;
+use controller::dynamics::energy::kinetic_energy;
+use controller::dynamics::fk::forward_kinematics;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
 use controller::models::SMS20;
-use controller::rnea::rnea;
-use controller::spatial::{Transform, Wrench};
+use controller::multibody::spatial::{Transform, Wrench};
 use controller::{Data, DynamicsError, Input, Model, ToolWrench};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -161,8 +161,8 @@ fn product_of_exponentials_matches_recursive_link_transforms() {
     for _ in 0..20 {
         let (q, qd, qdd) = state(&mut rng);
         forward_kinematics(&SMS20, &mut data, &q).unwrap();
-        let poe = data.link_pose;
-        let tools = data.tool_pose;
+        let poe = data.world_pose;
+        let tools = data.world_tool_pose;
         rnea(&SMS20, &mut data, &q, &qd, &qdd, &[]).unwrap();
         // Compose the RNEA's local transforms T_{p,i}(q) down the tree.
         let mut world = [Transform::IDENTITY; N];
@@ -183,11 +183,13 @@ fn product_of_exponentials_matches_recursive_link_transforms() {
     // Home: the right tool frame sits at the shoulder minus 0.25 + 0.25 + 0.08 + 0.12 m along z.
     forward_kinematics(&SMS20, &mut data, &V::zeros()).unwrap();
     let r_tool = SMS20.tool_index("r_tool").unwrap();
-    assert!((data.tool_pose[r_tool].p - Vector3::new(0.75, -0.25, 0.2 - 0.70)).amax() < 1e-15);
+    assert!(
+        (data.world_tool_pose[r_tool].p - Vector3::new(0.75, -0.25, 0.2 - 0.70)).amax() < 1e-15
+    );
 }
 
 fn controller_local(data: &Data<N>, i: usize) -> Transform {
-    controller::rnea::local_pose(data, i)
+    controller::dynamics::rnea::parent_pose(data, i)
 }
 
 #[test]
@@ -217,11 +219,11 @@ fn external_tool_wrench_enters_as_minus_jacobian_transpose() {
         let dtau = data.tau - tau0;
         let h = 1e-6;
         forward_kinematics(&SMS20, &mut data, &(q + qd * h)).unwrap();
-        let tp = data.tool_pose[frame];
+        let tp = data.world_tool_pose[frame];
         forward_kinematics(&SMS20, &mut data, &(q - qd * h)).unwrap();
-        let tm = data.tool_pose[frame];
+        let tm = data.world_tool_pose[frame];
         forward_kinematics(&SMS20, &mut data, &q).unwrap();
-        let t0 = data.tool_pose[frame];
+        let t0 = data.world_tool_pose[frame];
         // Body twist: v = R^T pdot, [w] = R^T Rdot.
         let pdot = (tp.p - tm.p) / (2.0 * h);
         let rdot = (tp.r - tm.r) / (2.0 * h);
@@ -299,7 +301,7 @@ fn non_finite_input_is_reported_not_propagated() {
 #[test]
 fn sdc_reproduces_the_equations_of_motion() {
     // Eq. 11: f(x) + g(x) u = A(x) x + B(x) u = [qd; M^-1 (u - c)] for either Coriolis matrix.
-    use controller::sdc::{sdc, CoriolisChoice, Sdc};
+    use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
     let mut rng = Rng::new(9);
     let mut data = Data::new();
     let mut out = Box::new(Sdc::<N, 40>::new());

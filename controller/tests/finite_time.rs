@@ -5,11 +5,11 @@
 
 mod regulator_common;
 
+use controller::dynamics::sdc::{sdc, Sdc};
 use controller::finite_time::FiniteTimeWorkspace;
 use controller::linalg::{CareOptions, CareWorkspace};
 use controller::models::SMS20;
 use controller::regulator::Law;
-use controller::sdc::{sdc, Sdc};
 use controller::Data;
 use nalgebra::{SMatrix, SVector, U20, U40, U80};
 use regulator_common::paper_config;
@@ -138,7 +138,7 @@ fn terminal_value_and_infinite_horizon_limit() {
     let f = M40::from_diagonal(&p.f);
     assert!(rel(&k, &f) < 1e-10, "K(Tf) vs F: {:e}", rel(&k, &f));
     // Far from Tf: K -> K+ (the slowest closed-loop rate sets how far).
-    let slow = cl.min_real_eig();
+    let slow = cl.min_real_eig().unwrap();
     assert!(slow > 0.0);
     let far = 60.0 / slow;
     ft.gain_factored(cl, care.g_matrix(), &km, &p.f, 10.0 - far, 10.0, &mut k)

@@ -63,20 +63,21 @@ fn check_properties(
     // 1e-10 requirement holds for well-conditioned R, the nearly singular CAREX 2.2 R gets that.
     let tol = 1e-10f64.max(100.0 * cond2(r) * f64::EPSILON);
     assert!(
-        sol.rep.stabilizing.residual <= 1e-10 && sol.rep.antistabilizing.residual <= 1e-10,
+        sol.rep.stabilizing.unwrap().residual <= 1e-10
+            && sol.rep.antistabilizing.unwrap().residual <= 1e-10,
         "{name}: reported residuals"
     );
     assert!(rp <= tol, "{name}: K+ residual {rp:e}");
     assert!(rm <= tol, "{name}: K- residual {rm:e}");
     assert!(
-        (sol.rep.stabilizing.residual - rp).abs() <= tol * 0.1 + 0.1 * rp,
+        (sol.rep.stabilizing.unwrap().residual - rp).abs() <= tol * 0.1 + 0.1 * rp,
         "{name}: reported K+ residual {:e} vs {rp:e}",
-        sol.rep.stabilizing.residual
+        sol.rep.stabilizing.unwrap().residual
     );
     assert!(
-        (sol.rep.antistabilizing.residual - rm).abs() <= tol * 0.1 + 0.1 * rm,
+        (sol.rep.antistabilizing.unwrap().residual - rm).abs() <= tol * 0.1 + 0.1 * rm,
         "{name}: reported K- residual {:e} vs {rm:e}",
-        sol.rep.antistabilizing.residual
+        sol.rep.antistabilizing.unwrap().residual
     );
     // Symmetric.
     assert!(
@@ -155,10 +156,10 @@ fn carex_and_scipy_fixtures() {
             "{name:24} n={:2} sign its {:2} newton {}/{} res+ {:.1e} res- {:.1e} vs scipy {dp:.1e}",
             a.nrows(),
             sol.rep.sign_iterations,
-            sol.rep.stabilizing.iterations,
-            sol.rep.antistabilizing.iterations,
-            sol.rep.stabilizing.residual,
-            sol.rep.antistabilizing.residual
+            sol.rep.stabilizing.unwrap().iterations,
+            sol.rep.antistabilizing.unwrap().iterations,
+            sol.rep.stabilizing.unwrap().residual,
+            sol.rep.antistabilizing.unwrap().residual
         );
         solved += 1;
     }
@@ -258,7 +259,7 @@ fn warm_path_equals_cold_path_on_a_robot_like_trajectory() {
                 assert_eq!(rw.path, CarePath::Cold, "no stored solution yet");
             } else {
                 assert_eq!(rw.path, CarePath::Warm, "step {step}: {rw:?}");
-                assert!(!rw.fallback);
+                assert!(rw.fallback.is_none());
                 warm_steps += 1;
             }
             let kpw = DMatrix::from_column_slice(40, 40, warm.stabilizing().as_slice());
@@ -307,7 +308,7 @@ fn warm_path_falls_back_when_the_problem_jumps() {
     let q2 = q2 * 100.0;
     let rep = ws.solve_warm(&a2, &b2, &q2, &r2, &opts).unwrap();
     assert_eq!(rep.path, CarePath::Cold);
-    assert!(rep.fallback && rep.fallback_reason.is_some(), "{rep:?}");
+    assert!(rep.fallback.is_some(), "{rep:?}");
     let sol = Sol {
         kp: ws.stabilizing().clone(),
         km: ws.antistabilizing().clone(),
@@ -432,7 +433,7 @@ fn errors_not_panics() {
     assert!(!ws.has_solution());
     let rep = ws.solve_warm(&a, &b, &q, &r, &opts).unwrap();
     assert_eq!(rep.path, CarePath::Cold);
-    assert!(!rep.fallback);
+    assert!(rep.fallback.is_none());
 }
 
 /// The SDC-structured residual and closed loop (`A = [[0, I], [0, A22]]`, `B = [0; B2]`, used
@@ -514,7 +515,7 @@ fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
         let rep = ws
             .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
             .unwrap();
-        let one = rep.antistabilizing;
+        let one = rep.antistabilizing.unwrap();
         assert!(one.residual <= opts.accept, "step {step}: {rep:?}");
         if step >= 6 {
             assert_eq!(rep.path, CarePath::Warm, "step {step}: {rep:?}");

@@ -4,14 +4,14 @@
 mod common;
 
 use common::Rng;
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
-use controller::crba::crba;
-use controller::fk::forward_kinematics;
-use controller::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
+use controller::dynamics::crba::crba;
+use controller::dynamics::fk::forward_kinematics;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
+use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
 use controller::models::SMS20;
-use controller::rnea::rnea;
-use controller::sdc::{sdc, CoriolisChoice, Sdc};
 use controller::Data;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

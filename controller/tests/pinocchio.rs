@@ -12,13 +12,13 @@
 //!
 //! States at rest have c = 0 and C = 0 exactly in both libraries; those are checked absolutely.
 
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::coriolis_vector;
-use controller::crba::crba;
-use controller::energy::kinetic_energy;
-use controller::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::coriolis_vector;
+use controller::dynamics::crba::crba;
+use controller::dynamics::energy::kinetic_energy;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
 use controller::models::SMS20;
-use controller::rnea::rnea;
 use controller::Data;
 use nalgebra::{SMatrix, SVector};
 use serde::Deserialize;

@@ -3,7 +3,7 @@
 
 mod regulator_common;
 
-use controller::linalg::{CarePath, CareSolutions};
+use controller::linalg::CarePath;
 use controller::regulator::{Law, Mode, StepError};
 use nalgebra::SVector;
 use regulator_common::*;
@@ -38,10 +38,13 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
         assert_eq!(cc.path, CarePath::Cold);
         if k > 0 {
             assert_eq!(cw.path, CarePath::Warm, "step {k}: {cw:?}");
-            assert!(!cw.fallback);
-            assert_eq!(cw.solutions, CareSolutions::AntistabilizingOnly);
+            assert!(cw.fallback.is_none());
+            assert!(cw.stabilizing.is_none() && cw.antistabilizing.is_some());
         }
-        assert!(cw.antistabilizing.residual <= 1e-10, "step {k}: {cw:?}");
+        assert!(
+            cw.antistabilizing.unwrap().residual <= 1e-10,
+            "step {k}: {cw:?}"
+        );
         assert!(hw.lyapunov_residual < 1e-12);
         assert_eq!(hw.mode, Mode::FiniteTime);
         // The step's command (from K(t) v, K(t) not formed) equals X (x_ref - x) with the
@@ -107,9 +110,12 @@ fn hand_over_to_station_keeping() {
             assert_eq!(h.mode, Mode::FiniteTime);
         } else {
             assert_eq!(h.mode, Mode::StationKeeping);
-            assert_eq!(care.solutions, CareSolutions::StabilizingOnly, "{care:?}");
-            assert!(!care.fallback, "{care:?}");
-            assert!(care.stabilizing.residual <= 1e-10);
+            assert!(
+                care.stabilizing.is_some() && care.antistabilizing.is_none(),
+                "{care:?}"
+            );
+            assert!(care.fallback.is_none(), "{care:?}");
+            assert!(care.stabilizing.unwrap().residual <= 1e-10);
             let (_, kp) = c.riccati_solutions();
             let kp = *kp;
             assert!(rel(c.riccati_matrix().unwrap().as_slice(), kp.as_slice()) == 0.0);

@@ -11,13 +11,13 @@
 //!         a_i = a'_i + S_i qdd_i.
 //!
 //! This is the plant's own code path: it shares with the controller only the model data and the
-//! geometry helpers of `controller::spatial` (transforms, twists, wrenches, the screw
+//! geometry helpers of `controller::multibody::spatial` (transforms, twists, wrenches, the screw
 //! exponential, a link's 6x6 inertia), never its RNEA, CRBA or Coriolis code, and it never forms
 //! or inverts the mass matrix. Twists are (omega, v), wrenches (moment, force), both about the
 //! link frame origin, so a wrench-twist pairing is a plain dot product of 6-vectors.
 
-use controller::model::{JointKind, Model, ModelError};
-use controller::spatial::{screw_exp, skew, SpatialInertia, Transform, Twist, Wrench};
+use controller::multibody::model::{JointKind, Model, ModelError};
+use controller::multibody::spatial::{screw_exp, skew, SpatialInertia, Transform, Twist, Wrench};
 use nalgebra::{Matrix6, SVector, Vector3, Vector6};
 
 /// Which input of a plant call was bad.

@@ -73,8 +73,8 @@ pub fn solve(input: &str) -> Result<Value, String> {
     Ok(json!({
         "stabilizing": rows(ws.stabilizing()),
         "antistabilizing": rows(ws.antistabilizing()),
-        "residual_stabilizing": rep.stabilizing.residual,
-        "residual_antistabilizing": rep.antistabilizing.residual,
-        "iterations": {"sign": rep.sign_iterations, "newton_stabilizing": rep.stabilizing.iterations, "newton_antistabilizing": rep.antistabilizing.iterations},
+        "residual_stabilizing": rep.stabilizing.map(|s| s.residual),
+        "residual_antistabilizing": rep.antistabilizing.map(|s| s.residual),
+        "iterations": {"sign": rep.sign_iterations, "newton_stabilizing": rep.stabilizing.map(|s| s.iterations), "newton_antistabilizing": rep.antistabilizing.map(|s| s.iterations)},
     }))
 }

@@ -4,9 +4,9 @@
 //! gets an error line; later lines are still answered.
 
 use crate::aba::{aba, AbaWorkspace};
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::coriolis_matrix_pinv;
-use controller::crba::crba;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::coriolis_matrix_pinv;
+use controller::dynamics::crba::crba;
 use controller::{Data, Model};
 use nalgebra::{SMatrix, SVector};
 use serde::Deserialize;

@@ -1,7 +1,9 @@
 //! A `controller::Model<N>` from a URDF file at run time. The DoF count is a const generic in the
 //! flight code, so host tools dispatch on it with [`with_dof!`] over the supported sizes.
 
-use controller::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
+use controller::multibody::model::{
+    Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES,
+};
 use urdf_import::{Description, JointKind as UrdfKind};
 
 /// Largest DoF count the host tools are compiled for.

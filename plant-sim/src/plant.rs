@@ -10,7 +10,7 @@
 use crate::aba::{aba, invariants, AbaWorkspace, Invariants};
 pub use crate::aba::{PlantError, PlantInput};
 use crate::integrate::{rk4, Dopri5, Dopri5Config, IntegratorStats, State};
-use controller::model::Model;
+use controller::multibody::model::Model;
 use nalgebra::SVector;
 
 /// Default control rate, Hz.

@@ -469,11 +469,11 @@ fn health_fields(h: &Option<Health>, out: &mut String) {
                     let _ = write!(
                         out,
                         "{path},{},{},{},{},{},",
-                        u8::from(c.fallback),
-                        Num(c.stabilizing.residual),
-                        Num(c.antistabilizing.residual),
-                        c.stabilizing.iterations,
-                        c.antistabilizing.iterations
+                        u8::from(c.fallback.is_some()),
+                        Num(c.stabilizing.map_or(f64::NAN, |s| s.residual)),
+                        Num(c.antistabilizing.map_or(f64::NAN, |s| s.residual)),
+                        c.stabilizing.map_or(0, |s| s.iterations),
+                        c.antistabilizing.map_or(0, |s| s.iterations)
                     );
                 }
                 None => out.push_str(",,,,,,"),
@@ -597,12 +597,12 @@ pub fn summarize<const N: usize>(
         }
         if let Some(c) = &h.care {
             health.cold_steps += usize::from(c.path == CarePath::Cold);
-            health.fallbacks += usize::from(c.fallback);
+            health.fallbacks += usize::from(c.fallback.is_some());
             health.max_care_residual = health.max_care_residual.max(c.max_residual());
             health.max_care_iterations = health
                 .max_care_iterations
-                .max(c.stabilizing.iterations)
-                .max(c.antistabilizing.iterations);
+                .max(c.stabilizing.map_or(0, |s| s.iterations))
+                .max(c.antistabilizing.map_or(0, |s| s.iterations));
         }
         if h.lyapunov_residual.is_finite() {
             health.max_lyapunov_residual = health.max_lyapunov_residual.max(h.lyapunov_residual);

@@ -4,8 +4,8 @@
 use crate::integrate::State;
 use crate::plant::{IntegratorChoice, Plant};
 use crate::scenario::{Integrator, LawChoice, Scenario};
-use controller::coriolis::coriolis_vector;
-use controller::crba::crba;
+use controller::dynamics::coriolis::coriolis_vector;
+use controller::dynamics::crba::crba;
 use controller::linalg::CareOptions;
 use controller::regulator::{Config, Controller, Health, Law};
 use controller::{CoriolisChoice, Data, Model};

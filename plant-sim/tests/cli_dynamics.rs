@@ -1,8 +1,8 @@
 //! `sms-sim dynamics` as a user runs it: JSON Lines in, JSON Lines out, bad lines answered with
 //! an error naming the line, the following lines still answered.
 
-use controller::coriolis::coriolis_matrix_pinv;
-use controller::crba::crba;
+use controller::dynamics::coriolis::coriolis_matrix_pinv;
+use controller::dynamics::crba::crba;
 use controller::models::SMS20;
 use controller::Data;
 use nalgebra::SVector;

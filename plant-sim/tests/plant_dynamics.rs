@@ -3,9 +3,9 @@
 //! hold of the open-loop feedback-linearisation test (paper section 5.1) and bad input.
 //! Run with `cargo test --release -p plant-sim -- --nocapture` to see the numbers.
 
-use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
-use controller::crba::crba;
-use controller::energy::{kinetic_energy, momentum};
+use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
+use controller::dynamics::crba::crba;
+use controller::dynamics::energy::{kinetic_energy, momentum};
 use controller::models::SMS20;
 use controller::{Data, Model};
 use nalgebra::{SVector, Vector3};

@@ -80,11 +80,11 @@ impl FlightLaw for RobotLaw {
             if c.path == CarePath::Cold {
                 flags |= bits::CARE_COLD;
             }
-            if c.fallback {
+            if c.fallback.is_some() {
                 flags |= health::LAW_FALLBACK;
             }
-            iterations = (c.stabilizing.iterations
-                + c.antistabilizing.iterations
+            iterations = (c.stabilizing.map_or(0, |s| s.iterations)
+                + c.antistabilizing.map_or(0, |s| s.iterations)
                 + c.sign_iterations) as u32;
             residual = c.max_residual();
         }

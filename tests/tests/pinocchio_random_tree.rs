@@ -1,9 +1,9 @@
 //! A random 12-joint tree (unaligned axes, rotated joint and inertial frames, welded links,
 //! branching): M, c and tau against Pinocchio (fixture by `scripts/gen_random_tree_fixture.py`).
 
-use controller::coriolis::coriolis_vector;
-use controller::crba::crba;
-use controller::rnea::rnea;
+use controller::dynamics::coriolis::coriolis_vector;
+use controller::dynamics::crba::crba;
+use controller::dynamics::rnea::rnea;
 use controller::{Data, Model};
 use nalgebra::SVector;
 use plant_sim::model_loader::to_model;

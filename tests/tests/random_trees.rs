@@ -3,12 +3,12 @@
 //! tool frames), imported at run time, the controller's algorithms agree with each other and
 //! with the plant's articulated-body algorithm.
 
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::coriolis_vector;
-use controller::crba::crba;
-use controller::energy::kinetic_energy;
-use controller::mass_matrix::mass_matrix_rnea;
-use controller::rnea::rnea;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::coriolis_vector;
+use controller::dynamics::crba::crba;
+use controller::dynamics::energy::kinetic_energy;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
 use controller::{Data, Model};
 use nalgebra::{SMatrix, SVector};
 use plant_sim::aba::{aba, AbaWorkspace};

@@ -25,14 +25,14 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use controller::data::Data;
+use controller::dynamics::sdc::Sdc;
 use controller::finite_time::FiniteTimeWorkspace;
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
-use controller::model::Model;
+use controller::multibody::data::Data;
+use controller::multibody::model::Model;
 use controller::regulator::{Config, Health, Sms20Controller};
-use controller::sdc::Sdc;
 use nalgebra::{Const, SMatrix, SVector};
 use serde_json::json;
 use std::hint::black_box;
@@ -150,7 +150,7 @@ fn unpainted_band() -> usize {
 fn path(h: &Health) -> &'static str {
     match h.care {
         None => "none",
-        Some(c) if c.fallback => "fallback",
+        Some(c) if c.fallback.is_some() => "fallback",
         Some(c) if c.path == CarePath::Cold => "cold",
         Some(_) => "warm",
     }
@@ -265,7 +265,15 @@ fn main() {
             stages.push((
                 "sdc (crba, Coriolis, M^-1, A, B)",
                 probe_fn(&mut || {
-                    controller::sdc::sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis).unwrap();
+                    controller::dynamics::sdc::sdc(
+                        model,
+                        &mut data,
+                        &mut sd,
+                        &q,
+                        &qd,
+                        cfg.coriolis,
+                    )
+                    .unwrap();
                 }),
             ));
             stages.push((
@@ -274,7 +282,8 @@ fn main() {
                     care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care).unwrap();
                 }),
             ));
-            controller::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis).unwrap();
+            controller::dynamics::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis)
+                .unwrap();
             stages.push((
                 "CARE warm K- (1 ms drift)",
                 probe_fn(&mut || {

@@ -24,20 +24,20 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use controller::christoffel::coriolis_matrix_christoffel;
-use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
-use controller::crba::crba;
+use controller::dynamics::christoffel::coriolis_matrix_christoffel;
+use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
+use controller::dynamics::crba::crba;
+use controller::dynamics::fk::forward_kinematics;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
+use controller::dynamics::sdc::sdc;
 use controller::finite_time::FiniteTimeWorkspace;
-use controller::fk::forward_kinematics;
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CarePath, CareWorkspace,
     ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
-use controller::mass_matrix::mass_matrix_rnea;
 use controller::models::SMS20;
 use controller::regulator::Health;
-use controller::rnea::rnea;
-use controller::sdc::sdc;
 use controller::{CoriolisChoice, Data, Sdc};
 use nalgebra::{Const, SMatrix, SVector};
 use serde_json::{json, Value};
@@ -244,7 +244,9 @@ fn main() {
         .expect("cold CARE at the benchmark state");
     eprintln!(
         "cold CARE: sign iterations {}, residuals K+ {:.2e} K- {:.2e}",
-        cold_rep.sign_iterations, cold_rep.stabilizing.residual, cold_rep.antistabilizing.residual
+        cold_rep.sign_iterations,
+        cold_rep.stabilizing.map_or(f64::NAN, |s| s.residual),
+        cold_rep.antistabilizing.map_or(f64::NAN, |s| s.residual)
     );
     let k_minus = Box::new(*care.antistabilizing());
     let s_mat = Box::new(care.s_matrix());
@@ -260,10 +262,10 @@ fn main() {
     care.solve_cold(&a1, &b1, &qm, &rm, &opts).unwrap();
     let count = |rep: controller::linalg::CareReport, wc: &mut [usize; 3]| {
         wc[0] += 1;
-        if rep.path == CarePath::Warm && !rep.fallback {
+        if rep.path == CarePath::Warm && rep.fallback.is_none() {
             wc[1] += 1;
         }
-        if rep.fallback {
+        if rep.fallback.is_some() {
             wc[2] += 1;
         }
     };
@@ -523,8 +525,8 @@ fn main() {
         "t": t, "tf": tf,
         "stages": stage_json,
         "care_cold": {"sign_iterations": cold_rep.sign_iterations,
-                      "residual_stabilizing": cold_rep.stabilizing.residual,
-                      "residual_antistabilizing": cold_rep.antistabilizing.residual},
+                      "residual_stabilizing": cold_rep.stabilizing.map(|s| s.residual),
+                      "residual_antistabilizing": cold_rep.antistabilizing.map(|s| s.residual)},
         "care_warm_antistabilizing_counts": {"calls": warm_minus[0], "warm": warm_minus[1], "fallback": warm_minus[2]},
         "care_warm_both_counts": {"calls": warm_both[0], "warm": warm_both[1], "fallback": warm_both[2]},
         "step_warm_counts": {"calls": step_counts[0], "warm": step_counts[1], "fallback": step_counts[2]},

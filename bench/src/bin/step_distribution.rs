@@ -16,7 +16,7 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use controller::linalg::{CarePath, CareSolutions};
+use controller::linalg::CarePath;
 use serde_json::json;
 use std::hint::black_box;
 use std::time::Instant;
@@ -95,7 +95,7 @@ fn main() {
                     cold_other += 1;
                 }
             }
-            if c.fallback {
+            if c.fallback.is_some() {
                 fallbacks += 1;
             }
         }
@@ -246,21 +246,21 @@ fn work_class(h: &controller::regulator::Health) -> String {
     match h.care {
         None => format!("{:?}", h.mode),
         Some(c) => {
-            let r = match c.solutions {
-                CareSolutions::StabilizingOnly => c.stabilizing,
-                _ => c.antistabilizing,
-            };
-            let path = if c.fallback {
+            let path = if c.fallback.is_some() {
                 "fallback"
             } else if c.path == CarePath::Cold {
                 "cold"
             } else {
                 "warm"
             };
-            format!(
-                "{path}/{} it/{} schur",
-                r.iterations, r.schur_factorizations
-            )
+            // K- when the call computed it (the finite-time law), else K+.
+            match c.antistabilizing.or(c.stabilizing) {
+                Some(r) => format!(
+                    "{path}/{} it/{} schur",
+                    r.iterations, r.schur_factorizations
+                ),
+                None => path.to_string(),
+            }
         }
     }
 }

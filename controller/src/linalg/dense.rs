@@ -189,9 +189,6 @@ fn gemm_ld(
         return;
     }
     let a = &a[..k * lda];
-    // Columns of the array holding A; A's rows are `a_row..a_row + n` of each.
-    let cols = || a.chunks_exact(lda);
-    let r0 = a_row;
     let nb = n - n % 8;
     let mut j = 0;
     while j + 1 < m {
@@ -201,32 +198,7 @@ fn gemm_ld(
         let c0 = &mut cl[j * ldc..j * ldc + n];
         let c1 = &mut cr[..n];
         let first = if lower { (j / 8) * 8 } else { 0 };
-        let mut i0 = first;
-        while i0 < nb {
-            let mut s0 = [0.0f64; 8];
-            let mut s1 = [0.0f64; 8];
-            for (acol, (&x0, &x1)) in cols().zip(b0.iter().zip(b1)) {
-                let blk = &acol[r0 + i0..r0 + i0 + 8];
-                for r in 0..8 {
-                    s0[r] += blk[r] * x0;
-                    s1[r] += blk[r] * x1;
-                }
-            }
-            store(alpha, beta, &s0, &mut c0[i0..i0 + 8]);
-            store(alpha, beta, &s1, &mut c1[i0..i0 + 8]);
-            i0 += 8;
-        }
-        for i in nb.max(first)..n {
-            let mut s0 = 0.0;
-            let mut s1 = 0.0;
-            for (acol, (&x0, &x1)) in cols().zip(b0.iter().zip(b1)) {
-                let v = acol[r0 + i];
-                s0 += v * x0;
-                s1 += v * x1;
-            }
-            c0[i] = out(alpha, beta, s0, c0[i]);
-            c1[i] = out(alpha, beta, s1, c1[i]);
-        }
+        column_pair(alpha, a, a_row, lda, first, nb, [b0, b1], beta, [c0, c1]);
         j += 2;
     }
     if j < m {
@@ -234,25 +206,90 @@ fn gemm_ld(
         let b0 = &b[j * ldb..j * ldb + k];
         let c0 = &mut c[j * ldc..j * ldc + n];
         let first = if lower { (j / 8) * 8 } else { 0 };
-        let mut i0 = first;
-        while i0 < nb {
-            let mut s0 = [0.0f64; 8];
-            for (acol, &x0) in cols().zip(b0) {
-                let blk = &acol[r0 + i0..r0 + i0 + 8];
-                for r in 0..8 {
-                    s0[r] += blk[r] * x0;
-                }
+        column_single(alpha, a, a_row, lda, first, nb, b0, beta, c0);
+    }
+}
+
+/// Two columns of `C = alpha A B + beta C` (rows `first..n` of `c0`, `c1`, `n = c0.len()`),
+/// eight rows per pass while `nb` allows: one pass over A serves both columns. A's columns are
+/// those of the array `a` (leading dimension `lda`), its rows `r0..r0 + n` of each.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn column_pair(
+    alpha: f64,
+    a: &[f64],
+    r0: usize,
+    lda: usize,
+    first: usize,
+    nb: usize,
+    [b0, b1]: [&[f64]; 2],
+    beta: f64,
+    [c0, c1]: [&mut [f64]; 2],
+) {
+    let n = c0.len();
+    let cols = || a.chunks_exact(lda);
+    let mut i0 = first;
+    while i0 < nb {
+        let mut s0 = [0.0f64; 8];
+        let mut s1 = [0.0f64; 8];
+        for (acol, (&x0, &x1)) in cols().zip(b0.iter().zip(b1)) {
+            let blk = &acol[r0 + i0..r0 + i0 + 8];
+            for r in 0..8 {
+                s0[r] += blk[r] * x0;
+                s1[r] += blk[r] * x1;
             }
-            store(alpha, beta, &s0, &mut c0[i0..i0 + 8]);
-            i0 += 8;
         }
-        for i in nb.max(first)..n {
-            let mut s0 = 0.0;
-            for (acol, &x0) in cols().zip(b0) {
-                s0 += acol[r0 + i] * x0;
+        store(alpha, beta, &s0, &mut c0[i0..i0 + 8]);
+        store(alpha, beta, &s1, &mut c1[i0..i0 + 8]);
+        i0 += 8;
+    }
+    for i in nb.max(first)..n {
+        let mut s0 = 0.0;
+        let mut s1 = 0.0;
+        for (acol, (&x0, &x1)) in cols().zip(b0.iter().zip(b1)) {
+            let v = acol[r0 + i];
+            s0 += v * x0;
+            s1 += v * x1;
+        }
+        c0[i] = out(alpha, beta, s0, c0[i]);
+        c1[i] = out(alpha, beta, s1, c1[i]);
+    }
+}
+
+/// One column of `C = alpha A B + beta C`, as [`column_pair`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn column_single(
+    alpha: f64,
+    a: &[f64],
+    r0: usize,
+    lda: usize,
+    first: usize,
+    nb: usize,
+    b0: &[f64],
+    beta: f64,
+    c0: &mut [f64],
+) {
+    let n = c0.len();
+    let cols = || a.chunks_exact(lda);
+    let mut i0 = first;
+    while i0 < nb {
+        let mut s0 = [0.0f64; 8];
+        for (acol, &x0) in cols().zip(b0) {
+            let blk = &acol[r0 + i0..r0 + i0 + 8];
+            for r in 0..8 {
+                s0[r] += blk[r] * x0;
             }
-            c0[i] = out(alpha, beta, s0, c0[i]);
         }
+        store(alpha, beta, &s0, &mut c0[i0..i0 + 8]);
+        i0 += 8;
+    }
+    for i in nb.max(first)..n {
+        let mut s0 = 0.0;
+        for (acol, &x0) in cols().zip(b0) {
+            s0 += acol[r0 + i] * x0;
+        }
+        c0[i] = out(alpha, beta, s0, c0[i]);
     }
 }
 
@@ -337,7 +374,7 @@ mod tests {
         crate::linalg::quasi_triangular::mul(&a, &b[..8], &mut c, 4, &[1, 2, 3, 4]);
         assert!(c.iter().all(|v| v.is_nan()));
         let mut x = [2.0; 8];
-        crate::linalg::solve::chol_forward_slice(&a[..8], 4, &mut x); // L shorter than 4 x 4
+        crate::linalg::cholesky::chol_forward_slice(&a[..8], 4, &mut x); // L shorter than 4 x 4
         assert!(x.iter().all(|v| v.is_nan()));
         // Empty shapes are not misfits: nothing to write.
         let mut c = [2.0; 4];

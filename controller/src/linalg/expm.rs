@@ -2,11 +2,12 @@
 //! 9 or 13, chosen by the 1-norm (Higham, "The scaling and squaring method for the matrix
 //! exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Algorithm 2.3).
 
+use super::condition::{inv_norm1_estimate, norm1_estimate};
 use super::dense;
+use super::lu::{lu_factor_slice, lu_solve_slice};
 use super::lyapunov::tri_sylvester_split;
 use super::quasi_triangular as qt;
 use super::schur::block_real_parts;
-use super::solve::{inv_norm1_estimate, lu_factor_slice, lu_solve_slice, norm1_estimate};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -418,59 +419,122 @@ fn scaling_squaring(
     };
     mul(a, a, a2);
     match degree {
-        3 | 5 | 7 | 9 => {
-            let b: &[f64] = match degree {
-                3 => &B3,
-                5 => &B5,
-                7 => &B7,
-                _ => &B9,
-            };
-            identity(tmp, m, b[1]);
-            identity(v, m, b[0]);
-            a4.copy_from_slice(a2);
-            let mut k = 2;
-            while k < b.len() {
-                dense::axpy(v, b[k], a4);
-                if k + 1 < b.len() {
-                    dense::axpy(tmp, b[k + 1], a4);
-                }
-                k += 2;
-                if k < b.len() {
-                    mul(a4, a2, a6);
-                    a4.copy_from_slice(a6);
-                }
-            }
-            mul(a, tmp, u);
+        3 | 5 | 7 | 9 => pade_low_degree(degree, m, [a, a2, a4, a6], u, v, tmp, &mul),
+        _ => pade_13(m, [a, a2, a4, a6], u, v, tmp, &mul),
+    }
+    let (den_norm, inv_est) = pade_solve(
+        [&mut *tmp, &mut *out, &mut w.x1[..m], &mut w.x2[..m]],
+        &*v,
+        &*u,
+        &mut w.ipiv[..m],
+        ext,
+        m,
+        estimate,
+        structure,
+    )?;
+    square(out, a2, s, &mul);
+    if !out.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite {
+            what: "expm result (overflow)",
+        });
+    }
+    Ok(ExpmReport {
+        degree,
+        squarings: s,
+        norm1: norm,
+        denominator_cond1: den_norm * inv_est,
+        split: 0,
+    })
+}
+
+/// Numerator and denominator parts of the Pade approximant of degree 3, 5, 7 or 9 (Higham
+/// 2005, Eq. 2.2): `U = A sum_k b_{2k+1} A^{2k}`, `V = sum_k b_{2k} A^{2k}`, given `a2 = A^2`
+/// (`a4`, `a6` are scratch).
+fn pade_low_degree(
+    degree: usize,
+    m: usize,
+    [a, a2, a4, a6]: [&mut [f64]; 4],
+    u: &mut [f64],
+    v: &mut [f64],
+    tmp: &mut [f64],
+    mul: &impl Fn(&[f64], &[f64], &mut [f64]),
+) {
+    let b: &[f64] = match degree {
+        3 => &B3,
+        5 => &B5,
+        7 => &B7,
+        _ => &B9,
+    };
+    identity(tmp, m, b[1]);
+    identity(v, m, b[0]);
+    a4.copy_from_slice(a2);
+    let mut k = 2;
+    while k < b.len() {
+        dense::axpy(v, b[k], a4);
+        if k + 1 < b.len() {
+            dense::axpy(tmp, b[k + 1], a4);
         }
-        _ => {
-            let b = &B13;
-            mul(a2, a2, a4);
+        k += 2;
+        if k < b.len() {
             mul(a4, a2, a6);
-            for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
-                *x = b[13] * p6 + b[11] * p4 + b[9] * p2;
-            }
-            mul(a6, tmp, v);
-            for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
-                *x += b[7] * p6 + b[5] * p4 + b[3] * p2;
-            }
-            for i in 0..m {
-                v[i * m + i] += b[1];
-            }
-            mul(a, v, u);
-            for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
-                *x = b[12] * p6 + b[10] * p4 + b[8] * p2;
-            }
-            mul(a6, tmp, v);
-            for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
-                *x += b[6] * p6 + b[4] * p4 + b[2] * p2;
-            }
-            for i in 0..m {
-                v[i * m + i] += b[0];
-            }
+            a4.copy_from_slice(a6);
         }
     }
+    mul(a, tmp, u);
+}
+
+/// `U` and `V` of the degree-13 Pade approximant (Higham 2005, Eq. 2.5, the form with three
+/// products beyond `A^2`), given `a2 = A^2`.
+fn pade_13(
+    m: usize,
+    [a, a2, a4, a6]: [&mut [f64]; 4],
+    u: &mut [f64],
+    v: &mut [f64],
+    tmp: &mut [f64],
+    mul: &impl Fn(&[f64], &[f64], &mut [f64]),
+) {
+    let b = &B13;
+    mul(a2, a2, a4);
+    mul(a4, a2, a6);
+    for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+        *x = b[13] * p6 + b[11] * p4 + b[9] * p2;
+    }
+    mul(a6, tmp, v);
+    for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+        *x += b[7] * p6 + b[5] * p4 + b[3] * p2;
+    }
+    for i in 0..m {
+        v[i * m + i] += b[1];
+    }
+    mul(a, v, u);
+    for (((x, p6), p4), p2) in tmp.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+        *x = b[12] * p6 + b[10] * p4 + b[8] * p2;
+    }
+    mul(a6, tmp, v);
+    for (((x, p6), p4), p2) in v.iter_mut().zip(&*a6).zip(&*a4).zip(&*a2) {
+        *x += b[6] * p6 + b[4] * p4 + b[2] * p2;
+    }
+    for i in 0..m {
+        v[i * m + i] += b[0];
+    }
+}
+
+/// Solve `(V - U) X = (V + U)` into `out` (`tmp` receives the denominator and its factors,
+/// `x1`, `x2` are the estimator's vectors). Returns `||V - U||_1` and the estimate of
+/// `||(V - U)^-1||_1` (NaN unless `estimate`).
+#[allow(clippy::too_many_arguments)]
+fn pade_solve(
+    [tmp, out, x1, x2]: [&mut [f64]; 4],
+    v: &[f64],
+    u: &[f64],
+    ipiv: &mut [usize],
+    ext: &[usize],
+    m: usize,
+    estimate: bool,
+    structure: Structure,
+) -> Result<(f64, f64), LinalgError> {
     // Solve (V - U) X = (V + U).
-    for (((d, x), vv), uu) in tmp.iter_mut().zip(out.iter_mut()).zip(&*v).zip(&*u) {
+    for (((d, x), vv), uu) in tmp.iter_mut().zip(out.iter_mut()).zip(v).zip(u) {
         *d = vv - uu;
         *x = vv + uu;
     }
@@ -480,10 +544,8 @@ fn scaling_squaring(
         index,
         rcond: 0.0,
     };
-    let (x1, x2) = (&mut w.x1[..m], &mut w.x2[..m]);
     let inv_est = match structure {
         Structure::Dense => {
-            let ipiv = &mut w.ipiv[..m];
             lu_factor_slice(tmp, m, ipiv).map_err(singular)?;
             let est = if estimate {
                 inv_norm1_estimate(tmp, m, ipiv, x1, x2).0
@@ -514,7 +576,12 @@ fn scaling_squaring(
             }
         }
     };
-    // Squarings, ping-ponging between `out` and `a2` (one copy at the end when `s` is odd).
+    Ok((den_norm, inv_est))
+}
+
+/// `out <- out^(2^s)`, ping-ponging between `out` and `a2` (one copy at the end when `s` is
+/// odd).
+fn square(out: &mut [f64], a2: &mut [f64], s: u32, mul: &impl Fn(&[f64], &[f64], &mut [f64])) {
     for i in 0..s {
         if i % 2 == 0 {
             mul(out, out, a2);
@@ -525,18 +592,6 @@ fn scaling_squaring(
     if s % 2 == 1 {
         out.copy_from_slice(a2);
     }
-    if !out.iter().all(|x| x.is_finite()) {
-        return Err(LinalgError::NonFinite {
-            what: "expm result (overflow)",
-        });
-    }
-    Ok(ExpmReport {
-        degree,
-        squarings: s,
-        norm1: norm,
-        denominator_cond1: den_norm * inv_est,
-        split: 0,
-    })
 }
 
 /// `x = c I` (`m x m`).
@@ -582,38 +637,8 @@ fn parlett_split(
             .map(|v| v.abs())
             .sum::<f64>()
     };
-    for m in (0..n).rev() {
-        let below = if m + 1 < n {
-            t[m * n + m + 1].abs()
-        } else {
-            0.0
-        };
-        partial[m] = t[m * n + m].abs() + below;
-        let mut best = partial[m];
-        for (j, pj) in partial.iter_mut().enumerate().take(n).skip(m + 1) {
-            *pj += t[j * n + m].abs();
-            best = best.max(*pj);
-        }
-        trail_norm[m] = best;
-    }
-    // Real-part range of the blocks from position k to the end, for every block start k (one
-    // backward pass; a block ending at row i - 1 is 2x2 when t[i - 1, i - 2] != 0).
-    let mut tail_lo = [f64::INFINITY; MAX_SPLIT_ORDER];
-    let mut tail_hi = [f64::NEG_INFINITY; MAX_SPLIT_ORDER];
-    let (mut lo2, mut hi2) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut i = n;
-    while i > 0 {
-        let k = if i >= 2 && t[(i - 2) * n + i - 1] != 0.0 {
-            i - 2
-        } else {
-            i - 1
-        };
-        let (l, h, _) = block_real_parts(t, n, k);
-        lo2 = lo2.min(l);
-        hi2 = hi2.max(h);
-        (tail_lo[k], tail_hi[k]) = (lo2, hi2);
-        i = k;
-    }
+    trailing_norms(t, n, trail_norm, partial);
+    let (tail_lo, tail_hi) = tail_real_parts(t, n);
     // The trailing block from 0 is the whole matrix.
     let full = cost(n, squarings(trail_norm[0]));
     let mut best: Option<(usize, f64)> = None;
@@ -655,6 +680,48 @@ fn parlett_split(
         Some((m, c)) if c < 0.8 * full => Some(m),
         _ => None,
     }
+}
+
+/// `trail_norm[m]` <- the 1-norm of the trailing block `t[m.., m..]` for every `m`, one row
+/// added per step up (`partial[j]`, for each column `j >= m`, the sum of rows `m..=j+1`).
+fn trailing_norms(t: &[f64], n: usize, trail_norm: &mut [f64], partial: &mut [f64]) {
+    for m in (0..n).rev() {
+        let below = if m + 1 < n {
+            t[m * n + m + 1].abs()
+        } else {
+            0.0
+        };
+        partial[m] = t[m * n + m].abs() + below;
+        let mut best = partial[m];
+        for (j, pj) in partial.iter_mut().enumerate().take(n).skip(m + 1) {
+            *pj += t[j * n + m].abs();
+            best = best.max(*pj);
+        }
+        trail_norm[m] = best;
+    }
+}
+
+/// Real-part range of the eigenvalues of the blocks from position `k` to the end, for every
+/// block start `k` (one backward pass; a block ending at row `i - 1` is 2x2 when
+/// `t[i - 1, i - 2] != 0`).
+fn tail_real_parts(t: &[f64], n: usize) -> ([f64; MAX_SPLIT_ORDER], [f64; MAX_SPLIT_ORDER]) {
+    let mut tail_lo = [f64::INFINITY; MAX_SPLIT_ORDER];
+    let mut tail_hi = [f64::NEG_INFINITY; MAX_SPLIT_ORDER];
+    let (mut lo2, mut hi2) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut i = n;
+    while i > 0 {
+        let k = if i >= 2 && t[(i - 2) * n + i - 1] != 0.0 {
+            i - 2
+        } else {
+            i - 1
+        };
+        let (l, h, _) = block_real_parts(t, n, k);
+        lo2 = lo2.min(l);
+        hi2 = hi2.max(h);
+        (tail_lo[k], tail_hi[k]) = (lo2, hi2);
+        i = k;
+    }
+    (tail_lo, tail_hi)
 }
 
 /// Largest order [`parlett_split`] considers (its two tables of real parts are on the stack;

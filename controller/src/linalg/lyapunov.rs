@@ -54,9 +54,19 @@ where
     w: OMatrix<f64, D, D>,
     tmp: OMatrix<f64, D, D>,
     tmp2: OMatrix<f64, D, D>,
-    factored: bool,
+    /// What the stored Schur factorisation found; `None` until one succeeds (and after one
+    /// fails): the factorisation is a value the workspace holds, not a flag beside stale data.
+    schur: Option<SchurSpectrum>,
+}
+
+/// The spectrum-side figures of a stored real Schur form `A = U T U'`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SchurSpectrum {
+    /// Francis QR sweeps the factorisation took.
     sweeps: usize,
+    /// `max |T_ij|` (the scale of the triangular solves' singularity threshold).
     tmax: f64,
+    /// Largest and smallest real part of the eigenvalues.
     max_real: f64,
     min_real: f64,
 }
@@ -78,11 +88,7 @@ where
             w: z(),
             tmp: z(),
             tmp2: z(),
-            factored: false,
-            sweeps: 0,
-            tmax: 0.0,
-            max_real: 0.0,
-            min_real: 0.0,
+            schur: None,
         }
     }
 
@@ -92,22 +98,31 @@ where
 
     /// Whether a Schur factorisation is stored.
     pub fn is_factored(&self) -> bool {
-        self.factored
+        self.schur.is_some()
     }
 
-    /// QR sweeps of the last Schur factorisation.
-    pub fn schur_sweeps(&self) -> usize {
-        self.sweeps
+    /// QR sweeps of the stored Schur factorisation (`None`: none stored).
+    pub fn schur_sweeps(&self) -> Option<usize> {
+        self.schur.map(|s| s.sweeps)
     }
 
-    /// Largest real part of the eigenvalues of the factored matrix (spectral abscissa).
-    pub fn max_real_eig(&self) -> f64 {
-        self.max_real
+    /// Largest real part of the eigenvalues of the factored matrix (spectral abscissa; `None`:
+    /// no factorisation stored).
+    pub fn max_real_eig(&self) -> Option<f64> {
+        self.schur.map(|s| s.max_real)
     }
 
-    /// Smallest real part of the eigenvalues of the factored matrix.
-    pub fn min_real_eig(&self) -> f64 {
-        self.min_real
+    /// Smallest real part of the eigenvalues of the factored matrix (`None`: none stored).
+    pub fn min_real_eig(&self) -> Option<f64> {
+        self.schur.map(|s| s.min_real)
+    }
+
+    /// The stored factorisation's figures, or [`LinalgError::NotReady`] (a solve before
+    /// [`Self::factor`]).
+    fn spectrum(&self) -> Result<SchurSpectrum, LinalgError> {
+        self.schur.ok_or(LinalgError::NotReady {
+            what: "Lyapunov: no stored Schur factorisation (factor first)",
+        })
     }
 
     /// The factored matrix, its Schur vectors `U` and quasi-triangular `T` (`A = U T U'`).
@@ -119,7 +134,7 @@ where
     /// at most `30 n` sweeps; see `schur.rs`).
     pub fn factor(&mut self, a: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
         let n = self.dim();
-        self.factored = false;
+        self.schur = None;
         check_shape(a, n, n, "Lyapunov matrix A")?;
         check_finite(a, "Lyapunov matrix A")?;
         self.a.copy_from(a);
@@ -129,9 +144,15 @@ where
     /// Factor the matrix already stored in `self.a`.
     pub(crate) fn refactor_stored(&mut self) -> Result<(), LinalgError> {
         let n = self.dim();
-        self.factored = false;
+        self.schur = None;
         if n == 0 {
-            self.factored = true;
+            // The empty spectrum: max over no eigenvalue is -inf, min +inf.
+            self.schur = Some(SchurSpectrum {
+                sweeps: 0,
+                tmax: 0.0,
+                max_real: f64::NEG_INFINITY,
+                min_real: f64::INFINITY,
+            });
             return Ok(());
         }
         self.t.copy_from(&self.a);
@@ -145,7 +166,6 @@ where
         .map_err(|_| LinalgError::SchurFailed {
             what: "Lyapunov matrix A",
         })?;
-        self.sweeps = sweeps;
         check_finite(&self.t, "Schur form")?;
         self.u.transpose_to(&mut self.ut);
         self.t.transpose_to(&mut self.tt);
@@ -158,11 +178,14 @@ where
             *d = *s;
         }
         let ts = self.t.as_slice();
-        self.tmax = ts.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let (mn, mx) = real_part_range(ts, n);
-        self.max_real = mx;
-        self.min_real = mn;
-        self.factored = true;
+        let tmax = ts.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let (min_real, max_real) = real_part_range(ts, n);
+        self.schur = Some(SchurSpectrum {
+            sweeps,
+            tmax,
+            max_real,
+            min_real,
+        });
         Ok(())
     }
 
@@ -181,12 +204,13 @@ where
         check_symmetric(c, 1e-10, "Lyapunov right-hand side C")?;
         self.solve_raw(form, c, x)?;
         let residual = self.residual(form, c, x);
+        let spectrum = self.spectrum()?;
         Ok(LyapunovReport {
             residual,
             iterations: 1,
-            schur_sweeps: self.sweeps,
-            max_real_eig: self.max_real,
-            min_real_eig: self.min_real,
+            schur_sweeps: spectrum.sweeps,
+            max_real_eig: spectrum.max_real,
+            min_real_eig: spectrum.min_real,
         })
     }
 
@@ -197,11 +221,7 @@ where
         c: &OMatrix<f64, D, D>,
         x: &mut OMatrix<f64, D, D>,
     ) -> Result<(), LinalgError> {
-        if !self.factored {
-            return Err(LinalgError::SchurFailed {
-                what: "Lyapunov (not factored)",
-            });
-        }
+        let tmax = self.spectrum()?.tmax;
         // W = U' C U.
         let n = self.dim();
         dense::mul(
@@ -225,7 +245,7 @@ where
             self.tt.as_slice(),
             self.t2.as_slice(),
             self.t2t.as_slice(),
-            self.tmax,
+            tmax,
             self.dim(),
             self.w.as_mut_slice(),
         )?;
@@ -262,11 +282,7 @@ where
         form: LyapunovForm,
         w: &mut OMatrix<f64, D, D>,
     ) -> Result<(), LinalgError> {
-        if !self.factored {
-            return Err(LinalgError::SchurFailed {
-                what: "Lyapunov (not factored)",
-            });
-        }
+        let tmax = self.spectrum()?.tmax;
         let n = self.dim();
         check_shape(w, n, n, "Lyapunov right-hand side (Schur basis)")?;
         Self::tri_solve_into(
@@ -275,7 +291,7 @@ where
             self.tt.as_slice(),
             self.t2.as_slice(),
             self.t2t.as_slice(),
-            self.tmax,
+            tmax,
             n,
             w.as_mut_slice(),
         )

@@ -1,22 +1,29 @@
 //! Dense linear algebra the regulator needs, written here so that it is bounded, allocation-free
 //! and reports residuals: solves with condition estimates, Lyapunov, matrix exponential, CARE.
+//! One decomposition per file: `lu`, `cholesky`, `qr`, the real Schur form (`schur`), with the
+//! condition estimate (`condition`) and the raw-slice kernels (`dense`, `quasi_triangular`)
+//! apart from the typed front ends.
 //!
 //! Every routine is generic over nalgebra dimensions (`Const<N>` in flight, `Dyn` on the host)
 //! and works on caller-owned workspaces: a call allocates nothing and never panics. Matrices are
 //! column-major; the numerical kernels run on the contiguous column slices of the workspace.
 
 pub mod care;
+pub mod cholesky;
+pub(crate) mod condition;
 pub(crate) mod dense;
 pub mod expm;
+pub mod lu;
 pub mod lyapunov;
+pub(crate) mod qr;
 pub(crate) mod quasi_triangular;
 mod schur;
-pub mod solve;
 
-pub use care::{CareOptions, CarePath, CareReport, CareSolutions, CareWorkspace, SolutionReport};
+pub use care::{CareOptions, CarePath, CareReport, CareWorkspace, SolutionReport};
+pub use cholesky::{CholeskyWorkspace, PivotRange};
 pub use expm::{expm, expm_quasi_triangular, expm_scaled, ExpmReport, ExpmWorkspace};
+pub use lu::{LuReport, LuWorkspace, SolveReport};
 pub use lyapunov::{lyapunov, LyapunovForm, LyapunovReport, LyapunovWorkspace};
-pub use solve::{CholeskyWorkspace, LuReport, LuWorkspace, SolveReport};
 
 use core::fmt;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};

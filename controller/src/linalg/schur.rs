@@ -59,47 +59,7 @@ fn francis_qr(r: &mut [f64], u: &mut [f64], n: usize, max_sweeps: usize) -> Resu
     let mut its = 0usize;
     let mut hi = n - 1;
     loop {
-        // Deflation (LAPACK dlahqr): find the start `l` of the unreduced block ending at `hi`.
-        // A subdiagonal entry is negligible against its diagonal neighbours (or, when both
-        // vanish, the adjacent subdiagonals), confirmed by the Ahues-Tisseur test, which
-        // declines when setting it to zero would perturb an eigenvalue by more than rounding.
-        let mut l = hi;
-        while l > 0 {
-            let sub = r[at(l, l - 1)].abs();
-            if sub <= small {
-                r[at(l, l - 1)] = 0.0;
-                break;
-            }
-            let (hkk, hk1) = (r[at(l, l)], r[at(l - 1, l - 1)]);
-            let mut tst = hk1.abs() + hkk.abs();
-            if tst == 0.0 {
-                if l >= 2 {
-                    tst += r[at(l - 1, l - 2)].abs();
-                }
-                if l + 1 < n {
-                    tst += r[at(l + 1, l)].abs();
-                }
-            }
-            // A block that has not deflated for STALLED sweeps (a defective eigenvalue: the
-            // subdiagonals of a Jordan block stall above the local threshold) deflates at the
-            // norm-wise backward-stable level eps ||H||.
-            if its >= STALLED && sub <= eps * hnorm {
-                r[at(l, l - 1)] = 0.0;
-                break;
-            }
-            if sub <= eps * tst {
-                let up = r[at(l - 1, l)].abs();
-                let (ab, ba) = (sub.max(up), sub.min(up));
-                let gap = (hk1 - hkk).abs();
-                let (aa, bb) = (hkk.abs().max(gap), hkk.abs().min(gap));
-                let scale = aa + ab;
-                if ba * (ab / scale) <= small.max(eps * (bb * (aa / scale))) {
-                    r[at(l, l - 1)] = 0.0;
-                    break;
-                }
-            }
-            l -= 1;
-        }
+        let l = deflation_start(r, n, hi, its, small, hnorm);
         if l == hi {
             // 1x1 block converged.
             if hi == 0 {
@@ -123,62 +83,131 @@ fn francis_qr(r: &mut [f64], u: &mut [f64], n: usize, max_sweeps: usize) -> Resu
         }
         sweeps += 1;
         its += 1;
-        // Shifts: trace s and determinant p of the trailing 2x2; exceptional shifts (LAPACK
-        // dlahqr) from the bottom every 20 and from the top every 10 sweeps without a
-        // deflation.
-        let (h11, h12, h21, h22) = if its % 20 == 0 {
-            let e = r[at(hi, hi - 1)].abs() + r[at(hi - 1, hi - 2)].abs();
-            let h = 0.75 * e + r[at(hi, hi)];
-            (h, -0.4375 * e, e, h)
-        } else if its % 10 == 0 {
-            let e = r[at(l + 1, l)].abs() + r[at(l + 2, l + 1)].abs();
-            let h = 0.75 * e + r[at(l, l)];
-            (h, -0.4375 * e, e, h)
-        } else {
-            (
-                r[at(hi - 1, hi - 1)],
-                r[at(hi - 1, hi)],
-                r[at(hi, hi - 1)],
-                r[at(hi, hi)],
-            )
-        };
-        let (s, p) = (h11 + h22, h11 * h22 - h12 * h21);
-        // First column of (H - s1 I)(H - s2 I).
-        let (h00, h01) = (r[at(l, l)], r[at(l, l + 1)]);
-        let (h10, h11) = (r[at(l + 1, l)], r[at(l + 1, l + 1)]);
-        let h21 = r[at(l + 2, l + 1)];
-        let mut x = h00 * h00 + h01 * h10 - s * h00 + p;
-        let mut y = h10 * (h00 + h11 - s);
-        let mut z = h10 * h21;
-        for k in l..hi {
-            let nr = if k + 2 <= hi { 3 } else { 2 };
-            if k > l {
-                x = r[at(k, k - 1)];
-                y = r[at(k + 1, k - 1)];
-                z = if nr == 3 { r[at(k + 2, k - 1)] } else { 0.0 };
-            }
-            let Some((refl, beta)) = reflector(x, y, z) else {
-                continue;
-            };
-            if k > l {
-                r[at(k, k - 1)] = beta;
-                r[at(k + 1, k - 1)] = 0.0;
-                if nr == 3 {
-                    r[at(k + 2, k - 1)] = 0.0;
-                }
-            }
-            // Left: rows k..k+nr, columns k..n (full Schur form): contiguous in `r`.
-            reflect_lines(r, n, k, nr, k, n, refl);
-            // Right: columns k..k+nr, rows 0..=min(k+nr, hi).
-            reflect_rows(r, n, k, nr, 0, (k + nr).min(hi) + 1, refl);
-            // U: columns k..k+nr, all rows (contiguous in the column-major `u`).
-            reflect_lines(u, n, k, nr, 0, n, refl);
-        }
+        let (s, p) = shifts(r, n, l, hi, its);
+        double_shift_sweep(r, u, n, l, hi, s, p);
         if !r[at(l, l)].is_finite() || !r[at(hi, hi)].is_finite() {
             return Err(sweeps);
         }
     }
     Ok(sweeps)
+}
+
+/// Deflation (LAPACK dlahqr): the start `l` of the unreduced block ending at `hi`, setting the
+/// negligible subdiagonal entry below it to zero. A subdiagonal entry is negligible against its
+/// diagonal neighbours (or, when both vanish, the adjacent subdiagonals), confirmed by the
+/// Ahues-Tisseur test, which declines when setting it to zero would perturb an eigenvalue by
+/// more than rounding.
+fn deflation_start(
+    r: &mut [f64],
+    n: usize,
+    hi: usize,
+    its: usize,
+    small: f64,
+    hnorm: f64,
+) -> usize {
+    let at = |i: usize, j: usize| i * n + j;
+    let eps = f64::EPSILON;
+    let mut l = hi;
+    while l > 0 {
+        let sub = r[at(l, l - 1)].abs();
+        if sub <= small {
+            r[at(l, l - 1)] = 0.0;
+            break;
+        }
+        let (hkk, hk1) = (r[at(l, l)], r[at(l - 1, l - 1)]);
+        let mut tst = hk1.abs() + hkk.abs();
+        if tst == 0.0 {
+            if l >= 2 {
+                tst += r[at(l - 1, l - 2)].abs();
+            }
+            if l + 1 < n {
+                tst += r[at(l + 1, l)].abs();
+            }
+        }
+        // A block that has not deflated for STALLED sweeps (a defective eigenvalue: the
+        // subdiagonals of a Jordan block stall above the local threshold) deflates at the
+        // norm-wise backward-stable level eps ||H||.
+        if its >= STALLED && sub <= eps * hnorm {
+            r[at(l, l - 1)] = 0.0;
+            break;
+        }
+        if sub <= eps * tst {
+            let up = r[at(l - 1, l)].abs();
+            let (ab, ba) = (sub.max(up), sub.min(up));
+            let gap = (hk1 - hkk).abs();
+            let (aa, bb) = (hkk.abs().max(gap), hkk.abs().min(gap));
+            let scale = aa + ab;
+            if ba * (ab / scale) <= small.max(eps * (bb * (aa / scale))) {
+                r[at(l, l - 1)] = 0.0;
+                break;
+            }
+        }
+        l -= 1;
+    }
+    l
+}
+
+/// Shifts of the sweep on the block `l..=hi`: trace `s` and determinant `p` of the trailing
+/// 2x2; exceptional shifts (LAPACK dlahqr) from the bottom every 20 and from the top every 10
+/// sweeps without a deflation (`its`).
+fn shifts(r: &[f64], n: usize, l: usize, hi: usize, its: usize) -> (f64, f64) {
+    let at = |i: usize, j: usize| i * n + j;
+    let (h11, h12, h21, h22) = if its % 20 == 0 {
+        let e = r[at(hi, hi - 1)].abs() + r[at(hi - 1, hi - 2)].abs();
+        let h = 0.75 * e + r[at(hi, hi)];
+        (h, -0.4375 * e, e, h)
+    } else if its % 10 == 0 {
+        let e = r[at(l + 1, l)].abs() + r[at(l + 2, l + 1)].abs();
+        let h = 0.75 * e + r[at(l, l)];
+        (h, -0.4375 * e, e, h)
+    } else {
+        (
+            r[at(hi - 1, hi - 1)],
+            r[at(hi - 1, hi)],
+            r[at(hi, hi - 1)],
+            r[at(hi, hi)],
+        )
+    };
+    let (s, p) = (h11 + h22, h11 * h22 - h12 * h21);
+    (s, p)
+}
+
+/// One implicit double-shift sweep on the block `l..=hi` with the shifts' trace `s` and
+/// determinant `p`: the bulge of the first column of `(H - s1 I)(H - s2 I)` chased down by
+/// 3x3 reflectors, applied to the full Schur form and accumulated into `u`.
+fn double_shift_sweep(r: &mut [f64], u: &mut [f64], n: usize, l: usize, hi: usize, s: f64, p: f64) {
+    let at = |i: usize, j: usize| i * n + j;
+    // First column of (H - s1 I)(H - s2 I).
+    let (h00, h01) = (r[at(l, l)], r[at(l, l + 1)]);
+    let (h10, h11) = (r[at(l + 1, l)], r[at(l + 1, l + 1)]);
+    let h21 = r[at(l + 2, l + 1)];
+    let mut x = h00 * h00 + h01 * h10 - s * h00 + p;
+    let mut y = h10 * (h00 + h11 - s);
+    let mut z = h10 * h21;
+    for k in l..hi {
+        let nr = if k + 2 <= hi { 3 } else { 2 };
+        if k > l {
+            x = r[at(k, k - 1)];
+            y = r[at(k + 1, k - 1)];
+            z = if nr == 3 { r[at(k + 2, k - 1)] } else { 0.0 };
+        }
+        let Some((refl, beta)) = reflector(x, y, z) else {
+            continue;
+        };
+        if k > l {
+            r[at(k, k - 1)] = beta;
+            r[at(k + 1, k - 1)] = 0.0;
+            if nr == 3 {
+                r[at(k + 2, k - 1)] = 0.0;
+            }
+        }
+        // Left: rows k..k+nr, columns k..n (full Schur form): contiguous in `r`.
+        reflect_lines(r, n, k, nr, k, n, refl);
+        // Right: columns k..k+nr, rows 0..=min(k+nr, hi).
+        reflect_rows(r, n, k, nr, 0, (k + nr).min(hi) + 1, refl);
+        // U: columns k..k+nr, all rows (contiguous in the column-major `u`).
+        reflect_lines(u, n, k, nr, 0, n, refl);
+    }
 }
 
 /// Sweeps without a deflation after which the norm-wise deflation test applies.

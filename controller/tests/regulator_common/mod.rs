@@ -64,8 +64,8 @@ pub fn plant_step(
 ) -> SVector<f64, 40> {
     let q: SVector<f64, 20> = x.fixed_rows::<20>(0).into_owned();
     let qd: SVector<f64, 20> = x.fixed_rows::<20>(20).into_owned();
-    controller::crba::crba(&SMS20, data, &q).unwrap();
-    controller::coriolis::coriolis_vector(&SMS20, data, &q, &qd).unwrap();
+    controller::dynamics::crba::crba(&SMS20, data, &q).unwrap();
+    controller::dynamics::coriolis::coriolis_vector(&SMS20, data, &q, &qd).unwrap();
     let qdd = data
         .mass
         .cholesky()

@@ -2,12 +2,12 @@
 //! A(x) = [[0, I], [0, -M^-1 C]], B(x) = [[0], [M^-1]], from M(q) by the CRBA and C(q, qd) by
 //! the chosen factorisation.
 
-use crate::christoffel::coriolis_matrix_christoffel;
-use crate::coriolis::coriolis_matrix_pinv;
-use crate::crba::crba;
-use crate::data::Data;
-use crate::error::DynamicsError;
-use crate::model::Model;
+use crate::dynamics::christoffel::coriolis_matrix_christoffel;
+use crate::dynamics::coriolis::coriolis_matrix_pinv;
+use crate::dynamics::crba::crba;
+use crate::dynamics::error::DynamicsError;
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
 use nalgebra::{SMatrix, SVector};
 
 /// Which Coriolis matrix enters A(x).

@@ -2,8 +2,8 @@
 //! M_{p,i} exp([A_i] q_i) of Modern Robotics Eq. 8.50, for joints whose axis passes through the
 //! link frame origin (Rodrigues: R = cos q 1 + sin q [a] + (1 - cos q) a a').
 
-use crate::model::{Joint, JointKind};
-use crate::spatial::{skew, Transform, Twist};
+use crate::multibody::model::{Joint, JointKind};
+use crate::multibody::spatial::{skew, Transform, Twist};
 use nalgebra::{Matrix3, Vector3};
 
 /// Screw axis A_i of the joint in its own link frame.

@@ -2,7 +2,7 @@
 //! V = (omega, v), wrenches F = (m, f), rigid transforms, their adjoints and the rigid-body
 //! inertia, on 3-vectors so that no 6x6 adjoint matrix is ever formed.
 
-use crate::model::{Inertia, Pose};
+use crate::multibody::model::{Inertia, Pose};
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Twist: angular velocity `w` and linear velocity `v` of the point at the frame origin.

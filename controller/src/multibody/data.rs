@@ -2,34 +2,38 @@
 //! algorithm writes lives here, so no call allocates or keeps large matrices on the stack.
 
 use crate::linalg::CholeskyWorkspace;
-use crate::model::MAX_TOOL_FRAMES;
-use crate::spatial::{SpatialInertia, Transform, Twist, Wrench};
+use crate::multibody::model::MAX_TOOL_FRAMES;
+use crate::multibody::spatial::{SpatialInertia, Transform, Twist, Wrench};
 use nalgebra::{Const, Matrix6, SMatrix, SVector};
 
+/// Field names say their frame, as Pinocchio's `oMi` / `liMi` do: `world_*` is expressed in
+/// the inertial frame N (Pinocchio's `o` prefix), `parent_pose` is each link's pose in its
+/// parent's frame (`liMi`), `local_*` is in each link's own frame (the RNEA's body quantities).
 pub struct Data<const N: usize> {
-    /// Pose of each link in N (forward kinematics, Eq. 1).
-    pub link_pose: [Transform; N],
+    /// Pose of each link in N (forward kinematics, Eq. 1; Pinocchio's `oMi`).
+    pub world_pose: [Transform; N],
     /// Pose of each tool frame in N.
-    pub tool_pose: [Transform; MAX_TOOL_FRAMES],
+    pub world_tool_pose: [Transform; MAX_TOOL_FRAMES],
     /// Product of exponentials up to and including joint i (T_i = P_i M_i).
     pub(crate) poe: [Transform; N],
     /// Screw axis of each joint in N at the current configuration (space Jacobian columns).
-    pub joint_screw: [Twist; N],
+    pub world_screw: [Twist; N],
     /// Twist of each link in N (spatial velocity).
-    pub link_twist: [Twist; N],
+    pub world_twist: [Twist; N],
     /// Time derivative of each joint screw in N.
-    pub(crate) joint_screw_rate: [Twist; N],
+    pub(crate) world_screw_rate: [Twist; N],
     /// Inertia of each link about the origin of N.
-    pub(crate) link_inertia: [SpatialInertia; N],
+    pub(crate) world_inertia: [SpatialInertia; N],
     /// Composite (subtree) inertia about the origin of N.
-    pub(crate) composite_inertia: [SpatialInertia; N],
+    pub(crate) world_composite_inertia: [SpatialInertia; N],
     /// Composite Christoffel factor of each subtree.
-    pub(crate) composite_b: [Matrix6<f64>; N],
-    /// RNEA, in link frames: pose in the parent frame, body twist, acceleration, wrench.
-    pub(crate) local_pose: [Transform; N],
-    pub(crate) body_twist: [Twist; N],
-    pub(crate) body_accel: [Twist; N],
-    pub(crate) body_wrench: [Wrench; N],
+    pub(crate) world_composite_b: [Matrix6<f64>; N],
+    /// RNEA: pose of each link in its parent's frame (Pinocchio's `liMi`).
+    pub(crate) parent_pose: [Transform; N],
+    /// RNEA, in each link's own frame: body twist, acceleration, wrench.
+    pub(crate) local_twist: [Twist; N],
+    pub(crate) local_accel: [Twist; N],
+    pub(crate) local_wrench: [Wrench; N],
     /// Generalized forces from the last RNEA call.
     pub tau: SVector<f64, N>,
     /// Mass matrix M(q).
@@ -47,19 +51,19 @@ pub struct Data<const N: usize> {
 impl<const N: usize> Data<N> {
     pub fn new() -> Self {
         Data {
-            link_pose: [Transform::IDENTITY; N],
-            tool_pose: [Transform::IDENTITY; MAX_TOOL_FRAMES],
+            world_pose: [Transform::IDENTITY; N],
+            world_tool_pose: [Transform::IDENTITY; MAX_TOOL_FRAMES],
             poe: [Transform::IDENTITY; N],
-            joint_screw: [Twist::ZERO; N],
-            link_twist: [Twist::ZERO; N],
-            joint_screw_rate: [Twist::ZERO; N],
-            link_inertia: [SpatialInertia::ZERO; N],
-            composite_inertia: [SpatialInertia::ZERO; N],
-            composite_b: [Matrix6::zeros(); N],
-            local_pose: [Transform::IDENTITY; N],
-            body_twist: [Twist::ZERO; N],
-            body_accel: [Twist::ZERO; N],
-            body_wrench: [Wrench::ZERO; N],
+            world_screw: [Twist::ZERO; N],
+            world_twist: [Twist::ZERO; N],
+            world_screw_rate: [Twist::ZERO; N],
+            world_inertia: [SpatialInertia::ZERO; N],
+            world_composite_inertia: [SpatialInertia::ZERO; N],
+            world_composite_b: [Matrix6::zeros(); N],
+            parent_pose: [Transform::IDENTITY; N],
+            local_twist: [Twist::ZERO; N],
+            local_accel: [Twist::ZERO; N],
+            local_wrench: [Wrench::ZERO; N],
             tau: SVector::zeros(),
             mass: SMatrix::zeros(),
             coriolis_vector: SVector::zeros(),

@@ -2,10 +2,10 @@
 //! qdd = 0, Eq. 6) and the paper's Coriolis matrix C = c qd^+ = c qd^T / (qd^T qd) of Eq. (7),
 //! with C = 0 at qd = 0.
 
-use crate::data::Data;
-use crate::error::DynamicsError;
-use crate::model::Model;
-use crate::rnea::rnea;
+use crate::dynamics::error::DynamicsError;
+use crate::dynamics::rnea::rnea;
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
 use nalgebra::SVector;
 
 /// c(q, qd) into `data.coriolis_vector`.

@@ -2,24 +2,25 @@
 //! M_ij = S_i^T I^c_i S_j for j an ancestor-or-self of i, 0 between branches, with I^c_i the
 //! inertia of the subtree rooted at link i.
 
-use crate::data::Data;
-use crate::error::{check_finite, DynamicsError, Input};
-use crate::joint::{joint_screw, joint_transform};
-use crate::model::Model;
-use crate::spatial::SpatialInertia;
+use crate::dynamics::error::{check_finite, DynamicsError, Input};
+use crate::multibody::data::Data;
+use crate::multibody::joint::{joint_screw, joint_transform};
+use crate::multibody::model::Model;
+use crate::multibody::spatial::SpatialInertia;
 use nalgebra::SVector;
 
 /// Link and composite inertias about the origin of N, after `forward_kinematics` (for the
 /// world-frame Christoffel factorisation).
 pub(crate) fn composite_inertias<const N: usize>(model: &Model<N>, data: &mut Data<N>) {
     for (i, joint) in model.joints.iter().enumerate() {
-        let w = SpatialInertia::from_link(&joint.inertia).transformed(&data.link_pose[i]);
-        data.link_inertia[i] = w;
-        data.composite_inertia[i] = w;
+        let w = SpatialInertia::from_link(&joint.inertia).transformed(&data.world_pose[i]);
+        data.world_inertia[i] = w;
+        data.world_composite_inertia[i] = w;
     }
     for i in (0..N).rev() {
         if let Some(p) = model.joints[i].parent {
-            data.composite_inertia[p] = data.composite_inertia[p].add(&data.composite_inertia[i]);
+            data.world_composite_inertia[p] =
+                data.world_composite_inertia[p].add(&data.world_composite_inertia[i]);
         }
     }
 }
@@ -34,24 +35,24 @@ pub fn crba<const N: usize>(
 ) -> Result<(), DynamicsError> {
     check_finite(q, Input::Q)?;
     for (i, joint) in model.joints.iter().enumerate() {
-        data.local_pose[i] = joint_transform(joint, q[i]);
-        data.composite_inertia[i] = SpatialInertia::from_link(&joint.inertia);
+        data.parent_pose[i] = joint_transform(joint, q[i]);
+        data.world_composite_inertia[i] = SpatialInertia::from_link(&joint.inertia);
     }
     for i in (0..N).rev() {
         if let Some(p) = model.joints[i].parent {
-            let up = data.composite_inertia[i].transformed(&data.local_pose[i]);
-            data.composite_inertia[p] = data.composite_inertia[p].add(&up);
+            let up = data.world_composite_inertia[i].transformed(&data.parent_pose[i]);
+            data.world_composite_inertia[p] = data.world_composite_inertia[p].add(&up);
         }
     }
     // Entries between different branches stay zero.
     data.mass.as_mut_slice().fill(0.0);
     for i in 0..N {
         let joint = &model.joints[i];
-        let mut f = data.composite_inertia[i].mul_twist(&joint_screw(joint));
+        let mut f = data.world_composite_inertia[i].mul_twist(&joint_screw(joint));
         data.mass[(i, i)] = joint_screw(joint).dot(&f);
         let mut j = i;
         while let Some(a) = model.joints[j].parent {
-            f = data.local_pose[j].act_wrench(&f);
+            f = data.parent_pose[j].act_wrench(&f);
             let ja = &model.joints[a];
             let mij = joint_screw(ja).dot(&f);
             data.mass[(i, a)] = mij;

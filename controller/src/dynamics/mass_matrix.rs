@@ -2,10 +2,10 @@
 //! (Algorithm 2) with qd = 0 and qdd = e_i give the columns M(:, i). Kept as the reference
 //! implementation of the paper; `crba` is the fast path.
 
-use crate::data::Data;
-use crate::error::DynamicsError;
-use crate::model::Model;
-use crate::rnea::rnea;
+use crate::dynamics::error::DynamicsError;
+use crate::dynamics::rnea::rnea;
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
 use nalgebra::SVector;
 
 /// M(q) into `data.mass`, column by column from RNEA.

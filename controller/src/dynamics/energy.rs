@@ -2,11 +2,11 @@
 //! (paper Eq. 2-3 read link by link), and the system's momentum about the origin of N. Used to
 //! check M and, in the plant, conservation laws.
 
-use crate::data::Data;
-use crate::error::DynamicsError;
-use crate::model::Model;
-use crate::rnea::rnea;
-use crate::spatial::{SpatialInertia, Wrench};
+use crate::dynamics::error::DynamicsError;
+use crate::dynamics::rnea::rnea;
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
+use crate::multibody::spatial::{SpatialInertia, Wrench};
 use nalgebra::SVector;
 
 /// Kinetic energy from the RNEA's body twists at (q, qd).
@@ -20,7 +20,7 @@ pub fn kinetic_energy<const N: usize>(
     Ok(model
         .joints
         .iter()
-        .zip(data.body_twist.iter())
+        .zip(data.local_twist.iter())
         .map(|(j, v)| SpatialInertia::from_link(&j.inertia).kinetic_energy(v))
         .sum())
 }
@@ -37,11 +37,11 @@ pub fn momentum<const N: usize>(
     let mut total = Wrench::ZERO;
     for (i, joint) in model.joints.iter().enumerate() {
         let pose = match joint.parent {
-            Some(p) => data.link_pose[p].compose(&data.local_pose[i]),
-            None => data.local_pose[i],
+            Some(p) => data.world_pose[p].compose(&data.parent_pose[i]),
+            None => data.parent_pose[i],
         };
-        data.link_pose[i] = pose;
-        let h = SpatialInertia::from_link(&joint.inertia).mul_twist(&data.body_twist[i]);
+        data.world_pose[i] = pose;
+        let h = SpatialInertia::from_link(&joint.inertia).mul_twist(&data.local_twist[i]);
         total = total.add(&pose.act_wrench(&h));
     }
     Ok(total)

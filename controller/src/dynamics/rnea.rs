@@ -5,11 +5,11 @@
 //!          Vd_i = Ad_{T_{i,p}} Vd_p + ad_{V_i} A_i qd_i + A_i qdd_i.
 //! Backward: F_i = sum_children Ad^T F_c + G_i Vd_i - ad_{V_i}^T G_i V_i - F_ext,i; tau_i = A_i^T F_i.
 
-use crate::data::Data;
-use crate::error::{check_finite, DynamicsError, Input};
-use crate::joint::{joint_screw, joint_transform};
-use crate::model::Model;
-use crate::spatial::{SpatialInertia, Transform, Twist, Wrench};
+use crate::dynamics::error::{check_finite, DynamicsError, Input};
+use crate::multibody::data::Data;
+use crate::multibody::joint::{joint_screw, joint_transform};
+use crate::multibody::model::Model;
+use crate::multibody::spatial::{SpatialInertia, Transform, Twist, Wrench};
 use nalgebra::SVector;
 
 /// A wrench applied by the environment on the robot at a tool frame, expressed in that frame
@@ -48,7 +48,7 @@ pub fn rnea<const N: usize>(
         let a = joint_screw(joint);
         let x = joint_transform(joint, q[i]);
         let (v_p, vd_p) = match joint.parent {
-            Some(p) => (data.body_twist[p], data.body_accel[p]),
+            Some(p) => (data.local_twist[p], data.local_accel[p]),
             None => (Twist::ZERO, Twist::ZERO),
         };
         let v = x.inv_act_twist(&v_p).add(&a.scale(qd[i]));
@@ -57,23 +57,23 @@ pub fn rnea<const N: usize>(
             .add(&v.cross(&a).scale(qd[i]))
             .add(&a.scale(qdd[i]));
         let g = SpatialInertia::from_link(&joint.inertia);
-        data.local_pose[i] = x;
-        data.body_twist[i] = v;
-        data.body_accel[i] = vd;
-        data.body_wrench[i] = g.mul_twist(&vd).sub(&v.cross_dual_t(&g.mul_twist(&v)));
+        data.parent_pose[i] = x;
+        data.local_twist[i] = v;
+        data.local_accel[i] = vd;
+        data.local_wrench[i] = g.mul_twist(&vd).sub(&v.cross_dual_t(&g.mul_twist(&v)));
     }
     for ext in external {
         let tool = &model.tools[ext.frame];
         let in_link = Transform::from_pose(&tool.placement).act_wrench(&ext.wrench);
-        data.body_wrench[tool.link] = data.body_wrench[tool.link].sub(&in_link);
+        data.local_wrench[tool.link] = data.local_wrench[tool.link].sub(&in_link);
     }
     for i in (0..N).rev() {
         let joint = &model.joints[i];
-        let f = data.body_wrench[i];
+        let f = data.local_wrench[i];
         data.tau[i] = joint_screw(joint).dot(&f);
         if let Some(p) = joint.parent {
-            let to_parent = data.local_pose[i].act_wrench(&f);
-            data.body_wrench[p] = data.body_wrench[p].add(&to_parent);
+            let to_parent = data.parent_pose[i].act_wrench(&f);
+            data.local_wrench[p] = data.local_wrench[p].add(&to_parent);
         }
     }
     if data.tau.as_slice().iter().all(|t| t.is_finite()) {
@@ -84,6 +84,6 @@ pub fn rnea<const N: usize>(
 }
 
 /// Pose of link `i` in its parent's frame at the `q` of the last `rnea` call (T_{p,i}).
-pub fn local_pose<const N: usize>(data: &Data<N>, i: usize) -> Transform {
-    data.local_pose[i]
+pub fn parent_pose<const N: usize>(data: &Data<N>, i: usize) -> Transform {
+    data.parent_pose[i]
 }

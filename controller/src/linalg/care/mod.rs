@@ -1,0 +1,653 @@
+//! Continuous algebraic Riccati equation `A'K + K A - K S K + Q = 0`, `S = B R^-1 B'`: both the
+//! stabilising solution `K+` (`A - S K+` Hurwitz) and the anti-stabilising one `K-`
+//! (`A - S K-` anti-Hurwitz). Cold start: matrix sign function of the Hamiltonian with
+//! determinantal scaling (Byers, "Solving the algebraic Riccati equation with the matrix sign
+//! function", Linear Algebra Appl. 85, 1987; Gardiner & Laub, Int. J. Control 44, 1986), both
+//! solutions from the one sign computation, then Newton-Kleinman refinement (Kleinman, IEEE TAC
+//! 13, 1968). Warm start: Newton / chord iterations from the previous solutions (for a single
+//! solution, from a polynomial extrapolation through the last refined ones), whose Lyapunov
+//! equations reuse the stored real Schur form of the previous closed loop.
+//!
+//! Residuals are relative: `||A'K + KA - KSK + Q||_F / (||A'K||_F + ||KA||_F + ||KSK||_F +
+//! ||Q||_F)` (`||A'K||_F = ||KA||_F` for symmetric `K`).
+
+//!
+//! The files of this folder: this one is the public face (options, reports, the workspace and
+//! its queries, the cold and warm drivers); `sign.rs` the sign-function cold start and the
+//! extraction of both solutions; `newton.rs` the Newton-Kleinman / chord refinement on the
+//! stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
+//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual.
+
+mod newton;
+mod residual;
+mod sign;
+mod warm_start;
+
+pub use residual::care_residual_norm1;
+
+use super::cholesky::{chol_factor_slice, chol_forward_slice};
+use super::dense;
+use super::lyapunov::LyapunovWorkspace;
+use super::{check_finite, check_shape, check_symmetric, symmetrize, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use residual::sdc_half;
+use warm_start::History;
+
+/// Highest order of the warm start's polynomial extrapolation.
+pub const MAX_EXTRAPOLATION_ORDER: usize = 5;
+
+/// Tuning of the Riccati solver. `Default` gives the values documented on each field.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CareOptions {
+    /// Target relative residual: iterations stop below it (default `1e-12`).
+    pub tol: f64,
+    /// Largest relative residual returned as success (default `1e-10`).
+    pub accept: f64,
+    /// Sign-function iterations allowed (default 100).
+    pub max_sign_iterations: usize,
+    /// Sign iteration stops when `||Z_{k+1} - Z_k||_1 <= sign_tol ||Z_{k+1}||_1` (default `1e-12`).
+    pub sign_tol: f64,
+    /// Newton-Kleinman refinement steps after the sign function (default 10).
+    pub max_newton: usize,
+    /// Warm iterations per solution before falling back to the cold method (default 4).
+    pub max_warm_iterations: usize,
+    /// A warm chord step with the stored Schur form that shrinks the residual by less than this
+    /// factor triggers a fresh Schur factorisation of the current closed loop (default `0.1`: a
+    /// chord step costs about a third of a factorisation).
+    pub refresh_ratio: f64,
+    /// Starting residual above which the warm path is not tried (default `1e-2`).
+    pub warm_max_start_residual: f64,
+    /// Single-solution warm solves start from the polynomial of this degree through the last
+    /// `extrapolation_order + 1` solutions that were refined by an iteration (or the cold
+    /// method) in their own call, evaluated at the current call (the solutions' ages in calls
+    /// are the nodes): 0 is the last solution itself, 1 the line `2 K_k - K_{k-1}` when the last
+    /// two calls iterated (default 5; each order starts a step of a smoothly varying problem
+    /// about one order of the drift closer; orders above [`MAX_EXTRAPOLATION_ORDER`] act as
+    /// it). A solution accepted as extrapolated, without an iteration, is not a node.
+    pub extrapolation_order: usize,
+}
+
+impl Default for CareOptions {
+    fn default() -> Self {
+        CareOptions {
+            tol: 1e-12,
+            accept: 1e-10,
+            max_sign_iterations: 100,
+            sign_tol: 1e-12,
+            max_newton: 10,
+            max_warm_iterations: 4,
+            refresh_ratio: 0.1,
+            warm_max_start_residual: 1e-2,
+            extrapolation_order: 5,
+        }
+    }
+}
+
+/// Which method produced the solutions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CarePath {
+    /// Sign function + Newton-Kleinman.
+    Cold,
+    /// Newton / chord iterations from the previous solutions.
+    Warm,
+}
+
+/// Per-solution figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolutionReport {
+    /// Relative residual of the returned solution (see the module header).
+    pub residual: f64,
+    /// Relative residual of the starting point (the previous solution on the warm path, the
+    /// sign-function estimate on the cold one).
+    pub start_residual: f64,
+    /// Newton-Kleinman or chord steps taken (each one Lyapunov solve).
+    pub iterations: usize,
+    /// Real Schur factorisations of the closed loop computed for this solution.
+    pub schur_factorizations: usize,
+    /// Extreme real part of the closed-loop spectrum of the last factored closed loop: the
+    /// largest (must be < 0) for `K+`, the smallest (must be > 0) for `K-`.
+    pub closed_loop_real_part: f64,
+}
+
+/// What one call did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CareReport {
+    pub path: CarePath,
+    /// Why the warm path was abandoned for the cold one (`None`: it was not abandoned, or not
+    /// tried).
+    pub fallback: Option<LinalgError>,
+    /// Sign-function iterations (0 on the warm path).
+    pub sign_iterations: usize,
+    /// `K+`, when this call computed it (a single-solution warm call computes one; a cold call,
+    /// also as the fallback, both).
+    pub stabilizing: Option<SolutionReport>,
+    /// `K-`, when this call computed it.
+    pub antistabilizing: Option<SolutionReport>,
+}
+
+impl CareReport {
+    /// The larger of the relative residuals of the solutions this call computed (0 if none).
+    pub fn max_residual(&self) -> f64 {
+        [self.stabilizing, self.antistabilizing]
+            .iter()
+            .flatten()
+            .fold(0.0, |m, s| m.max(s.residual))
+    }
+
+    /// The report of one solution.
+    pub(crate) fn solution(&self, branch: Branch) -> Option<&SolutionReport> {
+        branch
+            .pick(&self.stabilizing, &self.antistabilizing)
+            .as_ref()
+    }
+
+    fn solution_mut(&mut self, branch: Branch) -> &mut Option<SolutionReport> {
+        match branch {
+            Branch::Stabilizing => &mut self.stabilizing,
+            Branch::Antistabilizing => &mut self.antistabilizing,
+        }
+    }
+}
+
+/// Which of the two solutions: the index into [`CareWorkspace`]'s branches and the one place
+/// where the two differ (the half plane of the closed loop, the error that names it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Branch {
+    /// `K+`, `A - S K+` Hurwitz.
+    Stabilizing = 0,
+    /// `K-`, `A - S K-` anti-Hurwitz.
+    Antistabilizing = 1,
+}
+
+impl Branch {
+    fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The one of a pair `(for K+, for K-)` that belongs to this branch.
+    fn pick<T>(self, stabilizing: T, antistabilizing: T) -> T {
+        match self {
+            Branch::Stabilizing => stabilizing,
+            Branch::Antistabilizing => antistabilizing,
+        }
+    }
+
+    /// "This branch's solution does not exist", with the reason for each branch.
+    fn no_solution(self, stabilizing: &'static str, antistabilizing: &'static str) -> LinalgError {
+        match self {
+            Branch::Stabilizing => LinalgError::NoStabilizingSolution { what: stabilizing },
+            Branch::Antistabilizing => LinalgError::NoAntiStabilizingSolution {
+                what: antistabilizing,
+            },
+        }
+    }
+
+    /// The extreme real part of a factored closed loop that decides this branch: the largest
+    /// for `K+`, the smallest for `K-` (`None`: nothing factored).
+    fn extreme_real_part<D: Dim>(self, closed_loop: &LyapunovWorkspace<D>) -> Option<f64>
+    where
+        DefaultAllocator: Allocator<D, D>,
+    {
+        match self {
+            Branch::Stabilizing => closed_loop.max_real_eig(),
+            Branch::Antistabilizing => closed_loop.min_real_eig(),
+        }
+    }
+
+    /// `x`, the extreme real part, when the closed loop lies in this branch's half plane.
+    fn check_half_plane(self, x: f64) -> Result<f64, LinalgError> {
+        match self {
+            Branch::Stabilizing if x < 0.0 => Ok(x),
+            Branch::Stabilizing => Err(LinalgError::NotStable {
+                what: "A - S K+ (must be Hurwitz)",
+                max_real_part: x,
+            }),
+            Branch::Antistabilizing if x > 0.0 => Ok(x),
+            Branch::Antistabilizing => Err(LinalgError::NotStable {
+                what: "A - S K- (must be anti-Hurwitz)",
+                max_real_part: -x,
+            }),
+        }
+    }
+}
+
+/// One of the two solutions with its stored closed-loop Schur form.
+struct Solution<D: Dim>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    /// `K+` or `K-`.
+    k: OMatrix<f64, D, D>,
+    /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
+    /// solves: the chord steps, the finite-time equations).
+    closed_loop: LyapunovWorkspace<D>,
+    /// `closed_loop` is that of `k` and the current call's data (not of an earlier iterate or
+    /// call).
+    exact: bool,
+}
+
+/// The weights of the last call that passed their checks (finite, symmetric, R positive
+/// definite), bit for bit, and the factor `L` of `R = L L'`.
+struct CheckedWeights<D: Dim, M: Dim>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
+{
+    q: OMatrix<f64, D, D>,
+    r: OMatrix<f64, M, M>,
+    l: OMatrix<f64, M, M>,
+}
+
+impl<D: Dim, M: Dim> CheckedWeights<D, M>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
+{
+    fn zeros(n: D, m: M) -> Self {
+        CheckedWeights {
+            q: OMatrix::zeros_generic(n, n),
+            r: OMatrix::zeros_generic(m, m),
+            l: OMatrix::zeros_generic(m, m),
+        }
+    }
+
+    /// Bit for bit the same weights (a NaN never passed the checks, so it never matches).
+    fn matches(&self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> bool {
+        let same = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
+        same(q.as_slice(), self.q.as_slice()) && same(r.as_slice(), self.r.as_slice())
+    }
+
+    /// Check `q` and `r` and factor `R = L L'`, in the buffers of `self`.
+    fn check(&mut self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> Result<(), LinalgError> {
+        let m = r.nrows();
+        check_finite(q, "CARE Q")?;
+        check_finite(r, "CARE R")?;
+        check_symmetric(q, 1e-10, "CARE Q")?;
+        check_symmetric(r, 1e-10, "CARE R")?;
+        self.l.copy_from(r);
+        chol_factor_slice(self.l.as_mut_slice(), m).map_err(|index| {
+            LinalgError::NotPositiveDefinite {
+                what: "CARE R",
+                index,
+            }
+        })?;
+        self.q.copy_from(q);
+        self.r.copy_from(r);
+        Ok(())
+    }
+}
+
+/// The factor `L` of `R = L L'` for `q`, `r`: the stored one when they are the weights last
+/// checked (the usual case: the same every call), else checked and factored anew in place.
+fn checked_factor<'a, D: Dim, M: Dim>(
+    slot: &'a mut Option<CheckedWeights<D, M>>,
+    q: &OMatrix<f64, D, D>,
+    r: &OMatrix<f64, M, M>,
+) -> Result<&'a OMatrix<f64, M, M>, LinalgError>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
+{
+    if !slot.as_ref().is_some_and(|w| w.matches(q, r)) {
+        let (n, m) = (q.shape_generic().0, r.shape_generic().0);
+        let w = slot.get_or_insert_with(|| CheckedWeights::zeros(n, m));
+        if let Err(e) = w.check(q, r) {
+            *slot = None;
+            return Err(e);
+        }
+    }
+    match slot {
+        Some(w) => Ok(&w.l),
+        None => Err(LinalgError::NotReady {
+            what: "CARE weights not checked",
+        }),
+    }
+}
+
+/// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
+/// plus the last solutions and their closed-loop Schur forms (the warm start).
+pub struct CareWorkspace<D: Dim, M: Dim, H: Dim>
+where
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    s: OMatrix<f64, D, D>,
+    g: OMatrix<f64, D, M>,
+    gt: OMatrix<f64, M, D>,
+    /// The weights of the last call that passed their checks: a call with the same weights
+    /// skips those checks and the factorisation of R.
+    weights: Option<CheckedWeights<D, M>>,
+    /// `K+` and `K-` with their closed loops, indexed by [`Branch`].
+    branches: [Solution<D>; 2],
+    kg: OMatrix<f64, D, M>,
+    kgt: OMatrix<f64, M, D>,
+    res: OMatrix<f64, D, D>,
+    delta: OMatrix<f64, D, D>,
+    t1: OMatrix<f64, D, D>,
+    t2: OMatrix<f64, D, D>,
+    t3: OMatrix<f64, D, D>,
+    z: OMatrix<f64, H, H>,
+    zlu: OMatrix<f64, H, H>,
+    zinv: OMatrix<f64, H, H>,
+    hpiv: OVector<usize, H>,
+    /// The branches hold solutions a warm start can use.
+    valid: bool,
+    /// `p > 0` when the current call's data has the SDC structure of a mechanical system,
+    /// `n = 2p`, `A = [[0, I], [0, A22]]` and `G = [0; G2]` (exact zeros and identity, checked
+    /// per call): the Riccati residual and the closed loop then use only the nonzero blocks.
+    half: usize,
+    /// Refined solutions of the single-solution warm path (the extrapolated warm start).
+    history: History<D>,
+}
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    /// Buffers for `n` states and `m` inputs; `h` must be `2 n` (the Hamiltonian's size).
+    pub fn new(n: D, m: M, h: H) -> Result<Self, LinalgError> {
+        if h.value() != 2 * n.value() {
+            return Err(LinalgError::DimensionMismatch {
+                what: "CARE workspace: Hamiltonian dimension must be 2n",
+                expected: (2 * n.value(), 2 * n.value()),
+                got: (h.value(), h.value()),
+            });
+        }
+        let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
+        let zh = || OMatrix::<f64, H, H>::zeros_generic(h, h);
+        let solution = || Solution {
+            k: z(),
+            closed_loop: LyapunovWorkspace::new(n),
+            exact: false,
+        };
+        Ok(CareWorkspace {
+            s: z(),
+            g: OMatrix::zeros_generic(n, m),
+            gt: OMatrix::zeros_generic(m, n),
+            weights: None,
+            branches: [solution(), solution()],
+            kg: OMatrix::zeros_generic(n, m),
+            kgt: OMatrix::zeros_generic(m, n),
+            res: z(),
+            delta: z(),
+            t1: z(),
+            t2: z(),
+            t3: z(),
+            z: zh(),
+            zlu: zh(),
+            zinv: zh(),
+            hpiv: OVector::from_element_generic(h, nalgebra::Const::<1>, 0usize),
+            valid: false,
+            half: 0,
+            history: History::new(n),
+        })
+    }
+
+    fn branch(&self, branch: Branch) -> &Solution<D> {
+        &self.branches[branch.index()]
+    }
+
+    /// The stabilising solution `K+` of the last successful call.
+    pub fn stabilizing(&self) -> &OMatrix<f64, D, D> {
+        &self.branch(Branch::Stabilizing).k
+    }
+
+    /// The anti-stabilising solution `K-` of the last successful call.
+    pub fn antistabilizing(&self) -> &OMatrix<f64, D, D> {
+        &self.branch(Branch::Antistabilizing).k
+    }
+
+    /// `S = B R^-1 B' = G G'` of the last call, formed on demand (the warm path works with
+    /// `G`; not for the control loop: a 40 x 40 product and a matrix on the stack).
+    pub fn s_matrix(&self) -> OMatrix<f64, D, D> {
+        let mut s = self.s.clone();
+        let (n, m) = (self.g.nrows(), self.g.ncols());
+        dense::mul_sym(
+            self.g.as_slice(),
+            n,
+            m,
+            self.gt.as_slice(),
+            s.as_mut_slice(),
+        );
+        s
+    }
+
+    /// `G = B L^-T` with `R = L L'`, so that `S = G G'` (last call).
+    pub fn g_matrix(&self) -> &OMatrix<f64, D, M> {
+        &self.g
+    }
+
+    /// Whether the workspace holds solutions a warm start can use.
+    pub fn has_solution(&self) -> bool {
+        self.valid
+    }
+
+    /// Forget the stored solutions: the next warm call runs the cold method.
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+        self.history.clear();
+    }
+
+    /// Stored Schur form of the last factored `A - S K+` (reusable for Lyapunov solves).
+    pub fn closed_loop_plus(&self) -> &LyapunovWorkspace<D> {
+        &self.branch(Branch::Stabilizing).closed_loop
+    }
+
+    /// Stored Schur form of the last factored `A - S K-` (the finite-time `Acl`).
+    pub fn closed_loop_minus(&self) -> &LyapunovWorkspace<D> {
+        &self.branch(Branch::Antistabilizing).closed_loop
+    }
+
+    /// Mutable access to the stored Schur form of `A - S K-`, e.g. to solve the finite-time
+    /// Lyapunov equation with it ([`LyapunovWorkspace::solve_factored`]).
+    pub fn closed_loop_minus_mut(&mut self) -> &mut LyapunovWorkspace<D> {
+        &mut self.branches[Branch::Antistabilizing.index()].closed_loop
+    }
+
+    /// The stored Schur form of a branch's closed loop when it is exactly that of the returned
+    /// solution and the last call's `A`.
+    fn current_closed_loop(&self, branch: Branch) -> Option<&LyapunovWorkspace<D>> {
+        let b = self.branch(branch);
+        (self.valid && b.exact).then_some(&b.closed_loop)
+    }
+
+    /// The stored Schur form of `A - S K-` when it is exactly that of the returned `K-` and
+    /// the last call's `A` (always so after [`Self::solve_warm_antistabilizing`]); `None`
+    /// when it belongs to an earlier iterate.
+    pub fn current_closed_loop_minus(&self) -> Option<&LyapunovWorkspace<D>> {
+        self.current_closed_loop(Branch::Antistabilizing)
+    }
+
+    /// The stored Schur form of `A - S K+` when it is exactly that of the returned `K+` and the
+    /// last call's `A` (always so after [`Self::solve_warm_stabilizing`]).
+    pub fn current_closed_loop_plus(&self) -> Option<&LyapunovWorkspace<D>> {
+        self.current_closed_loop(Branch::Stabilizing)
+    }
+
+    /// Replace the stored `K+` (the next warm start of the stabilising solution), e.g. by
+    /// `K- + E^-1` from the finite-time identity `E = (K+ - K-)^-1`. Symmetrised; errors on
+    /// a shape mismatch or non-finite entries (the stored solution is then unchanged).
+    pub fn seed_stabilizing(&mut self, kp: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
+        let n = self.s.nrows();
+        check_shape(kp, n, n, "CARE K+ seed")?;
+        check_finite(kp, "CARE K+ seed")?;
+        let plus = &mut self.branches[Branch::Stabilizing.index()];
+        plus.k.copy_from(kp);
+        symmetrize(&mut plus.k);
+        plus.exact = false;
+        self.history.clear_if_of(Branch::Stabilizing);
+        Ok(())
+    }
+
+    fn check_inputs(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+    ) -> Result<(), LinalgError> {
+        let n = self.s.nrows();
+        let m = self.g.ncols();
+        check_shape(a, n, n, "CARE A")?;
+        check_shape(b, n, m, "CARE B")?;
+        check_shape(q, n, n, "CARE Q")?;
+        check_shape(r, m, m, "CARE R")?;
+        check_finite(a, "CARE A")?;
+        check_finite(b, "CARE B")?;
+        // R = L L', G' = L^-1 B', S = G G'.
+        let l = checked_factor(&mut self.weights, q, r)?;
+        b.transpose_to(&mut self.gt);
+        chol_forward_slice(l.as_slice(), m, self.gt.as_mut_slice());
+        self.gt.transpose_to(&mut self.g);
+        check_finite(&self.g, "CARE G = B L^-T (R = L L')")?;
+        self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, m);
+        // New data: no stored Schur form is that of this call's closed loop yet.
+        for b in &mut self.branches {
+            b.exact = false;
+        }
+        Ok(())
+    }
+
+    /// Certificate that `K+` is stabilising and `K-` anti-stabilising: `K+ - K-` positive
+    /// definite (for controllable `(A, B)`, `E = (K+ - K-)^-1` solves
+    /// `(A - S K+) E + E (A - S K+)' = -S`, so `E > 0` makes `A - S K+` Hurwitz).
+    fn check_gap(&mut self) -> Result<(), LinalgError> {
+        let n = self.s.nrows();
+        self.t2
+            .copy_from(&self.branches[Branch::Stabilizing.index()].k);
+        self.t2 -= &self.branches[Branch::Antistabilizing.index()].k;
+        chol_factor_slice(self.t2.as_mut_slice(), n).map_err(|_| {
+            LinalgError::NoAntiStabilizingSolution {
+                what: "K+ - K- is not positive definite",
+            }
+        })
+    }
+
+    /// Solve from scratch: matrix sign function of the Hamiltonian, both solutions from its
+    /// null spaces, Newton-Kleinman refinement of each.
+    pub fn solve_cold(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+    ) -> Result<CareReport, LinalgError> {
+        self.valid = false;
+        self.check_inputs(a, b, q, r)?;
+        self.cold(a, q, opts, None)
+    }
+
+    /// The cold method after the input checks; `fallback` is why the warm path was abandoned
+    /// for it (`None`: it was not tried).
+    fn cold(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        fallback: Option<LinalgError>,
+    ) -> Result<CareReport, LinalgError> {
+        self.valid = false;
+        self.history.clear();
+        // S = G G' only for the Hamiltonian (the warm path works with G).
+        let (n, m) = (self.s.nrows(), self.g.ncols());
+        dense::mul_sym(
+            self.g.as_slice(),
+            n,
+            m,
+            self.gt.as_slice(),
+            self.s.as_mut_slice(),
+        );
+        check_finite(&self.s, "CARE S = B R^-1 B'")?;
+        let sign_iterations = self.sign_function(a, q, opts)?;
+        self.extract(Branch::Stabilizing)?;
+        self.extract(Branch::Antistabilizing)?;
+        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        let antistabilizing = self.newton_refine(Branch::Antistabilizing, a, q, opts)?;
+        self.check_gap()?;
+        self.valid = true;
+        Ok(CareReport {
+            path: CarePath::Cold,
+            fallback,
+            sign_iterations,
+            stabilizing: Some(stabilizing),
+            antistabilizing: Some(antistabilizing),
+        })
+    }
+
+    /// Warm start from the stored solutions (the previous call's), falling back to
+    /// [`Self::solve_cold`] when they are missing, the iteration does not reach `tol` within
+    /// `max_warm_iterations`, or the certificate `K+ - K- > 0` fails.
+    pub fn solve_warm(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+    ) -> Result<CareReport, LinalgError> {
+        self.check_inputs(a, b, q, r)?;
+        self.history.clear();
+        if !self.valid {
+            return self.cold(a, q, opts, None);
+        }
+        let both = self
+            .warm_one(Branch::Stabilizing, a, q, opts, 0)
+            .and_then(|plus| Ok((plus, self.warm_one(Branch::Antistabilizing, a, q, opts, 0)?)))
+            .and_then(|both| self.check_gap().map(|()| both));
+        match both {
+            Ok((stabilizing, antistabilizing)) => Ok(CareReport {
+                path: CarePath::Warm,
+                fallback: None,
+                sign_iterations: 0,
+                stabilizing: Some(stabilizing),
+                antistabilizing: Some(antistabilizing),
+            }),
+            Err(e) => self.cold(a, q, opts, Some(e)),
+        }
+    }
+
+    /// Warm start of the anti-stabilising solution `K-` alone (the finite-time SDRE needs only
+    /// it): chord / Newton steps from the stored `K-` with the stored Schur form of the previous
+    /// closed loop, then one real Schur factorisation of the final `A - S K-`, which certifies
+    /// that it is anti-Hurwitz and is left in [`Self::current_closed_loop_minus`] for the
+    /// finite-time Lyapunov equation and exponential. The stored `K+` is left as it was (a warm
+    /// start, no longer a solution of this call's data). Falls back to the cold method (both
+    /// solutions) when the warm start is missing, does not reach `accept` within
+    /// `max_warm_iterations`, or the certificate fails.
+    pub fn solve_warm_antistabilizing(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+    ) -> Result<CareReport, LinalgError> {
+        self.solve_warm_single(Branch::Antistabilizing, a, b, q, r, opts)
+    }
+
+    /// As [`Self::solve_warm_antistabilizing`] for the stabilising solution `K+` alone
+    /// (infinite-horizon SDRE, station keeping); the final factorisation certifies that
+    /// `A - S K+` is Hurwitz.
+    pub fn solve_warm_stabilizing(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+    ) -> Result<CareReport, LinalgError> {
+        self.solve_warm_single(Branch::Stabilizing, a, b, q, r, opts)
+    }
+}

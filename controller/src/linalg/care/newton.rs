@@ -1,0 +1,233 @@
+//! Refinement of a CARE solution on the stored closed-loop Schur form: Newton-Kleinman steps
+//! (Kleinman, "On an iterative technique for Riccati equation computations", IEEE TAC 13,
+//! 1968), each one Lyapunov solve `F' Delta + Delta F = -Res(K)` with `F = A - S K`, and the
+//! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
+//! only when the contraction is poor.
+
+use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
+use crate::linalg::dense;
+use crate::linalg::lyapunov::LyapunovForm;
+use crate::linalg::{check_finite, symmetrize, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    /// Factor the closed loop `A - S K` (after `residual_of`, which left `(KG)'` in `kgt`) and
+    /// check the half plane of its spectrum. Returns the relevant extreme real part.
+    pub(super) fn factor_closed_loop(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+    ) -> Result<f64, LinalgError> {
+        let sol = &mut self.branches[branch.index()];
+        sol.exact = false;
+        let lyap = &mut sol.closed_loop;
+        lyap.a.copy_from(a);
+        let (n, m) = (self.g.nrows(), self.g.ncols());
+        let p = self.half;
+        if p > 0 && 2 * p == n {
+            // G = [0; G2]: only the lower block rows change.
+            dense::gemm_strided(
+                -1.0,
+                self.g.as_slice(),
+                p,
+                n,
+                p,
+                m,
+                self.kgt.as_slice(),
+                m,
+                n,
+                1.0,
+                &mut lyap.a.as_mut_slice()[p..],
+                n,
+            );
+        } else {
+            dense::gemm(
+                -1.0,
+                self.g.as_slice(),
+                n,
+                m,
+                self.kgt.as_slice(),
+                n,
+                1.0,
+                lyap.a.as_mut_slice(),
+            );
+        }
+        check_finite(&lyap.a, "CARE closed loop A - S K")?;
+        lyap.refactor_stored()?;
+        sol.exact = true;
+        let x = branch
+            .extreme_real_part(&sol.closed_loop)
+            .ok_or(LinalgError::NotReady {
+                what: "CARE closed loop: no Schur form after its factorisation",
+            })?;
+        branch.check_half_plane(x)
+    }
+
+    /// One step `K += Delta` with `F' Delta + Delta F = -Res(K)`, `F` the stored closed loop
+    /// (after `residual_of`, which left `Res(K)` in `res`).
+    fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
+        self.res.neg_mut();
+        let sol = &mut self.branches[branch.index()];
+        sol.exact = false;
+        sol.closed_loop
+            .solve_raw(LyapunovForm::Transposed, &self.res, &mut self.delta)?;
+        sol.k += &self.delta;
+        symmetrize(&mut sol.k);
+        Ok(())
+    }
+
+    /// Newton-Kleinman refinement of the stored `K+` or `K-`: every step factors the current
+    /// closed loop (checking its half plane) and solves one Lyapunov equation.
+    pub(super) fn newton_refine(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+    ) -> Result<SolutionReport, LinalgError> {
+        let mut rep = SolutionReport {
+            residual: f64::INFINITY,
+            start_residual: f64::NAN,
+            iterations: 0,
+            schur_factorizations: 0,
+            closed_loop_real_part: 0.0,
+        };
+        let mut prev = f64::INFINITY;
+        loop {
+            let rel = self.residual_of(branch, a, q);
+            rep.residual = rel;
+            if rep.iterations == 0 {
+                rep.start_residual = rel;
+            }
+            if !rel.is_finite() {
+                return Err(LinalgError::NonFinite {
+                    what: "CARE Newton iterate",
+                });
+            }
+            // Stagnation at the rounding level: stop (the previous Schur form stays stored).
+            if rep.iterations >= 2 && rel > 0.5 * prev && rel <= opts.accept {
+                break;
+            }
+            rep.closed_loop_real_part =
+                self.factor_closed_loop(branch, a).map_err(|e| match e {
+                    LinalgError::NotStable { .. } => branch.no_solution(
+                        "closed loop of the sign-function estimate is not Hurwitz",
+                        "closed loop of the sign-function estimate is not anti-Hurwitz",
+                    ),
+                    e => e,
+                })?;
+            rep.schur_factorizations += 1;
+            if rel <= opts.tol || rep.iterations >= opts.max_newton {
+                break;
+            }
+            self.lyapunov_step(branch).map_err(|e| match e {
+                LinalgError::SingularLyapunovOperator { .. } => branch.no_solution(
+                    "closed loop has eigenvalues near the imaginary axis",
+                    "closed loop has eigenvalues near the imaginary axis",
+                ),
+                e => e,
+            })?;
+            rep.iterations += 1;
+            prev = rel;
+        }
+        if rep.residual <= opts.accept {
+            Ok(rep)
+        } else {
+            Err(LinalgError::NoConvergence {
+                what: "CARE Newton-Kleinman refinement",
+                iterations: rep.iterations,
+                residual: rep.residual,
+            })
+        }
+    }
+
+    /// Chord steps with the stored closed-loop Schur form; a fresh factorisation (a true
+    /// Newton-Kleinman step) when the contraction is poor.
+    /// `min_iterations` (0 or 1) forces a refinement even when the start meets `tol` (to renew
+    /// the extrapolation's nodes).
+    pub(super) fn warm_one(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        min_iterations: usize,
+    ) -> Result<SolutionReport, LinalgError> {
+        let closed_loop_real_part = branch
+            .extreme_real_part(&self.branches[branch.index()].closed_loop)
+            .ok_or(LinalgError::NotReady {
+                what: "CARE warm start without a stored Schur form",
+            })?;
+        let mut rep = SolutionReport {
+            residual: f64::INFINITY,
+            start_residual: f64::NAN,
+            iterations: 0,
+            schur_factorizations: 0,
+            closed_loop_real_part,
+        };
+        let mut prev = f64::INFINITY;
+        loop {
+            let rel = self.residual_of(branch, a, q);
+            rep.residual = rel;
+            if rep.iterations == 0 {
+                rep.start_residual = rel;
+            }
+            if !rel.is_finite() {
+                return Err(LinalgError::NonFinite {
+                    what: "CARE warm iterate",
+                });
+            }
+            if rel <= opts.tol && rep.iterations >= min_iterations {
+                return Ok(rep);
+            }
+            if rep.iterations == 0 && rel > opts.warm_max_start_residual {
+                return Err(LinalgError::NoConvergence {
+                    what: "CARE warm start too far from the solution",
+                    iterations: 0,
+                    residual: rel,
+                });
+            }
+            if rep.iterations >= opts.max_warm_iterations {
+                // Out of iterations: the result stands if it meets the acceptance level.
+                if rel <= opts.accept {
+                    return Ok(rep);
+                }
+                return Err(LinalgError::NoConvergence {
+                    what: "CARE warm iteration",
+                    iterations: rep.iterations,
+                    residual: rel,
+                });
+            }
+            // Refresh the Schur form (a true Newton step) when the chord contraction is poor,
+            // or when at this contraction the remaining iterations would not reach `accept`.
+            let poor = rep.iterations > 0 && {
+                let ratio = rel / prev;
+                let left = opts.max_warm_iterations.saturating_sub(rep.iterations);
+                let projected = rel * libm::pow(ratio, left as f64);
+                ratio > opts.refresh_ratio || projected > opts.accept
+            };
+            if poor {
+                if rel <= opts.accept && rel > 0.5 * prev {
+                    return Ok(rep); // rounding-level stagnation
+                }
+                rep.closed_loop_real_part = self.factor_closed_loop(branch, a)?;
+                rep.schur_factorizations += 1;
+            }
+            self.lyapunov_step(branch)?;
+            rep.iterations += 1;
+            prev = rel;
+        }
+    }
+}

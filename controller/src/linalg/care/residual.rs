@@ -1,0 +1,172 @@
+//! The relative residual of the Riccati equation `A'K + K A - K S K + Q = 0`:
+//! `||A'K + KA - KSK + Q||_F / (||A'K||_F + ||KA||_F + ||KSK||_F + ||Q||_F)` (`||A'K||_F =
+//! ||KA||_F` for symmetric `K`), with `S = G G'`, on the nonzero blocks only when the data has
+//! the SDC structure of a mechanical system (`A = [[0, I], [0, A22]]`, `G = [0; G2]`).
+
+use super::{Branch, CareWorkspace};
+use crate::linalg::dense;
+use crate::linalg::{check_finite, check_shape, fro_slice, norm1_slice, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    /// Relative residual of `k` for the data of the current call; leaves the residual matrix
+    /// in `res` and `(K G)'` in `kgt`.
+    pub(super) fn residual_of(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+    ) -> f64 {
+        let n = self.s.nrows();
+        let k = &self.branches[branch.index()].k;
+        let m = self.g.ncols();
+        let p = self.half;
+        if p > 0 && 2 * p == n {
+            // A = [[0, I], [0, A22]]: K A = [0, K[:, ..p] + K[:, p..] A22]; G = [0; G2]:
+            // K G = K[:, p..] G2.
+            let (ks, t1) = (k.as_slice(), self.t1.as_mut_slice());
+            t1[..p * n].fill(0.0);
+            t1[p * n..].copy_from_slice(&ks[..p * n]);
+            dense::gemm_strided(
+                1.0,
+                &ks[p * n..],
+                0,
+                n,
+                n,
+                p,
+                &a.as_slice()[p * n + p..],
+                n,
+                p,
+                1.0,
+                &mut t1[p * n..],
+                n,
+            );
+            dense::gemm_strided(
+                1.0,
+                &ks[p * n..],
+                0,
+                n,
+                n,
+                p,
+                &self.g.as_slice()[p..],
+                n,
+                m,
+                0.0,
+                self.kg.as_mut_slice(),
+                n,
+            );
+        } else {
+            dense::mul(k.as_slice(), n, n, a.as_slice(), n, self.t1.as_mut_slice()); // K A
+            dense::mul(
+                k.as_slice(),
+                n,
+                n,
+                self.g.as_slice(),
+                m,
+                self.kg.as_mut_slice(),
+            ); // K G
+        }
+        self.kg.transpose_to(&mut self.kgt);
+        dense::mul_sym(
+            self.kg.as_slice(),
+            n,
+            m,
+            self.kgt.as_slice(),
+            self.res.as_mut_slice(),
+        ); // K S K
+        self.res.neg_mut();
+        let ksk = fro_slice(self.res.as_slice());
+        let ka = fro_slice(self.t1.as_slice());
+        let qn = fro_slice(q.as_slice());
+        {
+            let r = self.res.as_mut_slice();
+            let p = self.t1.as_slice();
+            let qs = q.as_slice();
+            for j in 0..n {
+                for i in 0..n {
+                    r[j * n + i] += p[j * n + i] + p[i * n + j] + qs[j * n + i];
+                }
+            }
+        }
+        let num = fro_slice(self.res.as_slice());
+        let den = 2.0 * ka + ksk + qn;
+        if !num.is_finite() {
+            f64::INFINITY
+        } else if den > 0.0 {
+            num / den
+        } else {
+            num
+        }
+    }
+
+    /// Relative residual of an arbitrary symmetric `k` for `a`, `q` and the `S` of the last call.
+    pub fn relative_residual(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        k: &OMatrix<f64, D, D>,
+    ) -> Result<f64, LinalgError> {
+        let n = self.s.nrows();
+        check_shape(a, n, n, "CARE A")?;
+        check_shape(q, n, n, "CARE Q")?;
+        check_shape(k, n, n, "CARE K")?;
+        check_finite(k, "CARE K")?;
+        // `k` goes into the K+ slot for `residual_of`; the stored K+ waits in `t3`.
+        let plus = Branch::Stabilizing.index();
+        core::mem::swap(&mut self.t3, &mut self.branches[plus].k);
+        self.branches[plus].k.copy_from(k);
+        // `a` need not be the last call's A: check its structure.
+        let half = self.half;
+        self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, self.g.ncols());
+        let r = self.residual_of(Branch::Stabilizing, a, q);
+        self.half = half;
+        core::mem::swap(&mut self.t3, &mut self.branches[plus].k);
+        Ok(r)
+    }
+}
+
+/// `p` when `n = 2p`, `A = [[0, I_p], [0, *]]` and `G = [0; *]` exactly (column-major `a`,
+/// `n x n`, and `g`, `n x m`), else 0.
+pub(super) fn sdc_half(a: &[f64], g: &[f64], n: usize, m: usize) -> usize {
+    let p = n / 2;
+    if p == 0 || 2 * p != n || a.len() < n * n || g.len() < n * m {
+        return 0;
+    }
+    // Exact zeros (and ones) by sums of magnitudes, which vectorise and propagate a NaN.
+    let zero = |x: &[f64]| x.iter().map(|v| v.abs()).sum::<f64>() == 0.0;
+    if !zero(&a[..p * n]) {
+        return 0;
+    }
+    for j in 0..p {
+        let c = &a[(p + j) * n..(p + j) * n + p];
+        if !(zero(&c[..j]) && c[j] == 1.0 && zero(&c[j + 1..])) {
+            return 0;
+        }
+    }
+    for j in 0..m {
+        if !zero(&g[j * n..j * n + p]) {
+            return 0;
+        }
+    }
+    p
+}
+
+/// 1-norm of a square matrix (re-exported helper for reports).
+pub fn care_residual_norm1<D: Dim>(m: &OMatrix<f64, D, D>) -> f64
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    norm1_slice(m.as_slice(), m.nrows())
+}

@@ -1,0 +1,205 @@
+//! The cold start: the matrix sign function of the Hamiltonian `H = [[A, -S], [-Q, -A']]` by
+//! the Newton iteration with determinantal scaling (Byers, "Solving the algebraic Riccati
+//! equation with the matrix sign function", Linear Algebra Appl. 85, 1987), and both solutions
+//! from its null spaces, `(Z +- I)[I; K] = 0`, by least squares (Gardiner & Laub, Int. J.
+//! Control 44, 1986).
+
+use super::{Branch, CareOptions, CareWorkspace};
+use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
+use crate::linalg::qr::qr_lstsq_slice;
+use crate::linalg::{check_finite, symmetrize, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]`, by the scaled Newton iteration
+    /// `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`, keeping `J Z` symmetric.
+    pub(super) fn sign_function(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+    ) -> Result<usize, LinalgError> {
+        let n = self.s.nrows();
+        let h = 2 * n;
+        {
+            let z = self.z.as_mut_slice();
+            let (asl, ssl, qsl) = (a.as_slice(), self.s.as_slice(), q.as_slice());
+            for j in 0..n {
+                for i in 0..n {
+                    z[j * h + i] = asl[j * n + i];
+                    z[(j + n) * h + i] = -ssl[j * n + i];
+                    z[j * h + i + n] = -qsl[j * n + i];
+                    z[(j + n) * h + i + n] = -asl[i * n + j];
+                }
+            }
+        }
+        let mut scaling = true;
+        for it in 1..=opts.max_sign_iterations {
+            self.zlu.copy_from(&self.z);
+            if lu_factor_slice(self.zlu.as_mut_slice(), h, self.hpiv.as_mut_slice()).is_err() {
+                return Err(LinalgError::NoStabilizingSolution {
+                    what: "Hamiltonian iterate singular (eigenvalue on the imaginary axis)",
+                });
+            }
+            let c = if scaling {
+                let (_, logdet) = lu_logdet_slice(self.zlu.as_slice(), h, self.hpiv.as_slice());
+                let c = libm::exp(logdet / h as f64);
+                if c.is_finite() && c > 0.0 {
+                    c
+                } else {
+                    1.0
+                }
+            } else {
+                1.0
+            };
+            lu_inverse_slice(
+                self.zlu.as_slice(),
+                h,
+                self.hpiv.as_slice(),
+                self.zinv.as_mut_slice(),
+            );
+            // Z_new = (Z / c + c Z^-1) / 2; measure the change.
+            let (a1, a2) = (0.5 / c, 0.5 * c);
+            let mut change = 0.0f64;
+            let mut znorm = 0.0f64;
+            {
+                let z = self.z.as_mut_slice();
+                let zi = self.zinv.as_slice();
+                for (zc, zic) in z.chunks_exact_mut(h).zip(zi.chunks_exact(h)) {
+                    let mut cs = 0.0;
+                    let mut ns = 0.0;
+                    for (zv, ziv) in zc.iter_mut().zip(zic) {
+                        let new = a1 * *zv + a2 * ziv;
+                        cs += (new - *zv).abs();
+                        ns += new.abs();
+                        *zv = new;
+                    }
+                    change = change.max(cs);
+                    znorm = znorm.max(ns);
+                }
+            }
+            self.hamiltonian_symmetrize();
+            if !change.is_finite() || !znorm.is_finite() {
+                return Err(LinalgError::NonFinite {
+                    what: "sign-function iterate",
+                });
+            }
+            if change <= opts.sign_tol * znorm {
+                return Ok(it);
+            }
+            if change <= 1e-2 * znorm {
+                scaling = false;
+            }
+            if it == opts.max_sign_iterations {
+                return Err(LinalgError::NoConvergence {
+                    what: "Hamiltonian sign function (eigenvalues near the imaginary axis?)",
+                    iterations: it,
+                    residual: change / znorm,
+                });
+            }
+        }
+        Err(LinalgError::NoConvergence {
+            what: "Hamiltonian sign function",
+            iterations: opts.max_sign_iterations,
+            residual: f64::INFINITY,
+        })
+    }
+
+    /// Project `Z` onto the Hamiltonian matrices: `Z12`, `Z21` symmetric, `Z22 = -Z11'`.
+    fn hamiltonian_symmetrize(&mut self) {
+        let n = self.s.nrows();
+        let h = 2 * n;
+        let z = self.z.as_mut_slice();
+        for j in 0..n {
+            for i in 0..n {
+                // Z11 and Z22 = -Z11'.
+                if i <= j {
+                    let z11_ij = z[j * h + i];
+                    let z11_ji = z[i * h + j];
+                    let z22_ji = z[(i + n) * h + j + n];
+                    let z22_ij = z[(j + n) * h + i + n];
+                    let n_ij = 0.5 * (z11_ij - z22_ji);
+                    let n_ji = 0.5 * (z11_ji - z22_ij);
+                    z[j * h + i] = n_ij;
+                    z[i * h + j] = n_ji;
+                    z[(i + n) * h + j + n] = -n_ij;
+                    z[(j + n) * h + i + n] = -n_ji;
+                }
+                if i < j {
+                    // Z12 (rows 0..n, cols n..2n) and Z21 (rows n..2n, cols 0..n) symmetric.
+                    let v = 0.5 * (z[(j + n) * h + i] + z[(i + n) * h + j]);
+                    z[(j + n) * h + i] = v;
+                    z[(i + n) * h + j] = v;
+                    let w = 0.5 * (z[j * h + i + n] + z[i * h + j + n]);
+                    z[j * h + i + n] = w;
+                    z[i * h + j + n] = w;
+                }
+            }
+        }
+    }
+
+    /// From `Z = sign(H)`: `(Z + I)[I; K+] = 0` and `(Z - I)[I; K-] = 0`, i.e. the
+    /// overdetermined `M K = N`, `M = [Z12; Z22 +- I]`, `N = -[Z11 +- I; Z21]`, solved in the
+    /// least squares sense by Householder QR (Gardiner & Laub 1986). `M` and `N` live in the
+    /// first `n` columns of the (now free) `zlu` and `zinv` buffers.
+    pub(super) fn extract(&mut self, branch: Branch) -> Result<(), LinalgError> {
+        let n = self.s.nrows();
+        let h = 2 * n;
+        let sgn = branch.pick(1.0, -1.0);
+        {
+            let z = self.z.as_slice();
+            let mm = self.zlu.as_mut_slice();
+            let nn = self.zinv.as_mut_slice();
+            for j in 0..n {
+                for i in 0..h {
+                    let d = if i % n == j { sgn } else { 0.0 };
+                    // Rows 0..n: Z12 | -(Z11 +- I);  rows n..2n: Z22 +- I | -Z21.
+                    if i < n {
+                        mm[j * h + i] = z[(j + n) * h + i];
+                        nn[j * h + i] = -(z[j * h + i] + d);
+                    } else {
+                        mm[j * h + i] = z[(j + n) * h + i] + d;
+                        nn[j * h + i] = -z[j * h + i];
+                    }
+                }
+            }
+        }
+        if qr_lstsq_slice(
+            self.zlu.as_mut_slice(),
+            h,
+            h,
+            n,
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .is_err()
+        {
+            return Err(branch.no_solution(
+                "stable invariant subspace of the Hamiltonian is not a graph",
+                "unstable invariant subspace of the Hamiltonian is not a graph",
+            ));
+        }
+        let k = &mut self.branches[branch.index()].k;
+        {
+            let ks = k.as_mut_slice();
+            let nn = self.zinv.as_slice();
+            for j in 0..n {
+                ks[j * n..j * n + n].copy_from_slice(&nn[j * h..j * h + n]);
+            }
+        }
+        symmetrize(k);
+        check_finite(k, "CARE sign-function solution")
+    }
+}

@@ -1,0 +1,223 @@
+//! The single-solution warm start (the flight path): the start is the polynomial through the
+//! last solutions refined in their own call, evaluated at the current call (Lagrange
+//! interpolation with the solutions' ages in calls as the nodes), then the chord / Newton
+//! steps of `newton.rs`, then one real Schur factorisation of the final closed loop that
+//! certifies its half plane and is left for the caller.
+
+use super::{Branch, CareOptions, CarePath, CareReport, CareWorkspace, MAX_EXTRAPOLATION_ORDER};
+use crate::linalg::LinalgError;
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+
+/// Solutions kept for the extrapolation.
+const HISTORY: usize = MAX_EXTRAPOLATION_ORDER + 1;
+/// Solutions older than this many calls are not extrapolated from.
+const MAX_HISTORY_AGE: usize = 16;
+/// A call whose newest refined solution is this many calls old iterates at least once.
+const REFRESH_AGE: usize = 4;
+
+/// Refined solutions of the single-solution warm path, newest first, with their ages in calls
+/// (1 = the last call's), how many are there, and of which branch. (A ring: `slot[j]` is the
+/// slot of the j-th newest, so a new solution moves no matrix.)
+pub(super) struct History<D: Dim>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    k: [OMatrix<f64, D, D>; HISTORY],
+    slot: [usize; HISTORY],
+    age: [usize; HISTORY],
+    len: usize,
+    of: Branch,
+}
+
+impl<D: Dim> History<D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    pub(super) fn new(n: D) -> Self {
+        History {
+            k: core::array::from_fn(|_| OMatrix::zeros_generic(n, n)),
+            slot: core::array::from_fn(|j| j),
+            age: [0; HISTORY],
+            len: 0,
+            of: Branch::Antistabilizing,
+        }
+    }
+
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Forget the history when it is of `branch` (whose stored solution was replaced).
+    pub(super) fn clear_if_of(&mut self, branch: Branch) {
+        if self.of == branch {
+            self.len = 0;
+        }
+    }
+
+    /// One call later: every node ages by one, nodes too old drop out, and a history of the
+    /// other branch (or of solutions no longer valid) is forgotten.
+    fn advance(&mut self, branch: Branch, valid: bool) {
+        if self.of != branch || !valid {
+            self.len = 0;
+        }
+        for age in self.age[..self.len].iter_mut() {
+            *age += 1;
+        }
+        while self.len > 0 && self.age[self.len - 1] > MAX_HISTORY_AGE {
+            self.len -= 1;
+        }
+    }
+
+    /// `k` <- the polynomial of degree `order` (at most) through the newest nodes, at this
+    /// call; `k` is left as it is with fewer than two nodes.
+    fn extrapolate_into(&self, k: &mut OMatrix<f64, D, D>, order: usize) {
+        let nodes = self.len.min(order + 1);
+        if nodes < 2 {
+            return;
+        }
+        // Lagrange weight of node -age_j at 0.
+        let ages = &self.age[..nodes];
+        let mut w = [0.0f64; HISTORY];
+        for (j, wj) in w.iter_mut().enumerate().take(nodes) {
+            let aj = ages[j] as f64;
+            *wj = ages
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| i != j)
+                .fold(1.0, |w, (_, &ai)| w * ai as f64 / (ai as f64 - aj));
+        }
+        // Two nodes per pass over the solution (the first pass assigns).
+        let mut j = 0;
+        while j < nodes {
+            let h0 = self.k[self.slot[j]].as_slice();
+            let ks = k.as_mut_slice();
+            if j + 1 < nodes {
+                let h1 = self.k[self.slot[j + 1]].as_slice();
+                let (w0, w1) = (w[j], w[j + 1]);
+                for ((v, x0), x1) in ks.iter_mut().zip(h0).zip(h1) {
+                    *v = if j == 0 { 0.0 } else { *v } + w0 * x0 + w1 * x1;
+                }
+            } else {
+                for (v, x0) in ks.iter_mut().zip(h0) {
+                    *v += w[j] * x0;
+                }
+            }
+            j += 2;
+        }
+    }
+
+    /// Renew the nodes before they are all far away: a call whose newest refined solution is
+    /// `REFRESH_AGE` calls old (or that has none) iterates at least once.
+    fn min_iterations(&self) -> usize {
+        usize::from(self.len == 0 || self.age[0] >= REFRESH_AGE)
+    }
+
+    /// `k`, refined in this call, becomes the newest node.
+    fn push(&mut self, k: &OMatrix<f64, D, D>, branch: Branch) {
+        self.slot.rotate_right(1);
+        self.age.rotate_right(1);
+        self.k[self.slot[0]].copy_from(k);
+        self.age[0] = 0;
+        self.len = (self.len + 1).min(HISTORY);
+        self.of = branch;
+    }
+}
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    pub(super) fn solve_warm_single(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+    ) -> Result<CareReport, LinalgError> {
+        self.check_inputs(a, b, q, r)?;
+        // The start: the polynomial through the last refined solutions, evaluated at this
+        // call, into the solution slot.
+        self.history.advance(branch, self.valid);
+        self.history.extrapolate_into(
+            &mut self.branches[branch.index()].k,
+            opts.extrapolation_order,
+        );
+        let min_iterations = self.history.min_iterations();
+        let rep = self.solve_warm_single_inner(branch, a, q, opts, min_iterations);
+        match &rep {
+            Ok(r) => {
+                // A solution an iteration (or the cold method) produced in this call joins
+                // the history; one accepted as extrapolated does not (its error would be
+                // amplified by every later extrapolation).
+                let iterated = r.solution(branch).is_some_and(|one| one.iterations > 0);
+                if iterated || r.path == CarePath::Cold {
+                    self.history.push(&self.branches[branch.index()].k, branch);
+                }
+            }
+            Err(_) => self.history.clear(),
+        }
+        rep
+    }
+
+    fn solve_warm_single_inner(
+        &mut self,
+        branch: Branch,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        min_iterations: usize,
+    ) -> Result<CareReport, LinalgError> {
+        let mut rep = if self.valid {
+            let warm = self
+                .warm_one(branch, a, q, opts, min_iterations)
+                .and_then(|mut one| {
+                    // `warm_one` returned right after `residual_of` of the final iterate.
+                    if !self.branches[branch.index()].exact {
+                        one.closed_loop_real_part = self.factor_closed_loop(branch, a)?;
+                        one.schur_factorizations += 1;
+                    }
+                    Ok(one)
+                });
+            match warm {
+                Ok(one) => {
+                    let mut rep = CareReport {
+                        path: CarePath::Warm,
+                        fallback: None,
+                        sign_iterations: 0,
+                        stabilizing: None,
+                        antistabilizing: None,
+                    };
+                    *rep.solution_mut(branch) = Some(one);
+                    return Ok(rep);
+                }
+                Err(e) => self.cold(a, q, opts, Some(e))?,
+            }
+        } else {
+            self.cold(a, q, opts, None)?
+        };
+        // The cold method may end on a rounding-level stagnation with the Schur form of the
+        // previous iterate: factor the final closed loop so the caller can reuse it.
+        if !self.branches[branch.index()].exact {
+            self.valid = false;
+            let _ = self.residual_of(branch, a, q);
+            let x = self.factor_closed_loop(branch, a)?;
+            if let Some(one) = rep.solution_mut(branch) {
+                one.closed_loop_real_part = x;
+                one.schur_factorizations += 1;
+            }
+            self.valid = true;
+        }
+        Ok(rep)
+    }
+}
