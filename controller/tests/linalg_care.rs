@@ -532,3 +532,51 @@ fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
     assert!(exact_starts == 54, "exact starts {exact_starts} of 54");
     assert!(skipped >= 39, "calls without iteration {skipped} of 54");
 }
+
+/// A call reports exactly the solutions it computed: a cold call both, a single-solution warm
+/// call only its own (the other is `None`, not a NaN placeholder), each residual the
+/// independent one of the stored matrix, and `max_residual` that of the computed ones. The
+/// double integrator with Q = I, R = 1 has K+ = [[sqrt 3, 1], [1, sqrt 3]] (analytic).
+#[test]
+fn a_report_holds_exactly_the_solutions_the_call_computed() {
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+    let q = DMatrix::identity(2, 2);
+    let r = DMatrix::identity(1, 1);
+    let opts = CareOptions::default();
+    let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
+    // A warm call with nothing stored runs the cold method without a fallback.
+    let cold = ws
+        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .unwrap();
+    assert_eq!(cold.path, CarePath::Cold);
+    assert!(cold.fallback.is_none(), "{cold:?}");
+    let (p, m) = (cold.stabilizing.unwrap(), cold.antistabilizing.unwrap());
+    assert_eq!(cold.max_residual(), p.residual.max(m.residual));
+    let s3 = 3.0f64.sqrt();
+    let kp_true = DMatrix::from_row_slice(2, 2, &[s3, 1.0, 1.0, s3]);
+    assert!(rel_diff(ws.stabilizing(), &kp_true) < 1e-13);
+    // The same data again: warm, K- only.
+    let warm = ws
+        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .unwrap();
+    assert_eq!(warm.path, CarePath::Warm);
+    assert!(warm.stabilizing.is_none(), "{warm:?}");
+    let m = warm.antistabilizing.unwrap();
+    assert_eq!(warm.max_residual(), m.residual);
+    let km = ws.antistabilizing().clone();
+    assert!(residual(&a, &b, &q, &r, &km) <= 1e-12);
+    assert!(m.closed_loop_real_part > 0.0, "{m:?}");
+    assert!(ws.current_closed_loop_minus().is_some());
+    // K+ only.
+    let warm = ws.solve_warm_stabilizing(&a, &b, &q, &r, &opts).unwrap();
+    assert!(warm.antistabilizing.is_none(), "{warm:?}");
+    let p = warm.stabilizing.unwrap();
+    assert!(p.closed_loop_real_part < 0.0, "{p:?}");
+    assert!(rel_diff(ws.stabilizing(), &kp_true) < 1e-13);
+    assert!(ws.current_closed_loop_plus().is_some());
+    // After `invalidate` no stored solution is offered.
+    ws.invalidate();
+    assert!(!ws.has_solution());
+    assert!(ws.current_closed_loop_minus().is_none());
+}

@@ -1,6 +1,8 @@
 //! LU / inverse / condition estimate / Cholesky against independent truth.
 mod linalg_common;
-use controller::linalg::{CholeskyWorkspace, LinalgError, LuWorkspace};
+use controller::linalg::{
+    CholeskyWorkspace, LinalgError, LuWorkspace, LyapunovForm, LyapunovWorkspace,
+};
 use linalg_common::*;
 use nalgebra::{DMatrix, Dyn, SMatrix, U1, U7};
 
@@ -156,4 +158,69 @@ fn cholesky_solve_spd_and_rejects_indefinite() {
     a[(2, 2)] = f64::NAN;
     assert!(matches!(ws.factor(&a), Err(LinalgError::NonFinite { .. })));
     let _ = U1;
+}
+
+/// A solve before its factorisation (or after a failed one) is API misuse, reported as
+/// `NotReady`, not as a numerical failure of the matrix: LU, Cholesky, Lyapunov.
+#[test]
+fn a_solve_before_its_factorisation_is_out_of_order() {
+    let n = 3;
+    let mut b = DMatrix::<f64>::identity(n, n);
+    let lu = LuWorkspace::new(Dyn(n));
+    assert!(matches!(
+        lu.solve_in_place(&mut b),
+        Err(LinalgError::NotReady { .. })
+    ));
+    let mut chol = CholeskyWorkspace::new(Dyn(n));
+    assert!(matches!(
+        chol.solve_in_place(&mut b),
+        Err(LinalgError::NotReady { .. })
+    ));
+    // A failed factorisation leaves none stored.
+    assert!(chol.factor(&(-DMatrix::identity(n, n))).is_err());
+    assert!(chol.pivot_range().is_none());
+    let mut out = DMatrix::zeros(n, n);
+    assert!(matches!(
+        chol.inverse_to(&mut out),
+        Err(LinalgError::NotReady { .. })
+    ));
+    let mut lyap = LyapunovWorkspace::new(Dyn(n));
+    assert!(!lyap.is_factored() && lyap.max_real_eig().is_none());
+    let c = DMatrix::identity(n, n);
+    assert!(matches!(
+        lyap.solve_factored(LyapunovForm::Standard, &c, &mut out),
+        Err(LinalgError::NotReady { .. })
+    ));
+    // Once factored, the same calls succeed.
+    lyap.factor(&(-DMatrix::identity(n, n))).unwrap();
+    assert_eq!(lyap.max_real_eig(), Some(-1.0));
+    lyap.solve_factored(LyapunovForm::Standard, &c, &mut out)
+        .unwrap();
+    // -X - X = I.
+    assert!((&out + DMatrix::identity(n, n) * 0.5).amax() < 1e-15);
+}
+
+/// The pivot range of a Cholesky factorisation bounds the 2-norm condition number from
+/// below, `(max L_jj / min L_jj)^2 <= kappa_2(A)` (the SVD's, independent), with equality for
+/// a diagonal matrix.
+#[test]
+fn cholesky_pivot_range_bounds_the_condition_number() {
+    let mut chol = CholeskyWorkspace::new(Dyn(3));
+    chol.factor(&DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
+        1.0, 4.0, 9.0,
+    ])))
+    .unwrap();
+    let p = chol.pivot_range().unwrap();
+    assert_eq!((p.min, p.max), (1.0, 3.0));
+    let mut rng = Rng(0x9e37_79b9);
+    for &n in &[2usize, 7, 20] {
+        let g = rng.matrix(n, n);
+        let a = &g * g.transpose() + DMatrix::identity(n, n) * 1e-3;
+        let mut chol = CholeskyWorkspace::new(Dyn(n));
+        chol.factor(&a).unwrap();
+        let p = chol.pivot_range().unwrap();
+        let sv = a.clone().singular_values();
+        let kappa = sv.max() / sv.min();
+        assert!((p.max / p.min).powi(2) <= kappa * (1.0 + 1e-10), "n={n}");
+    }
 }
