@@ -63,20 +63,21 @@ fn check_properties(
     // 1e-10 requirement holds for well-conditioned R, the nearly singular CAREX 2.2 R gets that.
     let tol = 1e-10f64.max(100.0 * cond2(r) * f64::EPSILON);
     assert!(
-        sol.rep.stabilizing.residual <= 1e-10 && sol.rep.antistabilizing.residual <= 1e-10,
+        sol.rep.stabilizing.unwrap().residual <= 1e-10
+            && sol.rep.antistabilizing.unwrap().residual <= 1e-10,
         "{name}: reported residuals"
     );
     assert!(rp <= tol, "{name}: K+ residual {rp:e}");
     assert!(rm <= tol, "{name}: K- residual {rm:e}");
     assert!(
-        (sol.rep.stabilizing.residual - rp).abs() <= tol * 0.1 + 0.1 * rp,
+        (sol.rep.stabilizing.unwrap().residual - rp).abs() <= tol * 0.1 + 0.1 * rp,
         "{name}: reported K+ residual {:e} vs {rp:e}",
-        sol.rep.stabilizing.residual
+        sol.rep.stabilizing.unwrap().residual
     );
     assert!(
-        (sol.rep.antistabilizing.residual - rm).abs() <= tol * 0.1 + 0.1 * rm,
+        (sol.rep.antistabilizing.unwrap().residual - rm).abs() <= tol * 0.1 + 0.1 * rm,
         "{name}: reported K- residual {:e} vs {rm:e}",
-        sol.rep.antistabilizing.residual
+        sol.rep.antistabilizing.unwrap().residual
     );
     // Symmetric.
     assert!(
@@ -155,10 +156,10 @@ fn carex_and_scipy_fixtures() {
             "{name:24} n={:2} sign its {:2} newton {}/{} res+ {:.1e} res- {:.1e} vs scipy {dp:.1e}",
             a.nrows(),
             sol.rep.sign_iterations,
-            sol.rep.stabilizing.iterations,
-            sol.rep.antistabilizing.iterations,
-            sol.rep.stabilizing.residual,
-            sol.rep.antistabilizing.residual
+            sol.rep.stabilizing.unwrap().iterations,
+            sol.rep.antistabilizing.unwrap().iterations,
+            sol.rep.stabilizing.unwrap().residual,
+            sol.rep.antistabilizing.unwrap().residual
         );
         solved += 1;
     }
@@ -258,7 +259,7 @@ fn warm_path_equals_cold_path_on_a_robot_like_trajectory() {
                 assert_eq!(rw.path, CarePath::Cold, "no stored solution yet");
             } else {
                 assert_eq!(rw.path, CarePath::Warm, "step {step}: {rw:?}");
-                assert!(!rw.fallback);
+                assert!(rw.fallback.is_none());
                 warm_steps += 1;
             }
             let kpw = DMatrix::from_column_slice(40, 40, warm.stabilizing().as_slice());
@@ -307,7 +308,7 @@ fn warm_path_falls_back_when_the_problem_jumps() {
     let q2 = q2 * 100.0;
     let rep = ws.solve_warm(&a2, &b2, &q2, &r2, &opts).unwrap();
     assert_eq!(rep.path, CarePath::Cold);
-    assert!(rep.fallback && rep.fallback_reason.is_some(), "{rep:?}");
+    assert!(rep.fallback.is_some(), "{rep:?}");
     let sol = Sol {
         kp: ws.stabilizing().clone(),
         km: ws.antistabilizing().clone(),
@@ -432,7 +433,7 @@ fn errors_not_panics() {
     assert!(!ws.has_solution());
     let rep = ws.solve_warm(&a, &b, &q, &r, &opts).unwrap();
     assert_eq!(rep.path, CarePath::Cold);
-    assert!(!rep.fallback);
+    assert!(rep.fallback.is_none());
 }
 
 /// The SDC-structured residual and closed loop (`A = [[0, I], [0, A22]]`, `B = [0; B2]`, used
@@ -514,7 +515,7 @@ fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
         let rep = ws
             .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
             .unwrap();
-        let one = rep.antistabilizing;
+        let one = rep.antistabilizing.unwrap();
         assert!(one.residual <= opts.accept, "step {step}: {rep:?}");
         if step >= 6 {
             assert_eq!(rep.path, CarePath::Warm, "step {step}: {rep:?}");
@@ -530,4 +531,52 @@ fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
     // skip the iteration.
     assert!(exact_starts == 54, "exact starts {exact_starts} of 54");
     assert!(skipped >= 39, "calls without iteration {skipped} of 54");
+}
+
+/// A call reports exactly the solutions it computed: a cold call both, a single-solution warm
+/// call only its own (the other is `None`, not a NaN placeholder), each residual the
+/// independent one of the stored matrix, and `max_residual` that of the computed ones. The
+/// double integrator with Q = I, R = 1 has K+ = [[sqrt 3, 1], [1, sqrt 3]] (analytic).
+#[test]
+fn a_report_holds_exactly_the_solutions_the_call_computed() {
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+    let q = DMatrix::identity(2, 2);
+    let r = DMatrix::identity(1, 1);
+    let opts = CareOptions::default();
+    let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
+    // A warm call with nothing stored runs the cold method without a fallback.
+    let cold = ws
+        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .unwrap();
+    assert_eq!(cold.path, CarePath::Cold);
+    assert!(cold.fallback.is_none(), "{cold:?}");
+    let (p, m) = (cold.stabilizing.unwrap(), cold.antistabilizing.unwrap());
+    assert_eq!(cold.max_residual(), p.residual.max(m.residual));
+    let s3 = 3.0f64.sqrt();
+    let kp_true = DMatrix::from_row_slice(2, 2, &[s3, 1.0, 1.0, s3]);
+    assert!(rel_diff(ws.stabilizing(), &kp_true) < 1e-13);
+    // The same data again: warm, K- only.
+    let warm = ws
+        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .unwrap();
+    assert_eq!(warm.path, CarePath::Warm);
+    assert!(warm.stabilizing.is_none(), "{warm:?}");
+    let m = warm.antistabilizing.unwrap();
+    assert_eq!(warm.max_residual(), m.residual);
+    let km = ws.antistabilizing().clone();
+    assert!(residual(&a, &b, &q, &r, &km) <= 1e-12);
+    assert!(m.closed_loop_real_part > 0.0, "{m:?}");
+    assert!(ws.current_closed_loop_minus().is_some());
+    // K+ only.
+    let warm = ws.solve_warm_stabilizing(&a, &b, &q, &r, &opts).unwrap();
+    assert!(warm.antistabilizing.is_none(), "{warm:?}");
+    let p = warm.stabilizing.unwrap();
+    assert!(p.closed_loop_real_part < 0.0, "{p:?}");
+    assert!(rel_diff(ws.stabilizing(), &kp_true) < 1e-13);
+    assert!(ws.current_closed_loop_plus().is_some());
+    // After `invalidate` no stored solution is offered.
+    ws.invalidate();
+    assert!(!ws.has_solution());
+    assert!(ws.current_closed_loop_minus().is_none());
 }
