@@ -8,6 +8,7 @@
 #![forbid(unsafe_code)]
 
 pub mod christoffel;
+pub mod control;
 pub mod coriolis;
 pub mod crba;
 pub mod data;
@@ -23,6 +24,7 @@ pub mod rnea;
 pub mod sdc;
 pub mod spatial;
 
+pub use control::{finite_time, regulator};
 pub use data::Data;
 pub use error::{DynamicsError, Input};
 pub use model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
@@ -34,5 +36,3 @@ pub mod models {
     use crate::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
-pub mod finite_time;
-pub mod regulator;

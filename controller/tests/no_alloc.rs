@@ -111,7 +111,7 @@ fn whole_controller_step_does_not_allocate() {
     use controller::regulator::Law;
     let traj = regulator_common::paper_trajectory(8, 1e-3);
     let mut c = regulator_common::paper_controller(Law::FiniteTimeSdre);
-    let tf = c.config.tf;
+    let tf = c.config().tf;
     let mut bad = traj[3].1;
     bad[5] = f64::NAN;
     let mut healths = Vec::with_capacity(16);

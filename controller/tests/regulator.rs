@@ -42,11 +42,11 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
             assert_eq!(cw.solutions, CareSolutions::AntistabilizingOnly);
         }
         assert!(cw.antistabilizing.residual <= 1e-10, "step {k}: {cw:?}");
-        assert!(hw.lyapunov_residual < 1e-12);
+        assert!(hw.lyapunov_residual.unwrap() < 1e-12);
         assert_eq!(hw.mode, Mode::FiniteTime);
         // The step's command (from K(t) v, K(t) not formed) equals X (x_ref - x) with the
         // gain formed from K(t).
-        let x_ref = warm.config.x_ref;
+        let x_ref = warm.config().x_ref;
         let u_from_gain = *warm.gain_matrix().unwrap() * (x_ref - x);
         let dg = rel(u_from_gain.as_slice(), warm.u.as_slice());
         assert!(dg < 1e-12, "step {k}: u from K v vs X dx: {dg:e}");
@@ -96,7 +96,7 @@ fn non_finite_state_gives_the_safe_command_and_an_error() {
 fn hand_over_to_station_keeping() {
     let mut c = paper_controller(Law::FiniteTimeSdre);
     let traj = paper_trajectory(5, 1e-3);
-    let tf = c.config.tf;
+    let tf = c.config().tf;
     for (i, (_, x)) in traj.iter().enumerate() {
         // Times just before and after Tf on the same states.
         let t = tf - 2e-3 + i as f64 * 1e-3;

@@ -478,7 +478,7 @@ fn health_fields(h: &Option<Health>, out: &mut String) {
                 }
                 None => out.push_str(",,,,,,"),
             }
-            let _ = write!(out, "{},", Num(h.lyapunov_residual));
+            let _ = write!(out, "{},", Num(h.lyapunov_residual.unwrap_or(0.0)));
             if let Some(e) = &h.error {
                 // One field: no commas or quotes inside.
                 out.push_str(&format!("{e:?}").replace([',', '"'], ";"));
@@ -604,8 +604,8 @@ pub fn summarize<const N: usize>(
                 .max(c.stabilizing.iterations)
                 .max(c.antistabilizing.iterations);
         }
-        if h.lyapunov_residual.is_finite() {
-            health.max_lyapunov_residual = health.max_lyapunov_residual.max(h.lyapunov_residual);
+        if let Some(r) = h.lyapunov_residual.filter(|r| r.is_finite()) {
+            health.max_lyapunov_residual = health.max_lyapunov_residual.max(r);
         }
         if health.first_error.is_none() {
             if let Some(e) = &h.error {

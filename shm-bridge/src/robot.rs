@@ -93,7 +93,7 @@ impl FlightLaw for RobotLaw {
             iterations,
             residual,
             time_to_go: h.time_to_go,
-            aux: h.lyapunov_residual,
+            aux: h.lyapunov_residual.unwrap_or(0.0),
         }
     }
 }

@@ -84,7 +84,7 @@ fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &SVector<f64, 40>) -> H
         mode: controller::regulator::Mode::Safe,
         error: None,
         care: None,
-        lyapunov_residual: 0.0,
+        lyapunov_residual: None,
         time_to_go: 0.0,
     })
 }

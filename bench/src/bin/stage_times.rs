@@ -376,7 +376,9 @@ fn main() {
     let mut step_counts = [0usize; 3];
     flip = false;
     // Alternating x / x' as above: start from the other's solution, no extrapolation.
-    ctrl.config.care.extrapolation_order = 0;
+    let mut no_extrapolation = ctrl.config().care;
+    no_extrapolation.extrapolation_order = 0;
+    ctrl.set_care_options(no_extrapolation);
     let note = |h: &Health, wc: &mut [usize; 3]| {
         assert!(h.ok(), "{h:?}");
         if let Some(c) = h.care {
@@ -394,7 +396,7 @@ fn main() {
     }));
 
     // Our answer at (t, x) for the cross-check: cold step, then the warm step from x'.
-    ctrl.config.care.extrapolation_order = cfg.care.extrapolation_order;
+    ctrl.set_care_options(cfg.care);
     ctrl.reset();
     let h_cold = ctrl.step(t, &x);
     let u_cold = ctrl.u;

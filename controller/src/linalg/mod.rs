@@ -70,6 +70,9 @@ pub enum LinalgError {
         what: &'static str,
         max_real_part: f64,
     },
+    /// A call out of order: `what` it needs has not been computed yet (API misuse, not a
+    /// numerical failure).
+    NotReady { what: &'static str },
 }
 
 impl fmt::Display for LinalgError {
@@ -113,6 +116,7 @@ impl fmt::Display for LinalgError {
             LinalgError::NotStable { what, max_real_part } => {
                 write!(f, "{what} is not stable as required (max real part {max_real_part:e})")
             }
+            LinalgError::NotReady { what } => write!(f, "not ready: {what}"),
         }
     }
 }

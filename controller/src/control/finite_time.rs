@@ -15,8 +15,8 @@ use crate::linalg::quasi_triangular as qt;
 use crate::linalg::solve::chol_forward_slice;
 use crate::linalg::symmetrize;
 use crate::linalg::{
-    expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmWorkspace,
-    LinalgError, LyapunovForm, LyapunovWorkspace,
+    expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
+    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace,
 };
 use nalgebra::{Const, SMatrix, SVector};
 
@@ -25,9 +25,9 @@ pub struct FiniteTimeWorkspace<const NX: usize> {
     lyap: LyapunovWorkspace<Const<NX>>,
     expm: ExpmWorkspace<Const<NX>>,
     chol: CholeskyWorkspace<Const<NX>>,
-    /// Cholesky factor of `kappa_schur` (valid when `kappa_ready`).
+    /// Cholesky factor of `kappa_schur` (valid when `kappa_state` is `Factored`).
     chol_kappa: CholeskyWorkspace<Const<NX>>,
-    kappa_ready: bool,
+    kappa_state: Kappa,
     /// Acl = A - S K- (dense reference path [`Self::gain`]).
     pub acl: SMatrix<f64, NX, NX>,
     /// E of the algebraic Lyapunov equation (dense path; after [`Self::gain_factored`] call
@@ -42,11 +42,50 @@ pub struct FiniteTimeWorkspace<const NX: usize> {
     /// exp(Acl (t - Tf)) (dense path) or exp(T (t - Tf)) (Schur basis, factored path).
     pub phi: SMatrix<f64, NX, NX>,
     ut: SMatrix<f64, NX, NX>,
-    /// `e` holds U E~ U' of the last [`Self::gain_factored`] (it is filled on demand).
-    e_current: bool,
+    /// Whether `e` holds the E of the last gain (it is formed from `e_schur` on demand).
+    e_form: EForm,
     tmp: SMatrix<f64, NX, NX>,
     tmp2: SMatrix<f64, NX, NX>,
     ext: [usize; NX],
+}
+
+/// Whether kappa(t) is factored in `chol_kappa` (what [`FiniteTimeWorkspace::riccati`] and
+/// [`FiniteTimeWorkspace::riccati_times`] need).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kappa {
+    NotFactored,
+    /// By the last successful [`FiniteTimeWorkspace::kappa_factored`], at Tf - t = `time_to_go`.
+    Factored {
+        time_to_go: f64,
+    },
+}
+
+/// Where the workspace's E lives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EForm {
+    /// Only `e_schur` = U' E U is current (the factored path); `e` is formed on demand.
+    SchurBasis,
+    /// `e` holds E (the dense path, or formed from `e_schur`).
+    Formed,
+}
+
+/// Sum of squares of the symmetric residual P + P' - W (P = T E~, both NX x NX column-major)
+/// from its lower triangle, the off-diagonal squares counted twice.
+fn symmetric_residual_squares<const NX: usize>(p: &[f64], w: &[f64]) -> f64 {
+    let (mut diag, mut off) = (0.0f64, 0.0f64);
+    for j in 0..NX {
+        let d = 2.0 * p[j * NX + j] - w[j * NX + j];
+        diag += d * d;
+        for ((pij, wij), i) in p[j * NX + j + 1..(j + 1) * NX]
+            .iter()
+            .zip(&w[j * NX + j + 1..(j + 1) * NX])
+            .zip(j + 1..NX)
+        {
+            let r = pij + p[i * NX + j] - wij;
+            off += r * r;
+        }
+    }
+    diag + 2.0 * off
 }
 
 /// Figures of one finite-time gain evaluation.
@@ -75,7 +114,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             expm: ExpmWorkspace::new(n),
             chol: CholeskyWorkspace::new(n),
             chol_kappa: CholeskyWorkspace::new(n),
-            kappa_ready: false,
+            kappa_state: Kappa::NotFactored,
             acl: SMatrix::zeros(),
             e: SMatrix::zeros(),
             kappa: SMatrix::zeros(),
@@ -83,7 +122,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             e_schur: SMatrix::zeros(),
             phi: SMatrix::zeros(),
             ut: SMatrix::zeros(),
-            e_current: false,
+            e_form: EForm::SchurBasis,
             tmp: SMatrix::zeros(),
             tmp2: SMatrix::zeros(),
             ext: [0; NX],
@@ -124,7 +163,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             LyapunovForm::Standard,
             &mut self.e,
         )?;
-        self.e_current = true;
+        self.e_form = EForm::Formed;
         // kappa(Tf) = (F - K-)^-1 (positive definite: F >= 0 and K- < 0).
         self.tmp.copy_from(f);
         self.tmp -= k_minus;
@@ -184,9 +223,9 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         t: f64,
         tf: f64,
     ) -> Result<FiniteTimeReport, LinalgError> {
-        self.kappa_ready = false;
+        self.kappa_state = Kappa::NotFactored;
         if !cl.is_factored() {
-            return Err(LinalgError::SchurFailed {
+            return Err(LinalgError::NotReady {
                 what: "finite-time gain: closed loop not factored",
             });
         }
@@ -197,87 +236,12 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         }
         let (_, tm) = cl.schur();
         self.ut.copy_from(&cl.ut);
-        // W = U' S U = H H' with H = U' G (n x m); the leading zero rows of G (the SDC's
-        // B = [0; M^-1]) drop out of H.
-        let zero_rows = (0..NX)
-            .take_while(|&i| (0..NU).all(|j| g[(i, j)] == 0.0))
-            .count();
-        {
-            let h = &mut self.tmp.as_mut_slice()[..NX * NU];
-            dense::gemm_strided(
-                1.0,
-                &self.ut.as_slice()[zero_rows * NX..],
-                0,
-                NX,
-                NX,
-                NX - zero_rows,
-                &g.as_slice()[zero_rows..],
-                NX,
-                NU,
-                0.0,
-                h,
-                NX,
-            );
-            let ht = &mut self.phi.as_mut_slice()[..NX * NU];
-            for j in 0..NU {
-                for i in 0..NX {
-                    ht[i * NU + j] = h[j * NX + i];
-                }
-            }
-            dense::mul_sym(h, NX, NU, ht, self.tmp2.as_mut_slice());
-        }
+        self.weight_in_schur_basis(g);
         // E~: T E~ + E~ T' = W.
         self.e_schur.copy_from(&self.tmp2);
         cl.solve_schur_basis(LyapunovForm::Standard, &mut self.e_schur)?;
-        self.e_current = false;
-        // Residual of T E~ + E~ T' = W in the Schur basis (Frobenius norms are those of the
-        // original basis; the real Schur form itself is backward stable).
-        qt::extents(tm.as_slice(), NX, &mut self.ext);
-        qt::mul_full(
-            tm.as_slice(),
-            self.e_schur.as_slice(),
-            self.tmp.as_mut_slice(),
-            NX,
-            &self.ext,
-        );
-        let lyapunov_residual = {
-            let w_norm = norm_fro(&self.tmp2);
-            // The residual P + P' - W (P = T E~) is symmetric: its Frobenius norm from the
-            // lower triangle, the off-diagonal squares counted twice.
-            let (p, w) = (self.tmp.as_slice(), self.tmp2.as_slice());
-            let (mut diag, mut off) = (0.0f64, 0.0f64);
-            for j in 0..NX {
-                let d = 2.0 * p[j * NX + j] - w[j * NX + j];
-                diag += d * d;
-                for ((pij, wij), i) in p[j * NX + j + 1..(j + 1) * NX]
-                    .iter()
-                    .zip(&w[j * NX + j + 1..(j + 1) * NX])
-                    .zip(j + 1..NX)
-                {
-                    let r = pij + p[i * NX + j] - wij;
-                    off += r * r;
-                }
-            }
-            let sum = diag + 2.0 * off;
-            let num = if sum.is_finite() && sum > 1e-280 {
-                crate::linalg::sqrt(sum)
-            } else {
-                // Squares out of range: the residual matrix itself and its scaled norm.
-                let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
-                for j in 0..NX {
-                    for i in 0..NX {
-                        w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
-                    }
-                }
-                norm_fro(&self.tmp2)
-            };
-            let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + w_norm;
-            if den > 0.0 {
-                num / den
-            } else {
-                num
-            }
-        };
+        self.e_form = EForm::SchurBasis;
+        let lyapunov_residual = self.schur_lyapunov_residual(tm);
         if !lyapunov_residual.is_finite() {
             return Err(LinalgError::NonFinite {
                 what: "finite-time E",
@@ -286,8 +250,93 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         // E > 0 needs no factorisation here: Acl is certified anti-Hurwitz and S >= 0, so
         // E = int_0^inf exp(-Acl s) S exp(-Acl' s) ds; kappa(t) (factored below) is checked,
         // and the hand-over's K- + E^-1 factors E.
-        // U' kappa_f U = U' (F - K-)^-1 U = Z' Z with F - K- = L L' and Z = L^-1 U (one
-        // Cholesky factorisation, one triangular solve and one symmetric product; no inverse).
+        self.terminal_kappa_minus_e(cl, k_minus, f)?;
+        let time_to_go = tf - t;
+        let ex = self.propagate_kappa(tm, time_to_go)?;
+        self.kappa_state = Kappa::Factored { time_to_go };
+        Ok(FiniteTimeReport {
+            lyapunov_residual,
+            expm_squarings: ex.squarings,
+            time_to_go,
+            expm_degree: ex.degree,
+            expm_split: ex.split,
+            expm_denominator_cond1: ex.denominator_cond1,
+        })
+    }
+
+    /// W = U' S U = H H' into `tmp2`, with H = U' G (n x m); the leading zero rows of G (the
+    /// SDC's B = [0; M^-1]) drop out of H. Uses `tmp` and `phi` as scratch.
+    fn weight_in_schur_basis<const NU: usize>(&mut self, g: &SMatrix<f64, NX, NU>) {
+        let zero_rows = (0..NX)
+            .take_while(|&i| (0..NU).all(|j| g[(i, j)] == 0.0))
+            .count();
+        let h = &mut self.tmp.as_mut_slice()[..NX * NU];
+        dense::gemm_strided(
+            1.0,
+            &self.ut.as_slice()[zero_rows * NX..],
+            0,
+            NX,
+            NX,
+            NX - zero_rows,
+            &g.as_slice()[zero_rows..],
+            NX,
+            NU,
+            0.0,
+            h,
+            NX,
+        );
+        let ht = &mut self.phi.as_mut_slice()[..NX * NU];
+        for j in 0..NU {
+            for i in 0..NX {
+                ht[i * NU + j] = h[j * NX + i];
+            }
+        }
+        dense::mul_sym(h, NX, NU, ht, self.tmp2.as_mut_slice());
+    }
+
+    /// Relative residual of T E~ + E~ T' = W (`e_schur`, W in `tmp2`; `tmp` and, when the
+    /// squares leave the range of f64, `tmp2` are overwritten). Frobenius norms are those of
+    /// the original basis; the real Schur form itself is backward stable.
+    fn schur_lyapunov_residual(&mut self, tm: &SMatrix<f64, NX, NX>) -> f64 {
+        qt::extents(tm.as_slice(), NX, &mut self.ext);
+        qt::mul_full(
+            tm.as_slice(),
+            self.e_schur.as_slice(),
+            self.tmp.as_mut_slice(),
+            NX,
+            &self.ext,
+        );
+        let w_norm = norm_fro(&self.tmp2);
+        let sum = symmetric_residual_squares::<NX>(self.tmp.as_slice(), self.tmp2.as_slice());
+        let num = if sum.is_finite() && sum > 1e-280 {
+            crate::linalg::sqrt(sum)
+        } else {
+            // Squares out of range: the residual matrix itself and its scaled norm.
+            let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
+            for j in 0..NX {
+                for i in 0..NX {
+                    w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
+                }
+            }
+            norm_fro(&self.tmp2)
+        };
+        let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + w_norm;
+        if den > 0.0 {
+            num / den
+        } else {
+            num
+        }
+    }
+
+    /// U' kappa_f U into `kappa_schur` and kappa_f~ - E~ into `tmp2`: U' (F - K-)^-1 U = Z' Z
+    /// with F - K- = L L' and Z = L^-1 U (one Cholesky factorisation, one triangular solve and
+    /// one symmetric product; no inverse).
+    fn terminal_kappa_minus_e(
+        &mut self,
+        cl: &LyapunovWorkspace<Const<NX>>,
+        k_minus: &SMatrix<f64, NX, NX>,
+        f: &SVector<f64, NX>,
+    ) -> Result<(), LinalgError> {
         self.tmp.copy_from(k_minus);
         self.tmp.neg_mut();
         for i in 0..NX {
@@ -313,7 +362,6 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             self.tmp2.as_slice(),
             self.kappa_schur.as_mut_slice(),
         );
-        // kappa_f~ - E~.
         for ((d, k), e) in self
             .tmp2
             .iter_mut()
@@ -322,8 +370,16 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         {
             *d = k - e;
         }
-        // P = exp(T (t - Tf)); kappa~ = E~ + P (kappa_f~ - E~) P'.
-        let time_to_go = tf - t;
+        Ok(())
+    }
+
+    /// P = exp(T (t - Tf)) into `phi`; kappa~ = E~ + P (kappa_f~ - E~) P' (from `tmp2`) into
+    /// `kappa_schur`, factored in `chol_kappa`.
+    fn propagate_kappa(
+        &mut self,
+        tm: &SMatrix<f64, NX, NX>,
+        time_to_go: f64,
+    ) -> Result<ExpmReport, LinalgError> {
         let ex = expm_quasi_triangular(&mut self.expm, tm, -time_to_go, &mut self.phi)?;
         qt::mul_full(
             self.phi.as_slice(),
@@ -347,31 +403,29 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
                 index: 0,
             }
         })?;
-        self.kappa_ready = true;
-        Ok(FiniteTimeReport {
-            lyapunov_residual,
-            expm_squarings: ex.squarings,
-            time_to_go,
-            expm_degree: ex.degree,
-            expm_split: ex.split,
-            expm_denominator_cond1: ex.denominator_cond1,
-        })
+        Ok(ex)
     }
 
     /// Mark kappa(t) as not factored ([`Self::riccati`] errors until the next
     /// [`Self::kappa_factored`]).
     pub fn forget_kappa(&mut self) {
-        self.kappa_ready = false;
+        self.kappa_state = Kappa::NotFactored;
+    }
+
+    /// Tf - t of the kappa(t) factored by the last successful [`Self::kappa_factored`].
+    pub fn kappa_time_to_go(&self) -> Option<f64> {
+        match self.kappa_state {
+            Kappa::Factored { time_to_go } => Some(time_to_go),
+            Kappa::NotFactored => None,
+        }
     }
 
     fn require_kappa(&self) -> Result<(), LinalgError> {
-        if self.kappa_ready {
-            Ok(())
-        } else {
-            Err(LinalgError::NotPositiveDefinite {
+        match self.kappa_state {
+            Kappa::Factored { .. } => Ok(()),
+            Kappa::NotFactored => Err(LinalgError::NotReady {
                 what: "finite-time kappa(t) not factored (kappa_factored first)",
-                index: 0,
-            })
+            }),
         }
     }
 
@@ -418,11 +472,11 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
 impl<const NX: usize> FiniteTimeWorkspace<NX> {
     /// E = U E~ U' of the last [`Self::gain_factored`] (two dense products, formed once).
     pub fn e_matrix(&mut self) -> &SMatrix<f64, NX, NX> {
-        if !self.e_current {
+        if self.e_form == EForm::SchurBasis {
             self.ut.tr_mul_to(&self.e_schur, &mut self.tmp);
             self.tmp.mul_to(&self.ut, &mut self.e);
             symmetrize(&mut self.e);
-            self.e_current = true;
+            self.e_form = EForm::Formed;
         }
         &self.e
     }

@@ -5,8 +5,8 @@
 //! X = R^-1 B' K (Eq. 14) -> u = X (x_ref - x) (Eq. 17). Past Tf the infinite-horizon SDRE (K+)
 //! keeps station. LQR: A, B frozen at the first state, K+ solved once.
 
+use crate::control::finite_time::{FiniteTimeReport, FiniteTimeWorkspace};
 use crate::data::Data;
-use crate::finite_time::FiniteTimeWorkspace;
 use crate::linalg::{CareOptions, CarePath, CareReport, CareWorkspace, LinalgError};
 use crate::model::Model;
 use crate::sdc::{sdc, CoriolisChoice, Sdc};
@@ -77,8 +77,9 @@ pub struct Health {
     /// Riccati path and figures of this step (`None` when no CARE was solved: LQR after its
     /// first step, or a failed step).
     pub care: Option<CareReport>,
-    /// Relative residual of the E Lyapunov equation (finite-time mode).
-    pub lyapunov_residual: f64,
+    /// Relative residual of the E Lyapunov equation (`None` unless a finite-time gain was
+    /// computed).
+    pub lyapunov_residual: Option<f64>,
     /// Tf - t (negative after Tf).
     pub time_to_go: f64,
 }
@@ -96,27 +97,53 @@ impl Health {
 /// state or a failed solve).
 pub const SAFE_COMMAND: f64 = 0.0;
 
+/// What the Riccati buffers of the [`Controller`] hold after a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Solution {
+    /// Nothing to form: a new or reset controller, or a failed step.
+    None,
+    /// `k` and `gain` hold K and X of the last step.
+    Formed,
+    /// The finite-time workspace holds this step's kappa(t) factored and its E; K(t) and X are
+    /// in `k` and `gain` when `formed` (formed on demand by [`Controller::riccati_matrix`]).
+    FiniteTime { formed: bool },
+}
+
+/// What the last successful step solved, for its [`Health`].
+struct Solved {
+    care: Option<CareReport>,
+    lyapunov_residual: Option<f64>,
+}
+
+/// Which CARE solve a step runs (the inputs are always this step's SDC A, B and the weights).
+#[derive(Clone, Copy)]
+enum CareSolve {
+    Cold,
+    WarmStabilizing,
+    WarmAntistabilizing,
+}
+
 /// All state and buffers of the regulator for an `N`-joint model, `NX = 2N` states and the
 /// `NH = 2NX` Hamiltonian.
 pub struct Controller<const N: usize, const NX: usize, const NH: usize> {
     pub model: Model<N>,
-    pub config: Config<N, NX>,
+    /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
+    config: Config<N, NX>,
     pub data: Data<N>,
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
     finite: FiniteTimeWorkspace<NX>,
     qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
-    /// Riccati matrix K and gain X = R^-1 B' K of the last step when `k_formed` (see
+    /// Riccati matrix K and gain X = R^-1 B' K of the last step, as `solution` says (see
     /// [`Self::riccati_matrix`]).
     k: SMatrix<f64, NX, NX>,
     gain: SMatrix<f64, N, NX>,
-    k_formed: bool,
+    solution: Solution,
     /// Command of the last step.
     pub u: SVector<f64, N>,
-    lqr_ready: bool,
-    /// The finite-time workspace holds the E of the previous (successful) step.
-    finite_valid: bool,
+    /// The LQR gain, designed at the first state of an LQR run (A, B frozen there).
+    lqr_gain: Option<SMatrix<f64, N, NX>>,
 }
 
 /// A configuration that cannot be flown.
@@ -174,18 +201,29 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             rm: SMatrix::from_diagonal(&config.r),
             k: SMatrix::zeros(),
             gain: SMatrix::zeros(),
-            k_formed: true,
+            solution: Solution::None,
             u: SVector::zeros(),
-            lqr_ready: false,
-            finite_valid: false,
+            lqr_gain: None,
         })
+    }
+
+    /// The configuration the controller was built with (fixed: the weight matrices are
+    /// cached from it).
+    pub fn config(&self) -> &Config<N, NX> {
+        &self.config
+    }
+
+    /// Replace the Riccati solver's options (iteration caps, tolerances, warm-start
+    /// extrapolation); nothing is cached from them.
+    pub fn set_care_options(&mut self, care: CareOptions) {
+        self.config.care = care;
     }
 
     /// Forget the warm start and the frozen LQR design (a new run).
     pub fn reset(&mut self) {
         self.care.invalidate();
-        self.lqr_ready = false;
-        self.finite_valid = false;
+        self.lqr_gain = None;
+        self.solution = Solution::None;
     }
 
     /// One control step at time `t` (s from the start of the manoeuvre) and state x = [q; qd].
@@ -197,14 +235,13 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                 self.u.fill(SAFE_COMMAND);
                 // A failed step leaves no half-updated warm start behind, and no K to form.
                 self.care.invalidate();
-                self.finite_valid = false;
                 self.finite.forget_kappa();
-                self.k_formed = false;
+                self.solution = Solution::None;
                 Health {
                     mode: Mode::Safe,
                     error: Some(e),
                     care: None,
-                    lyapunov_residual: 0.0,
+                    lyapunov_residual: None,
                     time_to_go: self.config.tf - t,
                 }
             }
@@ -212,129 +249,144 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     }
 
     fn try_step(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<Health, StepError> {
-        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
-            return Err(StepError::NonFiniteState { index });
-        }
-        if !t.is_finite() {
-            return Err(StepError::NonFiniteTime);
-        }
+        check_state(t, x)?;
         let time_to_go = self.config.tf - t;
-        let mut health = Health {
-            mode: Mode::FiniteTime,
-            error: None,
-            care: None,
-            lyapunov_residual: 0.0,
-            time_to_go,
+        let (mode, solved) = match self.config.law {
+            Law::Lqr => (Mode::Lqr, self.lqr_step(x)?),
+            Law::FiniteTimeSdre if time_to_go > 0.0 => {
+                (Mode::FiniteTime, self.finite_time_step(t, x)?)
+            }
+            Law::FiniteTimeSdre => (Mode::StationKeeping, self.infinite_horizon_step(x)?),
+            Law::InfiniteSdre => (Mode::InfiniteHorizon, self.infinite_horizon_step(x)?),
         };
-        match self.config.law {
-            Law::Lqr => {
-                health.mode = Mode::Lqr;
-                if !self.lqr_ready {
-                    self.update_sdc(x)?;
-                    let rep = self
-                        .care
-                        .solve_cold(
-                            &self.sdc.a,
-                            &self.sdc.b,
-                            &self.qm,
-                            &self.rm,
-                            &self.config.care,
-                        )
-                        .map_err(StepError::Solver)?;
-                    self.k.copy_from(self.care.stabilizing());
-                    self.set_gain();
-                    self.lqr_ready = true;
-                    health.care = Some(rep);
-                }
-                self.apply_gain(x);
-            }
-            Law::InfiniteSdre | Law::FiniteTimeSdre => {
-                self.update_sdc(x)?;
-                let finite = self.config.law == Law::FiniteTimeSdre && time_to_go > 0.0;
-                if finite {
-                    // Only K- is needed: Acl = A - S K-, E and Phi from its Schur form.
-                    let rep = self
-                        .care
-                        .solve_warm_antistabilizing(
-                            &self.sdc.a,
-                            &self.sdc.b,
-                            &self.qm,
-                            &self.rm,
-                            &self.config.care,
-                        )
-                        .map_err(StepError::Solver)?;
-                    health.care = Some(rep);
-                    let cl = self
-                        .care
-                        .current_closed_loop_minus()
-                        .ok_or(StepError::Solver(LinalgError::SchurFailed {
-                            what: "finite-time step: no current Schur form of A - S K-",
-                        }))?;
-                    let ft = self
-                        .finite
-                        .kappa_factored(
-                            cl,
-                            self.care.g_matrix(),
-                            self.care.antistabilizing(),
-                            &self.config.f,
-                            t,
-                            self.config.tf,
-                        )
-                        .map_err(StepError::Solver)?;
-                    // u = R^-1 B' K(t) (x_ref - x) from K(t) (x_ref - x), K(t) not formed
-                    // (`riccati_matrix` forms it on demand).
-                    let dx = self.config.x_ref - x;
-                    let mut kdx = SVector::<f64, NX>::zeros();
-                    self.finite
-                        .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)
-                        .map_err(StepError::Solver)?;
-                    self.u.gemv_tr(1.0, &self.sdc.b, &kdx, 0.0);
-                    for i in 0..N {
-                        self.u[i] /= self.config.r[i];
-                    }
-                    self.k_formed = false;
-                    health.lyapunov_residual = ft.lyapunov_residual;
-                    self.finite_valid = true;
-                } else {
-                    if self.finite_valid && self.care.has_solution() {
-                        // Hand-over from the finite-time law: K+ = K- + E^-1 (last step's E)
-                        // is the warm start of the stabilising solution.
-                        if self
-                            .finite
-                            .stabilizing_from_identity(self.care.antistabilizing(), &mut self.k)
-                            .is_ok()
-                        {
-                            let _ = self.care.seed_stabilizing(&self.k);
-                        }
-                    }
-                    self.finite_valid = false;
-                    let rep = self
-                        .care
-                        .solve_warm_stabilizing(
-                            &self.sdc.a,
-                            &self.sdc.b,
-                            &self.qm,
-                            &self.rm,
-                            &self.config.care,
-                        )
-                        .map_err(StepError::Solver)?;
-                    health.care = Some(rep);
-                    health.mode = if self.config.law == Law::InfiniteSdre {
-                        Mode::InfiniteHorizon
-                    } else {
-                        Mode::StationKeeping
-                    };
-                    self.k.copy_from(self.care.stabilizing());
-                    self.set_gain();
-                    self.apply_gain(x);
-                }
-            }
+        if !self.u.iter().all(|v| v.is_finite()) {
+            return Err(StepError::NonFiniteCommand);
         }
-        if self.u.iter().all(|v| v.is_finite()) {
-            Ok(health)
-        } else {
-            Err(StepError::NonFiniteCommand)
+        Ok(Health {
+            mode,
+            error: None,
+            care: solved.care,
+            lyapunov_residual: solved.lyapunov_residual,
+            time_to_go,
+        })
+    }
+
+    /// LQR: A, B frozen at the first state, K+ solved once (cold), u = X (x_ref - x).
+    fn lqr_step(&mut self, x: &SVector<f64, NX>) -> Result<Solved, StepError> {
+        let mut care = None;
+        if self.lqr_gain.is_none() {
+            self.update_sdc(x)?;
+            care = Some(self.solve_care(CareSolve::Cold)?);
+            self.k.copy_from(self.care.stabilizing());
+            self.set_gain();
+            self.lqr_gain = Some(self.gain);
         }
+        if let Some(gain) = &self.lqr_gain {
+            let dx = self.config.x_ref - x;
+            self.u.gemv(1.0, gain, &dx, 0.0);
+        }
+        self.solution = Solution::Formed;
+        Ok(Solved {
+            care,
+            lyapunov_residual: None,
+        })
+    }
+
+    /// Finite-time SDRE before Tf: only K- is needed (Acl = A - S K-, E and Phi from its Schur
+    /// form); u = R^-1 B' K(t) (x_ref - x) from K(t) (x_ref - x), K(t) not formed
+    /// ([`Self::riccati_matrix`] forms it on demand).
+    fn finite_time_step(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<Solved, StepError> {
+        self.update_sdc(x)?;
+        let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
+        let ft = self.factor_kappa(t).map_err(StepError::Solver)?;
+        self.command_from_kappa(x).map_err(StepError::Solver)?;
+        self.solution = Solution::FiniteTime { formed: false };
+        Ok(Solved {
+            care: Some(care),
+            lyapunov_residual: Some(ft.lyapunov_residual),
+        })
+    }
+
+    /// kappa(t) of this step's K- and its closed-loop Schur form.
+    fn factor_kappa(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
+        let cl = self
+            .care
+            .current_closed_loop_minus()
+            .ok_or(LinalgError::NotReady {
+                what: "finite-time step: no current Schur form of A - S K-",
+            })?;
+        self.finite.kappa_factored(
+            cl,
+            self.care.g_matrix(),
+            self.care.antistabilizing(),
+            &self.config.f,
+            t,
+            self.config.tf,
+        )
+    }
+
+    /// u = R^-1 B' (K(t) (x_ref - x)) after [`Self::factor_kappa`].
+    fn command_from_kappa(&mut self, x: &SVector<f64, NX>) -> Result<(), LinalgError> {
+        let dx = self.config.x_ref - x;
+        let mut kdx = SVector::<f64, NX>::zeros();
+        self.finite
+            .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)?;
+        self.u.gemv_tr(1.0, &self.sdc.b, &kdx, 0.0);
+        for i in 0..N {
+            self.u[i] /= self.config.r[i];
+        }
+        Ok(())
+    }
+
+    /// Infinite-horizon SDRE (and station keeping past Tf): warm K+, u = X (x_ref - x).
+    fn infinite_horizon_step(&mut self, x: &SVector<f64, NX>) -> Result<Solved, StepError> {
+        self.update_sdc(x)?;
+        if matches!(self.solution, Solution::FiniteTime { .. }) && self.care.has_solution() {
+            self.seed_from_finite_time();
+        }
+        // The finite-time E is used once, by the hand-over.
+        self.solution = Solution::None;
+        let care = self.solve_care(CareSolve::WarmStabilizing)?;
+        self.k.copy_from(self.care.stabilizing());
+        self.set_gain();
+        self.apply_gain(x);
+        self.solution = Solution::Formed;
+        Ok(Solved {
+            care: Some(care),
+            lyapunov_residual: None,
+        })
+    }
+
+    /// Hand-over from the finite-time law: K+ = K- + E^-1 (last step's E) is the warm start
+    /// of the stabilising solution (ignored when E does not factor: the solve then starts from
+    /// its own warm start).
+    fn seed_from_finite_time(&mut self) {
+        if self
+            .finite
+            .stabilizing_from_identity(self.care.antistabilizing(), &mut self.k)
+            .is_ok()
+        {
+            let _ = self.care.seed_stabilizing(&self.k);
+        }
+    }
+
+    /// One CARE solve on this step's SDC pair and the weights.
+    fn solve_care(&mut self, which: CareSolve) -> Result<CareReport, StepError> {
+        let Self {
+            care,
+            sdc,
+            qm,
+            rm,
+            config,
+            ..
+        } = self;
+        let (a, b, opts) = (&sdc.a, &sdc.b, &config.care);
+        match which {
+            CareSolve::Cold => care.solve_cold(a, b, qm, rm, opts),
+            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, qm, rm, opts),
+            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, qm, rm, opts),
+        }
+        .map_err(StepError::Solver)
     }
 
     fn update_sdc(&mut self, x: &SVector<f64, NX>) -> Result<(), StepError> {
@@ -361,10 +413,19 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     /// K(t) (x_ref - x) only; K(t) is formed here, once, on demand). An error after a failed
     /// step.
     pub fn riccati_matrix(&mut self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
-        if !self.k_formed {
-            self.finite
-                .riccati(self.care.antistabilizing(), &mut self.k)?;
-            self.set_gain();
+        match self.solution {
+            Solution::None => {
+                return Err(LinalgError::NotReady {
+                    what: "Riccati matrix: no successful step since the last failure or reset",
+                })
+            }
+            Solution::Formed | Solution::FiniteTime { formed: true } => {}
+            Solution::FiniteTime { formed: false } => {
+                self.finite
+                    .riccati(self.care.antistabilizing(), &mut self.k)?;
+                self.set_gain();
+                self.solution = Solution::FiniteTime { formed: true };
+            }
         }
         Ok(&self.k)
     }
@@ -385,7 +446,6 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
                 self.gain[(i, j)] *= ri;
             }
         }
-        self.k_formed = true;
     }
 
     /// The anti-stabilising and stabilising CARE solutions of the last step.
@@ -411,6 +471,17 @@ fn check_weight(
         }),
         None => Ok(()),
     }
+}
+
+/// The first non-finite entry of the state, then the time.
+fn check_state<const NX: usize>(t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
+    if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+        return Err(StepError::NonFiniteState { index });
+    }
+    if !t.is_finite() {
+        return Err(StepError::NonFiniteTime);
+    }
+    Ok(())
 }
 
 /// The 20-DoF robot's controller.
