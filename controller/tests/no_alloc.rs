@@ -131,3 +131,66 @@ fn whole_controller_step_does_not_allocate() {
     );
     assert!(healths[7].error.is_some());
 }
+
+/// The two tasks' pieces allocate nothing, each on its own: the gain solve (cold, warm,
+/// station keeping, a failed solve, arming), the publication, and the command's refresh and
+/// command (fresh, held, fallback, safe).
+#[test]
+fn gain_solve_and_command_do_not_allocate_separately() {
+    use controller::control::command::{CommandLaw, CommandOptions};
+    use controller::control::gain::Stamp;
+    use controller::control::gain_solver::GainSolver;
+    use controller::control::handover::GainHandover;
+    use controller::regulator::{GainSource, Law};
+    let traj = regulator_common::paper_trajectory(6, 1e-3);
+    let cfg = regulator_common::paper_config(Law::FiniteTimeSdre);
+    let tf = cfg.tf;
+    let mut solver =
+        Box::new(GainSolver::<20, 40, 80>::new(controller::models::SMS20, cfg).unwrap());
+    let handover = Box::new(GainHandover::<20, 40>::new());
+    let mut law = Box::new(CommandLaw::<20, 40>::new(CommandOptions::default()).unwrap());
+    let mut publisher = handover.publisher().unwrap();
+    let at = |tick: u64, t: f64| Stamp { tick, t };
+    let mut bad = traj[4].1;
+    bad[5] = f64::NAN;
+    let mut oks = 0;
+    let n = allocations(|| {
+        if let Ok(lqr) = solver.arm(at(0, 0.0), &traj[0].1) {
+            law.set_fallback(lqr);
+        }
+        for (k, (t, x)) in traj[..4].iter().enumerate() {
+            oks += usize::from(solver.solve(at(k as u64, *t), x).is_ok());
+        }
+        oks += usize::from(solver.solve(at(4, tf - 1e-3), &traj[4].1).is_ok());
+        oks += usize::from(solver.solve(at(5, tf + 1e-3), &traj[5].1).is_ok());
+        if solver.solve(at(6, tf + 2e-3), &bad).is_err() {
+            publisher.report_failure();
+        }
+    });
+    assert_eq!(n, 0, "the gain solve allocated {n} times");
+    assert_eq!(oks, 6);
+    let gain = *solver.gain().unwrap();
+    let mut u = nalgebra::SVector::<f64, 20>::zeros();
+    let mut healths = Vec::with_capacity(8);
+    let n = allocations(|| {
+        publisher.publish(&gain);
+        law.refresh(&handover);
+        healths.push(law.command(at(6, tf + 2e-3), &traj[5].1, &mut u));
+        publisher.report_failure();
+        law.refresh(&handover);
+        healths.push(law.command(at(7, tf + 3e-3), &traj[5].1, &mut u));
+        healths.push(law.command(at(999, tf + 1.0), &traj[5].1, &mut u));
+        healths.push(law.command(at(8, tf + 4e-3), &bad, &mut u));
+    });
+    assert_eq!(n, 0, "the command allocated {n} times");
+    let sources: Vec<_> = healths.iter().map(|h| h.source).collect();
+    assert_eq!(
+        sources,
+        [
+            Some(GainSource::Fresh),
+            Some(GainSource::Held { failed_solves: 1 }),
+            Some(GainSource::Fallback),
+            None
+        ]
+    );
+}

@@ -80,15 +80,16 @@ fn non_finite_state_gives_the_safe_command_and_an_error() {
         assert_eq!(h.mode, Mode::Safe);
         assert_eq!(h.error, Some(StepError::NonFiniteState { index: 27 }));
         assert!(h.care.is_none());
+        assert_eq!(h.source, None);
         assert!(c.u.iter().all(|v| *v == 0.0), "{:?}", c.u);
     }
     let h = c.step(f64::NAN, &x);
     assert_eq!(h.error, Some(StepError::NonFiniteTime));
     assert!(c.u.iter().all(|v| *v == 0.0));
-    // And it recovers (cold start) on the next good state.
+    // And it recovers on the next good state, warm: a bad state touches no solver buffer.
     let h = c.step(0.002, &x);
     assert!(h.ok());
-    assert_eq!(h.care.unwrap().path, CarePath::Cold);
+    assert_eq!(h.care.unwrap().path, CarePath::Warm);
 }
 
 /// Past Tf the controller keeps station with K+, warm-started from K- + E^-1.

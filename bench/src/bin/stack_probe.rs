@@ -86,6 +86,8 @@ fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &SVector<f64, 40>) -> H
         care: None,
         lyapunov_residual: None,
         time_to_go: 0.0,
+        source: None,
+        gain_age: None,
     })
 }
 
@@ -175,7 +177,7 @@ fn main() {
             "FiniteTimeWorkspace<40>",
             size_of::<FiniteTimeWorkspace<40>>(),
         ),
-        ("Q, R, K, gain X, u and flags (rest)", 0),
+        ("Q, R, K, gain buffers, command law, u (rest)", 0),
     ];
     let total = size_of::<Sms20Controller>();
     let listed: usize = parts.iter().map(|p| p.1).sum();

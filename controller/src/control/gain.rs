@@ -1,0 +1,65 @@
+//! The artefact the gain solver hands to the command law (Eq. 14 of the paper's section 3):
+//! the gain matrix X = R^-1 B' K(t) of one solved state, the target it regulates to, the stamp
+//! of the state it was solved from and the law's mode. One definition, used by the solver
+//! that fills it, the hand-over that carries it and the command that applies it.
+
+use crate::control::health::Mode;
+use nalgebra::{SMatrix, SVector};
+
+/// When a state was taken: the control tick (counted by the caller, e.g. the plant's sequence
+/// number) and its time in s from the start of the manoeuvre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stamp {
+    pub tick: u64,
+    pub t: f64,
+}
+
+/// A gain u = X (x_ref - x) for an `N`-input, `NX`-state law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gain<const N: usize, const NX: usize> {
+    /// X = R^-1 B' K(t), K(t) the Riccati matrix of the state at `state` (Eq. 14).
+    pub x: SMatrix<f64, N, NX>,
+    /// The target x_ref the gain regulates to.
+    pub x_ref: SVector<f64, NX>,
+    /// The state the gain was solved from; the gain is exact for that state and time (the
+    /// finite-time K(t) is evaluated at `state.t`), and ages from there.
+    pub state: Stamp,
+    /// The law's mode at `state`.
+    pub mode: Mode,
+    /// Publication number given by the hand-over (1 for the first gain published; 0 for a gain
+    /// never published, e.g. the single-task step's or the arming design).
+    pub serial: u64,
+}
+
+impl<const N: usize, const NX: usize> Gain<N, NX> {
+    /// An all-zero gain (a buffer to be filled).
+    pub fn zeroed() -> Self {
+        Gain {
+            x: SMatrix::zeros(),
+            x_ref: SVector::zeros(),
+            state: Stamp { tick: 0, t: 0.0 },
+            mode: Mode::Safe,
+            serial: 0,
+        }
+    }
+
+    /// u = X (x_ref - x) (Eq. 17) into `u`.
+    pub fn apply(&self, x: &SVector<f64, NX>, u: &mut SVector<f64, N>) {
+        let dx = self.x_ref - x;
+        u.gemv(1.0, &self.x, &dx, 0.0);
+    }
+
+    /// True when every entry of X and x_ref is finite.
+    pub fn is_finite(&self) -> bool {
+        self.x
+            .iter()
+            .chain(self.x_ref.iter())
+            .all(|v| v.is_finite())
+    }
+}
+
+impl<const N: usize, const NX: usize> Default for Gain<N, NX> {
+    fn default() -> Self {
+        Self::zeroed()
+    }
+}

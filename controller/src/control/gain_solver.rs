@@ -1,0 +1,376 @@
+//! The gain solver of the slow task (the paper's section 3 up to Eq. 14): from a state
+//! snapshot and its time, SDC (Eq. 12) -> CARE K+, K- (warm-started) -> E, kappa(t), K(t) ->
+//! X = R^-1 B' K(t), into a [`Gain`] the command applies. Past Tf the infinite-horizon SDRE
+//! (K+) keeps station. LQR: A, B frozen at arming, K+ solved once.
+//!
+//! Every loop is capped: the CARE's sign iteration, Newton and chord steps by
+//! [`crate::linalg::CareOptions`], the Schur QR sweeps and the exponential's squarings inside
+//! the linear algebra; the rest is fixed-size. A failed solve leaves the last good gain in
+//! place (nothing is published) and keeps the warm start unless the CARE itself failed (the
+//! CARE then holds no solution and its next solve runs cold).
+
+use crate::control::command::check_state;
+use crate::control::finite_time::{FiniteTimeReport, FiniteTimeWorkspace};
+use crate::control::gain::{Gain, Stamp};
+use crate::control::health::{Mode, StepError};
+use crate::control::regulator::{Config, ConfigError, Law};
+use crate::data::Data;
+use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::model::Model;
+use crate::sdc::{sdc, Sdc};
+use nalgebra::{Const, SMatrix, SVector};
+
+/// What the Riccati buffers of the [`GainSolver`] hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Solution {
+    /// Nothing: a new or reset solver, or a failed solve.
+    None,
+    /// `k` holds K+ (infinite horizon, station keeping, LQR) and `gain` its X.
+    Infinite,
+    /// `k` holds the finite-time K(t), `gain` its X, and the finite-time workspace this
+    /// solve's kappa(t) and E (E seeds the hand-over to station keeping).
+    FiniteTime,
+}
+
+/// Which CARE solve a step runs (the inputs are always this step's SDC A, B and the weights).
+#[derive(Clone, Copy)]
+enum CareSolve {
+    Cold,
+    WarmStabilizing,
+    WarmAntistabilizing,
+}
+
+/// Figures of one successful gain solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    pub mode: Mode,
+    /// Riccati path and figures (`None` when no CARE was solved: LQR after arming).
+    pub care: Option<CareReport>,
+    /// Relative residual of the E Lyapunov equation (finite-time mode only).
+    pub lyapunov_residual: Option<f64>,
+    /// Tf - t of the snapshot (negative after Tf).
+    pub time_to_go: f64,
+}
+
+/// All state and buffers of the gain solve for an `N`-joint model, `NX = 2N` states and the
+/// `NH = 2NX` Hamiltonian (every matrix lives here, none on the stack).
+pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
+    pub model: Model<N>,
+    /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
+    config: Config<N, NX>,
+    pub data: Data<N>,
+    pub sdc: Sdc<N, NX>,
+    care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
+    finite: FiniteTimeWorkspace<NX>,
+    qm: SMatrix<f64, NX, NX>,
+    rm: SMatrix<f64, N, N>,
+    /// Riccati matrix K of the last successful solve, as `solution` says.
+    k: SMatrix<f64, NX, NX>,
+    solution: Solution,
+    /// Two gain buffers: `gains[good]` is the gain of the last successful solve (the last good
+    /// gain), the other receives the next solve's.
+    gains: [Gain<N, NX>; 2],
+    good: Option<usize>,
+    /// The LQR gain designed at arming (A, B frozen at the arming state).
+    lqr: Option<Gain<N, NX>>,
+}
+
+impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
+    const SIZES_MATCH: () = assert!(
+        NX == 2 * N && NH == 2 * NX,
+        "the gain solver needs NX = 2 N and NH = 2 NX"
+    );
+
+    /// A gain solver for `model` with `config`, checked.
+    pub fn new(model: Model<N>, config: Config<N, NX>) -> Result<Self, ConfigError> {
+        let () = Self::SIZES_MATCH;
+        model.validate().map_err(ConfigError::Model)?;
+        config.check()?;
+        let care = CareWorkspace::new(Const::<NX>, Const::<N>, Const::<NH>)
+            .map_err(ConfigError::Solver)?;
+        Ok(GainSolver {
+            model,
+            config,
+            data: Data::new(),
+            sdc: Sdc::new(),
+            care,
+            finite: FiniteTimeWorkspace::new(),
+            qm: SMatrix::from_diagonal(&config.q),
+            rm: SMatrix::from_diagonal(&config.r),
+            k: SMatrix::zeros(),
+            solution: Solution::None,
+            gains: [Gain::zeroed(), Gain::zeroed()],
+            good: None,
+            lqr: None,
+        })
+    }
+
+    /// The configuration the solver was built with (fixed: the weight matrices are cached from
+    /// it).
+    pub fn config(&self) -> &Config<N, NX> {
+        &self.config
+    }
+
+    /// Replace the Riccati solver's options (iteration caps, tolerances, warm-start
+    /// extrapolation); nothing is cached from them.
+    pub fn set_care_options(&mut self, care: CareOptions) {
+        self.config.care = care;
+    }
+
+    /// Forget the warm start, the last gain and the arming design (a new run).
+    pub fn reset(&mut self) {
+        self.care.invalidate();
+        self.finite.forget_kappa();
+        self.lqr = None;
+        self.good = None;
+        self.solution = Solution::None;
+    }
+
+    /// Arm at the state `x` stamped `at`: the LQR gain of A, B frozen there for the target
+    /// x_ref (the LQR law's gain, and the command's fallback when solved gains grow too old).
+    /// One cold CARE; the warm start is then dropped, so the first solve after arming is the
+    /// cold solve of an unarmed run.
+    pub fn arm(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Result<&Gain<N, NX>, StepError> {
+        check_state(at.t, x)?;
+        self.lqr = None;
+        self.update_sdc(x)?;
+        let rep = self.solve_care(CareSolve::Cold);
+        self.care.invalidate();
+        self.solution = Solution::None;
+        rep?;
+        self.k.copy_from(self.care.stabilizing());
+        let i = self.form_gain(at, Mode::Lqr)?;
+        let lqr = self.lqr.get_or_insert_with(Gain::zeroed);
+        lqr.clone_from(&self.gains[i]);
+        Ok(lqr)
+    }
+
+    /// The arming design ([`Self::arm`]).
+    pub fn lqr_gain(&self) -> Option<&Gain<N, NX>> {
+        self.lqr.as_ref()
+    }
+
+    /// Solve the gain of the state `x` stamped `at` (t in s from the start of the manoeuvre).
+    /// On success the gain is [`Self::gain`]; on failure the last good gain stays there and
+    /// nothing else of it changes.
+    pub fn solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Result<SolveReport, StepError> {
+        check_state(at.t, x)?;
+        let time_to_go = self.config.tf - at.t;
+        let result = match self.config.law {
+            Law::Lqr => self.lqr_solve(at, x),
+            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(at, x),
+            Law::FiniteTimeSdre => self.infinite_horizon_solve(at, x, Mode::StationKeeping),
+            Law::InfiniteSdre => self.infinite_horizon_solve(at, x, Mode::InfiniteHorizon),
+        };
+        let (mode, care, lyapunov_residual) = result.inspect_err(|_| {
+            // No E or kappa to reuse; the CARE keeps its warm start unless it failed itself.
+            self.solution = Solution::None;
+            self.finite.forget_kappa();
+        })?;
+        Ok(SolveReport {
+            mode,
+            care,
+            lyapunov_residual,
+            time_to_go,
+        })
+    }
+
+    /// The gain of the last successful solve (`None` before the first, or after a reset).
+    pub fn gain(&self) -> Option<&Gain<N, NX>> {
+        self.good.map(|i| &self.gains[i])
+    }
+
+    /// LQR: the arming design (armed here at the first state if not yet armed), restamped.
+    fn lqr_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
+        let mut care = None;
+        if self.lqr.is_none() {
+            self.update_sdc(x)?;
+            let rep = self.solve_care(CareSolve::Cold)?;
+            self.k.copy_from(self.care.stabilizing());
+            let i = self.form_gain(at, Mode::Lqr)?;
+            self.lqr
+                .get_or_insert_with(Gain::zeroed)
+                .clone_from(&self.gains[i]);
+            care = Some(rep);
+        }
+        let i = self.good.map_or(0, |i| 1 - i);
+        if let Some(lqr) = &self.lqr {
+            self.gains[i].clone_from(lqr);
+            self.gains[i].state = at;
+        }
+        self.good = Some(i);
+        self.solution = Solution::Infinite;
+        Ok((Mode::Lqr, care, None))
+    }
+
+    /// Finite-time SDRE before Tf: only K- is needed (Acl = A - S K-, E and Phi from its Schur
+    /// form), then K(t) = K- + kappa(t)^-1 and X.
+    fn finite_time_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
+        self.update_sdc(x)?;
+        let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
+        let ft = self.factor_kappa(at.t).map_err(StepError::Solver)?;
+        self.finite
+            .riccati(self.care.antistabilizing(), &mut self.k)
+            .map_err(StepError::Solver)?;
+        self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
+        self.solution = Solution::FiniteTime;
+        Ok((Mode::FiniteTime, Some(care), Some(ft.lyapunov_residual)))
+    }
+
+    /// kappa(t) of this solve's K- and its closed-loop Schur form.
+    fn factor_kappa(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
+        let cl = self
+            .care
+            .current_closed_loop_minus()
+            .ok_or(LinalgError::NotReady {
+                what: "finite-time step: no current Schur form of A - S K-",
+            })?;
+        self.finite.kappa_factored(
+            cl,
+            self.care.g_matrix(),
+            self.care.antistabilizing(),
+            &self.config.f,
+            t,
+            self.config.tf,
+        )
+    }
+
+    /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X.
+    fn infinite_horizon_solve(&mut self, at: Stamp, x: &SVector<f64, NX>, mode: Mode) -> Solved {
+        self.update_sdc(x)?;
+        if self.solution == Solution::FiniteTime && self.care.has_solution() {
+            self.seed_from_finite_time();
+        }
+        // The finite-time E is used once, by the hand-over.
+        self.solution = Solution::None;
+        let care = self.solve_care(CareSolve::WarmStabilizing)?;
+        self.k.copy_from(self.care.stabilizing());
+        self.good = Some(self.form_gain(at, mode)?);
+        self.solution = Solution::Infinite;
+        Ok((mode, Some(care), None))
+    }
+
+    /// Hand-over from the finite-time law: K+ = K- + E^-1 (last solve's E) is the warm start
+    /// of the stabilising solution (ignored when E does not factor: the solve then starts from
+    /// its own warm start).
+    fn seed_from_finite_time(&mut self) {
+        if self
+            .finite
+            .stabilizing_from_identity(self.care.antistabilizing(), &mut self.k)
+            .is_ok()
+        {
+            let _ = self.care.seed_stabilizing(&self.k);
+        }
+    }
+
+    /// One CARE solve on this step's SDC pair and the weights.
+    fn solve_care(&mut self, which: CareSolve) -> Result<CareReport, StepError> {
+        let Self {
+            care,
+            sdc,
+            qm,
+            rm,
+            config,
+            ..
+        } = self;
+        let (a, b, opts) = (&sdc.a, &sdc.b, &config.care);
+        match which {
+            CareSolve::Cold => care.solve_cold(a, b, qm, rm, opts),
+            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, qm, rm, opts),
+            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, qm, rm, opts),
+        }
+        .map_err(StepError::Solver)
+    }
+
+    fn update_sdc(&mut self, x: &SVector<f64, NX>) -> Result<(), StepError> {
+        let q: SVector<f64, N> = x.fixed_rows::<N>(0).into_owned();
+        let qd: SVector<f64, N> = x.fixed_rows::<N>(N).into_owned();
+        sdc(
+            &self.model,
+            &mut self.data,
+            &mut self.sdc,
+            &q,
+            &qd,
+            self.config.coriolis,
+        )
+        .map_err(StepError::Dynamics)
+    }
+
+    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped `at`, with the target, into the gain
+    /// buffer that does not hold the last good gain; its index, or an error for a non-finite X
+    /// (the last good gain untouched either way).
+    fn form_gain(&mut self, at: Stamp, mode: Mode) -> Result<usize, StepError> {
+        let i = self.good.map_or(0, |i| 1 - i);
+        let g = &mut self.gains[i];
+        g.x.gemm_tr(1.0, &self.sdc.b, &self.k, 0.0);
+        for i in 0..N {
+            let ri = 1.0 / self.config.r[i];
+            for j in 0..NX {
+                g.x[(i, j)] *= ri;
+            }
+        }
+        g.x_ref.copy_from(&self.config.x_ref);
+        g.state = at;
+        g.mode = mode;
+        g.serial = 0;
+        if g.is_finite() {
+            Ok(i)
+        } else {
+            Err(StepError::Solver(LinalgError::NonFinite {
+                what: "gain X = R^-1 B' K",
+            }))
+        }
+    }
+
+    /// The paper-exact command of the last successful solve at its own state `x`: in
+    /// finite-time mode u = R^-1 B' (K(t) (x_ref - x)) (K(t) applied to the vector, the
+    /// rounding of the per-tick law the recorded trajectories come from), else X (x_ref - x).
+    pub fn paper_command(
+        &mut self,
+        x: &SVector<f64, NX>,
+        u: &mut SVector<f64, N>,
+    ) -> Result<(), StepError> {
+        let dx = self.config.x_ref - x;
+        match (self.solution, self.good) {
+            (Solution::None, _) | (_, None) => {
+                return Err(StepError::Solver(LinalgError::NotReady {
+                    what: "paper command: no successful solve",
+                }))
+            }
+            (Solution::Infinite, Some(i)) => u.gemv(1.0, &self.gains[i].x, &dx, 0.0),
+            (Solution::FiniteTime, Some(_)) => {
+                let mut kdx = SVector::<f64, NX>::zeros();
+                self.finite
+                    .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)
+                    .map_err(StepError::Solver)?;
+                u.gemv_tr(1.0, &self.sdc.b, &kdx, 0.0);
+                for i in 0..N {
+                    u[i] /= self.config.r[i];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The Riccati matrix K of the last successful solve (K(t) in finite-time mode, K+
+    /// otherwise).
+    pub fn riccati_matrix(&self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
+        match self.solution {
+            Solution::None => Err(LinalgError::NotReady {
+                what: "Riccati matrix: no successful solve since the last failure or reset",
+            }),
+            Solution::Infinite | Solution::FiniteTime => Ok(&self.k),
+        }
+    }
+
+    /// The anti-stabilising and stabilising CARE solutions of the last solve.
+    pub fn riccati_solutions(&self) -> (&SMatrix<f64, NX, NX>, &SMatrix<f64, NX, NX>) {
+        (self.care.antistabilizing(), self.care.stabilizing())
+    }
+
+    /// Size of the solver's state and buffers, bytes (all static).
+    pub const BYTES: usize = core::mem::size_of::<Self>();
+}
+
+/// Mode, CARE figures and Lyapunov residual of one successful solve of one law.
+type Solved = Result<(Mode, Option<CareReport>, Option<f64>), StepError>;
