@@ -16,3 +16,23 @@ pub mod gain_solver;
 pub mod handover;
 pub mod health;
 pub mod regulator;
+
+// How the pieces are called (issue 13):
+//
+// Two tasks on one controller core (sms-flight): share one `GainHandover` (e.g. in an `Arc` or
+// a `static`), arm once, then
+//   gain thread (lower SCHED_FIFO priority), owns `GainSolver` and `handover.publisher()`:
+//     loop { let (at, x) = newest state snapshot;
+//            match solver.solve(at, &x) { Ok(_) => { publisher.publish(solver.gain().unwrap()); }
+//                                         Err(e) => { publisher.report_failure(); log e } } }
+//   command thread (higher priority), owns `CommandLaw` (fallback from `solver.arm(..)`):
+//     on each state: law.refresh(&handover); let h = law.command(at, &x, &mut u);
+//     // h.gain_age.ticks / seconds, h.source (Fresh / Held / Fallback), h.mode, h.error
+// The command never waits for the solver: `refresh` is a bounded copy, `command` one product.
+//
+// Two rates in one thread (sms-sim: the gain from the state L ticks earlier, renewed every P
+// ticks): keep the last L + 1 states; on ticks k with k % P == 0 (k >= L) call
+// `solver.solve(stamp[k - L], &x[k - L])` and on success `law.accept(solver.gain().unwrap())`
+// (on failure `law.note_failed_solve()`); every tick `law.command(stamp[k], &x[k], &mut u)`.
+// P = 1, L = 0 is the per-tick law up to the rounding of u = X dx (the paper-exact single-task
+// `regulator::Controller::step` keeps R^-1 B' (K(t) dx)).
