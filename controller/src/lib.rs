@@ -7,11 +7,13 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod control;
 pub mod dynamics;
 pub mod linalg;
 pub mod multibody;
 pub mod paper;
 
+pub use control::{finite_time, regulator};
 pub use dynamics::error::{DynamicsError, Input};
 pub use dynamics::rnea::ToolWrench;
 pub use dynamics::sdc::{CoriolisChoice, Sdc};
@@ -23,5 +25,3 @@ pub mod models {
     use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame};
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
-pub mod finite_time;
-pub mod regulator;

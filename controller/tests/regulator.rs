@@ -45,11 +45,11 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
             cw.antistabilizing.unwrap().residual <= 1e-10,
             "step {k}: {cw:?}"
         );
-        assert!(hw.lyapunov_residual < 1e-12);
+        assert!(hw.lyapunov_residual.unwrap() < 1e-12);
         assert_eq!(hw.mode, Mode::FiniteTime);
         // The step's command (from K(t) v, K(t) not formed) equals X (x_ref - x) with the
         // gain formed from K(t).
-        let x_ref = warm.config.x_ref;
+        let x_ref = warm.config().x_ref;
         let u_from_gain = *warm.gain_matrix().unwrap() * (x_ref - x);
         let dg = rel(u_from_gain.as_slice(), warm.u.as_slice());
         assert!(dg < 1e-12, "step {k}: u from K v vs X dx: {dg:e}");
@@ -83,15 +83,16 @@ fn non_finite_state_gives_the_safe_command_and_an_error() {
         assert_eq!(h.mode, Mode::Safe);
         assert_eq!(h.error, Some(StepError::NonFiniteState { index: 27 }));
         assert!(h.care.is_none());
+        assert_eq!(h.source, None);
         assert!(c.u.iter().all(|v| *v == 0.0), "{:?}", c.u);
     }
     let h = c.step(f64::NAN, &x);
     assert_eq!(h.error, Some(StepError::NonFiniteTime));
     assert!(c.u.iter().all(|v| *v == 0.0));
-    // And it recovers (cold start) on the next good state.
+    // And it recovers on the next good state, warm: a bad state touches no solver buffer.
     let h = c.step(0.002, &x);
     assert!(h.ok());
-    assert_eq!(h.care.unwrap().path, CarePath::Cold);
+    assert_eq!(h.care.unwrap().path, CarePath::Warm);
 }
 
 /// Past Tf the controller keeps station with K+, warm-started from K- + E^-1.
@@ -99,7 +100,7 @@ fn non_finite_state_gives_the_safe_command_and_an_error() {
 fn hand_over_to_station_keeping() {
     let mut c = paper_controller(Law::FiniteTimeSdre);
     let traj = paper_trajectory(5, 1e-3);
-    let tf = c.config.tf;
+    let tf = c.config().tf;
     for (i, (_, x)) in traj.iter().enumerate() {
         // Times just before and after Tf on the same states.
         let t = tf - 2e-3 + i as f64 * 1e-3;

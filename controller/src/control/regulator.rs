@@ -1,0 +1,259 @@
+//! The regulators of the paper (section 3 and 5.3), configured, and the single-task step: the
+//! gain solve ([`GainSolver`]) and the command ([`CommandLaw`]) in the same tick, for
+//! paper-exact runs. Two tasks use the same pieces through a [`crate::control::handover`].
+//!
+//! Finite-time SDRE: SDC (Eq. 12) -> CARE K+, K- (warm-started) -> E, kappa(t), K(t) ->
+//! X = R^-1 B' K (Eq. 14) -> u = X (x_ref - x) (Eq. 17). Past Tf the infinite-horizon SDRE (K+)
+//! keeps station. LQR: A, B frozen at the first state, K+ solved once.
+
+use crate::control::command::{check_state, CommandLaw, CommandOptions, CommandOptionsError};
+use crate::control::gain::Stamp;
+use crate::control::gain_solver::{GainSolver, SolveReport};
+use crate::linalg::{CareOptions, LinalgError};
+use crate::multibody::model::Model;
+use crate::dynamics::sdc::CoriolisChoice;
+use nalgebra::{SMatrix, SVector};
+
+pub use crate::control::health::{GainAge, GainSource, Health, Mode, StepError, SAFE_COMMAND};
+
+/// Which regulator runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    /// Finite-time SDRE up to Tf, then infinite-horizon SDRE.
+    FiniteTimeSdre,
+    /// Infinite-horizon SDRE throughout.
+    InfiniteSdre,
+    /// LQR with A, B frozen at the first state of the run (section 5.3).
+    Lqr,
+}
+
+/// The regulator's fixed configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config<const N: usize, const NX: usize> {
+    pub law: Law,
+    /// Diagonal of Q (state weight), NX entries, >= 0.
+    pub q: SVector<f64, NX>,
+    /// Diagonal of R (input weight), N entries, > 0.
+    pub r: SVector<f64, N>,
+    /// Diagonal of F (terminal weight), NX entries, >= 0.
+    pub f: SVector<f64, NX>,
+    /// Final time Tf of the finite-time problem, s.
+    pub tf: f64,
+    /// Target state x_ref = [q_ref; 0].
+    pub x_ref: SVector<f64, NX>,
+    pub coriolis: CoriolisChoice,
+    pub care: CareOptions,
+}
+
+/// A configuration that cannot be flown.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConfigError {
+    /// `field[index]` is out of range or not finite.
+    Weight {
+        field: &'static str,
+        index: usize,
+        value: f64,
+    },
+    FinalTime {
+        value: f64,
+    },
+    Target {
+        index: usize,
+        value: f64,
+    },
+    Model(crate::multibody::model::ModelError),
+    Solver(LinalgError),
+    Command(CommandOptionsError),
+}
+
+impl<const N: usize, const NX: usize> Config<N, NX> {
+    /// The first weight, final time or target entry that cannot be flown.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        check_weight("Q", self.q.as_slice(), |v| v >= 0.0)?;
+        check_weight("F", self.f.as_slice(), |v| v >= 0.0)?;
+        check_weight("R", self.r.as_slice(), |v| v > 0.0)?;
+        if !(self.tf.is_finite() && self.tf > 0.0) {
+            return Err(ConfigError::FinalTime { value: self.tf });
+        }
+        if let Some(i) = self.x_ref.iter().position(|v| !v.is_finite()) {
+            return Err(ConfigError::Target {
+                index: i,
+                value: self.x_ref[i],
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The single-task regulator for an `N`-joint model, `NX = 2N` states and the `NH = 2NX`
+/// Hamiltonian: every tick solves the gain of its own state and applies it.
+pub struct Controller<const N: usize, const NX: usize, const NH: usize> {
+    solver: GainSolver<N, NX, NH>,
+    law: CommandLaw<N, NX>,
+    /// Ticks since construction (the single task counts its own).
+    ticks: u64,
+    /// Command of the last step.
+    pub u: SVector<f64, N>,
+}
+
+impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
+    /// A controller for `model` with `config` and the default [`CommandOptions`], checked.
+    pub fn new(model: Model<N>, config: Config<N, NX>) -> Result<Self, ConfigError> {
+        Self::with_options(model, config, CommandOptions::default())
+    }
+
+    /// A controller with explicit command-law options.
+    pub fn with_options(
+        model: Model<N>,
+        config: Config<N, NX>,
+        options: CommandOptions,
+    ) -> Result<Self, ConfigError> {
+        Ok(Controller {
+            solver: GainSolver::new(model, config)?,
+            law: CommandLaw::new(options).map_err(ConfigError::Command)?,
+            ticks: 0,
+            u: SVector::zeros(),
+        })
+    }
+
+    /// The configuration the controller was built with (fixed: the weight matrices are
+    /// cached from it).
+    pub fn config(&self) -> &Config<N, NX> {
+        self.solver.config()
+    }
+
+    /// Replace the Riccati solver's options (nothing is cached from them).
+    pub fn set_care_options(&mut self, care: CareOptions) {
+        self.solver.set_care_options(care);
+    }
+
+    /// The gain solver (its workspaces and the last good gain).
+    pub fn solver(&self) -> &GainSolver<N, NX, NH> {
+        &self.solver
+    }
+
+    /// The command law (the gain it holds and the arming fallback).
+    pub fn command_law(&self) -> &CommandLaw<N, NX> {
+        &self.law
+    }
+
+    /// Forget the warm start, the gains and the arming design (a new run).
+    pub fn reset(&mut self) {
+        self.solver.reset();
+        self.law.reset();
+    }
+
+    /// One control step at time `t` (s from the start of the manoeuvre) and state x = [q; qd]:
+    /// solve the gain of this state, then command. The command is in `self.u`. A failed solve
+    /// holds the last good gain (or falls back to the arming LQR gain when it is too old); the
+    /// safe command only for a bad state, a non-finite command or no gain at all.
+    pub fn step(&mut self, t: f64, x: &SVector<f64, NX>) -> Health {
+        let now = Stamp {
+            tick: self.ticks,
+            t,
+        };
+        self.ticks = self.ticks.wrapping_add(1);
+        let solved = match check_state(t, x) {
+            Ok(()) => self.solve(now, x),
+            Err(e) => Err(e),
+        };
+        let (report, error) = match solved {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(e)),
+        };
+        let Self { solver, law, u, .. } = self;
+        let fresh = report.is_some();
+        let ch = law.command_by(now, x, u, |g, source, x, u| {
+            // A gain solved this tick: the paper-exact arithmetic of the per-tick law.
+            if fresh && source == GainSource::Fresh && solver.paper_command(x, u).is_ok() {
+                return;
+            }
+            g.apply(x, u);
+        });
+        Health {
+            mode: ch.mode,
+            error: ch.error.or(error),
+            care: report.and_then(|r| r.care),
+            lyapunov_residual: report.and_then(|r| r.lyapunov_residual),
+            time_to_go: self.solver.config().tf - t,
+            source: ch.source,
+            gain_age: ch.gain_age,
+        }
+    }
+
+    /// Arm at the state `x` at time `t`: design the LQR gain of A, B frozen there for the
+    /// target, the command's fallback when solved gains grow older than
+    /// [`CommandOptions::max_gain_age_s`] (one cold CARE; the next step then solves cold, as
+    /// the first step of an unarmed run). Unarmed, a failed solve holds the last good gain
+    /// however old. The LQR law arms itself at its first state.
+    pub fn arm(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
+        let at = Stamp {
+            tick: self.ticks,
+            t,
+        };
+        let lqr = self.solver.arm(at, x)?;
+        self.law.set_fallback(lqr);
+        Ok(())
+    }
+
+    /// Solve this tick's gain and hand it to the command law.
+    fn solve(&mut self, now: Stamp, x: &SVector<f64, NX>) -> Result<SolveReport, StepError> {
+        match self.solver.solve(now, x) {
+            Ok(r) => {
+                if let Some(g) = self.solver.gain() {
+                    self.law.accept(g);
+                }
+                if let (None, Some(lqr)) = (self.law.fallback(), self.solver.lqr_gain()) {
+                    self.law.set_fallback(lqr);
+                }
+                Ok(r)
+            }
+            Err(e) => {
+                self.law.note_failed_solve();
+                Err(e)
+            }
+        }
+    }
+
+    /// The Riccati matrix K of the last successful step (K(t) in finite-time mode).
+    pub fn riccati_matrix(&self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
+        self.solver.riccati_matrix()
+    }
+
+    /// The gain X = R^-1 B' K of the last successful step (Eq. 14).
+    pub fn gain_matrix(&self) -> Result<&SMatrix<f64, N, NX>, LinalgError> {
+        self.solver
+            .gain()
+            .map(|g| &g.x)
+            .ok_or(LinalgError::NotReady {
+                what: "gain matrix: no successful step",
+            })
+    }
+
+    /// The anti-stabilising and stabilising CARE solutions of the last step.
+    pub fn riccati_solutions(&self) -> (&SMatrix<f64, NX, NX>, &SMatrix<f64, NX, NX>) {
+        self.solver.riccati_solutions()
+    }
+
+    /// Size of the controller's state and buffers, bytes (all static).
+    pub const BYTES: usize = core::mem::size_of::<Self>();
+}
+
+/// The first entry of a weight diagonal that is not finite or fails `ok`.
+fn check_weight(
+    field: &'static str,
+    w: &[f64],
+    ok: impl Fn(f64) -> bool,
+) -> Result<(), ConfigError> {
+    match w.iter().position(|&v| !(v.is_finite() && ok(v))) {
+        Some(index) => Err(ConfigError::Weight {
+            field,
+            index,
+            value: w[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The 20-DoF robot's controller.
+pub type Sms20Controller = Controller<20, 40, 80>;
