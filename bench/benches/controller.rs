@@ -6,12 +6,9 @@
 //!     cargo bench -p bench --bench controller
 //!
 //! The states are generated once in the setup by running the loop (controller + the
-//! controller's own dynamics as plant, `controller/tests/regulator_common`). Warm benchmarks
+//! controller's own dynamics as plant, `test_support::regulation`). Warm benchmarks
 //! time consecutive states: each pass starts with an untimed cold solve at the first state.
 //! Medians are in target/criterion/controller/<name>/new/estimates.json.
-
-#[path = "../../controller/tests/regulator_common/mod.rs"]
-mod regulator_common;
 
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CareWorkspace, ExpmWorkspace,
@@ -23,9 +20,9 @@ use controller::sdc::{sdc, Sdc};
 use controller::Data;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{SMatrix, SVector, U20, U40, U80};
-use regulator_common::{paper_config, paper_controller, paper_trajectory};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use test_support::regulation::{paper_config, paper_controller, paper_trajectory};
 
 type M40 = SMatrix<f64, 40, 40>;
 type Care = CareWorkspace<U40, U20, U80>;

@@ -117,7 +117,7 @@ fn check_properties(
 
 #[test]
 fn carex_and_scipy_fixtures() {
-    let fx = load_json("care_fixtures.json");
+    let fx = load_json("controller/tests/data/care_fixtures.json");
     let mut solved = 0;
     for case in fx["cases"].as_array().unwrap() {
         let name = case["name"].as_str().unwrap();
@@ -185,7 +185,7 @@ fn double_integrator_closed_form() {
 #[test]
 fn badly_scaled_state_transformation_identity() {
     // x -> T x, T = diag(10^k): K_s = T^-1 K T^-1 exactly (CAREX 4.x-style poor scaling).
-    let fx = load_json("care_fixtures.json");
+    let fx = load_json("controller/tests/data/care_fixtures.json");
     let case = fx["cases"]
         .as_array()
         .unwrap()
@@ -224,10 +224,10 @@ fn badly_scaled_state_transformation_identity() {
 #[test]
 fn warm_path_equals_cold_path_on_a_robot_like_trajectory() {
     with_big_stack(|| {
-        let mut rng = Rng(2024);
+        let mut rng = Rng::new(2024);
         let (a0, b0, q, r) = robot_like(20, &mut rng);
-        let da = rng.matrix(40, 40);
-        let db = rng.matrix(40, 20);
+        let da = rng.matrix(40, 40, 1.0);
+        let db = rng.matrix(40, 20, 1.0);
         let opts = CareOptions::default();
         let mut warm = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
         let mut cold = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
@@ -297,7 +297,7 @@ fn warm_path_equals_cold_path_on_a_robot_like_trajectory() {
 
 #[test]
 fn warm_path_falls_back_when_the_problem_jumps() {
-    let mut rng = Rng(77);
+    let mut rng = Rng::new(77);
     let (a, b, q, r) = robot_like(4, &mut rng);
     let opts = CareOptions::default();
     let mut ws = CareWorkspace::new(Dyn(8), Dyn(4), Dyn(16)).unwrap();
@@ -324,7 +324,7 @@ fn warm_path_falls_back_when_the_problem_jumps() {
 #[test]
 fn fixed_size_equals_dyn() {
     with_big_stack(|| {
-        let mut rng = Rng(31);
+        let mut rng = Rng::new(31);
         let (a, b, q, r) = robot_like(20, &mut rng);
         let d = solve_dyn(&a, &b, &q, &r).unwrap();
         let mut ws = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
@@ -443,7 +443,7 @@ fn errors_not_panics() {
 #[test]
 fn structured_residual_equals_generic() {
     with_big_stack(|| {
-        let mut rng = Rng(4242);
+        let mut rng = Rng::new(4242);
         let (a, b, q, r) = robot_like(20, &mut rng);
         let mut p = DMatrix::<f64>::identity(40, 40);
         p[(0, 0)] = -1.0;
@@ -472,7 +472,7 @@ fn structured_residual_equals_generic() {
         }
         // Residual of a perturbed K: structured (A has the structure) vs independent dense.
         let kp = DMatrix::from_column_slice(40, 40, ws.stabilizing().as_slice());
-        let e = rng.matrix(40, 40);
+        let e = rng.matrix(40, 40, 1.0);
         let kpert = &kp + (&e + e.transpose()) * (1e-4 * kp.norm() / e.norm());
         let r1 = ws.relative_residual(&f(&a), &f(&q), &f(&kpert)).unwrap();
         let r0 = residual(&a, &b, &q, &r, &kpert);
@@ -499,7 +499,7 @@ fn structured_residual_equals_generic() {
 /// between the nodes that the extrapolation accounts for.
 #[test]
 fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
-    let mut rng = Rng(99);
+    let mut rng = Rng::new(99);
     let (a, b, q0, r0) = robot_like(4, &mut rng);
     let opts = CareOptions {
         extrapolation_order: 3,

@@ -14,9 +14,9 @@ fn ex(a: &DMatrix<f64>) -> (DMatrix<f64>, controller::linalg::ExpmReport) {
 
 #[test]
 fn diagonalisable_matrices_all_pade_degrees() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let n = 6;
-    let v = rng.matrix(n, n) + DMatrix::identity(n, n) * 2.0;
+    let v = rng.matrix(n, n, 1.0) + DMatrix::identity(n, n) * 2.0;
     let vi = v.clone().try_inverse().unwrap();
     let mut degrees = std::collections::BTreeSet::new();
     for &scale in &[1e-4, 5e-3, 0.05, 0.2, 0.5, 1.0, 3.0, 10.0] {
@@ -44,8 +44,8 @@ fn diagonalisable_matrices_all_pade_degrees() {
 #[test]
 fn nilpotent_and_rotation_generators() {
     // Strictly upper triangular N (N^5 = 0): exp(N) = I + N + N^2/2 + N^3/6 + N^4/24.
-    let mut rng = Rng(17);
-    let mut nmat = rng.matrix(5, 5) * 3.0;
+    let mut rng = Rng::new(17);
+    let mut nmat = rng.matrix(5, 5, 1.0) * 3.0;
     for i in 0..5 {
         for j in 0..=i {
             nmat[(i, j)] = 0.0;
@@ -92,9 +92,9 @@ fn nilpotent_and_rotation_generators() {
 #[test]
 fn exp_a_times_exp_minus_a_is_identity() {
     with_big_stack(|| {
-        let mut rng = Rng(23);
+        let mut rng = Rng::new(23);
         for &scale in &[0.1, 1.0, 8.0] {
-            let a = rng.matrix(40, 40) * (scale / 40f64.sqrt());
+            let a = rng.matrix(40, 40, 1.0) * (scale / 40f64.sqrt());
             let af = Box::new(SMatrix::<f64, 40, 40>::from_column_slice(a.as_slice()));
             let mut ws = Box::new(ExpmWorkspace::<U40>::new(U40));
             let mut e1 = Box::new(SMatrix::<f64, 40, 40>::zeros());
@@ -117,7 +117,7 @@ fn exp_a_times_exp_minus_a_is_identity() {
 
 #[test]
 fn scipy_fixtures() {
-    let fx = load_json("expm_fixtures.json");
+    let fx = load_json("controller/tests/data/expm_fixtures.json");
     for case in fx["cases"].as_array().unwrap() {
         let a = mat(&case["A"]).unwrap();
         let truth = mat(&case["E"]).unwrap();
@@ -165,10 +165,10 @@ fn zero_non_finite_and_overflow() {
 #[test]
 fn quasi_triangular_equals_dense() {
     use controller::linalg::{expm_quasi_triangular, LyapunovWorkspace};
-    let mut rng = Rng(41);
+    let mut rng = Rng::new(41);
     for &(n, shift) in &[(7usize, 0.0f64), (12, 1.5), (40, -0.5)] {
         // Random matrices have complex pairs: 2x2 blocks in T.
-        let a = rng.matrix(n, n) * 3.0 + DMatrix::identity(n, n) * shift;
+        let a = rng.matrix(n, n, 1.0) * 3.0 + DMatrix::identity(n, n) * shift;
         let mut lw = LyapunovWorkspace::new(Dyn(n));
         lw.factor(&a).unwrap();
         let (u, t) = lw.schur();
@@ -186,8 +186,10 @@ fn quasi_triangular_equals_dense() {
             let rd = expm_scaled(&mut ws, &t, tau, &mut ed).expect("dense");
             assert_eq!((rq.degree, rq.squarings), (rd.degree, rd.squarings));
             degrees.insert(rq.degree);
-            let scale = ed.norm().max(1e-300);
-            let d = (&eq - &ed).norm() / scale;
+            // Relative Frobenius difference, both sides divided by max |ed| first: exp(-40 T)
+            // has entries near 1e160, whose squares overflow a plain `norm()`.
+            let m = ed.amax().max(1e-300);
+            let d = ((&eq - &ed) / m).norm() / (&ed / m).norm();
             assert!(
                 d < 1e-12 * (1.0 + rq.squarings as f64),
                 "n {n} tau {tau}: diff {d:e} {rq:?}"
@@ -204,7 +206,8 @@ fn quasi_triangular_equals_dense() {
             let mut ea = DMatrix::zeros(n, n);
             expm_scaled(&mut ws, &a, tau, &mut ea).unwrap();
             let back = &u * &eq * u.transpose();
-            let d = (&back - &ea).norm() / ea.norm().max(1e-300);
+            let m = ea.amax().max(1e-300);
+            let d = ((&back - &ea) / m).norm() / (&ea / m).norm();
             assert!(
                 d < 1e-11 * (1.0 + rq.squarings as f64),
                 "n {n} tau {tau}: U e^T U' vs e^A {d:e}"
@@ -223,7 +226,7 @@ fn quasi_triangular(rng: &mut Rng, re: &[f64], coupling: f64) -> DMatrix<f64> {
         .map(|k| if k % 3 == 2 { 1 } else { 2 })
         .collect();
     let n: usize = sizes.iter().sum();
-    let mut t = rng.matrix(n, n) * coupling;
+    let mut t = rng.matrix(n, n, 1.0) * coupling;
     for j in 0..n {
         for i in (j + 1)..n {
             t[(i, j)] = 0.0;
@@ -233,8 +236,8 @@ fn quasi_triangular(rng: &mut Rng, re: &[f64], coupling: f64) -> DMatrix<f64> {
     for (&a, &b) in re.iter().zip(&sizes) {
         if b == 2 {
             // [[a + d, w], [-w / 2, a - d]]: eigenvalues a +- i sqrt(w^2 / 2 - d^2).
-            let w = 0.5 + 3.0 * rng.next().abs();
-            let d = 0.2 * w * rng.next();
+            let w = 0.5 + 3.0 * rng.sym(1.0).abs();
+            let d = 0.2 * w * rng.sym(1.0);
             t[(k, k)] = a + d;
             t[(k + 1, k + 1)] = a - d;
             t[(k, k + 1)] = w;
@@ -253,7 +256,7 @@ fn quasi_triangular(rng: &mut Rng, re: &[f64], coupling: f64) -> DMatrix<f64> {
 #[test]
 fn parlett_split_equals_the_whole_exponential() {
     use controller::linalg::expm_quasi_triangular;
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let mut splits = 0;
     let cases: [(&[f64], f64); 4] = [
         (

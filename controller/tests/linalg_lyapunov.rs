@@ -19,17 +19,17 @@ fn kron_solve(a: &DMatrix<f64>, c: &DMatrix<f64>, form: LyapunovForm) -> DMatrix
 }
 
 fn stable(n: usize, rng: &mut Rng) -> DMatrix<f64> {
-    rng.matrix(n, n) - DMatrix::identity(n, n) * (1.5 * (n as f64).sqrt())
+    rng.matrix(n, n, 1.0) - DMatrix::identity(n, n) * (1.5 * (n as f64).sqrt())
 }
 
 fn sym(n: usize, rng: &mut Rng) -> DMatrix<f64> {
-    let c = rng.matrix(n, n);
+    let c = rng.matrix(n, n, 1.0);
     &c + c.transpose()
 }
 
 #[test]
 fn both_forms_match_kronecker_truth() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for &n in &[1usize, 2, 3, 6, 11] {
         for form in [LyapunovForm::Standard, LyapunovForm::Transposed] {
             let a = stable(n, &mut rng);
@@ -58,9 +58,9 @@ fn both_forms_match_kronecker_truth() {
 #[test]
 fn complex_eigenvalue_blocks_and_unstable_but_regular_operators() {
     // Rotation-dominated A (2x2 Schur blocks), and an unstable A whose operator is still regular.
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let n = 8;
-    let mut a = rng.matrix(n, n) * 0.1;
+    let mut a = rng.matrix(n, n, 1.0) * 0.1;
     for k in 0..n / 2 {
         let w = 1.0 + k as f64;
         a[(2 * k, 2 * k + 1)] += w;
@@ -81,7 +81,7 @@ fn complex_eigenvalue_blocks_and_unstable_but_regular_operators() {
 
 #[test]
 fn scipy_fixtures() {
-    let fx = load_json("lyapunov_fixtures.json");
+    let fx = load_json("controller/tests/data/lyapunov_fixtures.json");
     for case in fx["cases"].as_array().unwrap() {
         let a = mat(&case["A"]).unwrap();
         let c = mat(&case["C"]).unwrap();
@@ -108,7 +108,7 @@ fn scipy_fixtures() {
 #[test]
 fn fixed_40_equals_dyn_and_factor_reuse() {
     with_big_stack(|| {
-        let mut rng = Rng(5);
+        let mut rng = Rng::new(5);
         let a = stable(40, &mut rng);
         let c1 = sym(40, &mut rng);
         let c2 = sym(40, &mut rng);
@@ -209,10 +209,10 @@ fn assert_real_schur_form<'a>(
 /// eigenvalues' real parts those of nalgebra's independent eigenvalue routine.
 #[test]
 fn real_schur_form_invariants() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for &n in &[2usize, 5, 12, 40] {
         for trial in 0..3 {
-            let a = rng.matrix(n, n) * (1.0 + 10.0 * trial as f64);
+            let a = rng.matrix(n, n, 1.0) * (1.0 + 10.0 * trial as f64);
             let mut ws = LyapunovWorkspace::new(Dyn(n));
             ws.factor(&a).unwrap();
             let t = assert_real_schur_form(&format!("n {n}"), &a, &ws);
@@ -239,13 +239,13 @@ fn real_schur_form_invariants() {
 /// The CAREX closed loop itself (`schur_stall_carex_1_6.json`) is the first case.
 #[test]
 fn real_schur_form_of_defective_matrices() {
-    let stalled = mat(&load_json("schur_stall_carex_1_6.json")["A"]).unwrap();
+    let stalled = mat(&load_json("controller/tests/data/schur_stall_carex_1_6.json")["A"]).unwrap();
     let n = stalled.nrows();
     let mut ws = LyapunovWorkspace::new(Dyn(n));
     ws.factor(&stalled)
         .expect("CAREX 1.6 closed loop: Schur form");
     assert_real_schur_form("CAREX 1.6 closed loop", &stalled, &ws);
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     // Couplings as large as the conditioning of the other eigenvalues allows.
     for &(n, jordan, coupling) in &[
         (6usize, 2usize, 1e4),
@@ -269,11 +269,11 @@ fn real_schur_form_of_defective_matrices() {
                             0.0
                         }
                     } else {
-                        coupling * rng.next()
+                        coupling * rng.sym(1.0)
                     };
                 }
             }
-            let q = rng.matrix(n, n).qr().q();
+            let q = rng.matrix(n, n, 1.0).qr().q();
             let a = &q * &j * q.transpose();
             let mut ws = LyapunovWorkspace::new(Dyn(n));
             ws.factor(&a)

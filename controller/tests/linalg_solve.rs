@@ -12,10 +12,10 @@ fn true_cond1(a: &DMatrix<f64>) -> f64 {
 
 #[test]
 fn lu_solve_residual_and_condition_estimate() {
-    let mut rng = Rng(0x1234_5678);
+    let mut rng = Rng::new(0x1234_5678);
     for &n in &[1usize, 2, 5, 17, 40, 80] {
-        let a = rng.matrix(n, n) + DMatrix::identity(n, n) * 0.1;
-        let b = rng.matrix(n, 3);
+        let a = rng.matrix(n, n, 1.0) + DMatrix::identity(n, n) * 0.1;
+        let b = rng.matrix(n, 3, 1.0);
         let mut ws = LuWorkspace::new(Dyn(n));
         let mut x = DMatrix::zeros(n, 3);
         let rep = ws.solve(&a, &b, &mut x).expect("solve");
@@ -67,8 +67,8 @@ fn condition_estimate_on_hilbert_matrices() {
 
 #[test]
 fn inverse_matches_and_fixed_equals_dyn() {
-    let mut rng = Rng(99);
-    let a = rng.matrix(7, 7) + DMatrix::identity(7, 7);
+    let mut rng = Rng::new(99);
+    let a = rng.matrix(7, 7, 1.0) + DMatrix::identity(7, 7);
     let mut ws = LuWorkspace::new(Dyn(7));
     let mut inv = DMatrix::zeros(7, 7);
     let rep = ws.inverse(&a, &mut inv).expect("inverse");
@@ -124,11 +124,11 @@ fn singular_and_non_finite_are_errors() {
 
 #[test]
 fn cholesky_solve_spd_and_rejects_indefinite() {
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     for &n in &[1usize, 3, 20, 40] {
-        let x = rng.matrix(n, n);
+        let x = rng.matrix(n, n, 1.0);
         let a = &x * x.transpose() + DMatrix::identity(n, n) * 0.01;
-        let b = rng.matrix(n, 2);
+        let b = rng.matrix(n, 2, 1.0);
         let mut ws = CholeskyWorkspace::new(Dyn(n));
         let mut sol = DMatrix::zeros(n, 2);
         let rep = ws.solve(&a, &b, &mut sol).expect("spd solve");

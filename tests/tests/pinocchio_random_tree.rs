@@ -7,17 +7,15 @@ use controller::rnea::rnea;
 use controller::{Data, Model};
 use nalgebra::SVector;
 use plant_sim::model_loader::to_model;
+use test_support::fixtures;
 
 const N: usize = 12;
 
 #[test]
 fn random_tree_matches_pinocchio() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
-    let desc =
-        urdf_import::load_urdf(std::path::Path::new(&format!("{dir}/random_tree.urdf"))).unwrap();
+    let desc = urdf_import::load_urdf(&fixtures::path("tests/data/random_tree.urdf")).unwrap();
     let model: Model<N> = to_model(&desc).unwrap();
-    let text = std::fs::read_to_string(format!("{dir}/random_tree_pinocchio.json")).unwrap();
-    let fx: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let fx = fixtures::load_json("tests/data/random_tree_pinocchio.json");
     let names: Vec<&str> = fx["joints"]
         .as_array()
         .unwrap()

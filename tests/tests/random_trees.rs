@@ -15,31 +15,22 @@ use plant_sim::aba::{aba, AbaWorkspace};
 use plant_sim::model_loader::to_model;
 use std::fmt::Write;
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn sym(&mut self, a: f64) -> f64 {
-        a * (2.0 * self.f() - 1.0)
-    }
-    fn vec3(&mut self, a: f64) -> String {
-        format!("{} {} {}", self.sym(a), self.sym(a), self.sym(a))
-    }
+use test_support::Rng;
+
+/// Three numbers uniform in [-a, a), as a URDF `xyz` / `rpy` attribute.
+fn vec3(r: &mut Rng, a: f64) -> String {
+    format!("{} {} {}", r.sym(a), r.sym(a), r.sym(a))
 }
 
 /// A random tree of `n` moving joints (plus fixed links) as URDF text.
 fn random_urdf(n: usize, seed: u64) -> String {
-    let mut r = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut r = Rng::new(seed);
     let mut s = String::from("<robot name=\"random\"><link name=\"world\"/>\n");
     let mut links = vec!["world".to_string()];
     let inertial = |r: &mut Rng| {
         // A box-like principal inertia (triangle inequality holds), rotated by a random rpy.
-        let (a, b, c) = (0.05 + r.f(), 0.05 + r.f(), 0.05 + r.f());
-        let m = 0.5 + 3.0 * r.f();
+        let (a, b, c) = (0.05 + r.uniform(), 0.05 + r.uniform(), 0.05 + r.uniform());
+        let m = 0.5 + 3.0 * r.uniform();
         let (ix, iy, iz) = (
             m * (b * b + c * c) / 12.0,
             m * (a * a + c * c) / 12.0,
@@ -47,15 +38,15 @@ fn random_urdf(n: usize, seed: u64) -> String {
         );
         format!(
             "<inertial><origin xyz=\"{}\" rpy=\"{}\"/><mass value=\"{m}\"/><inertia ixx=\"{ix}\" ixy=\"0\" ixz=\"0\" iyy=\"{iy}\" iyz=\"0\" izz=\"{iz}\"/></inertial>",
-            r.vec3(0.3),
-            r.vec3(3.0)
+            vec3(r, 0.3),
+            vec3(r, 3.0)
         )
     };
     let mut k = 0;
     while k < n {
-        let parent = links[(r.f() * links.len() as f64) as usize % links.len()].clone();
+        let parent = links[(r.uniform() * links.len() as f64) as usize % links.len()].clone();
         let name = format!("l{k}");
-        let kind = if r.f() < 0.25 {
+        let kind = if r.uniform() < 0.25 {
             "prismatic"
         } else {
             "revolute"
@@ -64,19 +55,19 @@ fn random_urdf(n: usize, seed: u64) -> String {
             s,
             "<link name=\"{name}\">{}</link><joint name=\"j{k}\" type=\"{kind}\"><parent link=\"{parent}\"/><child link=\"{name}\"/><origin xyz=\"{}\" rpy=\"{}\"/><axis xyz=\"{}\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>",
             inertial(&mut r),
-            r.vec3(0.5),
-            r.vec3(3.0),
-            r.vec3(1.0)
+            vec3(&mut r, 0.5),
+            vec3(&mut r, 3.0),
+            vec3(&mut r, 1.0)
         );
         links.push(name.clone());
         // Sometimes weld a massive link to it (merged inertia) and sometimes a tool frame.
-        if r.f() < 0.3 {
+        if r.uniform() < 0.3 {
             let _ = writeln!(
                 s,
                 "<link name=\"{name}_welded\">{}</link><joint name=\"{name}_weld\" type=\"fixed\"><parent link=\"{name}\"/><child link=\"{name}_welded\"/><origin xyz=\"{}\" rpy=\"{}\"/></joint>",
                 inertial(&mut r),
-                r.vec3(0.3),
-                r.vec3(3.0)
+                vec3(&mut r, 0.3),
+                vec3(&mut r, 3.0)
             );
         }
         k += 1;
@@ -90,7 +81,7 @@ fn check_tree<const N: usize>(seed: u64) {
     let model: Model<N> = to_model(&desc).unwrap();
     let mut data = Box::new(Data::<N>::new());
     let mut ws = Box::new(AbaWorkspace::<N>::new());
-    let mut r = Rng(seed + 99);
+    let mut r = Rng::new(seed + 99);
     for _ in 0..10 {
         let q = SVector::<f64, N>::from_fn(|_, _| r.sym(2.0));
         let qd = SVector::<f64, N>::from_fn(|_, _| r.sym(1.0));

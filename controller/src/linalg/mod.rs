@@ -266,14 +266,10 @@ where
     fro_slice(m.as_slice())
 }
 
-/// Deterministic uniform numbers in [-0.5, 0.5) (xorshift64) for the unit tests' random
-/// matrices.
+/// Deterministic uniform numbers in [-0.5, 0.5) (the workspace's one test generator,
+/// `test_support::Rng`) for the unit tests' random matrices.
 #[cfg(test)]
-pub(crate) fn test_uniform(mut seed: u64) -> impl FnMut() -> f64 {
-    move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
+pub(crate) fn test_uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut rng = test_support::Rng::new(seed);
+    move || rng.sym(0.5)
 }

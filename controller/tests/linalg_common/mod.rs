@@ -1,48 +1,11 @@
-//! Helpers shared by the `linalg_*` integration tests: fixtures, deterministic random matrices.
+//! Helpers shared by the `linalg_*` integration tests (the fixtures and the random generator
+//! come from `test_support`).
 #![allow(dead_code)]
 
 use nalgebra::{DMatrix, Dyn};
 
-pub fn data_path(name: &str) -> String {
-    format!("{}/tests/data/{}", env!("CARGO_MANIFEST_DIR"), name)
-}
-
-pub fn load_json(name: &str) -> serde_json::Value {
-    let text = std::fs::read_to_string(data_path(name)).expect("fixture file");
-    serde_json::from_str(&text).expect("fixture JSON")
-}
-
-/// Row-major JSON `[[...], ...]` into a matrix; `None` for JSON null.
-pub fn mat(v: &serde_json::Value) -> Option<DMatrix<f64>> {
-    let rows = v.as_array()?;
-    let nr = rows.len();
-    let nc = rows
-        .first()
-        .and_then(|r| r.as_array())
-        .map_or(0, |r| r.len());
-    let mut m = DMatrix::zeros(nr, nc);
-    for (i, r) in rows.iter().enumerate() {
-        for (j, x) in r.as_array().expect("row").iter().enumerate() {
-            m[(i, j)] = x.as_f64().expect("number");
-        }
-    }
-    Some(m)
-}
-
-/// Deterministic xorshift generator, uniform in (-1, 1).
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    pub fn matrix(&mut self, r: usize, c: usize) -> DMatrix<f64> {
-        DMatrix::from_fn(r, c, |_, _| self.next())
-    }
-}
+pub use test_support::fixtures::{load_json, mat};
+pub use test_support::Rng;
 
 pub fn rel_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).norm() / b.norm().max(f64::MIN_POSITIVE)
@@ -76,12 +39,12 @@ pub fn robot_like(
     m: usize,
     rng: &mut Rng,
 ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let x = rng.matrix(m, m);
+    let x = rng.matrix(m, m, 1.0);
     let mut mm = &x * x.transpose() / m as f64;
     for i in 0..m {
-        mm[(i, i)] += 1.0 + rng.next().abs() * 2.0;
+        mm[(i, i)] += 1.0 + rng.sym(1.0).abs() * 2.0;
     }
-    let cc = rng.matrix(m, m) * 0.3;
+    let cc = rng.matrix(m, m, 1.0) * 0.3;
     let minv = mm.try_inverse().expect("SPD");
     let n = 2 * m;
     let mut a = DMatrix::zeros(n, n);
@@ -97,14 +60,14 @@ pub fn robot_like(
     let mut q = DMatrix::zeros(n, n);
     for i in 0..n {
         q[(i, i)] = if i < m {
-            10.0 + 40.0 * rng.next().abs()
+            10.0 + 40.0 * rng.sym(1.0).abs()
         } else {
-            1.0 + rng.next().abs()
+            1.0 + rng.sym(1.0).abs()
         };
     }
     let mut r = DMatrix::zeros(m, m);
     for i in 0..m {
-        r[(i, i)] = 0.05 + 0.5 * rng.next().abs();
+        r[(i, i)] = 0.05 + 0.5 * rng.sym(1.0).abs();
     }
     (a, b, q, r)
 }
