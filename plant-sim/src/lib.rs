@@ -1,16 +1,18 @@
-//! Host side of the project: models loaded from URDF files at run time, the `sms-sim` command's
-//! subcommands, and the independent plant used to check the controller (articulated-body
-//! forward dynamics, integrators, zero-order-hold stepping).
+//! Host side of the project, in three rooms:
+//! - the simulation (this crate's root modules): models loaded from URDF files at run time
+//!   (`model_loader`), the independent plant used to check the controller (`aba`
+//!   articulated-body forward dynamics, `integrate`, `plant` zero-order-hold stepping),
+//!   scenario files (`scenario`), the closed-loop run (`run`) and order statistics (`stats`);
+//! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`);
+//! - `output`: the formats a run writes and a person reads (CSV, JSON summary, tables beside
+//!   the paper's, figures).
 
 pub mod aba;
-pub mod care_cmd;
-pub mod dynamics_cmd;
-pub mod figures;
+pub mod commands;
 pub mod integrate;
 pub mod model_loader;
-pub mod paper;
+pub mod output;
 pub mod plant;
-pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod stats;

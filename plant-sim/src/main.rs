@@ -1,8 +1,9 @@
 //! `sms-sim`: the project's host command line.
 
 use clap::{Parser, Subcommand};
+use plant_sim::commands::dynamics as dynamics_cmd;
 use plant_sim::model_loader::{to_model, DEFAULT_URDF, MAX_HOST_DOF};
-use plant_sim::{dynamics_cmd, with_dof};
+use plant_sim::with_dof;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -90,7 +91,7 @@ fn main() -> ExitCode {
             scenario,
             out,
             quiet,
-        } => command_status(plant_sim::report::run_command(scenario, out, !quiet)),
+        } => command_status(plant_sim::commands::run::run_command(scenario, out, !quiet)),
         Command::Compare {
             dir1,
             dir2,
@@ -102,7 +103,8 @@ fn main() -> ExitCode {
                 None => (l.to_string(), dir2.display().to_string()),
             });
             command_status(
-                plant_sim::report::compare_command(dir1, dir2, out.as_deref(), labels).map(|_| 0),
+                plant_sim::commands::compare::compare_command(dir1, dir2, out.as_deref(), labels)
+                    .map(|_| 0),
             )
         }
     }
@@ -110,7 +112,7 @@ fn main() -> ExitCode {
 
 /// The status of `run` / `compare`: 2 for bad input (nothing written), 1 for a failure after the
 /// run started (what was computed is written).
-fn command_status(result: Result<u8, plant_sim::report::CmdError>) -> ExitCode {
+fn command_status(result: Result<u8, plant_sim::commands::CmdError>) -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
@@ -141,7 +143,7 @@ fn care() -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    match plant_sim::care_cmd::solve(&input) {
+    match plant_sim::commands::care::solve(&input) {
         Ok(v) => {
             println!("{v}");
             ExitCode::SUCCESS

@@ -137,40 +137,7 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
     // The open-loop test moves every coordinate by theta over the horizon (section 5.1).
     let theta = q_ref - vec_n::<N>(&s.q0);
     let fl_model = ctrl_model;
-    let mut law: ControlLaw<N> = match s.law {
-        LawChoice::OpenLoopFl => {
-            let mut data = Box::new(Data::<N>::new());
-            let horizon = s.open_loop_horizon;
-            Box::new(move |t, x: &State<N>| {
-                let tau = fl_torque(
-                    &ctrl_model,
-                    &mut data,
-                    x,
-                    &open_loop_qdd(&theta, horizon, t),
-                )?;
-                Ok((tau, None))
-            })
-        }
-        _ => {
-            let mut c = Box::new(
-                Controller::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s))
-                    .map_err(|e| format!("controller: {e:?}"))?,
-            );
-            let stack = |x: &State<N>| {
-                let mut xs = SVector::<f64, NX>::zeros();
-                xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
-                xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
-                xs
-            };
-            // Arming, as the flight process does before its clock starts: the cold start on the
-            // initial state, so that every control period (the first included) runs warm.
-            let _ = c.step(0.0, &stack(&x));
-            Box::new(move |t, x: &State<N>| {
-                let h = c.step(t, &stack(x));
-                Ok((c.u, Some(h)))
-            })
-        }
-    };
+    let mut law = control_law::<N, NX, NH>(s, ctrl_model, &x, theta)?;
 
     let fl_recompute = s.law == LawChoice::OpenLoopFl && s.open_loop_recompute;
     let mut fl_data = Box::new(Data::<N>::new());
@@ -231,6 +198,52 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
         final_qd: x.qd,
         q_ref,
         failure,
+    })
+}
+
+/// The scenario's control law on the controller's model: the open-loop feedback linearisation
+/// of the rest-to-rest profile (`theta` over the horizon), or the regulator armed on the
+/// initial state `x0`.
+fn control_law<const N: usize, const NX: usize, const NH: usize>(
+    s: &Scenario,
+    ctrl_model: Model<N>,
+    x0: &State<N>,
+    theta: SVector<f64, N>,
+) -> Result<ControlLaw<N>, String> {
+    let x = x0;
+    Ok(match s.law {
+        LawChoice::OpenLoopFl => {
+            let mut data = Box::new(Data::<N>::new());
+            let horizon = s.open_loop_horizon;
+            Box::new(move |t, x: &State<N>| {
+                let tau = fl_torque(
+                    &ctrl_model,
+                    &mut data,
+                    x,
+                    &open_loop_qdd(&theta, horizon, t),
+                )?;
+                Ok((tau, None))
+            })
+        }
+        _ => {
+            let mut c = Box::new(
+                Controller::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s))
+                    .map_err(|e| format!("controller: {e:?}"))?,
+            );
+            let stack = |x: &State<N>| {
+                let mut xs = SVector::<f64, NX>::zeros();
+                xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
+                xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
+                xs
+            };
+            // Arming, as the flight process does before its clock starts: the cold start on the
+            // initial state, so that every control period (the first included) runs warm.
+            let _ = c.step(0.0, &stack(&x));
+            Box::new(move |t, x: &State<N>| {
+                let h = c.step(t, &stack(x));
+                Ok((c.u, Some(h)))
+            })
+        }
     })
 }
 

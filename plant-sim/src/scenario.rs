@@ -290,6 +290,107 @@ fn positive(field: &str, v: f64) -> Result<(), String> {
     }
 }
 
+/// A per-coordinate vector of the file (`None`: all zero) in SI units: entries of revolute
+/// coordinates converted from degrees when `unit` says so.
+fn coordinates(
+    field: &str,
+    v: &Option<Vec<f64>>,
+    unit: AngleUnit,
+    revolute: &[bool],
+) -> Result<Vec<f64>, String> {
+    let n = revolute.len();
+    match v {
+        None => Ok(vec![0.0; n]),
+        Some(v) if v.len() != n => Err(format!("{field}: has {} entries, expected {n}", v.len())),
+        Some(v) => {
+            check_all(field, v, f64::is_finite, "a finite number")?;
+            Ok(v.iter()
+                .zip(revolute)
+                .map(|(&x, &rev)| {
+                    if rev && unit == AngleUnit::Deg {
+                        x.to_radians()
+                    } else {
+                        x
+                    }
+                })
+                .collect())
+        }
+    }
+}
+
+/// The diagonals (Q, R, F) of `n` coordinates; the open-loop test needs none (Q = F = 0, R = I).
+fn weights(c: &ControllerFile, n: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    if c.law == LawChoice::OpenLoopFl {
+        return Ok((vec![0.0; 2 * n], vec![1.0; n], vec![0.0; 2 * n]));
+    }
+    let qw =
+        c.q.as_ref()
+            .ok_or("controller.q: missing (the state weight diagonal)")?;
+    let q = resolve_weight(qw, "controller.q", 2 * n, None)?;
+    check_all(
+        "controller.q",
+        &q,
+        |x| x.is_finite() && x >= 0.0,
+        "finite and >= 0",
+    )?;
+    let rw =
+        c.r.as_ref()
+            .ok_or("controller.r: missing (the input weight diagonal)")?;
+    let r = resolve_weight(rw, "controller.r", n, None)?;
+    check_all(
+        "controller.r",
+        &r,
+        |x| x.is_finite() && x > 0.0,
+        "finite and > 0",
+    )?;
+    let f = match &c.f {
+        Some(fw) => resolve_weight(fw, "controller.f", 2 * n, Some(&q))?,
+        None => vec![0.0; 2 * n],
+    };
+    check_all(
+        "controller.f",
+        &f,
+        |x| x.is_finite() && x >= 0.0,
+        "finite and >= 0",
+    )?;
+    Ok((q, r, f))
+}
+
+/// The plant's integrator and its settings (defaults: one RK4 substep; DOPRI5 rtol 1e-10,
+/// atol 1e-12).
+fn integrator(p: &PlantFile) -> Result<Integrator, String> {
+    Ok(match p.integrator {
+        IntegratorFile::Rk4 => {
+            let substeps = p.rk4_substeps.unwrap_or(1);
+            if substeps == 0 {
+                return Err("plant.rk4_substeps = 0: must be at least 1".into());
+            }
+            Integrator::Rk4 { substeps }
+        }
+        IntegratorFile::Dopri5 => {
+            let rtol = p.rtol.unwrap_or(1e-10);
+            let atol = p.atol.unwrap_or(1e-12);
+            positive("plant.rtol", rtol)?;
+            positive("plant.atol", atol)?;
+            Integrator::Dopri5 { rtol, atol }
+        }
+    })
+}
+
+/// The open-loop test's (horizon, recompute each stage); required by `open_loop_fl` only.
+fn open_loop(o: &Option<OpenLoopFile>, law: LawChoice) -> Result<(f64, bool), String> {
+    match (o, law) {
+        (Some(o), _) => {
+            positive("open_loop.horizon", o.horizon)?;
+            Ok((o.horizon, o.recompute_each_stage))
+        }
+        (None, LawChoice::OpenLoopFl) => {
+            Err("open_loop: missing (law = \"open_loop_fl\" needs open_loop.horizon)".into())
+        }
+        (None, _) => Ok((0.0, false)),
+    }
+}
+
 impl ModelOverrides {
     fn check(&self, field: &str) -> Result<(), String> {
         positive(&format!("{field}.base_mass_scale"), self.base_mass_scale)?;
@@ -333,116 +434,32 @@ impl Scenario {
     /// Check scenario text (see [`Scenario::load`]).
     pub fn parse(text: &str, revolute: &[bool]) -> Result<Scenario, String> {
         let file: File = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
-        let n = revolute.len();
         positive("duration", file.duration)?;
         positive("control_rate_hz", file.control_rate_hz)?;
-        let to_si = |v: &[f64], unit: AngleUnit| -> Vec<f64> {
-            v.iter()
-                .zip(revolute)
-                .map(|(&x, &rev)| {
-                    if rev && unit == AngleUnit::Deg {
-                        x.to_radians()
-                    } else {
-                        x
-                    }
-                })
-                .collect()
-        };
-        let vector =
-            |field: &str, v: &Option<Vec<f64>>, unit: AngleUnit| -> Result<Vec<f64>, String> {
-                match v {
-                    None => Ok(vec![0.0; n]),
-                    Some(v) if v.len() != n => {
-                        Err(format!("{field}: has {} entries, expected {n}", v.len()))
-                    }
-                    Some(v) => {
-                        check_all(field, v, f64::is_finite, "a finite number")?;
-                        Ok(to_si(v, unit))
-                    }
-                }
-            };
-        let q0 = vector("initial.q", &file.initial.q, file.initial.unit)?;
-        let qd0 = vector("initial.qd", &file.initial.qd, file.initial.unit)?;
-        let q_ref = vector("target.q", &Some(file.target.q.clone()), file.target.unit)?;
-
+        let q0 = coordinates("initial.q", &file.initial.q, file.initial.unit, revolute)?;
+        let qd0 = coordinates("initial.qd", &file.initial.qd, file.initial.unit, revolute)?;
+        let q_ref = coordinates(
+            "target.q",
+            &Some(file.target.q.clone()),
+            file.target.unit,
+            revolute,
+        )?;
         let c = &file.controller;
-        let needs_weights = c.law != LawChoice::OpenLoopFl;
-        let (q, r, f) = if needs_weights {
-            let qw =
-                c.q.as_ref()
-                    .ok_or("controller.q: missing (the state weight diagonal)")?;
-            let q = resolve_weight(qw, "controller.q", 2 * n, None)?;
-            check_all(
-                "controller.q",
-                &q,
-                |x| x.is_finite() && x >= 0.0,
-                "finite and >= 0",
-            )?;
-            let rw =
-                c.r.as_ref()
-                    .ok_or("controller.r: missing (the input weight diagonal)")?;
-            let r = resolve_weight(rw, "controller.r", n, None)?;
-            check_all(
-                "controller.r",
-                &r,
-                |x| x.is_finite() && x > 0.0,
-                "finite and > 0",
-            )?;
-            let f = match &c.f {
-                Some(fw) => resolve_weight(fw, "controller.f", 2 * n, Some(&q))?,
-                None => vec![0.0; 2 * n],
-            };
-            check_all(
-                "controller.f",
-                &f,
-                |x| x.is_finite() && x >= 0.0,
-                "finite and >= 0",
-            )?;
-            (q, r, f)
-        } else {
-            (vec![0.0; 2 * n], vec![1.0; n], vec![0.0; 2 * n])
-        };
+        let (q, r, f) = weights(c, revolute.len())?;
         let tf = c.tf.unwrap_or(file.duration);
         positive("controller.tf", tf)?;
         c.model.check("controller.model")?;
         file.plant.model.check("plant.model")?;
-
-        let integrator = match file.plant.integrator {
-            IntegratorFile::Rk4 => {
-                let substeps = file.plant.rk4_substeps.unwrap_or(1);
-                if substeps == 0 {
-                    return Err("plant.rk4_substeps = 0: must be at least 1".into());
-                }
-                Integrator::Rk4 { substeps }
-            }
-            IntegratorFile::Dopri5 => {
-                let rtol = file.plant.rtol.unwrap_or(1e-10);
-                let atol = file.plant.atol.unwrap_or(1e-12);
-                positive("plant.rtol", rtol)?;
-                positive("plant.atol", atol)?;
-                Integrator::Dopri5 { rtol, atol }
-            }
-        };
+        let integrator = integrator(&file.plant)?;
         let max_abs_u = match &file.limits {
             Some(l) => {
-                let v = resolve_weight(&l.max_abs_u, "limits.max_abs_u", n, None)?;
+                let v = resolve_weight(&l.max_abs_u, "limits.max_abs_u", revolute.len(), None)?;
                 check_all("limits.max_abs_u", &v, |x| x > 0.0 && !x.is_nan(), "> 0")?;
                 Some(v)
             }
             None => None,
         };
-        let (open_loop_horizon, open_loop_recompute) = match (&file.open_loop, c.law) {
-            (Some(o), _) => {
-                positive("open_loop.horizon", o.horizon)?;
-                (o.horizon, o.recompute_each_stage)
-            }
-            (None, LawChoice::OpenLoopFl) => {
-                return Err(
-                    "open_loop: missing (law = \"open_loop_fl\" needs open_loop.horizon)".into(),
-                )
-            }
-            (None, _) => (0.0, false),
-        };
+        let (open_loop_horizon, open_loop_recompute) = open_loop(&file.open_loop, c.law)?;
         Ok(Scenario {
             name: file.name,
             paper_table: file.paper_table,

@@ -484,7 +484,10 @@ fn trajectory_hash(o: &Outcome) -> u64 {
     let text = std::fs::read_to_string(o.dir.join("trajectory.csv")).expect("trajectory.csv");
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let motion = header.iter().position(|c| *c == "mode").expect("mode column");
+    let motion = header
+        .iter()
+        .position(|c| *c == "mode")
+        .expect("mode column");
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut feed = |bytes: &[u8]| {
         for b in bytes {
@@ -536,7 +539,9 @@ fn every_scenario_trajectory_is_bit_identical_to_the_recorded_one() {
             println!("(\"{name}\", {got:#018x}),");
         }
         if got != want {
-            bad.push(format!("{name}: trajectory hash {got:#018x}, recorded {want:#018x}"));
+            bad.push(format!(
+                "{name}: trajectory hash {got:#018x}, recorded {want:#018x}"
+            ));
         }
     }
     assert!(bad.is_empty(), "trajectories changed:\n{}", bad.join("\n"));

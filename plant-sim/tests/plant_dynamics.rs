@@ -13,28 +13,10 @@ use plant_sim::aba::{aba, invariants, AbaWorkspace, PlantError, PlantInput};
 use plant_sim::integrate::{dopri5_step, rk4, rk4_step, Dopri5, Dopri5Config, State};
 use plant_sim::plant::{IntegratorChoice, Plant};
 use std::time::Instant;
+use test_support::Rng;
 
 const N: usize = 20;
 type V = SVector<f64, N>;
-
-/// xorshift64* (Vigna 2016): a tiny deterministic generator for test states.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    /// Uniform in [-a, a).
-    fn sym(&mut self, a: f64) -> f64 {
-        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        a * (2.0 * u - 1.0)
-    }
-    fn vector(&mut self, a: f64) -> V {
-        V::from_fn(|_, _| self.sym(a))
-    }
-}
 
 /// The reference forward dynamics from the controller's code path: M^-1 (tau - c).
 fn reference_qdd(model: &Model<N>, data: &mut Data<N>, q: &V, qd: &V, tau: &V) -> V {
@@ -65,7 +47,7 @@ fn scaled_base(scale: f64) -> Model<N> {
 
 #[test]
 fn aba_equals_inverse_mass_times_tau_minus_c_at_random_states() {
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
     let mut ws = Box::new(AbaWorkspace::<N>::new());
     let mut data = Box::new(Data::<N>::new());
     let depleted = scaled_base(0.7);
@@ -232,8 +214,8 @@ fn non_finite_input_gives_an_error_not_a_nan() {
 
 #[test]
 fn sms_sim_dynamics_answers_qdd_when_given_tau() {
-    let mut rng = Rng(77);
-    let (q, qd, tau) = (rng.vector(1.0), rng.vector(1.0), rng.vector(10.0));
+    let mut rng = Rng::new(77);
+    let (q, qd, tau): (V, V, V) = (rng.vector(1.0), rng.vector(1.0), rng.vector(10.0));
     let line = |tau: Option<&[f64]>| {
         let mut v = serde_json::json!({"q": q.as_slice(), "qd": qd.as_slice()});
         if let Some(t) = tau {
@@ -248,7 +230,7 @@ fn sms_sim_dynamics_answers_qdd_when_given_tau() {
     ]
     .join("\n");
     let mut out = Vec::new();
-    let errors = plant_sim::dynamics_cmd::run(&SMS20, input.as_bytes(), &mut out).unwrap();
+    let errors = plant_sim::commands::dynamics::run(&SMS20, input.as_bytes(), &mut out).unwrap();
     assert_eq!(errors, 1);
     let lines: Vec<serde_json::Value> = String::from_utf8(out)
         .unwrap()
@@ -295,7 +277,7 @@ fn drifts(states: &[State<N>]) -> (f64, f64, f64) {
 
 #[test]
 fn free_motion_conserves_energy_and_momentum() {
-    let mut rng = Rng(12345);
+    let mut rng = Rng::new(12345);
     let x0 = State::new(rng.vector(0.8), rng.vector(0.5));
     let duration = 3.0;
 
@@ -439,7 +421,7 @@ fn integrators_converge_at_their_order_on_an_oscillator() {
 
 #[test]
 fn integrators_converge_at_their_order_on_the_robot() {
-    let mut rng = Rng(2024);
+    let mut rng = Rng::new(2024);
     let x0 = State::new(rng.vector(0.8), rng.vector(0.8));
     let t1 = 1.0;
     let mut ws = Box::new(AbaWorkspace::<N>::new());
@@ -451,13 +433,19 @@ fn integrators_converge_at_their_order_on_the_robot() {
         err(&rk4(&mut f, 0.0, &x0, t1, 100).unwrap()),
     );
     let (d1, d2) = (
-        err(&dp5_fixed(&mut f, &x0, t1, 200)),
-        err(&dp5_fixed(&mut f, &x0, t1, 400)),
+        err(&dp5_fixed(&mut f, &x0, t1, 50)),
+        err(&dp5_fixed(&mut f, &x0, t1, 100)),
     );
-    // (DP5's leading error constant is small: at h = 1/50 the h^6 terms still dominate and
-    // the observed order is near 6; it settles to 5 below h = 1/100.)
+    // DP5's error constant is small: on this state its error is 1e-12 at h = 1/100 and reaches
+    // the round-off floor of the comparison (~3e-14, the reference's and the sum's) near
+    // h = 1/200, where the observed order would mean nothing. Guard that the finer step's
+    // error is well above that floor.
+    assert!(
+        d2 > 3e-13,
+        "DP5 error {d2:e} at h = 1/100 is near round-off"
+    );
     let (p_rk4, p_dp5) = ((r1 / r2).log2(), (d1 / d2).log2());
-    println!("robot, 1 s free motion vs RK4 h = 1/8000: RK4 h=1/50, 1/100 errors {r1:.2e}/{r2:.2e}, order {p_rk4:.2}; DP5 fixed h=1/200, 1/400 errors {d1:.2e}/{d2:.2e}, order {p_dp5:.2}");
+    println!("robot, 1 s free motion vs RK4 h = 1/8000: RK4 h=1/50, 1/100 errors {r1:.2e}/{r2:.2e}, order {p_rk4:.2}; DP5 fixed h=1/50, 1/100 errors {d1:.2e}/{d2:.2e}, order {p_dp5:.2}");
     assert!((p_rk4 - 4.0).abs() < 0.4, "{p_rk4}");
     assert!((p_dp5 - 5.0).abs() < 0.4, "{p_dp5}");
 
@@ -643,7 +631,7 @@ fn feedback_linearisation_zoh_error_and_per_stage_recompute() {
 #[test]
 fn rk4_step_matches_rk4_and_plant_step() {
     // The plant's ZOH step is one RK4 step of the ABA with the torque held.
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     let x = State::new(rng.vector(0.5), rng.vector(0.5));
     let u = rng.vector(5.0);
     let mut ws = Box::new(AbaWorkspace::<N>::new());

@@ -8,14 +8,15 @@
 //! - `sms-sim compare`: `compare_positions.png`, `compare_rates.png`, `compare_forces.png`, two
 //!   runs overlaid (Fig. 12: SDRE in colour, the other run in black).
 
-use crate::report::{groups, Group, Joints, Trajectory};
+use super::csv::Trajectory;
+use super::joints::{groups, Group, Joints};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
 use std::sync::OnceLock;
 
 /// DejaVu Sans (Bitstream Vera license, `assets/DejaVuSans-LICENSE.txt`).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 fn register_font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();

@@ -1,0 +1,264 @@
+//! `trajectory.csv`: one row per control period, SI units (m, rad, N, N m), shortest
+//! round-trip numbers; written by `sms-sim run`, read back by `sms-sim compare`.
+
+use super::joints::Joints;
+use super::summary::mode_name;
+use crate::run::RunResult;
+use controller::linalg::CarePath;
+use controller::regulator::Health;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+/// A run's time histories, in SI units, indexed `[joint][sample]`. Built from a finished run or
+/// read back from its `trajectory.csv`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub qd: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+    pub qdd: Vec<Vec<f64>>,
+    /// Desired acceleration of the open-loop test (empty otherwise).
+    pub qdd_des: Vec<Vec<f64>>,
+    /// Acceleration error just before each update (end of the hold; open-loop test only).
+    pub qdd_err_hold: Vec<Vec<f64>>,
+    /// Target position of each joint.
+    pub q_ref: Vec<f64>,
+}
+
+/// Extra series of the open-loop test, computed by the caller that owns the plant.
+#[derive(Clone, Debug, Default)]
+pub struct OpenLoopSeries {
+    /// `[joint][sample]`.
+    pub qdd_des: Vec<Vec<f64>>,
+    pub qdd_err_hold: Vec<Vec<f64>>,
+}
+
+impl Trajectory {
+    pub fn from_run<const N: usize>(r: &RunResult<N>, open_loop: Option<OpenLoopSeries>) -> Self {
+        let col = |f: &dyn Fn(&crate::run::Sample<N>) -> f64| -> Vec<f64> {
+            r.samples.iter().map(f).collect()
+        };
+        let ol = open_loop.unwrap_or_default();
+        Trajectory {
+            t: col(&|s| s.t),
+            q: (0..N).map(|i| col(&|s| s.q[i])).collect(),
+            qd: (0..N).map(|i| col(&|s| s.qd[i])).collect(),
+            u: (0..N).map(|i| col(&|s| s.u[i])).collect(),
+            qdd: (0..N).map(|i| col(&|s| s.qdd[i])).collect(),
+            qdd_des: ol.qdd_des,
+            qdd_err_hold: ol.qdd_err_hold,
+            q_ref: r.q_ref.iter().copied().collect(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Read `trajectory.csv` (the target comes from the summary: `q_ref`).
+    pub fn read_csv(path: &Path, joints: &Joints, q_ref: Vec<f64>) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines
+            .next()
+            .ok_or_else(|| format!("{}: empty file", path.display()))?
+            .split(',')
+            .collect();
+        let find = |name: &str| -> Result<usize, String> {
+            header
+                .iter()
+                .position(|h| *h == name)
+                .ok_or_else(|| format!("{}: no column '{name}'", path.display()))
+        };
+        let find_opt = |name: &str| header.iter().position(|h| *h == name);
+        let t_col = find("t")?;
+        let cols = |prefix: &str| -> Result<Vec<usize>, String> {
+            joints
+                .names
+                .iter()
+                .map(|n| find(&format!("{prefix}_{n}")))
+                .collect()
+        };
+        let (qc, qdc, uc, qddc) = (cols("q")?, cols("qd")?, cols("u")?, cols("qdd")?);
+        let desc: Option<Vec<usize>> = joints
+            .names
+            .iter()
+            .map(|n| find_opt(&format!("qdd_des_{n}")))
+            .collect();
+        let errc: Option<Vec<usize>> = joints
+            .names
+            .iter()
+            .map(|n| find_opt(&format!("qdd_err_hold_{n}")))
+            .collect();
+        let n = joints.len();
+        let mut tr = Trajectory {
+            q: vec![Vec::new(); n],
+            qd: vec![Vec::new(); n],
+            u: vec![Vec::new(); n],
+            qdd: vec![Vec::new(); n],
+            qdd_des: if desc.is_some() {
+                vec![Vec::new(); n]
+            } else {
+                Vec::new()
+            },
+            qdd_err_hold: if errc.is_some() {
+                vec![Vec::new(); n]
+            } else {
+                Vec::new()
+            },
+            q_ref,
+            ..Default::default()
+        };
+        for (k, line) in lines.enumerate() {
+            let fields: Vec<&str> = line.split(',').collect();
+            if fields.len() != header.len() {
+                return Err(format!(
+                    "{}: line {}: {} fields, the header has {}",
+                    path.display(),
+                    k + 2,
+                    fields.len(),
+                    header.len()
+                ));
+            }
+            let num = |c: usize| -> Result<f64, String> {
+                fields[c].parse::<f64>().map_err(|_| {
+                    format!(
+                        "{}: line {}: column '{}' = '{}' is not a number",
+                        path.display(),
+                        k + 2,
+                        header[c],
+                        fields[c]
+                    )
+                })
+            };
+            tr.t.push(num(t_col)?);
+            for j in 0..n {
+                tr.q[j].push(num(qc[j])?);
+                tr.qd[j].push(num(qdc[j])?);
+                tr.u[j].push(num(uc[j])?);
+                tr.qdd[j].push(num(qddc[j])?);
+                if let Some(d) = &desc {
+                    tr.qdd_des[j].push(num(d[j])?);
+                }
+                if let Some(e) = &errc {
+                    tr.qdd_err_hold[j].push(num(e[j])?);
+                }
+            }
+        }
+        Ok(tr)
+    }
+}
+
+/// Column names of `trajectory.csv`.
+pub fn csv_header(joints: &Joints, open_loop: bool) -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    let mut prefixes = vec!["q", "qd", "u", "qdd"];
+    if open_loop {
+        prefixes.extend(["qdd_des", "qdd_err_hold"]);
+    }
+    for p in prefixes {
+        h.extend(joints.names.iter().map(|n| format!("{p}_{n}")));
+    }
+    h.extend(
+        [
+            "mode",
+            "care_path",
+            "care_fallback",
+            "care_residual_plus",
+            "care_residual_minus",
+            "care_iterations_plus",
+            "care_iterations_minus",
+            "lyapunov_residual",
+            "error",
+            "step_us",
+        ]
+        .map(String::from),
+    );
+    h
+}
+
+fn health_fields(h: &Option<Health>, out: &mut String) {
+    match h {
+        None => out.push_str("open_loop,,,,,,,,"),
+        Some(h) => {
+            let _ = write!(out, "{},", mode_name(h.mode));
+            match &h.care {
+                Some(c) => {
+                    let path = match c.path {
+                        CarePath::Warm => "warm",
+                        CarePath::Cold => "cold",
+                    };
+                    let _ = write!(
+                        out,
+                        "{path},{},{},{},{},{},",
+                        u8::from(c.fallback),
+                        Num(c.stabilizing.residual),
+                        Num(c.antistabilizing.residual),
+                        c.stabilizing.iterations,
+                        c.antistabilizing.iterations
+                    );
+                }
+                None => out.push_str(",,,,,,"),
+            }
+            let _ = write!(out, "{},", Num(h.lyapunov_residual));
+            if let Some(e) = &h.error {
+                // One field: no commas or quotes inside.
+                out.push_str(&format!("{e:?}").replace([',', '"'], ";"));
+            }
+        }
+    }
+}
+
+/// A number for the CSV: shortest round-trip text, in exponent form when very small or large.
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
+/// Write `trajectory.csv`: one row per control period, SI units.
+pub fn write_csv<const N: usize>(
+    path: &Path,
+    joints: &Joints,
+    r: &RunResult<N>,
+    tr: &Trajectory,
+) -> std::io::Result<()> {
+    let open_loop = !tr.qdd_des.is_empty();
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "{}", csv_header(joints, open_loop).join(","))?;
+    let mut line = String::with_capacity(4096);
+    for (k, s) in r.samples.iter().enumerate() {
+        line.clear();
+        let _ = write!(line, "{}", Num(s.t));
+        for v in [&s.q, &s.qd, &s.u, &s.qdd] {
+            for x in v.iter() {
+                let _ = write!(line, ",{}", Num(*x));
+            }
+        }
+        if open_loop {
+            for series in [&tr.qdd_des, &tr.qdd_err_hold] {
+                for col in series.iter() {
+                    let _ = write!(line, ",{}", Num(col[k]));
+                }
+            }
+        }
+        line.push(',');
+        health_fields(&s.health, &mut line);
+        let _ = write!(line, ",{}", Num(s.step_us));
+        writeln!(w, "{line}")?;
+    }
+    w.flush()
+}
