@@ -1,5 +1,8 @@
 //! Shared fixtures of the benchmarks: a fixed, non-trivial state of the 20-DoF robot, the same
-//! one `scripts/pinocchio_bench.py` times Pinocchio at, for the side-by-side.
+//! one `scripts/pinocchio_bench.py` times Pinocchio at, for the side-by-side; and the
+//! measurement rig of the bench binaries ([`rig`]).
+
+pub mod rig;
 
 use nalgebra::SVector;
 

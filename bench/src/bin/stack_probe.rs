@@ -22,8 +22,7 @@
 //! station-keeping hand-over past Tf, and every step of the first `--trajectory-steps` states
 //! of the paper's regulation (maximum per CARE path).
 
-#[path = "common/mod.rs"]
-mod common;
+use bench::rig;
 
 use controller::data::Data;
 use controller::finite_time::FiniteTimeWorkspace;
@@ -157,176 +156,243 @@ fn path(h: &Health) -> &'static str {
 }
 
 fn main() {
-    let out = common::arg("--out")
+    let out = rig::arg("--out")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| common::root().join("bench/results/memory.json"));
-    let traj_steps: usize = common::arg("--trajectory-steps")
+        .unwrap_or_else(|| rig::root().join("bench/results/memory.json"));
+    let traj_steps: usize = rig::arg("--trajectory-steps")
         .map(|v| v.parse().expect("N"))
         .unwrap_or(500);
-
-    type Care = CareWorkspace<Const<40>, Const<20>, Const<80>>;
-    let parts = [
-        ("Model<20>", size_of::<Model<20>>()),
-        ("Config<20, 40>", size_of::<Config<20, 40>>()),
-        ("Data<20> (dynamics workspace)", size_of::<Data<20>>()),
-        ("Sdc<20, 40> (A, B)", size_of::<Sdc<20, 40>>()),
-        ("CareWorkspace<40, 20, 80>", size_of::<Care>()),
-        (
-            "FiniteTimeWorkspace<40>",
-            size_of::<FiniteTimeWorkspace<40>>(),
-        ),
-        ("Q, R, K, gain X, u and flags (rest)", 0),
-    ];
-    let total = size_of::<Sms20Controller>();
-    let listed: usize = parts.iter().map(|p| p.1).sum();
-    let mut parts: Vec<(&str, usize)> = parts.to_vec();
-    parts.last_mut().unwrap().1 = total - listed;
-    let sub = [
-        (
-            "LyapunovWorkspace<40> (2 in the CARE workspace, 1 in the finite-time one)",
-            size_of::<LyapunovWorkspace<Const<40>>>(),
-        ),
-        ("ExpmWorkspace<40>", size_of::<ExpmWorkspace<Const<40>>>()),
-        (
-            "CholeskyWorkspace<40>",
-            size_of::<CholeskyWorkspace<Const<40>>>(),
-        ),
-        ("one 40x40 f64 matrix", size_of::<SMatrix<f64, 40, 40>>()),
-        ("one 80x80 f64 matrix", size_of::<SMatrix<f64, 80, 80>>()),
-    ];
-
+    let sizes = StaticSizes::of_controller();
     let probes = std::thread::Builder::new()
         .stack_size(THREAD_STACK)
-        .spawn(move || {
-            let scen = common::scenario();
-            let mut ctrl = common::controller(&scen);
-            let (q, qd, qdd) = bench::state();
-            let dt = 1.0 / scen.control_rate_hz;
-            let mut x = SVector::<f64, 40>::zeros();
-            x.fixed_rows_mut::<20>(0).copy_from(&q);
-            x.fixed_rows_mut::<20>(20).copy_from(&qd);
-            let mut x2 = x;
-            x2.fixed_rows_mut::<20>(0)
-                .copy_from(&(q + qd * dt + qdd * (0.5 * dt * dt)));
-            x2.fixed_rows_mut::<20>(20).copy_from(&(qd + qdd * dt));
-            let t = 0.5 * scen.tf;
-            let (overhead, _) = probe(run_nothing, &mut ctrl, t, &x);
-            let (cold, hc) = probe(run_step, &mut ctrl, t, &x);
-            let (warm, hw) = probe(run_step, &mut ctrl, t + dt, &x2);
-            let (station, hs) = probe(run_step, &mut ctrl, scen.tf + dt, &x);
-            let named = vec![
-                (
-                    "cold_start_step",
-                    cold,
-                    path(&hc),
-                    hc.ok(),
-                    format!("{:?}", hc.mode),
-                ),
-                (
-                    "warm_step",
-                    warm,
-                    path(&hw),
-                    hw.ok(),
-                    format!("{:?}", hw.mode),
-                ),
-                (
-                    "station_keeping_handover_step",
-                    station,
-                    path(&hs),
-                    hs.ok(),
-                    format!("{:?}", hs.mode),
-                ),
-            ];
-            // Along the paper's trajectory, from a fresh controller.
-            let (traj, _) = common::record_trajectory(traj_steps);
-            let mut ctrl = common::controller(&scen);
-            let mut by_path = std::collections::BTreeMap::<&str, (usize, usize)>::new();
-            for p in &traj {
-                let (b, h) = probe(run_step, &mut ctrl, p.t, &p.x);
-                let e = by_path.entry(path(&h)).or_insert((0, 0));
-                e.0 = e.0.max(b);
-                e.1 += 1;
-            }
-            // The stages on their own (the same public functions, own boxed workspaces).
-            let model = &controller::models::SMS20;
-            let cfg = plant_sim::run::controller_config::<20, 40>(&scen);
-            let mut data = Box::new(Data::<20>::new());
-            let mut sd = Box::new(Sdc::<20, 40>::new());
-            let mut care = Box::new(Care::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
-            let mut fin = Box::new(FiniteTimeWorkspace::<40>::new());
-            let mut k = Box::new(SMatrix::<f64, 40, 40>::zeros());
-            let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
-            let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
-            let (q2, qd2) = (
-                x2.fixed_rows::<20>(0).into_owned(),
-                x2.fixed_rows::<20>(20).into_owned(),
-            );
-            let mut stages = Vec::new();
-            stages.push((
-                "sdc (crba, Coriolis, M^-1, A, B)",
-                probe_fn(&mut || {
-                    controller::sdc::sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis).unwrap();
-                }),
-            ));
-            stages.push((
-                "CARE cold (sign function, both solutions)",
-                probe_fn(&mut || {
-                    care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care).unwrap();
-                }),
-            ));
-            controller::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis).unwrap();
-            stages.push((
-                "CARE warm K- (1 ms drift)",
-                probe_fn(&mut || {
-                    care.solve_warm_antistabilizing(&sd.a, &sd.b, &qm, &rm, &cfg.care)
-                        .unwrap();
-                }),
-            ));
-            let cl = care
-                .current_closed_loop_minus()
-                .expect("factored closed loop");
-            let sm = &*Box::new(care.s_matrix());
-            let (gm, km) = (care.g_matrix(), care.antistabilizing());
-            stages.push((
-                "finite-time gain (factored)",
-                probe_fn(&mut || {
-                    fin.gain_factored(cl, gm, km, &cfg.f, t, scen.tf, &mut k)
-                        .unwrap();
-                }),
-            ));
-            let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));
-            let mut acl = Box::new(sd.a);
-            acl.gemm(-1.0, sm, km, 1.0);
-            stages.push((
-                "Lyapunov: real Schur factorisation of Acl",
-                probe_fn(&mut || {
-                    lws.factor(&acl).unwrap();
-                }),
-            ));
-            stages.push((
-                "Lyapunov: solve on the factored Acl",
-                probe_fn(&mut || {
-                    lws.solve_factored(LyapunovForm::Standard, sm, &mut k)
-                        .unwrap();
-                }),
-            ));
-            let stages: Vec<(&str, usize)> = stages;
-            (
-                overhead,
-                named,
-                by_path,
-                traj.len(),
-                stages,
-                unpainted_band(),
-            )
-        })
+        .spawn(move || Probes::run(traj_steps))
         .expect("spawn probe thread")
         .join()
         .expect("probe thread");
-    let (overhead, named, by_path, ntraj, stages, band) = probes;
+    print_report(&sizes, &probes);
+    rig::write_json(&out, &report(&sizes, &probes));
+    eprintln!("wrote {}", out.display());
+}
 
+/// The controller's static workspace: its parts and some building blocks, bytes.
+struct StaticSizes {
+    parts: Vec<(&'static str, usize)>,
+    total: usize,
+    sub: Vec<(&'static str, usize)>,
+}
+
+type Care = CareWorkspace<Const<40>, Const<20>, Const<80>>;
+
+impl StaticSizes {
+    fn of_controller() -> StaticSizes {
+        let parts = [
+            ("Model<20>", size_of::<Model<20>>()),
+            ("Config<20, 40>", size_of::<Config<20, 40>>()),
+            ("Data<20> (dynamics workspace)", size_of::<Data<20>>()),
+            ("Sdc<20, 40> (A, B)", size_of::<Sdc<20, 40>>()),
+            ("CareWorkspace<40, 20, 80>", size_of::<Care>()),
+            (
+                "FiniteTimeWorkspace<40>",
+                size_of::<FiniteTimeWorkspace<40>>(),
+            ),
+            ("Q, R, K, gain X, u and flags (rest)", 0),
+        ];
+        let total = size_of::<Sms20Controller>();
+        let listed: usize = parts.iter().map(|p| p.1).sum();
+        let mut parts: Vec<(&str, usize)> = parts.to_vec();
+        parts.last_mut().unwrap().1 = total - listed;
+        let sub = [
+            (
+                "LyapunovWorkspace<40> (2 in the CARE workspace, 1 in the finite-time one)",
+                size_of::<LyapunovWorkspace<Const<40>>>(),
+            ),
+            ("ExpmWorkspace<40>", size_of::<ExpmWorkspace<Const<40>>>()),
+            (
+                "CholeskyWorkspace<40>",
+                size_of::<CholeskyWorkspace<Const<40>>>(),
+            ),
+            ("one 40x40 f64 matrix", size_of::<SMatrix<f64, 40, 40>>()),
+            ("one 80x80 f64 matrix", size_of::<SMatrix<f64, 80, 80>>()),
+        ];
+        StaticSizes {
+            parts,
+            total,
+            sub: sub.to_vec(),
+        }
+    }
+}
+
+/// A named probe of one step: name, stack bytes, CARE path, ok, mode.
+type NamedStep = (&'static str, usize, &'static str, bool, String);
+
+/// The stack high-water marks, measured on a thread with a large stack.
+struct Probes {
+    overhead: usize,
+    named: Vec<NamedStep>,
+    by_path: std::collections::BTreeMap<&'static str, (usize, usize)>,
+    ntraj: usize,
+    stages: Vec<(&'static str, usize)>,
+    band: usize,
+}
+
+impl Probes {
+    fn run(traj_steps: usize) -> Probes {
+        let scen = rig::scenario();
+        let mut ctrl = rig::controller(&scen);
+        let (q, qd, qdd) = bench::state();
+        let dt = 1.0 / scen.control_rate_hz;
+        let mut x = SVector::<f64, 40>::zeros();
+        x.fixed_rows_mut::<20>(0).copy_from(&q);
+        x.fixed_rows_mut::<20>(20).copy_from(&qd);
+        let mut x2 = x;
+        x2.fixed_rows_mut::<20>(0)
+            .copy_from(&(q + qd * dt + qdd * (0.5 * dt * dt)));
+        x2.fixed_rows_mut::<20>(20).copy_from(&(qd + qdd * dt));
+        let t = 0.5 * scen.tf;
+        let (overhead, _) = probe(run_nothing, &mut ctrl, t, &x);
+        let (cold, hc) = probe(run_step, &mut ctrl, t, &x);
+        let (warm, hw) = probe(run_step, &mut ctrl, t + dt, &x2);
+        let (station, hs) = probe(run_step, &mut ctrl, scen.tf + dt, &x);
+        let named = vec![
+            (
+                "cold_start_step",
+                cold,
+                path(&hc),
+                hc.ok(),
+                format!("{:?}", hc.mode),
+            ),
+            (
+                "warm_step",
+                warm,
+                path(&hw),
+                hw.ok(),
+                format!("{:?}", hw.mode),
+            ),
+            (
+                "station_keeping_handover_step",
+                station,
+                path(&hs),
+                hs.ok(),
+                format!("{:?}", hs.mode),
+            ),
+        ];
+        let (by_path, ntraj) = along_trajectory(&scen, traj_steps);
+        let stages = stage_probes(&scen, &x, &x2, t);
+        Probes {
+            overhead,
+            named,
+            by_path,
+            ntraj,
+            stages,
+            band: unpainted_band(),
+        }
+    }
+}
+
+/// Along the paper's trajectory, from a fresh controller: the deepest step per CARE path and the
+/// number of steps of each; and the number of states.
+fn along_trajectory(
+    scen: &plant_sim::scenario::Scenario,
+    traj_steps: usize,
+) -> (
+    std::collections::BTreeMap<&'static str, (usize, usize)>,
+    usize,
+) {
+    let (traj, _) = rig::record_trajectory(traj_steps);
+    let mut ctrl = rig::controller(scen);
+    let mut by_path = std::collections::BTreeMap::<&str, (usize, usize)>::new();
+    for p in &traj {
+        let (b, h) = probe(run_step, &mut ctrl, p.t, &p.x);
+        let e = by_path.entry(path(&h)).or_insert((0, 0));
+        e.0 = e.0.max(b);
+        e.1 += 1;
+    }
+    (by_path, traj.len())
+}
+
+/// The stages on their own (the same public functions, own boxed workspaces), at state `x`
+/// and (warm) `x2`.
+fn stage_probes(
+    scen: &plant_sim::scenario::Scenario,
+    x: &SVector<f64, 40>,
+    x2: &SVector<f64, 40>,
+    t: f64,
+) -> Vec<(&'static str, usize)> {
+    let (q, qd) = (
+        x.fixed_rows::<20>(0).into_owned(),
+        x.fixed_rows::<20>(20).into_owned(),
+    );
+    let model = &controller::models::SMS20;
+    let cfg = plant_sim::run::controller_config::<20, 40>(scen);
+    let mut data = Box::new(Data::<20>::new());
+    let mut sd = Box::new(Sdc::<20, 40>::new());
+    let mut care = Box::new(Care::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
+    let mut fin = Box::new(FiniteTimeWorkspace::<40>::new());
+    let mut k = Box::new(SMatrix::<f64, 40, 40>::zeros());
+    let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
+    let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
+    let (q2, qd2) = (
+        x2.fixed_rows::<20>(0).into_owned(),
+        x2.fixed_rows::<20>(20).into_owned(),
+    );
+    let mut stages = Vec::new();
+    stages.push((
+        "sdc (crba, Coriolis, M^-1, A, B)",
+        probe_fn(&mut || {
+            controller::sdc::sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis).unwrap();
+        }),
+    ));
+    stages.push((
+        "CARE cold (sign function, both solutions)",
+        probe_fn(&mut || {
+            care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care).unwrap();
+        }),
+    ));
+    controller::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis).unwrap();
+    stages.push((
+        "CARE warm K- (1 ms drift)",
+        probe_fn(&mut || {
+            care.solve_warm_antistabilizing(&sd.a, &sd.b, &qm, &rm, &cfg.care)
+                .unwrap();
+        }),
+    ));
+    let cl = care
+        .current_closed_loop_minus()
+        .expect("factored closed loop");
+    let sm = &*Box::new(care.s_matrix());
+    let (gm, km) = (care.g_matrix(), care.antistabilizing());
+    stages.push((
+        "finite-time gain (factored)",
+        probe_fn(&mut || {
+            fin.gain_factored(cl, gm, km, &cfg.f, t, scen.tf, &mut k)
+                .unwrap();
+        }),
+    ));
+    let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));
+    let mut acl = Box::new(sd.a);
+    acl.gemm(-1.0, sm, km, 1.0);
+    stages.push((
+        "Lyapunov: real Schur factorisation of Acl",
+        probe_fn(&mut || {
+            lws.factor(&acl).unwrap();
+        }),
+    ));
+    stages.push((
+        "Lyapunov: solve on the factored Acl",
+        probe_fn(&mut || {
+            lws.solve_factored(LyapunovForm::Standard, sm, &mut k)
+                .unwrap();
+        }),
+    ));
+    stages
+}
+
+fn print_report(sizes: &StaticSizes, p: &Probes) {
+    let (parts, total, sub) = (&sizes.parts, sizes.total, &sizes.sub);
+    let (overhead, named, by_path, ntraj, stages, band) =
+        (p.overhead, &p.named, &p.by_path, p.ntraj, &p.stages, p.band);
     println!("Static workspace of one controller (Sms20Controller = Controller<20, 40, 80>):");
-    for (n, b) in &parts {
+    for (n, b) in parts {
         println!("  {n:<60} {b:>9} B");
     }
     println!(
@@ -334,7 +400,7 @@ fn main() {
         "total size_of::<Sms20Controller>()",
         total as f64 / 1024.0
     );
-    for (n, b) in &sub {
+    for (n, b) in sub {
         println!("    {n:<74} {b:>9} B");
     }
     println!(
@@ -343,38 +409,49 @@ fn main() {
         PAINT_BYTES >> 20
     );
     println!("  probe overhead (empty call): {overhead} B");
-    for (n, b, p, ok, mode) in &named {
+    for (n, b, p, ok, mode) in named {
         println!(
             "  {n:<32} {b:>8} B (net {:>8} B)  path {p}, mode {mode}, ok {ok}",
             b - overhead
         );
     }
     println!("  along the first {ntraj} states of the paper's regulation (max per CARE path):");
-    for (p, (b, n)) in &by_path {
+    for (p, (b, n)) in by_path {
         println!(
             "    {p:<10} {b:>8} B (net {:>8} B) over {n} steps",
             b - overhead
         );
     }
     println!("  stages alone (same public functions, own workspaces):");
-    for (n, b) in &stages {
+    for (n, b) in stages {
         println!("    {n:<44} {b:>8} B");
     }
     println!("  (stack use shallower than {band} B below the probe's local is not seen)");
-    let max_stack = named
-        .iter()
-        .map(|n| n.1)
-        .chain(by_path.values().map(|v| v.0))
-        .max()
-        .unwrap_or(0);
+    let max_stack = max_stack(p);
     println!(
         "  worst case seen: {max_stack} B (net {} B)",
         max_stack - overhead
     );
+}
 
-    let report = json!({
+/// The worst step seen (named steps and the trajectory), bytes.
+fn max_stack(p: &Probes) -> usize {
+    p.named
+        .iter()
+        .map(|n| n.1)
+        .chain(p.by_path.values().map(|v| v.0))
+        .max()
+        .unwrap_or(0)
+}
+
+fn report(sizes: &StaticSizes, p: &Probes) -> serde_json::Value {
+    let (parts, total, sub) = (&sizes.parts, sizes.total, &sizes.sub);
+    let (overhead, named, by_path, ntraj, stages, band) =
+        (p.overhead, &p.named, &p.by_path, p.ntraj, &p.stages, p.band);
+    let max_stack = max_stack(p);
+    json!({
         "tool": "bench/src/bin/stack_probe.rs",
-        "machine": common::machine(),
+        "machine": rig::machine(),
         "static_bytes": {
             "Sms20Controller": total,
             "parts": parts.iter().map(|(n, b)| json!({"part": n, "bytes": b})).collect::<Vec<_>>(),
@@ -396,7 +473,5 @@ fn main() {
             "worst_bytes": max_stack,
             "worst_net_bytes": max_stack - overhead,
         },
-    });
-    common::write_json(&out, &report);
-    eprintln!("wrote {}", out.display());
+    })
 }

@@ -21,9 +21,7 @@
 //! - Step: the whole `Controller::step` (SDC, CARE, finite-time gain, command); warm alternates
 //!   x / x' as above, cold resets the warm start before every step.
 
-#[path = "common/mod.rs"]
-mod common;
-
+use bench::rig;
 use controller::christoffel::coriolis_matrix_christoffel;
 use controller::coriolis::{coriolis_matrix_pinv, coriolis_vector};
 use controller::crba::crba;
@@ -40,6 +38,7 @@ use controller::rnea::rnea;
 use controller::sdc::sdc;
 use controller::{CoriolisChoice, Data, Sdc};
 use nalgebra::{Const, SMatrix, SVector};
+use plant_sim::stats::percentile;
 use serde_json::{json, Value};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -55,6 +54,29 @@ struct Stat {
     p90: f64,
     batches: usize,
     calls_per_batch: usize,
+}
+
+impl Stat {
+    /// The statistics of `samples` (per-call us of batches of `calls_per_batch` calls), printed
+    /// as they are taken. The measuring loops take at least 11 samples.
+    fn of(name: &str, mut samples: Vec<f64>, calls_per_batch: usize) -> Stat {
+        samples.sort_by(f64::total_cmp);
+        let at = |p| percentile(&samples, p).expect("the measuring loops take samples");
+        let s = Stat {
+            name: name.to_string(),
+            median: at(50.0),
+            min: at(0.0),
+            p10: at(10.0),
+            p90: at(90.0),
+            batches: samples.len(),
+            calls_per_batch,
+        };
+        eprintln!(
+            "{:<44} median {:>10.3} us  min {:>10.3}  p90 {:>10.3}  ({} x {})",
+            s.name, s.median, s.min, s.p90, s.batches, s.calls_per_batch
+        );
+        s
+    }
 }
 
 fn measure(name: &str, budget: Duration, mut f: impl FnMut()) -> Stat {
@@ -77,21 +99,7 @@ fn measure(name: &str, budget: Duration, mut f: impl FnMut()) -> Stat {
         }
         samples.push(t0.elapsed().as_secs_f64() * 1e6 / calls as f64);
     }
-    samples.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let s = Stat {
-        name: name.to_string(),
-        median: common::percentile(&samples, 50.0),
-        min: samples[0],
-        p10: common::percentile(&samples, 10.0),
-        p90: common::percentile(&samples, 90.0),
-        batches: samples.len(),
-        calls_per_batch: calls,
-    };
-    eprintln!(
-        "{:<44} median {:>10.3} us  min {:>10.3}  p90 {:>10.3}  ({} x {})",
-        s.name, s.median, s.min, s.p90, s.batches, s.calls_per_batch
-    );
-    s
+    Stat::of(name, samples, calls)
 }
 
 /// Per-call times of `f(k)` for k = 1, 2, ... len - 1 in order, pass after pass, until the
@@ -114,21 +122,7 @@ fn measure_sequence(name: &str, budget: Duration, len: usize, f: &mut dyn FnMut(
             break;
         }
     }
-    samples.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let s = Stat {
-        name: name.to_string(),
-        median: common::percentile(&samples, 50.0),
-        min: samples[0],
-        p10: common::percentile(&samples, 10.0),
-        p90: common::percentile(&samples, 90.0),
-        batches: samples.len(),
-        calls_per_batch: 1,
-    };
-    eprintln!(
-        "{:<44} median {:>10.3} us  min {:>10.3}  p90 {:>10.3}  ({} x {})",
-        s.name, s.median, s.min, s.p90, s.batches, s.calls_per_batch
-    );
-    s
+    Stat::of(name, samples, 1)
 }
 
 fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Value {
@@ -144,22 +138,22 @@ fn vecv<const R: usize>(v: &SVector<f64, R>) -> Value {
 }
 
 fn main() {
-    let quick = common::flag("--quick");
+    let quick = rig::flag("--quick");
     let budget = Duration::from_millis(
-        common::arg("--budget-ms")
+        rig::arg("--budget-ms")
             .and_then(|v| v.parse().ok())
             .unwrap_or(if quick { 100 } else { 1500 }),
     );
-    let out = common::arg("--out").map(std::path::PathBuf::from);
-    let export = common::arg("--export").map(std::path::PathBuf::from);
-    let pinned = common::pin_to_core(common::arg("--core").and_then(|v| v.parse().ok()));
+    let out = rig::arg("--out").map(std::path::PathBuf::from);
+    let export = rig::arg("--export").map(std::path::PathBuf::from);
+    let pinned = rig::pin_to_core(rig::arg("--core").and_then(|v| v.parse().ok()));
     match &pinned {
         Ok(c) => eprintln!("pinned to CPU {c}"),
         Err(e) => eprintln!("not pinned: {e}"),
     }
-    let load_before = common::loadavg();
+    let load_before = rig::loadavg();
 
-    let scen = common::scenario();
+    let scen = rig::scenario();
     let model = &SMS20;
     let (q, qd, qdd) = bench::state();
     let dt = 1.0 / scen.control_rate_hz;
@@ -361,7 +355,7 @@ fn main() {
     }
 
     // ---- the whole step ----
-    let mut ctrl = common::controller(&scen);
+    let mut ctrl = rig::controller(&scen);
     let mut cold_paths = 0usize;
     stats.push(measure("controller/step_cold", budget, || {
         ctrl.reset();
@@ -410,7 +404,7 @@ fn main() {
     // ---- the criterion bench's states (benches/controller.rs): the first 300 states of the
     // paper's regulation; single-state stages at state 150, warm CARE and the step along the
     // consecutive states (each pass starts with an untimed cold solve at the first state) ----
-    let (traj, _) = common::record_trajectory(300);
+    let (traj, _) = rig::record_trajectory(300);
     let traj_mid = traj.len() / 2;
     let probs: Vec<(Box<M40>, Box<SMatrix<f64, 40, 20>>)> = traj
         .iter()
@@ -504,7 +498,7 @@ fn main() {
         },
     ));
 
-    let load_after = common::loadavg();
+    let load_after = rig::loadavg();
     let stage_json: Vec<Value> = stats
         .iter()
         .map(|s| {
@@ -514,7 +508,7 @@ fn main() {
         .collect();
     let report = json!({
         "tool": "bench/src/bin/stage_times.rs",
-        "machine": common::machine(),
+        "machine": rig::machine(),
         "pinned_cpu": pinned.as_ref().ok(),
         "pinning_error": pinned.as_ref().err(),
         "loadavg_before": load_before,
@@ -538,7 +532,7 @@ fn main() {
     });
     println!("{}", serde_json::to_string(&report).unwrap());
     if let Some(p) = &out {
-        common::write_json(p, &report);
+        rig::write_json(p, &report);
         eprintln!("wrote {}", p.display());
     }
     if let Some(p) = &export {
@@ -550,7 +544,7 @@ fn main() {
              E (Acl E + E Acl' = S), tau = t - tf and Phi = expm(Acl tau), K and u of the step \
              (cold) and u of the warm step (warm start one period away)."
         );
-        common::write_json(p, &problem);
+        rig::write_json(p, &problem);
         eprintln!("wrote {}", p.display());
         // The criterion bench's mid-trajectory state (warm start from the previous period).
         let tp = p.with_file_name("problem_trajectory.json");
@@ -561,7 +555,7 @@ fn main() {
              single-state stages (state 150 of the first 300, t = 0.15 s); qdd = 0 (tau_rnea = c); \
              u_warm: the step warm-started from the previous period."
         );
-        common::write_json(&tp, &problem);
+        rig::write_json(&tp, &problem);
         eprintln!("wrote {}", tp.display());
     }
 }
@@ -612,7 +606,7 @@ fn problem_at(
     let mut ews = Box::new(ExpmWorkspace::new(Const::<40>));
     let mut phi = Box::new(M40::zeros());
     expm_scaled(&mut ews, &acl, tau, &mut phi).unwrap();
-    let mut ctrl = common::controller(scen);
+    let mut ctrl = rig::controller(scen);
     let h = ctrl.step(t, x);
     assert!(h.ok(), "{h:?}");
     let u = ctrl.u;

@@ -1,7 +1,7 @@
-//! Shared by the bench binaries (`stage_times`, `step_distribution`, `stack_probe`): the paper's
-//! regulation scenario and controller, the recorded trajectory, core pinning and machine facts.
-//! (A directory module under `src/bin/` without a `main.rs` is not a target of its own.)
-#![allow(dead_code)]
+//! The measurement rig shared by the bench binaries (`stage_times`, `step_distribution`,
+//! `stack_probe`): the paper's regulation scenario and controller, the recorded trajectory, core
+//! pinning, machine facts and the command-line and JSON chores. Percentiles come from
+//! `plant_sim::stats`, the workspace's one definition.
 
 use controller::models::SMS20;
 use controller::regulator::Sms20Controller;
@@ -125,15 +125,6 @@ pub fn loadavg() -> f64 {
         .ok()
         .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
         .unwrap_or(f64::NAN)
-}
-
-/// Sorted-sample percentile (nearest rank), `p` in [0, 100].
-pub fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
 /// Value of `--name V` on the command line.
