@@ -78,11 +78,33 @@ fn bench(c: &mut Criterion) {
     let traj = paper_trajectory(steps, 1e-3);
     let probs = problems(&traj);
     let cfg = paper_config(Law::FiniteTimeSdre);
-    let q = Box::new(M40::from_diagonal(&cfg.q));
-    let r = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
-    let opts = CareOptions::default();
+    let w = Weights {
+        q: Box::new(M40::from_diagonal(&cfg.q)),
+        r: Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r)),
+        opts: CareOptions::default(),
+    };
     let mut g = c.benchmark_group("controller");
+    let mut care = care_benches(&mut g, &probs, &w);
+    // At mid-trajectory (t = steps / 2 ms), where the single-state benches run.
+    let tau = -(cfg.tf - traj[steps / 2].0);
+    closed_loop_benches(&mut g, &mut care, &probs[steps / 2], &w, tau);
+    step_bench(&mut g, &traj);
+    g.finish();
+}
 
+/// The weights and solver options of the paper's problem.
+struct Weights {
+    q: Box<M40>,
+    r: Box<SMatrix<f64, 20, 20>>,
+    opts: CareOptions,
+}
+
+type Group<'a> = criterion::BenchmarkGroup<'a, criterion::measurement::WallTime>;
+
+/// CARE cold at mid-trajectory and warm along the consecutive states; returns the workspace
+/// with the mid-trajectory solution for the closed-loop benches.
+fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
+    let (q, r, opts, steps) = (&w.q, &w.r, w.opts, probs.len());
     let mut care = Box::new(Care::new(U40, U20, U80).unwrap());
     let mid = &probs[steps / 2];
     g.bench_function("care_cold", |bch| {
@@ -134,7 +156,13 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    // Lyapunov and exponential of the finite-time closed loop Acl = A - S K- at mid-trajectory.
+    care
+}
+
+/// Lyapunov and exponential of the finite-time closed loop Acl = A - S K- at `mid`, exponent
+/// `tau` = t - tf.
+fn closed_loop_benches(g: &mut Group, care: &mut Care, mid: &Problem, w: &Weights, tau: f64) {
+    let (q, r, opts) = (&w.q, &w.r, w.opts);
     care.solve_warm_antistabilizing(&mid.a, &mid.b, &q, &r, &opts)
         .unwrap();
     let s = Box::new(care.s_matrix());
@@ -159,7 +187,6 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    let tau = -(cfg.tf - traj[steps / 2].0);
     let mut ews = Box::new(ExpmWorkspace::<U40>::new(U40));
     let mut e = Box::new(M40::zeros());
     g.bench_function("expm_dense", |bch| {
@@ -169,8 +196,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("expm_quasi_triangular", |bch| {
         bch.iter(|| expm_quasi_triangular(&mut ews, black_box(&t), tau, &mut e).unwrap())
     });
+}
 
-    // The whole step along the recorded trajectory.
+/// The whole step along the recorded trajectory.
+fn step_bench(g: &mut Group, traj: &[(f64, SVector<f64, 40>)]) {
+    let steps = traj.len();
     let mut ctrl = paper_controller(Law::FiniteTimeSdre);
     g.bench_function("sms20_step", |bch| {
         bch.iter_custom(|iters| {
@@ -190,7 +220,6 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    g.finish();
 }
 
 criterion_group! {

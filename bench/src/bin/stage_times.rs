@@ -153,23 +153,133 @@ fn main() {
     }
     let load_before = rig::loadavg();
 
-    let scen = rig::scenario();
-    let model = &SMS20;
-    let (q, qd, qdd) = bench::state();
-    let dt = 1.0 / scen.control_rate_hz;
-    let q2 = q + qd * dt + qdd * (0.5 * dt * dt);
-    let qd2 = qd + qdd * dt;
-    let mut x = SVector::<f64, 40>::zeros();
-    x.fixed_rows_mut::<20>(0).copy_from(&q);
-    x.fixed_rows_mut::<20>(20).copy_from(&qd);
-    let mut x2 = SVector::<f64, 40>::zeros();
-    x2.fixed_rows_mut::<20>(0).copy_from(&q2);
-    x2.fixed_rows_mut::<20>(20).copy_from(&qd2);
-    let t = 0.5 * scen.tf;
-    let tf = scen.tf;
+    let b = BenchState::new(budget);
     let mut stats = Vec::new();
+    dynamics_stages(&b, &mut stats);
+    let solvers = solver_stages(&b, &mut stats);
+    let steps = step_stages(&b, &mut stats);
+    let traj = trajectory_stages(&b, &mut stats);
+    let load_after = rig::loadavg();
 
-    // ---- dynamics (benches/dynamics.rs) ----
+    let stage_json: Vec<Value> = stats
+        .iter()
+        .map(|s| {
+            json!({"stage": s.name, "median_us": s.median, "min_us": s.min, "p10_us": s.p10,
+                   "p90_us": s.p90, "batches": s.batches, "calls_per_batch": s.calls_per_batch})
+        })
+        .collect();
+    let (cold_rep, warm_minus, warm_both) = (solvers.cold, solvers.warm_minus, solvers.warm_both);
+    let (step_counts, seq_warm, seq_step) = (steps.warm_counts, traj.seq_warm, traj.seq_step);
+    let counts = |c: [usize; 3]| json!({"calls": c[0], "warm": c[1], "fallback": c[2]});
+    let report = json!({
+        "tool": "bench/src/bin/stage_times.rs",
+        "machine": rig::machine(),
+        "pinned_cpu": pinned.as_ref().ok(),
+        "pinning_error": pinned.as_ref().err(),
+        "loadavg_before": load_before,
+        "loadavg_after": load_after,
+        "budget_ms_per_stage": budget.as_millis() as u64,
+        "t": b.t, "tf": b.tf,
+        "stages": stage_json,
+        "care_cold": {"sign_iterations": cold_rep.sign_iterations,
+                      "residual_stabilizing": cold_rep.stabilizing.residual,
+                      "residual_antistabilizing": cold_rep.antistabilizing.residual},
+        "care_warm_antistabilizing_counts": counts(warm_minus),
+        "care_warm_both_counts": counts(warm_both),
+        "step_warm_counts": counts(step_counts),
+        "step_cold_cold_paths": steps.cold_paths,
+        "trajectory_states": traj.points.len(),
+        "trajectory_mid_t": traj.points[traj.mid].t,
+        "trajectory_care_warm_antistabilizing_counts": counts(seq_warm),
+        "trajectory_step_counts": counts(seq_step),
+        "step_health": {"cold": format!("{:?}", steps.h_cold), "warm": format!("{:?}", steps.h_warm)},
+        "u_cold_vs_warm_relative": steps.du,
+    });
+    println!("{}", serde_json::to_string(&report).unwrap());
+    if let Some(p) = &out {
+        rig::write_json(p, &report);
+        eprintln!("wrote {}", p.display());
+    }
+    if let Some(p) = &export {
+        export_problems(&b, &traj, p);
+    }
+}
+
+/// The benchmark's inputs: x = [Q; QD] of `bench::state()` at t = Tf / 2, x' one control period
+/// later, the paper's scenario and its controller configuration, the time budget per stage.
+struct BenchState {
+    budget: Duration,
+    scen: plant_sim::scenario::Scenario,
+    cfg: controller::regulator::Config<20, 40>,
+    q: SVector<f64, 20>,
+    qd: SVector<f64, 20>,
+    qdd: SVector<f64, 20>,
+    q2: SVector<f64, 20>,
+    qd2: SVector<f64, 20>,
+    x: SVector<f64, 40>,
+    x2: SVector<f64, 40>,
+    dt: f64,
+    t: f64,
+    tf: f64,
+}
+
+impl BenchState {
+    fn new(budget: Duration) -> BenchState {
+        let scen = rig::scenario();
+        let cfg = plant_sim::run::controller_config::<20, 40>(&scen);
+        let (q, qd, qdd) = bench::state();
+        let dt = 1.0 / scen.control_rate_hz;
+        let q2 = q + qd * dt + qdd * (0.5 * dt * dt);
+        let qd2 = qd + qdd * dt;
+        let mut x = SVector::<f64, 40>::zeros();
+        x.fixed_rows_mut::<20>(0).copy_from(&q);
+        x.fixed_rows_mut::<20>(20).copy_from(&qd);
+        let mut x2 = SVector::<f64, 40>::zeros();
+        x2.fixed_rows_mut::<20>(0).copy_from(&q2);
+        x2.fixed_rows_mut::<20>(20).copy_from(&qd2);
+        let t = 0.5 * scen.tf;
+        let tf = scen.tf;
+        BenchState {
+            budget,
+            scen,
+            cfg,
+            q,
+            qd,
+            qdd,
+            q2,
+            qd2,
+            x,
+            x2,
+            dt,
+            t,
+            tf,
+        }
+    }
+}
+
+/// Tally of a CARE solve: [calls, warm without fallback, fallback].
+fn count(rep: controller::linalg::CareReport, wc: &mut [usize; 3]) {
+    wc[0] += 1;
+    if rep.path == CarePath::Warm && !rep.fallback {
+        wc[1] += 1;
+    }
+    if rep.fallback {
+        wc[2] += 1;
+    }
+}
+
+/// Tally of a whole step's CARE solve; the step must be healthy.
+fn note(h: &Health, wc: &mut [usize; 3]) {
+    assert!(h.ok(), "{h:?}");
+    if let Some(c) = h.care {
+        count(c, wc);
+    }
+}
+
+/// The dynamics stages (benches/dynamics.rs) at (q, qd, qdd).
+fn dynamics_stages(b: &BenchState, stats: &mut Vec<Stat>) {
+    let (budget, q, qd, qdd) = (b.budget, b.q, b.qd, b.qdd);
+    let model = &SMS20;
     let mut data = Box::new(Data::<20>::new());
     let mut sd = Box::new(Sdc::<20, 40>::new());
     let dyn_stage = |s: &str| format!("dynamics/{s}");
@@ -222,9 +332,21 @@ fn main() {
             .unwrap()
         }));
     }
+}
 
-    // ---- CARE, Lyapunov, expm (benches/controller.rs) ----
-    let cfg = plant_sim::run::controller_config::<20, 40>(&scen);
+/// What the solver stages report besides their times.
+struct SolverFacts {
+    cold: controller::linalg::CareReport,
+    warm_minus: [usize; 3],
+    warm_both: [usize; 3],
+}
+
+/// CARE, Lyapunov, expm and the finite-time gain (benches/controller.rs) at x (warm: x and x').
+fn solver_stages(b: &BenchState, stats: &mut Vec<Stat>) -> SolverFacts {
+    let (budget, q, qd, q2, qd2, cfg) = (b.budget, b.q, b.qd, b.q2, b.qd2, &b.cfg);
+    let model = &SMS20;
+    let mut data = Box::new(Data::<20>::new());
+    let mut sd = Box::new(Sdc::<20, 40>::new());
     let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
     let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
     let opts = cfg.care;
@@ -252,15 +374,6 @@ fn main() {
     let mut warm_counts = [0usize; 3]; // [calls, warm without fallback, fallback]
     let mut flip = false;
     care.solve_cold(&a1, &b1, &qm, &rm, &opts).unwrap();
-    let count = |rep: controller::linalg::CareReport, wc: &mut [usize; 3]| {
-        wc[0] += 1;
-        if rep.path == CarePath::Warm && !rep.fallback {
-            wc[1] += 1;
-        }
-        if rep.fallback {
-            wc[2] += 1;
-        }
-    };
     // x and x' alternate: no trajectory to extrapolate along, each solve starts from the
     // other's solution (the trajectory/ stages below extrapolate along consecutive states).
     let alt_opts = CareOptions {
@@ -291,6 +404,35 @@ fn main() {
     }));
     let warm_both = warm_counts;
 
+    closed_loop_stages(
+        b,
+        stats,
+        &mut care,
+        (&a1, &b1),
+        (&s_mat, &k_minus),
+        (&qm, &rm),
+    );
+    SolverFacts {
+        cold: cold_rep,
+        warm_minus,
+        warm_both,
+    }
+}
+
+type Care = CareWorkspace<Const<40>, Const<20>, Const<80>>;
+
+/// Lyapunov, expm and the finite-time gain on the closed loop Acl = A - S K- at x (A, B:
+/// `ab`; S, K-: `sk`; the weights Q, R: `w`), timed with `care` as the flight path leaves it.
+fn closed_loop_stages(
+    b: &BenchState,
+    stats: &mut Vec<Stat>,
+    care: &mut Care,
+    ab: (&M40, &SMatrix<f64, 40, 20>),
+    sk: (&M40, &M40),
+    w: (&M40, &SMatrix<f64, 20, 20>),
+) {
+    let (budget, t, tf, cfg, opts) = (b.budget, b.t, b.tf, &b.cfg, b.cfg.care);
+    let ((a1, b1), (s_mat, k_minus), (qm, rm)) = (ab, sk, w);
     // Closed loop Acl = A - S K- at x and the exponent t - Tf.
     let mut acl = Box::new(*a1);
     acl.gemm(-1.0, &s_mat, &k_minus, 1.0);
@@ -353,9 +495,22 @@ fn main() {
             },
         ));
     }
+}
 
-    // ---- the whole step ----
-    let mut ctrl = rig::controller(&scen);
+/// What the whole-step stages report besides their times.
+struct StepFacts {
+    cold_paths: usize,
+    warm_counts: [usize; 3],
+    h_cold: Health,
+    h_warm: Health,
+    du: f64,
+}
+
+/// The whole `Controller::step`, cold and warm (alternating x / x'), and the cross-check of the
+/// command at (t, x): cold step against the warm step from x'.
+fn step_stages(b: &BenchState, stats: &mut Vec<Stat>) -> StepFacts {
+    let (budget, x, x2, t, dt, cfg) = (b.budget, b.x, b.x2, b.t, b.dt, &b.cfg);
+    let mut ctrl = rig::controller(&b.scen);
     let mut cold_paths = 0usize;
     stats.push(measure("controller/step_cold", budget, || {
         ctrl.reset();
@@ -368,15 +523,9 @@ fn main() {
     ctrl.reset();
     ctrl.step(t, &x);
     let mut step_counts = [0usize; 3];
-    flip = false;
+    let mut flip = false;
     // Alternating x / x' as above: start from the other's solution, no extrapolation.
     ctrl.config.care.extrapolation_order = 0;
-    let note = |h: &Health, wc: &mut [usize; 3]| {
-        assert!(h.ok(), "{h:?}");
-        if let Some(c) = h.care {
-            count(c, wc);
-        }
-    };
     stats.push(measure("controller/step_warm", budget, || {
         flip = !flip;
         let h = if flip {
@@ -400,10 +549,36 @@ fn main() {
         "step u at (t, x): |u| = {:.6e}, cold vs warm relative difference {du:.2e}",
         u_cold.norm()
     );
+    StepFacts {
+        cold_paths,
+        warm_counts: step_counts,
+        h_cold,
+        h_warm,
+        du,
+    }
+}
 
-    // ---- the criterion bench's states (benches/controller.rs): the first 300 states of the
-    // paper's regulation; single-state stages at state 150, warm CARE and the step along the
-    // consecutive states (each pass starts with an untimed cold solve at the first state) ----
+/// The criterion bench's states and what their stages report besides their times.
+struct TrajectoryFacts {
+    points: Vec<rig::TrajectoryPoint>,
+    mid: usize,
+    seq_warm: [usize; 3],
+    seq_step: [usize; 3],
+}
+
+/// The criterion bench's states (benches/controller.rs): the first 300 states of the paper's
+/// regulation; single-state stages at state 150, warm CARE and the step along the consecutive
+/// states (each pass starts with an untimed cold solve at the first state).
+fn trajectory_stages(b: &BenchState, stats: &mut Vec<Stat>) -> TrajectoryFacts {
+    let (budget, cfg) = (b.budget, &b.cfg);
+    let model = &SMS20;
+    let mut data = Box::new(Data::<20>::new());
+    let mut sd = Box::new(Sdc::<20, 40>::new());
+    let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
+    let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
+    let opts = cfg.care;
+    let mut care = Box::new(CareWorkspace::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
+    let mut ctrl = rig::controller(&b.scen);
     let (traj, _) = rig::record_trajectory(300);
     let traj_mid = traj.len() / 2;
     let probs: Vec<(Box<M40>, Box<SMatrix<f64, 40, 20>>)> = traj
@@ -452,8 +627,48 @@ fn main() {
             );
         },
     ));
+    mid_state_stages(b, stats, &mut care, (ma, mb), (&qm, &rm), traj[traj_mid].t);
+    let mut seq_step = [0usize; 3];
+    stats.push(measure_sequence(
+        "trajectory/sms20_step",
+        budget,
+        traj.len(),
+        &mut |k| {
+            if k == 0 {
+                ctrl.reset();
+            }
+            let h = ctrl.step(traj[k].t, black_box(&traj[k].x));
+            if k > 0 {
+                note(&h, &mut seq_step);
+            }
+        },
+    ));
+    TrajectoryFacts {
+        points: traj,
+        mid: traj_mid,
+        seq_warm,
+        seq_step,
+    }
+}
+
+/// Lyapunov and expm at the criterion bench's mid-trajectory state (A, B: `ab`; Q, R: `w`;
+/// time `t_mid`).
+fn mid_state_stages(
+    b: &BenchState,
+    stats: &mut Vec<Stat>,
+    care: &mut Care,
+    ab: (&M40, &SMatrix<f64, 40, 20>),
+    w: (&M40, &SMatrix<f64, 20, 20>),
+    t_mid: f64,
+) {
+    let (budget, tf, opts) = (b.budget, b.tf, b.cfg.care);
+    let ((ma, mb), (qm, rm)) = (ab, w);
+    let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));
+    let mut e = Box::new(M40::zeros());
+    let mut ews = Box::new(ExpmWorkspace::new(Const::<40>));
+    let mut phi = Box::new(M40::zeros());
     care.solve_cold(ma, mb, &qm, &rm, &opts).unwrap();
-    let mut acl_m = Box::new(**ma);
+    let mut acl_m = Box::new(*ma);
     acl_m.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);
     let s_m = Box::new(care.s_matrix());
     stats.push(measure("trajectory/lyapunov", budget, || {
@@ -474,7 +689,7 @@ fn main() {
                 .unwrap(),
         );
     }));
-    let tau_m = -(tf - traj[traj_mid].t);
+    let tau_m = -(tf - t_mid);
     stats.push(measure("trajectory/expm_dense", budget, || {
         black_box(expm_scaled(&mut ews, black_box(&acl_m), tau_m, &mut phi).unwrap());
     }));
@@ -482,82 +697,34 @@ fn main() {
     stats.push(measure("trajectory/expm_quasi_triangular", budget, || {
         black_box(expm_quasi_triangular(&mut ews, black_box(&tq_m), tau_m, &mut phi).unwrap());
     }));
-    let mut seq_step = [0usize; 3];
-    stats.push(measure_sequence(
-        "trajectory/sms20_step",
-        budget,
-        traj.len(),
-        &mut |k| {
-            if k == 0 {
-                ctrl.reset();
-            }
-            let h = ctrl.step(traj[k].t, black_box(&traj[k].x));
-            if k > 0 {
-                note(&h, &mut seq_step);
-            }
-        },
-    ));
+}
 
-    let load_after = rig::loadavg();
-    let stage_json: Vec<Value> = stats
-        .iter()
-        .map(|s| {
-            json!({"stage": s.name, "median_us": s.median, "min_us": s.min, "p10_us": s.p10,
-                   "p90_us": s.p90, "batches": s.batches, "calls_per_batch": s.calls_per_batch})
-        })
-        .collect();
-    let report = json!({
-        "tool": "bench/src/bin/stage_times.rs",
-        "machine": rig::machine(),
-        "pinned_cpu": pinned.as_ref().ok(),
-        "pinning_error": pinned.as_ref().err(),
-        "loadavg_before": load_before,
-        "loadavg_after": load_after,
-        "budget_ms_per_stage": budget.as_millis() as u64,
-        "t": t, "tf": tf,
-        "stages": stage_json,
-        "care_cold": {"sign_iterations": cold_rep.sign_iterations,
-                      "residual_stabilizing": cold_rep.stabilizing.residual,
-                      "residual_antistabilizing": cold_rep.antistabilizing.residual},
-        "care_warm_antistabilizing_counts": {"calls": warm_minus[0], "warm": warm_minus[1], "fallback": warm_minus[2]},
-        "care_warm_both_counts": {"calls": warm_both[0], "warm": warm_both[1], "fallback": warm_both[2]},
-        "step_warm_counts": {"calls": step_counts[0], "warm": step_counts[1], "fallback": step_counts[2]},
-        "step_cold_cold_paths": cold_paths,
-        "trajectory_states": traj.len(),
-        "trajectory_mid_t": traj[traj_mid].t,
-        "trajectory_care_warm_antistabilizing_counts": {"calls": seq_warm[0], "warm": seq_warm[1], "fallback": seq_warm[2]},
-        "trajectory_step_counts": {"calls": seq_step[0], "warm": seq_step[1], "fallback": seq_step[2]},
-        "step_health": {"cold": format!("{h_cold:?}"), "warm": format!("{h_warm:?}")},
-        "u_cold_vs_warm_relative": du,
-    });
-    println!("{}", serde_json::to_string(&report).unwrap());
-    if let Some(p) = &out {
-        rig::write_json(p, &report);
-        eprintln!("wrote {}", p.display());
-    }
-    if let Some(p) = &export {
-        let mut problem = problem_at(&scen, &x, t, &qdd, Some((t + dt, &x2)));
-        problem["note"] = json!(
-            "Benchmark problem of bench/src/bin/stage_times.rs; matrices row-major. x = [q; qd] \
-             (bench::state), t, tf; SDC A, B (paper's C); diagonals of Q, R, F; x_ref; M, c, \
-             Christoffel C, rnea tau at (q, qd, qdd); ours: K- (cold CARE), K+, S, Acl = A - S K-, \
-             E (Acl E + E Acl' = S), tau = t - tf and Phi = expm(Acl tau), K and u of the step \
-             (cold) and u of the warm step (warm start one period away)."
-        );
-        rig::write_json(p, &problem);
-        eprintln!("wrote {}", p.display());
-        // The criterion bench's mid-trajectory state (warm start from the previous period).
-        let tp = p.with_file_name("problem_trajectory.json");
-        let (pm, pk) = (&traj[traj_mid], &traj[traj_mid - 1]);
-        let mut problem = problem_at(&scen, &pm.x, pm.t, &SVector::zeros(), Some((pk.t, &pk.x)));
-        problem["note"] = json!(
-            "As problem.json at the state of the paper's regulation the criterion bench uses for its \
-             single-state stages (state 150 of the first 300, t = 0.15 s); qdd = 0 (tau_rnea = c); \
-             u_warm: the step warm-started from the previous period."
-        );
-        rig::write_json(&tp, &problem);
-        eprintln!("wrote {}", tp.display());
-    }
+/// `--export`: the benchmark problem at (t, x) and at the criterion bench's mid-trajectory
+/// state, for the Python peers.
+fn export_problems(b: &BenchState, traj: &TrajectoryFacts, p: &std::path::Path) {
+    let (scen, x, x2, t, dt, qdd) = (&b.scen, &b.x, &b.x2, b.t, b.dt, &b.qdd);
+    let (traj, traj_mid) = (&traj.points, traj.mid);
+    let mut problem = problem_at(scen, x, t, qdd, Some((t + dt, x2)));
+    problem["note"] = json!(
+        "Benchmark problem of bench/src/bin/stage_times.rs; matrices row-major. x = [q; qd] \
+         (bench::state), t, tf; SDC A, B (paper's C); diagonals of Q, R, F; x_ref; M, c, \
+         Christoffel C, rnea tau at (q, qd, qdd); ours: K- (cold CARE), K+, S, Acl = A - S K-, \
+         E (Acl E + E Acl' = S), tau = t - tf and Phi = expm(Acl tau), K and u of the step \
+         (cold) and u of the warm step (warm start one period away)."
+    );
+    rig::write_json(p, &problem);
+    eprintln!("wrote {}", p.display());
+    // The criterion bench's mid-trajectory state (warm start from the previous period).
+    let tp = p.with_file_name("problem_trajectory.json");
+    let (pm, pk) = (&traj[traj_mid], &traj[traj_mid - 1]);
+    let mut problem = problem_at(scen, &pm.x, pm.t, &SVector::zeros(), Some((pk.t, &pk.x)));
+    problem["note"] = json!(
+        "As problem.json at the state of the paper's regulation the criterion bench uses for its \
+         single-state stages (state 150 of the first 300, t = 0.15 s); qdd = 0 (tau_rnea = c); \
+         u_warm: the step warm-started from the previous period."
+    );
+    rig::write_json(&tp, &problem);
+    eprintln!("wrote {}", tp.display());
 }
 
 /// Everything the Python peers need at (t, x), computed with fresh workspaces: the SDC, both
