@@ -323,4 +323,31 @@ mod tests {
         let back: JointMap<f64> = serde_json::from_str(&s).unwrap();
         assert_eq!(back, m);
     }
+
+    /// A run that stopped before its first step has no step times: `None`, JSON null (not a
+    /// NaN placeholder), and the health line says so; its final error is the initial one.
+    #[test]
+    fn a_run_without_steps_has_no_step_times() {
+        let model = controller::models::SMS20;
+        let joints = Joints::from_model(&model);
+        let text = include_str!("../../../scenarios/paper_regulation.toml");
+        let s = Scenario::parse(text, &joints.revolute).unwrap();
+        let q_ref = nalgebra::SVector::<f64, 20>::from_column_slice(&s.q_ref);
+        let r = RunResult::<20> {
+            samples: Vec::new(),
+            final_q: nalgebra::SVector::zeros(),
+            final_qd: nalgebra::SVector::zeros(),
+            q_ref,
+            failure: Some("t = 0.000 s: plant: test".into()),
+        };
+        let summary = summarize(&s, Path::new("x.toml"), &joints, &r, &Trajectory::default());
+        assert_eq!(summary.step_time_us, None);
+        assert!(!summary.completed);
+        assert_eq!(summary.final_error.get(&joints.names[0]), Some(&-q_ref[0]));
+        let json: serde_json::Value = serde_json::to_value(&summary).unwrap();
+        assert!(json["step_time_us"].is_null());
+        let back: Summary = serde_json::from_value(json).unwrap();
+        assert_eq!(back.step_time_us, None);
+        assert!(crate::output::tables::health_line(&summary).starts_with("control step: none ran"));
+    }
 }
