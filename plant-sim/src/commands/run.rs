@@ -5,7 +5,7 @@
 use super::{one_line, CmdError};
 use crate::output::csv::{write_csv, OpenLoopSeries, Trajectory};
 use crate::output::joints::Joints;
-use crate::output::summary::summarize;
+use crate::output::summary::{summarize, Summary};
 use crate::output::tables::{health_line, run_markdown, run_table};
 use crate::output::write_atomic;
 use crate::run::RunResult;
@@ -101,23 +101,7 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
             out.display()
         )));
     }
-    let steps = (s.duration * s.control_rate_hz).round() as u64;
-    let bar = if progress {
-        indicatif::ProgressBar::new(steps)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar.set_message(
-        file.file_stem()
-            .map(|x| x.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-    );
+    let bar = progress_bar(file, &s, progress);
     let result = crate::run::run::<20, 40, 80>(&model, &s, |k, _| {
         if k % 20 == 0 {
             bar.set_position(k as u64);
@@ -142,24 +126,7 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
     };
     let tr = Trajectory::from_run(&r, ol);
     let summary = summarize(&s, file, &joints, &r, &tr);
-    std::fs::create_dir_all(out)
-        .map_err(|e| CmdError::Failed(format!("--out {}: cannot create: {e}", out.display())))?;
-    let io = |what: &str, e: std::io::Error| {
-        CmdError::Failed(format!("{}: {e}", out.join(what).display()))
-    };
-    let tmp = out.join("trajectory.csv.partial");
-    write_csv(&tmp, &joints, &r, &tr)
-        .and_then(|_| std::fs::rename(&tmp, out.join("trajectory.csv")))
-        .map_err(|e| io("trajectory.csv", e))?;
-    let json = serde_json::to_string_pretty(&summary)
-        .map_err(|e| CmdError::Failed(format!("summary.json: {e}")))?;
-    write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| io("summary.json", e))?;
-    let table = run_table(&summary);
-    write_atomic(
-        &out.join("report.md"),
-        run_markdown(&summary, &table).as_bytes(),
-    )
-    .map_err(|e| io("report.md", e))?;
+    let table = write_files(out, &joints, &r, &tr, &summary)?;
     if let Err(e) = crate::output::figures::run_figures(out, &s.name, &joints, &tr) {
         problems.push(format!("figures: {e}"));
     }
@@ -182,4 +149,56 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
     } else {
         Err(CmdError::Failed(problems.join("; ")))
     }
+}
+
+/// The run's progress bar (hidden with `--quiet`), named for the scenario file.
+fn progress_bar(file: &Path, s: &Scenario, progress: bool) -> indicatif::ProgressBar {
+    let steps = (s.duration * s.control_rate_hz).round() as u64;
+    let bar = if progress {
+        indicatif::ProgressBar::new(steps)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message(
+        file.file_stem()
+            .map(|x| x.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+    );
+    bar
+}
+
+/// Write `trajectory.csv`, `summary.json` and `report.md` into `out` (created), each through a
+/// temporary name; returns the final-error table.
+fn write_files(
+    out: &Path,
+    joints: &Joints,
+    r: &RunResult<20>,
+    tr: &Trajectory,
+    summary: &Summary,
+) -> Result<crate::output::tables::ErrorTable, CmdError> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| CmdError::Failed(format!("--out {}: cannot create: {e}", out.display())))?;
+    let io = |what: &str, e: std::io::Error| {
+        CmdError::Failed(format!("{}: {e}", out.join(what).display()))
+    };
+    let tmp = out.join("trajectory.csv.partial");
+    write_csv(&tmp, joints, r, tr)
+        .and_then(|_| std::fs::rename(&tmp, out.join("trajectory.csv")))
+        .map_err(|e| io("trajectory.csv", e))?;
+    let json = serde_json::to_string_pretty(summary)
+        .map_err(|e| CmdError::Failed(format!("summary.json: {e}")))?;
+    write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| io("summary.json", e))?;
+    let table = run_table(summary);
+    write_atomic(
+        &out.join("report.md"),
+        run_markdown(summary, &table).as_bytes(),
+    )
+    .map_err(|e| io("report.md", e))?;
+    Ok(table)
 }
