@@ -1,5 +1,5 @@
 //! Shared helpers of the controller's integration tests.
-#![allow(dead_code)]
+#![allow(dead_code, unused_imports)]
 
 use nalgebra::SMatrix;
 

@@ -1,6 +1,6 @@
 //! Helpers shared by the `linalg_*` integration tests (the fixtures and the random generator
 //! come from `test_support`).
-#![allow(dead_code)]
+#![allow(dead_code, unused_imports)]
 
 use nalgebra::{DMatrix, Dyn};
 
