@@ -15,6 +15,11 @@ use controller::Data;
 use nalgebra::{SMatrix, SVector};
 use regulator_common::*;
 
+/// x_ref of the paper's regulation: the target pose at rest.
+fn paper_target() -> nalgebra::SVector<f64, 40> {
+    controller::paper::regulation_config(Law::FiniteTimeSdre).x_ref
+}
+
 type Solver = GainSolver<20, 40, 80>;
 type Law20 = CommandLaw<20, 40>;
 
