@@ -1,70 +1,411 @@
-//! The controller as a flight image links it: a C ABI around `Sms20Controller`, built for a
-//! bare-metal target in CI (`cargo build -p flight-image --target thumbv7em-none-eabihf
-//! --release`) to prove that the whole control step compiles with no `std` and no allocator.
-//! The caller owns the controller's memory (a static section on a target).
+//! The C interface a flight framework (cFS, F Prime, a vendor RTOS) links against: the 20-DoF
+//! controller in a caller-owned slot, configured by a checked struct, one step per call with a
+//! health record out of every step. `include/sms20.h` is generated from this file by cbindgen
+//! (`flight-image/cbindgen.toml`; `tests/header.rs` fails when the committed header drifts).
+//!
+//! Built for the host (`rlib`, `staticlib`: the C program of `c/` links it), for the Cortex-M7
+//! (`thumbv7em-none-eabihf`, double-precision FPU) and the Cortex-A53 (`aarch64-unknown-none`);
+//! `src/bin/flight-replay.rs` is the bare-metal image that runs on QEMU.
+//!
+//! Pointers from C are checked (null, alignment of the slot) before they become references;
+//! every entry point returns an error code, none panics.
 #![cfg_attr(target_os = "none", no_std)]
 
-use controller::linalg::CareOptions;
+use controller::linalg::CarePath;
 use controller::models::SMS20;
-use controller::regulator::{Config, Law, Sms20Controller};
-use controller::CoriolisChoice;
-use core::mem::MaybeUninit;
+use controller::paper::regulation_config;
+pub use controller::regulator::Sms20Controller;
+use controller::regulator::{Config, Health, Law, Mode, StepError};
+use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
-/// Build the controller for the paper's regulation weights (Table 3, F = 20 Q) into `slot`.
-/// Returns 0 on success, 1 if the configuration was rejected.
+pub mod replay;
+
+/// Joints (generalized forces) of the controller.
+pub const SMS20_DOF: usize = 20;
+/// States x = [q; qd].
+pub const SMS20_STATES: usize = 40;
+
+/// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
+/// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
+#[cfg(target_pointer_width = "64")]
+pub const SMS20_CONTROLLER_SIZE: usize = 1122448;
+/// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
+#[cfg(target_pointer_width = "32")]
+pub const SMS20_CONTROLLER_SIZE: usize = 1121000;
+/// Alignment in bytes the slot must have.
+pub const SMS20_CONTROLLER_ALIGN: usize = 8;
+
+// The header's numbers are the Rust layout: a change of the controller fails the build here
+// (update the constants and regenerate the header); the compiler names the new size.
+const _: [(); SMS20_CONTROLLER_SIZE] = [(); size_of::<Sms20Controller>()];
+const _: () = assert!(SMS20_CONTROLLER_ALIGN == align_of::<Sms20Controller>());
+
+/// `Sms20Config::law`: finite-time SDRE up to Tf, then infinite-horizon SDRE (the paper's).
+pub const SMS20_LAW_FINITE_TIME_SDRE: u32 = 0;
+/// `Sms20Config::law`: infinite-horizon SDRE throughout.
+pub const SMS20_LAW_INFINITE_SDRE: u32 = 1;
+/// `Sms20Config::law`: LQR with A, B frozen at the first state (section 5.3).
+pub const SMS20_LAW_LQR: u32 = 2;
+
+/// Success.
+pub const SMS20_OK: i32 = 0;
+/// A pointer argument was null.
+pub const SMS20_ERR_NULL: i32 = 1;
+/// The controller slot is not aligned to `SMS20_CONTROLLER_ALIGN`.
+pub const SMS20_ERR_ALIGN: i32 = 2;
+/// `Sms20Config::q[index]` is negative or not finite.
+pub const SMS20_ERR_CONFIG_Q: i32 = 3;
+/// `Sms20Config::r[index]` is not positive or not finite.
+pub const SMS20_ERR_CONFIG_R: i32 = 4;
+/// `Sms20Config::f[index]` is negative or not finite.
+pub const SMS20_ERR_CONFIG_F: i32 = 5;
+/// `Sms20Config::tf` is not positive or not finite.
+pub const SMS20_ERR_CONFIG_TF: i32 = 6;
+/// `Sms20Config::q_ref[index]` is not finite.
+pub const SMS20_ERR_CONFIG_Q_REF: i32 = 7;
+/// `Sms20Config::law` is none of the `SMS20_LAW_*` values.
+pub const SMS20_ERR_CONFIG_LAW: i32 = 8;
+/// The built-in robot model failed its validation (a build defect, not the caller's).
+pub const SMS20_ERR_MODEL: i32 = 9;
+/// The solver workspace could not be set up (a build defect, not the caller's).
+pub const SMS20_ERR_SOLVER_SETUP: i32 = 10;
+/// A step produced the safe command (zero force): `Sms20Health::error` says why.
+pub const SMS20_ERR_STEP: i32 = 11;
+
+/// `Sms20Health::mode`: finite-time SDRE (t < Tf).
+pub const SMS20_MODE_FINITE_TIME: u32 = 0;
+/// `Sms20Health::mode`: t >= Tf, infinite-horizon SDRE keeps station.
+pub const SMS20_MODE_STATION_KEEPING: u32 = 1;
+/// `Sms20Health::mode`: the infinite-horizon SDRE law.
+pub const SMS20_MODE_INFINITE_HORIZON: u32 = 2;
+/// `Sms20Health::mode`: the LQR law.
+pub const SMS20_MODE_LQR: u32 = 3;
+/// `Sms20Health::mode`: the step failed; the safe command (zero force) was output.
+pub const SMS20_MODE_SAFE: u32 = 4;
+
+/// `Sms20Health::error`: none.
+pub const SMS20_STEP_OK: u32 = 0;
+/// `Sms20Health::error`: state entry `error_index` is NaN or infinite.
+pub const SMS20_STEP_NON_FINITE_STATE: u32 = 1;
+/// `Sms20Health::error`: the time was not finite.
+pub const SMS20_STEP_NON_FINITE_TIME: u32 = 2;
+/// `Sms20Health::error`: the dynamics failed (mass matrix, overflow).
+pub const SMS20_STEP_DYNAMICS: u32 = 3;
+/// `Sms20Health::error`: a Riccati / Lyapunov / exponential solve failed.
+pub const SMS20_STEP_SOLVER: u32 = 4;
+/// `Sms20Health::error`: the computed command was not finite.
+pub const SMS20_STEP_NON_FINITE_COMMAND: u32 = 5;
+
+/// `Sms20Health::care_path`: no Riccati equation was solved this step (LQR after its first
+/// step, or a failed step).
+pub const SMS20_CARE_NONE: u32 = 0;
+/// `Sms20Health::care_path`: warm start from the previous step's solutions.
+pub const SMS20_CARE_WARM: u32 = 1;
+/// `Sms20Health::care_path`: cold solve (sign function).
+pub const SMS20_CARE_COLD: u32 = 2;
+
+/// The regulator's configuration (the paper's section 3). `sms20_config_paper` fills it with
+/// the paper's Table 3 problem; `sms20_init` checks every field.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sms20Config {
+    /// Diagonal of the state weight Q, >= 0.
+    pub q: [f64; SMS20_STATES],
+    /// Diagonal of the input weight R, > 0.
+    pub r: [f64; SMS20_DOF],
+    /// Diagonal of the terminal weight F, >= 0.
+    pub f: [f64; SMS20_STATES],
+    /// Final time Tf of the finite-time problem, s, > 0.
+    pub tf: f64,
+    /// Target joint positions (m for the base position, rad otherwise), reached at rest.
+    pub q_ref: [f64; SMS20_DOF],
+    /// One of the `SMS20_LAW_*` values.
+    pub law: u32,
+}
+
+/// Which configuration field `sms20_init` rejected.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sms20ConfigError {
+    /// `SMS20_OK` or one of the `SMS20_ERR_*` codes; the code names the field.
+    pub code: i32,
+    /// Entry of the array field, -1 for a scalar field or no error.
+    pub index: i32,
+    /// The rejected value (0 when not a number: the law, a pointer).
+    pub value: f64,
+}
+
+/// Health of one step.
+///
+/// `reserved` is kept zero and keeps the record's size when the command/gain split of the
+/// two-task law lands (issue 13): it will carry the age of the gain the command used and
+/// whether that gain is fresh, held after a failed solve, or the LQR fallback.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sms20Health {
+    /// One of the `SMS20_MODE_*` values.
+    pub mode: u32,
+    /// One of the `SMS20_STEP_*` values.
+    pub error: u32,
+    /// The state entry for `SMS20_STEP_NON_FINITE_STATE`, else -1.
+    pub error_index: i32,
+    /// One of the `SMS20_CARE_*` values.
+    pub care_path: u32,
+    /// 1 when the warm Riccati path was abandoned for the cold one this step.
+    pub care_fallback: u32,
+    /// Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
+    pub care_iterations_plus: u32,
+    pub care_iterations_minus: u32,
+    pub _pad: u32,
+    /// Relative residuals of the stabilising and the anti-stabilising Riccati solutions (0 when
+    /// not computed this step).
+    pub care_residual_plus: f64,
+    pub care_residual_minus: f64,
+    /// Relative residual of the E Lyapunov equation (finite-time mode, else 0).
+    pub lyapunov_residual: f64,
+    /// Tf - t, s (negative after Tf).
+    pub time_to_go: f64,
+    /// Zero; room for the gain age and the held / fallback state of the two-task law.
+    pub reserved: [u64; 4],
+}
+
+/// Fill `config` with the paper's regulation problem (Table 3 weights, F = 20 Q, Tf = 10 s, the
+/// target of section 5.2) for `law`. Returns `SMS20_OK`, `SMS20_ERR_NULL` or
+/// `SMS20_ERR_CONFIG_LAW`.
+///
+/// # Safety
+/// `config` is null or points to writable memory for one `Sms20Config`.
 #[no_mangle]
-pub extern "C" fn sms20_init(
-    slot: &mut MaybeUninit<Sms20Controller>,
-    tf: f64,
-    q_ref: &[f64; 20],
-) -> i32 {
-    let mut q = SVector::<f64, 40>::from_element(1.0);
-    let mut r = SVector::<f64, 20>::from_element(10.0);
-    for i in 0..20 {
-        q[i] = if i < 6 { 10.0 } else { 8.0 };
-    }
-    for i in 0..6 {
-        r[i] = 1e-3;
-    }
-    let mut x_ref = SVector::<f64, 40>::zeros();
-    for i in 0..20 {
-        x_ref[i] = q_ref[i];
-    }
-    let config = Config {
-        law: Law::FiniteTimeSdre,
-        q,
-        r,
-        f: q * 20.0,
-        tf,
-        x_ref,
-        coriolis: CoriolisChoice::PseudoInverse,
-        care: CareOptions::default(),
+pub unsafe extern "C" fn sms20_config_paper(config: *mut Sms20Config, law: u32) -> i32 {
+    let Some(law) = law_of(law) else {
+        return SMS20_ERR_CONFIG_LAW;
     };
-    match Sms20Controller::new(SMS20, config) {
-        Ok(c) => {
-            slot.write(c);
-            0
-        }
-        Err(_) => 1,
+    if config.is_null() {
+        return SMS20_ERR_NULL;
+    }
+    let c = regulation_config(law);
+    let out = Sms20Config {
+        q: c.q.into(),
+        r: c.r.into(),
+        f: c.f.into(),
+        tf: c.tf,
+        q_ref: core::array::from_fn(|i| c.x_ref[i]),
+        law: law_code(law),
+    };
+    // SAFETY: non-null, and the caller provides room for one Sms20Config.
+    unsafe { config.write(out) };
+    SMS20_OK
+}
+
+/// Check `config` and build the controller into `slot` (`SMS20_CONTROLLER_SIZE` bytes aligned
+/// to `SMS20_CONTROLLER_ALIGN`). Returns `SMS20_OK` or an `SMS20_ERR_*` code; `error` (may be
+/// null) receives the code, the rejected entry and its value.
+///
+/// # Safety
+/// `slot` is null or points to `SMS20_CONTROLLER_SIZE` writable bytes; `config` is null or
+/// points to an `Sms20Config`; `error` is null or points to a writable `Sms20ConfigError`.
+#[no_mangle]
+pub unsafe extern "C" fn sms20_init(
+    slot: *mut MaybeUninit<Sms20Controller>,
+    config: *const Sms20Config,
+    error: *mut Sms20ConfigError,
+) -> i32 {
+    // SAFETY: the caller's contract on `config`, `slot`.
+    let e = match unsafe { init_checked(slot, config) } {
+        Ok(()) => config_error(SMS20_OK, -1, 0.0),
+        Err(e) => e,
+    };
+    if !error.is_null() {
+        // SAFETY: non-null, and the caller provides room for one Sms20ConfigError.
+        unsafe { error.write(e) };
+    }
+    e.code
+}
+
+/// One control step at time `t` (s from the start of the manoeuvre) and state `x` =
+/// [q; qd] (`SMS20_STATES` values): the generalized forces go to `u` (`SMS20_DOF` values), the
+/// health to `health` (may be null). Returns `SMS20_OK` when the command came from the
+/// regulator, `SMS20_ERR_STEP` when it is the safe command (zero force, `health` says why), or
+/// `SMS20_ERR_NULL`.
+///
+/// # Safety
+/// `ctrl` is null or a slot `sms20_init` succeeded on; `x`, `u` are null or point to arrays of
+/// the sizes above; `health` is null or points to a writable `Sms20Health`.
+#[no_mangle]
+pub unsafe extern "C" fn sms20_step(
+    ctrl: *mut Sms20Controller,
+    t: f64,
+    x: *const [f64; SMS20_STATES],
+    u: *mut [f64; SMS20_DOF],
+    health: *mut Sms20Health,
+) -> i32 {
+    if ctrl.is_null() || x.is_null() || u.is_null() {
+        return SMS20_ERR_NULL;
+    }
+    // SAFETY: non-null; the caller's contract says they point to what their types say.
+    let (ctrl, x, u) = unsafe { (&mut *ctrl, &*x, &mut *u) };
+    let h = ctrl.step(t, &SVector::from(*x));
+    u.copy_from_slice(ctrl.u.as_slice());
+    if !health.is_null() {
+        // SAFETY: non-null, and the caller provides room for one Sms20Health.
+        unsafe { health.write(health_record(&h)) };
+    }
+    if h.ok() {
+        SMS20_OK
+    } else {
+        SMS20_ERR_STEP
     }
 }
 
-/// One control step: state x = [q; qd] in, generalized forces out. Returns 0 when the command
-/// came from the regulator, 1 when it is the safe command (zero force) and the health says why.
+/// Forget the warm start and the frozen LQR design (a new manoeuvre from the same slot).
+///
+/// # Safety
+/// `ctrl` is null or a slot `sms20_init` succeeded on.
 #[no_mangle]
-pub extern "C" fn sms20_step(
-    ctrl: &mut Sms20Controller,
-    t: f64,
-    x: &[f64; 40],
-    u: &mut [f64; 20],
-) -> i32 {
-    let health = ctrl.step(t, &SVector::<f64, 40>::from_column_slice(x));
-    u.copy_from_slice(ctrl.u.as_slice());
-    if health.ok() {
-        0
+pub unsafe extern "C" fn sms20_reset(ctrl: *mut Sms20Controller) -> i32 {
+    if ctrl.is_null() {
+        return SMS20_ERR_NULL;
+    }
+    // SAFETY: non-null, and an initialised controller by the caller's contract.
+    unsafe { (*ctrl).reset() };
+    SMS20_OK
+}
+
+/// The checks of `sms20_init` that need the pointers, then the controller's own.
+unsafe fn init_checked(
+    slot: *mut MaybeUninit<Sms20Controller>,
+    config: *const Sms20Config,
+) -> Result<(), Sms20ConfigError> {
+    if slot.is_null() || config.is_null() {
+        return Err(config_error(SMS20_ERR_NULL, -1, 0.0));
+    }
+    if (slot as usize) % SMS20_CONTROLLER_ALIGN != 0 {
+        return Err(config_error(SMS20_ERR_ALIGN, -1, 0.0));
+    }
+    // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
+    let (slot, config) = unsafe { (&mut *slot, &*config) };
+    let config = controller_config(config)?;
+    match Sms20Controller::new(SMS20, config) {
+        Ok(c) => {
+            slot.write(c);
+            Ok(())
+        }
+        Err(e) => Err(reject(e)),
+    }
+}
+
+/// The controller's configuration from the C one (the law checked; the rest by `new`).
+fn controller_config(c: &Sms20Config) -> Result<Config<SMS20_DOF, SMS20_STATES>, Sms20ConfigError> {
+    let Some(law) = law_of(c.law) else {
+        return Err(config_error(SMS20_ERR_CONFIG_LAW, -1, 0.0));
+    };
+    let mut config = regulation_config(law);
+    config.q = SVector::from(c.q);
+    config.r = SVector::from(c.r);
+    config.f = SVector::from(c.f);
+    config.tf = c.tf;
+    config.x_ref = SVector::from_fn(|i, _| if i < SMS20_DOF { c.q_ref[i] } else { 0.0 });
+    Ok(config)
+}
+
+/// The C error of a rejected configuration.
+fn reject(e: controller::regulator::ConfigError) -> Sms20ConfigError {
+    use controller::regulator::ConfigError as E;
+    match e {
+        E::Weight {
+            field,
+            index,
+            value,
+        } => {
+            let code = match field {
+                "Q" => SMS20_ERR_CONFIG_Q,
+                "R" => SMS20_ERR_CONFIG_R,
+                _ => SMS20_ERR_CONFIG_F,
+            };
+            config_error(code, index as i32, value)
+        }
+        E::FinalTime { value } => config_error(SMS20_ERR_CONFIG_TF, -1, value),
+        E::Target { index, value } => config_error(SMS20_ERR_CONFIG_Q_REF, index as i32, value),
+        E::Model(_) => config_error(SMS20_ERR_MODEL, -1, 0.0),
+        E::Solver(_) => config_error(SMS20_ERR_SOLVER_SETUP, -1, 0.0),
+    }
+}
+
+fn config_error(code: i32, index: i32, value: f64) -> Sms20ConfigError {
+    Sms20ConfigError { code, index, value }
+}
+
+fn law_of(code: u32) -> Option<Law> {
+    match code {
+        SMS20_LAW_FINITE_TIME_SDRE => Some(Law::FiniteTimeSdre),
+        SMS20_LAW_INFINITE_SDRE => Some(Law::InfiniteSdre),
+        SMS20_LAW_LQR => Some(Law::Lqr),
+        _ => None,
+    }
+}
+
+fn law_code(law: Law) -> u32 {
+    match law {
+        Law::FiniteTimeSdre => SMS20_LAW_FINITE_TIME_SDRE,
+        Law::InfiniteSdre => SMS20_LAW_INFINITE_SDRE,
+        Law::Lqr => SMS20_LAW_LQR,
+    }
+}
+
+/// The C health record of one step.
+pub fn health_record(h: &Health) -> Sms20Health {
+    let mode = match h.mode {
+        Mode::FiniteTime => SMS20_MODE_FINITE_TIME,
+        Mode::StationKeeping => SMS20_MODE_STATION_KEEPING,
+        Mode::InfiniteHorizon => SMS20_MODE_INFINITE_HORIZON,
+        Mode::Lqr => SMS20_MODE_LQR,
+        Mode::Safe => SMS20_MODE_SAFE,
+    };
+    let (error, error_index) = match h.error {
+        None => (SMS20_STEP_OK, -1),
+        Some(StepError::NonFiniteState { index }) => (SMS20_STEP_NON_FINITE_STATE, index as i32),
+        Some(StepError::NonFiniteTime) => (SMS20_STEP_NON_FINITE_TIME, -1),
+        Some(StepError::Dynamics(_)) => (SMS20_STEP_DYNAMICS, -1),
+        Some(StepError::Solver(_)) => (SMS20_STEP_SOLVER, -1),
+        Some(StepError::NonFiniteCommand) => (SMS20_STEP_NON_FINITE_COMMAND, -1),
+    };
+    let mut r = Sms20Health {
+        mode,
+        error,
+        error_index,
+        care_path: SMS20_CARE_NONE,
+        care_fallback: 0,
+        care_iterations_plus: 0,
+        care_iterations_minus: 0,
+        _pad: 0,
+        care_residual_plus: 0.0,
+        care_residual_minus: 0.0,
+        lyapunov_residual: finite_or_zero(h.lyapunov_residual),
+        time_to_go: h.time_to_go,
+        reserved: [0; 4],
+    };
+    if let Some(c) = &h.care {
+        r.care_path = match c.path {
+            CarePath::Warm => SMS20_CARE_WARM,
+            CarePath::Cold => SMS20_CARE_COLD,
+        };
+        r.care_fallback = u32::from(c.fallback);
+        r.care_iterations_plus = c.stabilizing.iterations as u32;
+        r.care_iterations_minus = c.antistabilizing.iterations as u32;
+        r.care_residual_plus = finite_or_zero(c.stabilizing.residual);
+        r.care_residual_minus = finite_or_zero(c.antistabilizing.residual);
+    }
+    r
+}
+
+/// The controller reports "not computed" as NaN; the C record says 0 (C callers compare
+/// residuals against limits, and NaN compares false).
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() {
+        v
     } else {
-        1
+        0.0
     }
 }
 
