@@ -207,12 +207,12 @@ pub unsafe extern "C" fn sms20_config_paper(config: *mut Sms20Config, law: u32) 
 /// points to an `Sms20Config`; `error` is null or points to a writable `Sms20ConfigError`.
 #[no_mangle]
 pub unsafe extern "C" fn sms20_init(
-    slot: *mut MaybeUninit<Sms20Controller>,
+    slot: *mut Sms20Controller,
     config: *const Sms20Config,
     error: *mut Sms20ConfigError,
 ) -> i32 {
     // SAFETY: the caller's contract on `config`, `slot`.
-    let e = match unsafe { init_checked(slot, config) } {
+    let e = match unsafe { init_checked(slot as *mut MaybeUninit<Sms20Controller>, config) } {
         Ok(()) => config_error(SMS20_OK, -1, 0.0),
         Err(e) => e,
     };
@@ -224,7 +224,7 @@ pub unsafe extern "C" fn sms20_init(
 }
 
 /// One control step at time `t` (s from the start of the manoeuvre) and state `x` =
-/// [q; qd] (`SMS20_STATES` values): the generalized forces go to `u` (`SMS20_DOF` values), the
+/// [q; qd] (`SMS20_STATES` doubles): the generalized forces go to `u` (`SMS20_DOF` doubles), the
 /// health to `health` (may be null). Returns `SMS20_OK` when the command came from the
 /// regulator, `SMS20_ERR_STEP` when it is the safe command (zero force, `health` says why), or
 /// `SMS20_ERR_NULL`.
@@ -236,15 +236,21 @@ pub unsafe extern "C" fn sms20_init(
 pub unsafe extern "C" fn sms20_step(
     ctrl: *mut Sms20Controller,
     t: f64,
-    x: *const [f64; SMS20_STATES],
-    u: *mut [f64; SMS20_DOF],
+    x: *const f64,
+    u: *mut f64,
     health: *mut Sms20Health,
 ) -> i32 {
     if ctrl.is_null() || x.is_null() || u.is_null() {
         return SMS20_ERR_NULL;
     }
     // SAFETY: non-null; the caller's contract says they point to what their types say.
-    let (ctrl, x, u) = unsafe { (&mut *ctrl, &*x, &mut *u) };
+    let (ctrl, x, u) = unsafe {
+        (
+            &mut *ctrl,
+            &*(x as *const [f64; SMS20_STATES]),
+            &mut *(u as *mut [f64; SMS20_DOF]),
+        )
+    };
     let h = ctrl.step(t, &SVector::from(*x));
     u.copy_from_slice(ctrl.u.as_slice());
     if !health.is_null() {

@@ -25,7 +25,7 @@ fn init(config: &Sms20Config) -> (Box<MaybeUninit<Sms20Controller>>, Sms20Config
         value: -99.0,
     };
     // SAFETY: live pointers of the right types.
-    let code = unsafe { sms20_init(&mut *slot, config, &mut e) };
+    let code = unsafe { sms20_init(slot.as_mut_ptr(), config, &mut e) };
     assert_eq!(code, e.code);
     (slot, e)
 }
@@ -87,7 +87,7 @@ fn every_bad_field_is_named() {
         SMS20_ERR_NULL
     );
     let mut bytes = vec![0u64; SMS20_CONTROLLER_SIZE / 8 + 1];
-    let odd = (bytes.as_mut_ptr() as *mut u8).wrapping_add(4) as *mut MaybeUninit<Sms20Controller>;
+    let odd = (bytes.as_mut_ptr() as *mut u8).wrapping_add(4) as *mut Sms20Controller;
     // SAFETY: a misaligned slot is rejected before it is used.
     assert_eq!(unsafe { sms20_init(odd, &base, &mut e) }, SMS20_ERR_ALIGN);
 }
@@ -114,7 +114,7 @@ fn step_command_health_and_safe_command() {
     let mut h: Sms20Health = unsafe { std::mem::zeroed() };
     // SAFETY: an initialised controller and arrays of the required sizes.
     assert_eq!(
-        unsafe { sms20_step(ctrl, 0.0, &[0.0; 40], &mut u, &mut h) },
+        unsafe { sms20_step(ctrl, 0.0, [0.0; 40].as_ptr(), u.as_mut_ptr(), &mut h) },
         SMS20_OK
     );
     assert!(u.iter().all(|v| v.is_finite()));
@@ -132,7 +132,7 @@ fn step_command_health_and_safe_command() {
     assert_eq!(h.reserved, [0; 4]);
     // SAFETY: as above.
     assert_eq!(
-        unsafe { sms20_step(ctrl, 0.001, &[0.0; 40], &mut u, &mut h) },
+        unsafe { sms20_step(ctrl, 0.001, [0.0; 40].as_ptr(), u.as_mut_ptr(), &mut h) },
         SMS20_OK
     );
     assert_eq!(h.care_path, SMS20_CARE_WARM);
@@ -140,7 +140,7 @@ fn step_command_health_and_safe_command() {
     x[25] = f64::NAN;
     // SAFETY: as above.
     assert_eq!(
-        unsafe { sms20_step(ctrl, 0.002, &x, &mut u, &mut h) },
+        unsafe { sms20_step(ctrl, 0.002, x.as_ptr(), u.as_mut_ptr(), &mut h) },
         SMS20_ERR_STEP
     );
     assert!(u.iter().all(|&v| v == 0.0));
@@ -150,7 +150,7 @@ fn step_command_health_and_safe_command() {
     );
     // SAFETY: null pointers are rejected before use.
     assert_eq!(
-        unsafe { sms20_step(ctrl, 0.0, null(), &mut u, null_mut()) },
+        unsafe { sms20_step(ctrl, 0.0, null(), u.as_mut_ptr(), null_mut()) },
         SMS20_ERR_NULL
     );
 }

@@ -283,7 +283,7 @@ fn host_run(rec: &Recorded) -> Result<Vec<(i32, [f64; SMS20_DOF], Sms20Health)>,
     // SAFETY: pointers to live, writable memory of the right types and sizes.
     unsafe {
         if sms20_config_paper(config.as_mut_ptr(), SMS20_LAW_FINITE_TIME_SDRE) != SMS20_OK
-            || sms20_init(&mut *slot, config.as_ptr(), std::ptr::null_mut()) != SMS20_OK
+            || sms20_init(slot.as_mut_ptr(), config.as_ptr(), std::ptr::null_mut()) != SMS20_OK
         {
             return Err("host sms20_init failed".into());
         }
@@ -297,7 +297,7 @@ fn host_run(rec: &Recorded) -> Result<Vec<(i32, [f64; SMS20_DOF], Sms20Health)>,
             // SAFETY: all-zero bytes are a value of Sms20Health (integers and floats).
             let mut h: Sms20Health = unsafe { std::mem::zeroed() };
             // SAFETY: ctrl was initialised by sms20_init; the arrays have the required sizes.
-            let s = unsafe { sms20_step(ctrl, t, &x, &mut u, &mut h) };
+            let s = unsafe { sms20_step(ctrl, t, x.as_ptr(), u.as_mut_ptr(), &mut h) };
             (s, u, h)
         })
         .collect())

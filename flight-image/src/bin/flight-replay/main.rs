@@ -110,7 +110,11 @@ fn arm(slot: *mut MaybeUninit<Sms20Controller>) -> i32 {
         if s != SMS20_OK {
             return s;
         }
-        sms20_init(slot, config.as_ptr(), core::ptr::null_mut())
+        sms20_init(
+            slot as *mut Sms20Controller,
+            config.as_ptr(),
+            core::ptr::null_mut(),
+        )
     }
 }
 
@@ -137,7 +141,7 @@ fn timed_step(
 #[inline(never)]
 fn step(ctrl: *mut Sms20Controller, s: &InputStep, out: &mut OutputStep) -> i32 {
     // SAFETY: ctrl is the slot sms20_init succeeded on; the arrays have the sizes required.
-    unsafe { sms20_step(ctrl, s.t, &s.x, &mut out.u, &mut out.health) }
+    unsafe { sms20_step(ctrl, s.t, s.x.as_ptr(), out.u.as_mut_ptr(), &mut out.health) }
 }
 
 fn zero_health() -> Sms20Health {
