@@ -3,6 +3,8 @@
 //!     flight-targets run --target cortex-m7|cortex-a53 --elf IMAGE --states CSV --steps N \
 //!         --out REPORT.json [--work DIR] [--tolerance 1e-9]
 //!     flight-targets table REPORT.json...     # the README table of the reports
+//!     flight-targets buffers                  # what each controller buffer costs (size_of)
+//!     flight-targets callgrind --dir DIR --out REPORT.json   # x86-64 counts beside them
 //!
 //! `run` writes the first N states of CSV (a `trajectory.csv` of `sms-sim run`: columns `t`,
 //! `q_*`, `qd_*`, `u_*`) as the image's input, runs QEMU with semihosting and exact instruction
@@ -76,7 +78,9 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("run") => run(&args[1..]),
         Some("table") => table(&args[1..]),
-        _ => Err("usage: flight-targets run --target T --elf IMAGE --states CSV --steps N --out REPORT.json | table REPORT.json...".into()),
+        Some("buffers") => buffers(),
+        Some("callgrind") => callgrind(&args[1..]),
+        _ => Err("usage: flight-targets run --target T --elf IMAGE --states CSV --steps N --out REPORT.json | table REPORT.json... | buffers".into()),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -371,9 +375,9 @@ fn report(
         "pass": pass,
         "host_vs_sms_sim_max_rel_diff_u": host_vs_sim,
         "instructions_per_step": {
-            "p50": p50,
-            "max": max,
-            "cold_start": cold,
+            "p50": p50 as u64,
+            "max": max as u64,
+            "cold_start": cold as u64,
             "over": "the recorded steps (warm); cold_start is the arming step at t = 0",
         },
         "init_instructions": tail.init_instructions,
@@ -446,21 +450,170 @@ fn table(paths: &[String]) -> Result<bool, String> {
         let r: Value = serde_json::from_str(&text).map_err(|e| format!("{p}: {e}"))?;
         let i = &r["instructions_per_step"];
         let e = &r["estimated_us_per_step"];
+        let num = |v: &Value| v.as_u64().map_or("-".to_string(), |n| n.to_string());
+        let diff = r["max_rel_diff_u"]
+            .as_f64()
+            .map_or("-".to_string(), |d| format!("{d:e}"));
+        let est = e["p50"].as_f64().map_or("-".to_string(), |us| {
+            format!(
+                "{us:.0} ({} MHz, IPC {})",
+                e["clock_hz"].as_f64().unwrap_or(0.0) / 1e6,
+                e["assumed_ipc"]
+            )
+        });
         println!(
-            "| {} | {} | {} | {:e} | {} | {} | {} | {} | {} | {:.0} ({} MHz, IPC {}) |",
+            "| {} | {} | {} | {diff} | {} | {} | {} | {} | {} | {est} |",
             r["target"].as_str().unwrap_or("?"),
             r["cpu"].as_str().unwrap_or("?"),
             r["steps"],
-            r["max_rel_diff_u"].as_f64().unwrap_or(f64::NAN),
-            i["p50"],
-            i["max"],
-            i["cold_start"],
-            r["static_bytes"],
-            r["stack_bytes"],
-            e["p50"].as_f64().unwrap_or(f64::NAN),
-            e["clock_hz"].as_f64().unwrap_or(0.0) / 1e6,
-            e["assumed_ipc"],
+            num(&i["p50"]),
+            num(&i["max"]),
+            num(&i["cold_start"]),
+            num(&r["static_bytes"]),
+            num(&r["stack_bytes"]),
         );
     }
+    Ok(true)
+}
+
+/// What each buffer of the controller costs on this host (64-bit; a 32-bit target differs in
+/// the `usize` index arrays only). The parts are `size_of` of the controller's public types;
+/// the buffers inside the solver workspaces are private fields, listed from their declared
+/// types (`controller/src/linalg/care.rs`, `lyapunov.rs`, `expm.rs`, `finite_time.rs`), with a
+/// check that the listed buffers add up to the workspace's `size_of`.
+fn buffers() -> Result<bool, String> {
+    use controller::data::Data;
+    use controller::finite_time::FiniteTimeWorkspace;
+    use controller::linalg::{CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace};
+    use controller::model::Model;
+    use controller::regulator::Config;
+    use controller::sdc::Sdc;
+    use nalgebra::{Const, SMatrix};
+    use std::mem::size_of;
+    type Care = CareWorkspace<Const<40>, Const<20>, Const<80>>;
+    let m40 = size_of::<SMatrix<f64, 40, 40>>();
+    let m80 = size_of::<SMatrix<f64, 80, 80>>();
+    let m40x20 = size_of::<SMatrix<f64, 40, 20>>();
+    let m20 = size_of::<SMatrix<f64, 20, 20>>();
+    let lyap = size_of::<LyapunovWorkspace<Const<40>>>();
+    let expm = size_of::<ExpmWorkspace<Const<40>>>();
+    let chol = size_of::<CholeskyWorkspace<Const<40>>>();
+    let total = size_of::<Sms20Controller>();
+    let parts = [
+        ("Model<20>", size_of::<Model<20>>()),
+        ("Config<20, 40>", size_of::<Config<20, 40>>()),
+        ("Data<20> (dynamics)", size_of::<Data<20>>()),
+        ("Sdc<20, 40> (A, B)", size_of::<Sdc<20, 40>>()),
+        ("CareWorkspace<40, 20, 80>", size_of::<Care>()),
+        (
+            "FiniteTimeWorkspace<40>",
+            size_of::<FiniteTimeWorkspace<40>>(),
+        ),
+    ];
+    let listed: usize = parts.iter().map(|p| p.1).sum();
+    println!("| part | buffers | bytes |\n|---|---|---:|");
+    for (name, b) in parts {
+        println!("| {name} | | {b} |");
+    }
+    println!("| Controller fields qm, rm, k, gain, u, flags | Q, R, K, X (40x40, 20x20, 40x40, 20x40) | {} |", total - listed);
+    println!("| **Sms20Controller** | | **{total}** |");
+    let usz = size_of::<usize>();
+    let groups: [(&str, &str, usize, usize); 4] = [
+        ("CareWorkspace<40, 20, 80>", "s, q_checked, kp, km, res, delta, t1, t2, t3 (9 x 40x40); g, gt, kg, kgt (4 x 40x20); rl, r_checked (2 x 20x20)", 9 * m40 + 4 * m40x20 + 2 * m20, 0),
+        ("CareWorkspace<40, 20, 80>", "lyap_p, lyap_m (2 LyapunovWorkspace<40>)", 2 * lyap, 0),
+        ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80, the cold path's sign function); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
+        ("CareWorkspace<40, 20, 80>", "history (6 x 40x40, the warm start's extrapolation)", 6 * m40, size_of::<Care>()),
+    ];
+    let mut care_sum = 0;
+    for (part, what, b, whole) in groups {
+        care_sum += b;
+        println!("| {part} | {what} | {b} |");
+        if whole > 0 {
+            println!("| {part} | scalars and flags | {} |", whole - care_sum);
+        }
+    }
+    let ft = size_of::<FiniteTimeWorkspace<40>>();
+    let ft_listed = lyap + expm + 2 * chol + 9 * m40 + 40 * usz;
+    println!("| FiniteTimeWorkspace<40> | lyap (LyapunovWorkspace<40>) | {lyap} |");
+    println!("| FiniteTimeWorkspace<40> | expm (ExpmWorkspace<40>) | {expm} |");
+    println!(
+        "| FiniteTimeWorkspace<40> | chol, chol_kappa (2 CholeskyWorkspace<40>) | {} |",
+        2 * chol
+    );
+    println!("| FiniteTimeWorkspace<40> | acl, e, kappa, kappa_schur, e_schur, phi, ut, tmp, tmp2 (9 x 40x40); ext (40 usize) | {} |", 9 * m40 + 40 * usz);
+    println!("| FiniteTimeWorkspace<40> | flags | {} |", ft - ft_listed);
+    println!("| LyapunovWorkspace<40> | a, u, ut, t, tt, t2, t2t, w, tmp, tmp2 (10 x 40x40); scalars | {lyap} |");
+    println!("| ExpmWorkspace<40> | a, a2, a4, a6, u, v, tmp, b1, b2 (9 x 40x40); ipiv, x1, x2, ext | {expm} |");
+    println!("| CholeskyWorkspace<40> | l (40x40); v, w | {chol} |");
+    let lyap_listed = 10 * m40;
+    let expm_listed = 9 * m40 + 40 * (2 * usz + 2 * 8);
+    let ok = care_sum <= size_of::<Care>()
+        && size_of::<Care>() - care_sum < 256
+        && ft_listed <= ft
+        && ft - ft_listed < 64
+        && lyap_listed <= lyap
+        && lyap - lyap_listed < 64
+        && expm_listed <= expm
+        && expm - expm_listed < 64;
+    println!(
+        "\nlisted buffers against size_of: {}",
+        if ok {
+            "complete (only scalars and flags unlisted)"
+        } else {
+            "MISMATCH: a workspace changed; update this table"
+        }
+    );
+    Ok(ok)
+}
+
+/// The x86-64 instruction counts of the C program's steps under
+/// `valgrind --tool=callgrind --collect-atstart=no --toggle-collect=sms20_step
+/// --dump-after=sms20_step`: one dump per `sms20_step` call (`callgrind.out.PID.K`, K = 1 the
+/// arming step), its `totals:` line the step's instructions.
+fn callgrind(args: &[String]) -> Result<bool, String> {
+    let dir = PathBuf::from(required(args, "--dir")?);
+    let out = PathBuf::from(required(args, "--out")?);
+    let mut dumps: Vec<(u64, u64)> = vec![];
+    for entry in std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))? {
+        let path = entry.map_err(|e| e.to_string())?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let Some(k) = name
+            .strip_prefix("callgrind.out.")
+            .and_then(|r| r.split_once('.'))
+            .and_then(|(_, k)| k.parse::<u64>().ok())
+        else {
+            continue;
+        };
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let total = text
+            .lines()
+            .find_map(|l| l.strip_prefix("totals:"))
+            .and_then(|v| v.trim().parse::<u64>().ok())
+            .ok_or_else(|| format!("{}: no totals line", path.display()))?;
+        dumps.push((k, total));
+    }
+    dumps.sort();
+    if dumps.len() < 2 {
+        return Err(format!("{}: fewer than two step dumps", dir.display()));
+    }
+    let cold = dumps[0].1;
+    let mut warm: Vec<f64> = dumps[1..].iter().map(|d| d.1 as f64).collect();
+    warm.sort_by(f64::total_cmp);
+    let p50 = percentile(&warm, 50.0).ok_or("no steps")?;
+    let report = json!({
+        "target": "x86_64-unknown-linux-gnu",
+        "cpu": "x86-64 (baseline ISA), the host build of the static library",
+        "steps": warm.len(),
+        "instructions_per_step": {
+            "p50": p50 as u64,
+            "max": *warm.last().unwrap_or(&0.0) as u64,
+            "cold_start": cold,
+            "over": "the recorded steps (warm); cold_start is the arming step at t = 0",
+        },
+        "instruction_counting": "valgrind callgrind, inside sms20_step only (--toggle-collect), one dump per call",
+    });
+    let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    std::fs::write(&out, text + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(true)
 }
