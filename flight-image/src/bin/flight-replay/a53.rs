@@ -6,6 +6,7 @@
 //! QEMU implements exactly under `-icount`.
 
 use core::arch::{asm, global_asm};
+use core::sync::atomic::{AtomicU64, Ordering};
 use flight_image::replay::COUNTER_PMU_INST_RETIRED;
 
 pub const COUNTER: u32 = COUNTER_PMU_INST_RETIRED;
@@ -86,12 +87,24 @@ pub fn counter_start() {
     };
 }
 
-/// Instructions retired since `counter_start` (the 32-bit counter: differences wrap).
+/// The last reading of the 32-bit event counter and the wraps seen (one thread only: plain
+/// loads and stores).
+static LAST: AtomicU64 = AtomicU64::new(0);
+static WRAPS: AtomicU64 = AtomicU64::new(0);
+
+/// Instructions retired since `counter_start`, the 32-bit counter extended in software: a
+/// reading below the previous one is a wrap (readings are far less than 2^32 instructions
+/// apart: one step is some 10^7).
 pub fn count() -> u64 {
     let c: u64;
     // SAFETY: reads event counter 0.
     unsafe { asm!("isb", "mrs {0}, pmevcntr0_el0", out(reg) c, options(nomem, nostack)) };
-    c & 0xFFFF_FFFF
+    let c = c & 0xFFFF_FFFF;
+    if c < LAST.load(Ordering::Relaxed) {
+        WRAPS.store(WRAPS.load(Ordering::Relaxed) + 1, Ordering::Relaxed);
+    }
+    LAST.store(c, Ordering::Relaxed);
+    (WRAPS.load(Ordering::Relaxed) << 32) | c
 }
 
 /// `n` iterations of a two-instruction loop.

@@ -2,8 +2,8 @@
 //! the vector table's first two words are the initial stack pointer and the reset handler. The
 //! reset handler enables the FPU (CP10, CP11 full access in CPACR, B3.2.20), copies `.data`,
 //! zeroes `.bss` and enters `replay_main`. Every other exception ends the emulation with
-//! status 3. SysTick (B3.3) counts the processor clock; its wrap interrupt extends the 24-bit
-//! counter.
+//! status 3 (from thread mode: the handler returns into the exit call). SysTick (B3.3)
+//! counts the processor clock; its wrap interrupt extends the 24-bit counter.
 
 use core::arch::{asm, global_asm};
 use core::sync::atomic::{AtomicU32, Ordering};
@@ -57,6 +57,18 @@ reset:
 
     .thumb_func
 fault:
+    /* Semihosting cannot run at HardFault priority (QEMU would report a lockup): return to
+     * thread mode at fault_exit, by the stacked return address (frame offset 24) and xPSR. */
+    ldr r0, =fault_exit
+    bic r0, r0, #1
+    str r0, [sp, #24]
+    ldr r0, =0x01000000
+    str r0, [sp, #28]
+    bx lr
+
+    .thumb_func
+fault_exit:
+    ldr sp, =__stack_top
     sub sp, sp, #8
     ldr r0, =0x20026
     str r0, [sp]
