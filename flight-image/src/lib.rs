@@ -5,7 +5,7 @@
 //!
 //! Built for the host (`rlib`, `staticlib`: the C program of `c/` links it), for the Cortex-M7
 //! (`thumbv7em-none-eabihf`, double-precision FPU) and the Cortex-A53 (`aarch64-unknown-none`);
-//! `src/bin/flight-replay.rs` is the bare-metal image that runs on QEMU.
+//! `src/bin/flight-replay/` is the bare-metal image that runs on QEMU (`README.md`).
 //!
 //! Pointers from C are checked (null, alignment of the slot) before they become references;
 //! every entry point returns an error code, none panics.
@@ -301,7 +301,8 @@ unsafe fn init_checked(
     }
 }
 
-/// The controller's configuration from the C one (the law checked; the rest by `new`).
+/// The controller's configuration from the C one (the law checked here, the rest by `new`); the
+/// Coriolis factorisation and the solver options are the paper's (`regulation_config`).
 fn controller_config(c: &Sms20Config) -> Result<Config<SMS20_DOF, SMS20_STATES>, Sms20ConfigError> {
     let Some(law) = law_of(c.law) else {
         return Err(config_error(SMS20_ERR_CONFIG_LAW, -1, 0.0));

@@ -74,6 +74,7 @@ pub struct OutputTail {
     pub _pad: u32,
 }
 
+const _: () = assert!(core::mem::size_of::<InputHead>() == 8 + 8 * SMS20_STATES);
 const _: () = assert!(core::mem::size_of::<InputStep>() == 8 * (1 + SMS20_STATES));
 const _: () = assert!(core::mem::size_of::<Sms20Health>() == 96);
 const _: () = assert!(core::mem::size_of::<OutputStep>() == 8 * SMS20_DOF + 96 + 16);
@@ -81,8 +82,7 @@ const _: () = assert!(core::mem::size_of::<OutputTail>() == 56);
 
 /// The bytes of a record (all fields are plain numbers: every byte pattern is a value).
 pub fn bytes_of<T: Record>(r: &T) -> &[u8] {
-    // SAFETY: T is one of the repr(C) records above, whose fields are integers and floats
-    // with no padding bytes left uninitialised (explicit `_pad` fields).
+    // SAFETY: T: Record, so every byte of it is initialised.
     unsafe { core::slice::from_raw_parts(r as *const T as *const u8, core::mem::size_of::<T>()) }
 }
 
@@ -91,13 +91,22 @@ pub fn from_bytes<T: Record>(b: &[u8]) -> Option<T> {
     if b.len() < core::mem::size_of::<T>() {
         return None;
     }
-    // SAFETY: long enough; every byte pattern is a valid T (integers and floats only).
+    // SAFETY: long enough; T: Record, so every byte pattern is a value of T.
     Some(unsafe { core::ptr::read_unaligned(b.as_ptr() as *const T) })
 }
 
 /// The plain-number records of this module.
-pub trait Record: Copy {}
-impl Record for InputHead {}
-impl Record for InputStep {}
-impl Record for OutputStep {}
-impl Record for OutputTail {}
+///
+/// # Safety
+/// Only for `repr(C)` types of integer and float fields with no implicit padding: every byte
+/// is initialised and every byte pattern is a value.
+pub unsafe trait Record: Copy {}
+// SAFETY: each is repr(C) of u32 / i32 / u64 / f64 fields and arrays, padding explicit (sizes
+// asserted above).
+unsafe impl Record for InputHead {}
+// SAFETY: as above.
+unsafe impl Record for InputStep {}
+// SAFETY: as above.
+unsafe impl Record for OutputStep {}
+// SAFETY: as above.
+unsafe impl Record for OutputTail {}
