@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 1122448
+#define SMS20_CONTROLLER_SIZE 1156712
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 1121000
+#define SMS20_CONTROLLER_SIZE 1155264
 #endif
 
 // Alignment in bytes the slot must have.
@@ -82,6 +82,10 @@ typedef struct Sms20Controller Sms20Controller;
 // A step produced the safe command (zero force): `Sms20Health::error` says why.
 #define SMS20_ERR_STEP 11
 
+// `Sms20ConfigError::code`: the command law's maximum gain age is not finite and positive
+// (`value` says it).
+#define SMS20_ERR_CONFIG_MAX_GAIN_AGE 12
+
 // `Sms20Health::mode`: finite-time SDRE (t < Tf).
 #define SMS20_MODE_FINITE_TIME 0
 
@@ -114,6 +118,9 @@ typedef struct Sms20Controller Sms20Controller;
 
 // `Sms20Health::error`: the computed command was not finite.
 #define SMS20_STEP_NON_FINITE_COMMAND 5
+
+// `Sms20Health::error`: no gain was ever solved and no fallback was designed at arming.
+#define SMS20_STEP_NO_GAIN 6
 
 // `Sms20Health::care_path`: no Riccati equation was solved this step (LQR after its first
 // step, or a failed step).

@@ -29,10 +29,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1122448;
+pub const SMS20_CONTROLLER_SIZE: usize = 1156712;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1121000;
+pub const SMS20_CONTROLLER_SIZE: usize = 1155264;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -72,6 +72,9 @@ pub const SMS20_ERR_MODEL: i32 = 9;
 pub const SMS20_ERR_SOLVER_SETUP: i32 = 10;
 /// A step produced the safe command (zero force): `Sms20Health::error` says why.
 pub const SMS20_ERR_STEP: i32 = 11;
+/// `Sms20ConfigError::code`: the command law's maximum gain age is not finite and positive
+/// (`value` says it).
+pub const SMS20_ERR_CONFIG_MAX_GAIN_AGE: i32 = 12;
 
 /// `Sms20Health::mode`: finite-time SDRE (t < Tf).
 pub const SMS20_MODE_FINITE_TIME: u32 = 0;
@@ -96,6 +99,8 @@ pub const SMS20_STEP_DYNAMICS: u32 = 3;
 pub const SMS20_STEP_SOLVER: u32 = 4;
 /// `Sms20Health::error`: the computed command was not finite.
 pub const SMS20_STEP_NON_FINITE_COMMAND: u32 = 5;
+/// `Sms20Health::error`: no gain was ever solved and no fallback was designed at arming.
+pub const SMS20_STEP_NO_GAIN: u32 = 6;
 
 /// `Sms20Health::care_path`: no Riccati equation was solved this step (LQR after its first
 /// step, or a failed step).
@@ -336,6 +341,9 @@ fn reject(e: controller::regulator::ConfigError) -> Sms20ConfigError {
         E::Target { index, value } => config_error(SMS20_ERR_CONFIG_Q_REF, index as i32, value),
         E::Model(_) => config_error(SMS20_ERR_MODEL, -1, 0.0),
         E::Solver(_) => config_error(SMS20_ERR_SOLVER_SETUP, -1, 0.0),
+        E::Command(controller::control::command::CommandOptionsError::MaxGainAge { value }) => {
+            config_error(SMS20_ERR_CONFIG_MAX_GAIN_AGE, -1, value)
+        }
     }
 }
 
@@ -376,6 +384,7 @@ pub fn health_record(h: &Health) -> Sms20Health {
         Some(StepError::Dynamics(_)) => (SMS20_STEP_DYNAMICS, -1),
         Some(StepError::Solver(_)) => (SMS20_STEP_SOLVER, -1),
         Some(StepError::NonFiniteCommand) => (SMS20_STEP_NON_FINITE_COMMAND, -1),
+        Some(StepError::NoGain) => (SMS20_STEP_NO_GAIN, -1),
     };
     let mut r = Sms20Health {
         mode,
@@ -388,7 +397,7 @@ pub fn health_record(h: &Health) -> Sms20Health {
         _pad: 0,
         care_residual_plus: 0.0,
         care_residual_minus: 0.0,
-        lyapunov_residual: finite_or_zero(h.lyapunov_residual),
+        lyapunov_residual: h.lyapunov_residual.map_or(0.0, finite_or_zero),
         time_to_go: h.time_to_go,
         reserved: [0; 4],
     };
@@ -397,17 +406,17 @@ pub fn health_record(h: &Health) -> Sms20Health {
             CarePath::Warm => SMS20_CARE_WARM,
             CarePath::Cold => SMS20_CARE_COLD,
         };
-        r.care_fallback = u32::from(c.fallback);
-        r.care_iterations_plus = c.stabilizing.iterations as u32;
-        r.care_iterations_minus = c.antistabilizing.iterations as u32;
-        r.care_residual_plus = finite_or_zero(c.stabilizing.residual);
-        r.care_residual_minus = finite_or_zero(c.antistabilizing.residual);
+        r.care_fallback = u32::from(c.fallback.is_some());
+        r.care_iterations_plus = c.stabilizing.map_or(0, |s| s.iterations as u32);
+        r.care_iterations_minus = c.antistabilizing.map_or(0, |s| s.iterations as u32);
+        r.care_residual_plus = c.stabilizing.map_or(0.0, |s| finite_or_zero(s.residual));
+        r.care_residual_minus = c.antistabilizing.map_or(0.0, |s| finite_or_zero(s.residual));
     }
     r
 }
 
-/// The controller reports "not computed" as NaN; the C record says 0 (C callers compare
-/// residuals against limits, and NaN compares false).
+/// A residual the step did not compute (or a non-finite one) is 0 in the C record, with 0
+/// iterations: C callers compare residuals against limits, and NaN compares false.
 fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() {
         v
