@@ -10,6 +10,10 @@
 //! Pass 3 (root to leaves): a'_i = X_i a_p + c_i, qdd_i = (u_i - U_i^T a'_i) / D_i,
 //!         a_i = a'_i + S_i qdd_i.
 //!
+//! In a uniform gravity field g (ground tests of the arms), the base of the tree gets the
+//! fictitious acceleration a_0 = (0, -g) (RBDA 5.3, "gravity as a base acceleration"): pass 3
+//! starts from it instead of zero, and the link accelerations it stores include it.
+//!
 //! This is the plant's own code path: it shares with the controller only the model data and the
 //! geometry helpers of `controller::spatial` (transforms, twists, wrenches, the screw
 //! exponential, a link's 6x6 inertia), never its RNEA, CRBA or Coriolis code, and it never forms
@@ -222,6 +226,39 @@ pub fn aba<const N: usize>(
     qd: &SVector<f64, N>,
     tau: &SVector<f64, N>,
 ) -> Result<SVector<f64, N>, PlantError> {
+    aba_with_base_accel(model, ws, q, qd, tau, None)
+}
+
+/// [`aba`] in the uniform gravity field `gravity` (m/s^2, in N, e.g. (0, 0, -9.81) on the
+/// ground). A zero vector gives exactly [`aba`]'s result.
+pub fn aba_with_gravity<const N: usize>(
+    model: &Model<N>,
+    ws: &mut AbaWorkspace<N>,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    tau: &SVector<f64, N>,
+    gravity: &Vector3<f64>,
+) -> Result<SVector<f64, N>, PlantError> {
+    if !gravity.iter().all(|x| x.is_finite()) {
+        return Err(PlantError::InvalidConfig("gravity is not finite"));
+    }
+    let base = (*gravity != Vector3::zeros()).then(|| Twist {
+        w: Vector3::zeros(),
+        v: -gravity,
+    });
+    aba_with_base_accel(model, ws, q, qd, tau, base)
+}
+
+/// The three passes, with the base of the tree accelerating at `base_accel` (in N), `None` for
+/// an unaccelerated base (kept apart from a zero twist so that the orbit case is unchanged).
+fn aba_with_base_accel<const N: usize>(
+    model: &Model<N>,
+    ws: &mut AbaWorkspace<N>,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    tau: &SVector<f64, N>,
+    base_accel: Option<Twist>,
+) -> Result<SVector<f64, N>, PlantError> {
     check_finite(q, PlantInput::Q)?;
     check_finite(qd, PlantInput::Qd)?;
     check_finite(tau, PlantInput::Tau)?;
@@ -255,7 +292,10 @@ pub fn aba<const N: usize>(
         let s = joint_screw(joint.kind, &joint.axis);
         let a_p = match joint.parent {
             Some(p) => ws.local_pose[i].inv_act_twist(&ws.accel[p]),
-            None => Twist::ZERO,
+            None => match &base_accel {
+                Some(a0) => ws.local_pose[i].inv_act_twist(a0),
+                None => Twist::ZERO,
+            },
         };
         let a = a_p.to_vector() + ws.bias_accel[i];
         let qddi = (ws.u[i] - ws.u_force[i].dot(&a)) / ws.d[i];

@@ -1,14 +1,16 @@
 //! `sms-sim dynamics`: one JSON state per input line -> M, c, C (paper Eq. 7) and the
 //! Christoffel-consistent C per output line; with an optional `"tau"` the line also gets the
-//! forward dynamics `"qdd"` from the plant's articulated-body algorithm (not M^-1). A bad line
-//! gets an error line; later lines are still answered.
+//! forward dynamics `"qdd"` from the plant's articulated-body algorithm (not M^-1), in the
+//! command's gravity field (zero by default: orbit). M, c and C never contain gravity. A bad line
+//! gets an error line; later lines are still answered. Every output line states the coordinate
+//! order, `"joints"`: the joint names, depth-first from the root link, siblings in document order.
 
-use crate::aba::{aba, AbaWorkspace};
+use crate::aba::{aba_with_gravity, AbaWorkspace};
 use controller::christoffel::coriolis_matrix_christoffel;
 use controller::coriolis::coriolis_matrix_pinv;
 use controller::crba::crba;
 use controller::{Data, Model};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{SMatrix, SVector, Vector3};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::io::{BufRead, Write};
@@ -42,6 +44,7 @@ fn vector<const N: usize>(name: &str, v: &[f64]) -> Result<SVector<f64, N>, Stri
 /// The answer to one input line.
 fn answer<const N: usize>(
     model: &Model<N>,
+    gravity: &Vector3<f64>,
     data: &mut Data<N>,
     ws: &mut AbaWorkspace<N>,
     line: &str,
@@ -62,18 +65,22 @@ fn answer<const N: usize>(
     coriolis_matrix_christoffel(model, data, &q, &qd).map_err(|e| e.to_string())?;
     let mut out = json!({"M": m, "c": c, "C": c_paper, "C_christoffel": rows(&data.coriolis)});
     if let Some(tau) = tau {
-        let qdd = aba(model, ws, &q, &qd, &tau).map_err(|e| e.to_string())?;
+        let qdd = aba_with_gravity(model, ws, &q, &qd, &tau, gravity).map_err(|e| e.to_string())?;
         out["qdd"] = Value::Array(qdd.iter().map(|x| json!(x)).collect());
     }
     Ok(out)
 }
 
-/// Answer every line of `input` on `output`; returns the number of lines answered with an error.
+/// Answer every line of `input` on `output`, forward dynamics in the field `gravity` (m/s^2, in
+/// N); returns the number of lines answered with an error.
 pub fn run<const N: usize>(
     model: &Model<N>,
+    gravity: &Vector3<f64>,
     input: impl BufRead,
     mut output: impl Write,
 ) -> std::io::Result<usize> {
+    let joints = Value::Array(model.joints.iter().map(|j| json!(j.name)).collect());
+    let field = json!([gravity.x, gravity.y, gravity.z]);
     let mut data = Box::new(Data::<N>::new());
     let mut ws = Box::new(AbaWorkspace::<N>::new());
     let mut errors = 0;
@@ -82,13 +89,15 @@ pub fn run<const N: usize>(
         if line.trim().is_empty() {
             continue;
         }
-        let out = match answer(model, &mut data, &mut ws, &line) {
+        let mut out = match answer(model, gravity, &mut data, &mut ws, &line) {
             Ok(v) => v,
             Err(e) => {
                 errors += 1;
                 json!({"error": format!("line {}: {e}", k + 1)})
             }
         };
+        out["joints"] = joints.clone();
+        out["gravity"] = field.clone();
         writeln!(output, "{out}")?;
     }
     output.flush()?;

@@ -1,7 +1,7 @@
 //! `sms-sim`: the project's host command line.
 
 use clap::{Parser, Subcommand};
-use plant_sim::model_loader::{to_model, DEFAULT_URDF, MAX_HOST_DOF};
+use plant_sim::model_loader::{to_joint_model, DEFAULT_URDF, MAX_HOST_DOF};
 use plant_sim::{dynamics_cmd, with_dof};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,11 +21,29 @@ struct Cli {
 enum Command {
     /// Read JSON Lines states {"q": [...], "qd": [...]} (optionally "tau": [...]) on stdin;
     /// write M, c, C and the Christoffel C of each (and "qdd" from the articulated-body
-    /// algorithm when "tau" is given) as one JSON line on stdout.
+    /// algorithm when "tau" is given) as one JSON line on stdout. Every line names the
+    /// coordinate order, "joints" (depth-first from the root link, siblings in document order).
     Dynamics {
-        /// URDF of the robot (default: the built-in models/sms20.urdf).
+        /// URDF of the robot (default: the built-in models/sms20.urdf), up to 64 joints.
         #[arg(long)]
         model: Option<PathBuf>,
+        /// Keep only this link on a fixed joint as a tool frame (repeatable; default: all).
+        /// The inertia of every link on a fixed joint is merged into its carrier either way.
+        #[arg(long = "tool", value_name = "LINK")]
+        tools: Vec<String>,
+        /// Accept an inertia no rigid body has (not positive semi-definite, or breaking the
+        /// triangle inequality), as Pinocchio does, with a warning on stderr. Default: reject.
+        #[arg(long)]
+        allow_non_physical_inertia: bool,
+        /// Gravity vector in N for "qdd", m/s^2, e.g. 0,0,-9.81 for ground tests (default:
+        /// 0,0,0, orbit).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            value_name = "GX,GY,GZ",
+            allow_negative_numbers = true
+        )]
+        gravity: Option<Vec<f64>>,
     },
     /// Read one CARE problem {"A", "B", "Q", "R"} (row-major, n <= 64, m <= n) on stdin; write
     /// the stabilising and anti-stabilising solutions and their relative residuals.
@@ -57,34 +75,83 @@ enum Command {
     },
 }
 
-fn load(model: &Option<PathBuf>) -> Result<urdf_import::Description, String> {
-    match model {
-        Some(path) => urdf_import::load_urdf(path),
-        None => urdf_import::parse_urdf(DEFAULT_URDF).map_err(|e| format!("built-in model: {e}")),
+fn load(
+    model: &Option<PathBuf>,
+    options: &urdf_import::ImportOptions,
+) -> Result<urdf_import::Description, String> {
+    let desc = match model {
+        Some(path) => urdf_import::load_urdf_with(path, options)?,
+        None => urdf_import::parse_urdf_with(DEFAULT_URDF, options)
+            .map_err(|e| format!("built-in model: {e}"))?,
+    };
+    for w in &desc.warnings {
+        eprintln!("sms-sim: warning: {w}");
     }
+    Ok(desc)
 }
 
-fn dynamics<const N: usize>(desc: &urdf_import::Description) -> Result<usize, String> {
-    let model = to_model::<N>(desc)?;
+fn dynamics<const N: usize>(
+    desc: &urdf_import::Description,
+    gravity: &nalgebra::Vector3<f64>,
+) -> Result<usize, String> {
+    let model = to_joint_model::<N>(desc)?;
     let stdin = std::io::stdin().lock();
     let stdout = std::io::stdout().lock();
-    dynamics_cmd::run(&model, stdin, stdout).map_err(|e| format!("i/o error: {e}"))
+    dynamics_cmd::run(&model, gravity, stdin, stdout).map_err(|e| format!("i/o error: {e}"))
+}
+
+fn dynamics_command(
+    model: &Option<PathBuf>,
+    tools: &[String],
+    allow_non_physical_inertia: bool,
+    gravity: &Option<Vec<f64>>,
+) -> Result<usize, String> {
+    let options = urdf_import::ImportOptions {
+        tools: if tools.is_empty() {
+            urdf_import::ToolSelection::All
+        } else {
+            urdf_import::ToolSelection::Named(tools.to_vec())
+        },
+        max_tools: None,
+        inertia: if allow_non_physical_inertia {
+            urdf_import::InertiaCheck::Warn
+        } else {
+            urdf_import::InertiaCheck::Reject
+        },
+    };
+    let g = match gravity.as_deref() {
+        None => nalgebra::Vector3::zeros(),
+        Some([x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => {
+            nalgebra::Vector3::new(*x, *y, *z)
+        }
+        Some(v) => return Err(format!("--gravity {v:?}: expected 3 finite numbers")),
+    };
+    let desc = load(model, &options)?;
+    let n = desc.joints.len();
+    with_dof!(
+        n,
+        dynamics(&desc, &g),
+        Err(format!(
+            "model '{}' has {n} joints; sms-sim supports 0 to {MAX_HOST_DOF}",
+            desc.name
+        ))
+    )
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match &cli.command {
-        Command::Dynamics { model } => exit_status(load(model).and_then(|desc| {
-            let n = desc.joints.len();
-            with_dof!(
-                n,
-                dynamics(&desc),
-                Err(format!(
-                    "model '{}' has {n} joints; sms-sim supports 1 to {MAX_HOST_DOF}",
-                    desc.name
-                ))
-            )
-        })),
+        Command::Dynamics {
+            model,
+            tools,
+            allow_non_physical_inertia,
+            gravity,
+        } => exit_status(dynamics_command(
+            model,
+            tools,
+            *allow_non_physical_inertia,
+            gravity,
+        )),
         Command::Care => care(),
         Command::Run {
             scenario,

@@ -4,8 +4,9 @@
 use controller::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use urdf_import::{Description, JointKind as UrdfKind};
 
-/// Largest DoF count the host tools are compiled for.
-pub const MAX_HOST_DOF: usize = 32;
+/// Largest DoF count the host tools are compiled for: every N from 1 to 64 is its own exact
+/// instance (no padding: the results are those of `Model<n>`).
+pub const MAX_HOST_DOF: usize = 64;
 
 /// The built-in robot's URDF (the project's `models/sms20.urdf`, embedded at compile time).
 pub const DEFAULT_URDF: &str = controller::models::SMS20_URDF;
@@ -19,8 +20,29 @@ fn pose(p: &urdf_import::Pose) -> Pose {
     Pose { r: p.r, p: p.p }
 }
 
-/// The description as a model with exactly `N` joints.
+/// The description as a model with exactly `N` joints and its tool frames (at most
+/// [`MAX_TOOL_FRAMES`]; name the ones to keep with the import's tool selection, `--tool`).
 pub fn to_model<const N: usize>(desc: &Description) -> Result<Model<N>, String> {
+    if desc.tools.len() > MAX_TOOL_FRAMES {
+        return Err(format!(
+            "model '{}' has {} tool frames (links on fixed joints), a controller model holds at most {MAX_TOOL_FRAMES}: name the ones to keep with --tool NAME",
+            desc.name,
+            desc.tools.len()
+        ));
+    }
+    build::<N>(desc, &desc.tools)
+}
+
+/// The description as a model with exactly `N` joints and no tool frames, for joint-space
+/// computations (M, c, C, forward dynamics), which tool frames do not enter.
+pub fn to_joint_model<const N: usize>(desc: &Description) -> Result<Model<N>, String> {
+    build::<N>(desc, &[])
+}
+
+fn build<const N: usize>(
+    desc: &Description,
+    tool_descs: &[urdf_import::ToolDesc],
+) -> Result<Model<N>, String> {
     if desc.joints.len() != N {
         return Err(format!(
             "model '{}' has {} joints, expected {N}",
@@ -50,8 +72,8 @@ pub fn to_model<const N: usize>(desc: &Description) -> Result<Model<N>, String> 
         }
     };
     let mut tools = [ToolFrame::UNUSED; MAX_TOOL_FRAMES];
-    for (k, t) in desc.tools.iter().enumerate().take(MAX_TOOL_FRAMES) {
-        tools[k] = ToolFrame {
+    for (slot, t) in tools.iter_mut().zip(tool_descs) {
+        *slot = ToolFrame {
             name: leak(&t.name),
             link: t.link,
             placement: pose(&t.placement),
@@ -61,7 +83,7 @@ pub fn to_model<const N: usize>(desc: &Description) -> Result<Model<N>, String> 
         name: leak(&desc.name),
         joints: core::array::from_fn(joint),
         tools,
-        n_tools: desc.tools.len(),
+        n_tools: tool_descs.len(),
     };
     model
         .validate()
@@ -69,13 +91,14 @@ pub fn to_model<const N: usize>(desc: &Description) -> Result<Model<N>, String> 
     Ok(model)
 }
 
-/// Call `$f::<N>($args...)` with `N` the run-time DoF count `$n` (1 to [`MAX_HOST_DOF`]),
+/// Call `$f::<N>($args...)` with `N` the run-time DoF count `$n` (0 to [`MAX_HOST_DOF`]),
 /// or evaluate `$otherwise` when `$n` is out of that range.
 #[macro_export]
 macro_rules! with_dof {
     ($n:expr, $f:ident ( $($args:expr),* ), $otherwise:expr) => {
         $crate::with_dof!(@arms $n, $f, ($($args),*), $otherwise;
-            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32)
+            0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32
+            33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64)
     };
     (@arms $n:expr, $f:ident, $args:tt, $otherwise:expr; $($k:literal)*) => {
         match $n {

@@ -136,3 +136,65 @@ fn unreadable_or_unsupported_model_is_an_error_naming_it() {
     );
     std::fs::remove_file(&path).ok();
 }
+
+#[test]
+fn every_line_names_the_coordinate_order() {
+    let q = vec![0.0; 20];
+    let input = [state_line(&q, &q), "not json".to_string()].join("\n");
+    let (lines, _, _) = run(&["dynamics"], &input);
+    let expect: Vec<Value> = controller::models::SMS20_JOINT_NAMES
+        .iter()
+        .map(|n| Value::from(*n))
+        .collect();
+    for line in &lines {
+        assert_eq!(line["joints"].as_array().unwrap(), &expect);
+        assert_eq!(line["gravity"], serde_json::json!([0.0, 0.0, 0.0]));
+    }
+    // The generated names are the model's own.
+    let from_model: Vec<&str> = SMS20.joints.iter().map(|j| j.name).collect();
+    assert_eq!(from_model, controller::models::SMS20_JOINT_NAMES);
+}
+
+#[test]
+fn gravity_enters_qdd_only() {
+    // One prismatic joint along z carrying 2 kg: qdd = tau / m + g_z; M and c do not change.
+    let urdf = r#"<robot name="lift"><link name="w"/>
+      <link name="b"><inertial><mass value="2"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+      <joint name="z" type="prismatic"><parent link="w"/><child link="b"/><axis xyz="0 0 1"/></joint></robot>"#;
+    let path = std::env::temp_dir().join(format!("lift_{}.urdf", std::process::id()));
+    std::fs::write(&path, urdf).unwrap();
+    let line = "{\"q\": [0.3], \"qd\": [0.1], \"tau\": [1.0]}\n";
+    let p = path.to_str().unwrap();
+    let (orbit, code, _) = run(&["dynamics", "--model", p], line);
+    assert_eq!(code, Some(0));
+    let (ground, code, _) = run(&["dynamics", "--model", p, "--gravity", "0,0,-9.81"], line);
+    assert_eq!(code, Some(0));
+    assert_eq!(orbit[0]["qdd"][0].as_f64().unwrap(), 0.5);
+    assert!((ground[0]["qdd"][0].as_f64().unwrap() - (0.5 - 9.81)).abs() < 1e-12);
+    assert_eq!(orbit[0]["M"], ground[0]["M"]);
+    assert_eq!(orbit[0]["c"], ground[0]["c"]);
+    assert_eq!(ground[0]["gravity"], serde_json::json!([0.0, 0.0, -9.81]));
+    let (_, code, err) = run(&["dynamics", "--model", p, "--gravity", "0,1"], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("--gravity"), "{err}");
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn xacro_file_and_unknown_tool_are_errors_naming_file_and_element() {
+    let path = std::env::temp_dir().join(format!("ur3_{}.urdf", std::process::id()));
+    std::fs::write(&path, "<robot xmlns:xacro=\"http://wiki.ros.org/xacro\">\n<xacro:include filename=\"ur3.urdf.xacro\"/>\n</robot>").unwrap();
+    let p = path.to_str().unwrap();
+    let (_, code, err) = run(&["dynamics", "--model", p], "");
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains(p) && err.contains("<xacro:include>") && err.contains("unexpanded xacro"),
+        "{err}"
+    );
+    std::fs::remove_file(&path).ok();
+    let (_, code, err) = run(&["dynamics", "--tool", "r_link3"], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("tool 'r_link3'"), "{err}");
+    let (_, code, _) = run(&["dynamics", "--tool", "r_tool"], "");
+    assert_eq!(code, Some(0));
+}

@@ -2,6 +2,11 @@
 //! from: joints in depth-first order (document order among siblings), link frames at their joints,
 //! fixed joints folded into tool frames and merged inertias, product-of-exponentials screws at home
 //! (paper Eq. 1). Everything unsupported is an error that names the element.
+//!
+//! What a host tool and the flight build accept differs only by [`ImportOptions`]: which links on
+//! fixed joints stay tool frames and how many may, and whether a non-physical inertia is an error
+//! or a warning. Massless links (`<mass value="0">`, as Pinocchio, Drake and MuJoCo read them) are
+//! links without inertia; a joint that moves nothing with mass or inertia is still an error.
 
 mod math;
 mod rust_source;
@@ -14,8 +19,67 @@ use std::fmt;
 
 pub use rust_source::to_rust_source;
 
-/// Most tool frames a model can carry (the controller's `MAX_TOOL_FRAMES`).
+/// Most tool frames a flight model can carry: the controller's `model::MAX_TOOL_FRAMES` (the
+/// generated constant's `tools` array has this length, so the two cannot disagree and compile).
 pub const MAX_TOOL_FRAMES: usize = 8;
+
+/// Which links on fixed joints stay tool frames. Every fixed link's inertia is merged into the
+/// link that carries it either way.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ToolSelection {
+    /// Every link on a fixed joint below a moving joint.
+    All,
+    /// Only these links (each must be a link on a fixed joint below a moving joint).
+    Named(Vec<String>),
+}
+
+/// What to do with an inertia no rigid body has (not positive semi-definite, or principal moments
+/// that break the triangle inequality).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InertiaCheck {
+    /// An error naming the link (the flight build, and the host tools' default).
+    Reject,
+    /// Keep the tensor as written and add a warning to [`Description::warnings`] (Pinocchio's
+    /// behaviour; the dynamics stay well defined as long as M(q) is positive definite).
+    Warn,
+}
+
+/// How a URDF is read. [`ImportOptions::host`] is the default.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ImportOptions {
+    pub tools: ToolSelection,
+    /// Most tool frames allowed and what a user changes to keep more (named in the error), or
+    /// `None` for no bound.
+    pub max_tools: Option<(usize, String)>,
+    pub inertia: InertiaCheck,
+}
+
+impl ImportOptions {
+    /// Host tools: every fixed link a tool frame, no bound, non-physical inertia rejected.
+    pub fn host() -> Self {
+        ImportOptions {
+            tools: ToolSelection::All,
+            max_tools: None,
+            inertia: InertiaCheck::Reject,
+        }
+    }
+
+    /// The flight build: at most [`MAX_TOOL_FRAMES`] tool frames, non-physical inertia rejected.
+    /// `raise_with` names what a user edits to keep more tools (shown in the error).
+    pub fn flight(tools: ToolSelection, raise_with: impl Into<String>) -> Self {
+        ImportOptions {
+            tools,
+            max_tools: Some((MAX_TOOL_FRAMES, raise_with.into())),
+            inertia: InertiaCheck::Reject,
+        }
+    }
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        Self::host()
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
@@ -48,8 +112,11 @@ pub struct ToolDesc {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Description {
     pub name: String,
+    /// Joints in coordinate order: depth-first from the root link, siblings in document order.
     pub joints: Vec<JointDesc>,
     pub tools: Vec<ToolDesc>,
+    /// What was accepted only because of a lenient option (element: reason), for the user.
+    pub warnings: Vec<String>,
 }
 
 /// An import error: where (element and attribute) and what is wrong.
@@ -86,10 +153,24 @@ fn err(
     }
 }
 
-/// Parse `text` as a URDF.
+/// Parse `text` as a URDF with the host tools' options ([`ImportOptions::host`]).
 pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
-    let doc = Document::parse(text)
-        .map_err(|e| err("document", "", format!("not well-formed XML: {e}")))?;
+    parse_urdf_with(text, &ImportOptions::host())
+}
+
+/// Parse `text` as a URDF.
+pub fn parse_urdf_with(text: &str, options: &ImportOptions) -> Result<Description, ImportError> {
+    let doc = Document::parse(text).map_err(|e| {
+        if text.contains("<xacro:") {
+            err(
+                "document",
+                "",
+                format!("is an unexpanded xacro file, not URDF ({e}): expand it first, `xacro FILE.xacro > FILE.urdf`"),
+            )
+        } else {
+            err("document", "", format!("not well-formed XML: {e}"))
+        }
+    })?;
     let robot = doc.root_element();
     if robot.tag_name().name() != "robot" {
         return Err(err(
@@ -101,10 +182,89 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             ),
         ));
     }
-    let name = robot.attribute("name").unwrap_or("robot").to_string();
+    reject_xacro(&doc)?;
+    let name = robot
+        .attribute("name")
+        .ok_or_else(|| err("<robot>", "name", "is missing (a URDF robot has a name)"))?
+        .to_string();
+    let mut warnings = Vec::new();
+    let (links, link_index) = parse_links(robot, options.inertia, &mut warnings)?;
+    let joints = parse_joints(robot, &links, &link_index)?;
+    let root = find_root(&links, &joints)?;
+    let (out_joints, fixed) = walk_tree(root, &links, &joints)?;
+    let tools = select_tools(fixed, &options.tools, &options.max_tools)?;
+    if out_joints.is_empty() {
+        // A valid URDF of one rigid body (a quadrotor's frame): fixed to the world it has no
+        // coordinates, as in Pinocchio's fixed-base model.
+        warnings.push(
+            "<robot>: has no revolute or prismatic joint: the fixed-base model has no coordinates"
+                .to_string(),
+        );
+    }
+    check_every_joint_moves_inertia(&out_joints)?;
+    Ok(Description {
+        name,
+        joints: out_joints,
+        tools,
+        warnings,
+    })
+}
 
+/// Parse the URDF file at `path` with the host tools' options; errors name the file.
+pub fn load_urdf(path: &std::path::Path) -> Result<Description, String> {
+    load_urdf_with(path, &ImportOptions::host())
+}
+
+/// Parse the URDF file at `path`; errors (and warnings) are prefixed with the file name.
+pub fn load_urdf_with(
+    path: &std::path::Path,
+    options: &ImportOptions,
+) -> Result<Description, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut desc =
+        parse_urdf_with(&text, options).map_err(|e| format!("{}: {e}", path.display()))?;
+    for w in &mut desc.warnings {
+        *w = format!("{}: {w}", path.display());
+    }
+    Ok(desc)
+}
+
+/// Unexpanded xacro: any element in the xacro namespace, or a `${...}` expression in an attribute.
+fn reject_xacro(doc: &Document) -> Result<(), ImportError> {
+    for node in doc.descendants().filter(|n| n.is_element()) {
+        let line = doc.text_pos_at(node.range().start).row;
+        let tag = node.tag_name();
+        if tag.namespace().is_some_and(|ns| ns.contains("xacro")) {
+            return Err(err(
+                format!("<xacro:{}> at line {line}", tag.name()),
+                "",
+                "is a xacro macro element: this file is unexpanded xacro, not URDF; expand it first, `xacro FILE.xacro > FILE.urdf`",
+            ));
+        }
+        if let Some(a) = node.attributes().find(|a| a.value().contains("${")) {
+            return Err(err(
+                format!("<{}> at line {line}", tag.name()),
+                a.name(),
+                format!(
+                    "value '{}' is a xacro expression: expand the file first, `xacro FILE.xacro > FILE.urdf`",
+                    a.value()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+type LinkIndex = HashMap<String, usize>;
+
+fn parse_links(
+    robot: Node,
+    inertia: InertiaCheck,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<LinkRaw>, LinkIndex), ImportError> {
     let mut links: Vec<LinkRaw> = Vec::new();
-    let mut link_index: HashMap<String, usize> = HashMap::new();
+    let mut link_index: LinkIndex = HashMap::new();
     for node in robot.children().filter(|n| n.has_tag_name("link")) {
         let lname = required_attr(node, "link", "name")?;
         let element = format!("link '{lname}'");
@@ -112,7 +272,7 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             return Err(err(element, "", "is defined twice"));
         }
         let inertial = match node.children().find(|n| n.has_tag_name("inertial")) {
-            Some(i) => Some(parse_inertial(i, &element)?),
+            Some(i) => Some(parse_inertial(i, &element, inertia, warnings)?),
             None => None,
         };
         link_index.insert(lname.clone(), links.len());
@@ -121,26 +281,54 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             inertial,
         });
     }
+    Ok((links, link_index))
+}
 
+fn parse_joint_kind(node: Node, element: &str) -> Result<RawKind, ImportError> {
+    let jtype = node
+        .attribute("type")
+        .ok_or_else(|| err(element, "type", "is missing"))?;
+    match jtype {
+        "revolute" | "continuous" => Ok(RawKind::Moving(JointKind::Revolute)),
+        "prismatic" => Ok(RawKind::Moving(JointKind::Prismatic)),
+        "fixed" => Ok(RawKind::Fixed),
+        "floating" | "planar" => Err(err(
+            element,
+            "type",
+            format!("'{jtype}' joints are not supported: model the base as 3 prismatic + 3 revolute joints"),
+        )),
+        other => Err(err(element, "type", format!("unknown joint type '{other}'"))),
+    }
+}
+
+fn parse_axis(node: Node, kind: RawKind, element: &str) -> Result<[f64; 3], ImportError> {
+    let axis = match node.children().find(|n| n.has_tag_name("axis")) {
+        Some(a) => parse_vec3(a, "xyz", element, "<axis xyz>")?.unwrap_or([1.0, 0.0, 0.0]),
+        None => [1.0, 0.0, 0.0],
+    };
+    if let RawKind::Fixed = kind {
+        return Ok(axis);
+    }
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    if !(n > 1e-12) {
+        return Err(err(element, "<axis xyz>", "is the zero vector"));
+    }
+    Ok([axis[0] / n, axis[1] / n, axis[2] / n])
+}
+
+fn parse_joints(
+    robot: Node,
+    links: &[LinkRaw],
+    link_index: &LinkIndex,
+) -> Result<Vec<JointRaw>, ImportError> {
     let mut joints: Vec<JointRaw> = Vec::new();
     let mut parent_joint_of: Vec<Option<usize>> = vec![None; links.len()];
     for node in robot.children().filter(|n| n.has_tag_name("joint")) {
         let jname = required_attr(node, "joint", "name")?;
         let element = format!("joint '{jname}'");
-        let jtype = node
-            .attribute("type")
-            .ok_or_else(|| err(&element, "type", "is missing"))?;
-        let kind = match jtype {
-            "revolute" | "continuous" => RawKind::Moving(JointKind::Revolute),
-            "prismatic" => RawKind::Moving(JointKind::Prismatic),
-            "fixed" => RawKind::Fixed,
-            "floating" | "planar" => {
-                return Err(err(&element, "type", format!("'{jtype}' joints are not supported: model the base as 3 prismatic + 3 revolute joints")))
-            }
-            other => return Err(err(&element, "type", format!("unknown joint type '{other}'"))),
-        };
-        let parent = link_ref(node, "parent", &element, &link_index)?;
-        let child = link_ref(node, "child", &element, &link_index)?;
+        let kind = parse_joint_kind(node, &element)?;
+        let parent = link_ref(node, "parent", &element, link_index)?;
+        let child = link_ref(node, "child", &element, link_index)?;
         if parent == child {
             return Err(err(&element, "<child link>", "is its own parent"));
         }
@@ -158,19 +346,7 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             Some(o) => parse_origin(o, &element)?,
             None => Pose::IDENTITY,
         };
-        let axis = match node.children().find(|n| n.has_tag_name("axis")) {
-            Some(a) => parse_vec3(a, "xyz", &element, "<axis xyz>")?.unwrap_or([1.0, 0.0, 0.0]),
-            None => [1.0, 0.0, 0.0],
-        };
-        let axis = if let RawKind::Moving(_) = kind {
-            let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-            if !(n > 1e-12) {
-                return Err(err(&element, "<axis xyz>", "is the zero vector"));
-            }
-            [axis[0] / n, axis[1] / n, axis[2] / n]
-        } else {
-            axis
-        };
+        let axis = parse_axis(node, kind, &element)?;
         parent_joint_of[child] = Some(joints.len());
         joints.push(JointRaw {
             name: jname,
@@ -181,22 +357,26 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             axis,
         });
     }
+    Ok(joints)
+}
 
-    let roots: Vec<usize> = (0..links.len())
-        .filter(|&l| parent_joint_of[l].is_none())
-        .collect();
-    let root = match roots.as_slice() {
-        [r] => *r,
-        [] => {
-            return Err(err(
-                "document",
-                "",
-                "no root link: the joints form a closed loop",
-            ))
-        }
+fn find_root(links: &[LinkRaw], joints: &[JointRaw]) -> Result<usize, ImportError> {
+    let mut is_child = vec![false; links.len()];
+    for j in joints {
+        is_child[j.child] = true;
+    }
+    let roots: Vec<usize> = (0..links.len()).filter(|&l| !is_child[l]).collect();
+    match roots.as_slice() {
+        [r] => Ok(*r),
+        [] if links.is_empty() => Err(err("document", "", "the robot has no <link>")),
+        [] => Err(err(
+            "document",
+            "",
+            "no root link: the joints form a closed loop",
+        )),
         many => {
             let names: Vec<&str> = many.iter().map(|&l| links[l].name.as_str()).collect();
-            return Err(err(
+            Err(err(
                 "document",
                 "",
                 format!(
@@ -204,20 +384,30 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
                     many.len(),
                     names.join(", ")
                 ),
-            ));
+            ))
         }
-    };
+    }
+}
 
-    // Depth-first walk from the root; children in document order.
+/// A link on a fixed joint below a moving joint: a tool frame candidate.
+struct FixedLink {
+    name: String,
+    tool: ToolDesc,
+}
+
+/// Depth-first walk from the root, children in document order: the moving joints (with the
+/// inertia of the links welded to theirs merged in) and every link on a fixed joint below one.
+fn walk_tree(
+    root: usize,
+    links: &[LinkRaw],
+    joints: &[JointRaw],
+) -> Result<(Vec<JointDesc>, Vec<FixedLink>), ImportError> {
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
     for (j, joint) in joints.iter().enumerate() {
         children[joint.parent].push(j);
     }
-    let mut out = Description {
-        name,
-        joints: Vec::new(),
-        tools: Vec::new(),
-    };
+    let mut out: Vec<JointDesc> = Vec::new();
+    let mut fixed: Vec<FixedLink> = Vec::new();
     // Per link: the moving joint that carries it and its pose in that joint's link frame.
     let mut carrier: Vec<Option<(Option<usize>, Pose)>> = vec![None; links.len()];
     carrier[root] = Some((None, Pose::IDENTITY));
@@ -226,10 +416,9 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
     while let Some(j) = stack.pop() {
         visited += 1;
         let joint = &joints[j];
-        let element = format!("joint '{}'", joint.name);
         let Some((carried_by, offset)) = carrier[joint.parent] else {
             return Err(err(
-                &element,
+                format!("joint '{}'", joint.name),
                 "<parent link>",
                 "is not reachable from the root link",
             ));
@@ -238,64 +427,33 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
         let child_link = &links[joint.child];
         match joint.kind {
             RawKind::Moving(kind) => {
-                let index = out.joints.len();
+                carrier[joint.child] = Some((Some(out.len()), Pose::IDENTITY));
                 let home = match carried_by {
-                    Some(c) => compose(&out.joints[c].home, &pose_in_carrier),
+                    Some(c) => compose(&out[c].home, &pose_in_carrier),
                     None => pose_in_carrier,
                 };
-                let screw_home = home_screw(kind, &joint.axis, &home);
-                let (mass, com, inertia_com) = child_link
-                    .inertial
-                    .map_or((0.0, [0.0; 3], [[0.0; 3]; 3]), |i| {
-                        (i.mass, i.com, i.inertia_com)
-                    });
-                out.joints.push(JointDesc {
-                    name: joint.name.clone(),
-                    link: child_link.name.clone(),
+                out.push(moving_joint(
+                    joint,
                     kind,
-                    parent: carried_by,
-                    placement: pose_in_carrier,
-                    axis: joint.axis,
+                    child_link,
+                    carried_by,
+                    pose_in_carrier,
                     home,
-                    screw_home,
-                    mass,
-                    com,
-                    inertia_com,
-                });
-                carrier[joint.child] = Some((Some(index), Pose::IDENTITY));
+                ));
             }
             RawKind::Fixed => {
                 carrier[joint.child] = Some((carried_by, pose_in_carrier));
                 if let Some(c) = carried_by {
                     if let Some(inertial) = child_link.inertial {
-                        let target = &mut out.joints[c];
-                        let com = math::act_point(&pose_in_carrier, &inertial.com);
-                        let ic = rotate_inertia(&pose_in_carrier.r, &inertial.inertia_com);
-                        let (m, c2, i2) = merge_inertia(
-                            target.mass,
-                            &target.com,
-                            &target.inertia_com,
-                            inertial.mass,
-                            &com,
-                            &ic,
-                        );
-                        target.mass = m;
-                        target.com = c2;
-                        target.inertia_com = i2;
+                        merge_into(&mut out[c], &inertial, &pose_in_carrier);
                     }
-                    if out.tools.len() == MAX_TOOL_FRAMES {
-                        return Err(err(
-                            format!("link '{}'", child_link.name),
-                            "",
-                            format!(
-                                "more than {MAX_TOOL_FRAMES} tool frames (links on fixed joints)"
-                            ),
-                        ));
-                    }
-                    out.tools.push(ToolDesc {
+                    fixed.push(FixedLink {
                         name: child_link.name.clone(),
-                        link: c,
-                        placement: pose_in_carrier,
+                        tool: ToolDesc {
+                            name: child_link.name.clone(),
+                            link: c,
+                            placement: pose_in_carrier,
+                        },
                     });
                 }
             }
@@ -309,38 +467,125 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
             "some joints are not reachable from the root link (a closed loop)",
         ));
     }
-    if out.joints.is_empty() {
-        return Err(err(
-            "document",
-            "",
-            "the robot has no revolute or prismatic joint",
-        ));
-    }
+    Ok((out, fixed))
+}
 
-    // Every joint must move some mass, or M(q) is singular.
-    let mut subtree_mass: Vec<f64> = out.joints.iter().map(|j| j.mass).collect();
-    for i in (0..out.joints.len()).rev() {
-        if let Some(p) = out.joints[i].parent {
-            subtree_mass[p] += subtree_mass[i];
-        }
+fn moving_joint(
+    joint: &JointRaw,
+    kind: JointKind,
+    child_link: &LinkRaw,
+    carried_by: Option<usize>,
+    placement: Pose,
+    home: Pose,
+) -> JointDesc {
+    let (mass, com, inertia_com) = child_link
+        .inertial
+        .map_or((0.0, [0.0; 3], [[0.0; 3]; 3]), |i| {
+            (i.mass, i.com, i.inertia_com)
+        });
+    JointDesc {
+        name: joint.name.clone(),
+        link: child_link.name.clone(),
+        kind,
+        parent: carried_by,
+        placement,
+        axis: joint.axis,
+        screw_home: home_screw(kind, &joint.axis, &home),
+        home,
+        mass,
+        com,
+        inertia_com,
     }
-    for (i, j) in out.joints.iter().enumerate() {
-        if !(subtree_mass[i] > 0.0) {
+}
+
+/// Weld a link's inertia, at `pose` in the carrier's link frame, onto the carrier.
+fn merge_into(target: &mut JointDesc, inertial: &InertialRaw, pose: &Pose) {
+    let com = math::act_point(pose, &inertial.com);
+    let ic = rotate_inertia(&pose.r, &inertial.inertia_com);
+    let (m, c2, i2) = merge_inertia(
+        target.mass,
+        &target.com,
+        &target.inertia_com,
+        inertial.mass,
+        &com,
+        &ic,
+    );
+    target.mass = m;
+    target.com = c2;
+    target.inertia_com = i2;
+}
+
+/// The tool frames the options keep, in walk order, within the options' bound.
+fn select_tools(
+    fixed: Vec<FixedLink>,
+    selection: &ToolSelection,
+    max_tools: &Option<(usize, String)>,
+) -> Result<Vec<ToolDesc>, ImportError> {
+    let tools: Vec<ToolDesc> = match selection {
+        ToolSelection::All => fixed.into_iter().map(|f| f.tool).collect(),
+        ToolSelection::Named(names) => {
+            if let Some(missing) = names.iter().find(|n| !fixed.iter().any(|f| &f.name == *n)) {
+                let candidates: Vec<&str> = fixed.iter().map(|f| f.name.as_str()).collect();
+                return Err(err(
+                    format!("tool '{missing}'"),
+                    "",
+                    format!(
+                        "is not a link on a fixed joint below a moving joint (those are: {})",
+                        if candidates.is_empty() {
+                            "none".to_string()
+                        } else {
+                            candidates.join(", ")
+                        }
+                    ),
+                ));
+            }
+            fixed
+                .into_iter()
+                .filter(|f| names.contains(&f.name))
+                .map(|f| f.tool)
+                .collect()
+        }
+    };
+    if let Some((bound, raise_with)) = max_tools {
+        if tools.len() > *bound {
             return Err(err(
-                format!("link '{}'", j.link),
-                "<inertial>",
-                format!("is missing, and nothing moved by joint '{}' has mass: the mass matrix would be singular", j.name),
+                format!("link '{}'", tools[*bound].name),
+                "",
+                format!(
+                    "is tool frame {} of {} (links on fixed joints), more than the bound of {bound}: {raise_with}",
+                    *bound + 1,
+                    tools.len()
+                ),
             ));
         }
     }
-    Ok(out)
+    Ok(tools)
 }
 
-/// Parse the URDF file at `path`; errors are prefixed with the file name.
-pub fn load_urdf(path: &std::path::Path) -> Result<Description, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    parse_urdf(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// Every joint must move some mass (or, for a revolute joint, some rotational inertia), or M(q)
+/// is singular.
+fn check_every_joint_moves_inertia(joints: &[JointDesc]) -> Result<(), ImportError> {
+    let trace = |j: &JointDesc| j.inertia_com[0][0] + j.inertia_com[1][1] + j.inertia_com[2][2];
+    let mut subtree_mass: Vec<f64> = joints.iter().map(|j| j.mass).collect();
+    let mut subtree_trace: Vec<f64> = joints.iter().map(trace).collect();
+    for i in (0..joints.len()).rev() {
+        if let Some(p) = joints[i].parent {
+            subtree_mass[p] += subtree_mass[i];
+            subtree_trace[p] += subtree_trace[i];
+        }
+    }
+    for (i, j) in joints.iter().enumerate() {
+        let moves_something =
+            subtree_mass[i] > 0.0 || (j.kind == JointKind::Revolute && subtree_trace[i] > 0.0);
+        if !moves_something {
+            return Err(err(
+                format!("link '{}'", j.link),
+                "<inertial>",
+                format!("is missing or massless, and nothing moved by joint '{}' has mass: the mass matrix would be singular", j.name),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[derive(Clone, Copy)]
@@ -463,7 +708,12 @@ fn parse_origin(node: Node, element: &str) -> Result<Pose, ImportError> {
     })
 }
 
-fn parse_inertial(node: Node, element: &str) -> Result<InertialRaw, ImportError> {
+fn parse_inertial(
+    node: Node,
+    element: &str,
+    check: InertiaCheck,
+    warnings: &mut Vec<String>,
+) -> Result<InertialRaw, ImportError> {
     let origin = match node.children().find(|n| n.has_tag_name("origin")) {
         Some(o) => parse_origin(o, element)?,
         None => Pose::IDENTITY,
@@ -476,11 +726,11 @@ fn parse_inertial(node: Node, element: &str) -> Result<InertialRaw, ImportError>
         .attribute("value")
         .ok_or_else(|| err(element, "<mass value>", "is missing"))?;
     let mass = parse_number(mass_text, element, "<mass value>")?;
-    if !(mass > 0.0) {
+    if mass < 0.0 {
         return Err(err(
             element,
             "<mass value>",
-            format!("value {mass} must be positive"),
+            format!("value {mass} is negative"),
         ));
     }
     let inode = node
@@ -503,24 +753,47 @@ fn parse_inertial(node: Node, element: &str) -> Result<InertialRaw, ImportError>
         get("izz")?,
     );
     let i = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]];
-    // Positive semi-definite and physically realisable (triangle inequality on the principal
-    // moments is implied for diagonal tensors by these checks on the diagonal).
-    let det2 = ixx * iyy - ixy * ixy;
-    let det3 = ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz)
-        + ixz * (ixy * iyz - iyy * ixz);
-    if ixx < 0.0 || iyy < 0.0 || izz < 0.0 || det2 < 0.0 || det3 < -1e-18 {
-        return Err(err(element, "<inertia>", "is not positive semi-definite"));
-    }
-    if ixx + iyy < izz || iyy + izz < ixx || ixx + izz < iyy {
-        return Err(err(
-            element,
-            "<inertia>",
-            "violates the triangle inequality (no rigid body has it)",
-        ));
+    if let Some(problem) = non_physical(&i) {
+        match check {
+            InertiaCheck::Reject => return Err(err(element, "<inertia>", format!("{problem} (no rigid body has it; the host tools accept it with a warning under --allow-non-physical-inertia)"))),
+            InertiaCheck::Warn => warnings.push(format!("{element} <inertia>: {problem}, kept as written (--allow-non-physical-inertia)")),
+        }
     }
     Ok(InertialRaw {
         mass,
         com: origin.p,
         inertia_com: rotate_inertia(&origin.r, &i),
     })
+}
+
+/// Why no rigid body has the rotational inertia `i` (about its centre of mass), or `None`. A
+/// rigid body's I is tr(S) 1 - S for its second moment of mass S (positive semi-definite), so I
+/// is physical exactly when S = tr(I)/2 1 - I is positive semi-definite; that implies I is, and
+/// its principal moments satisfy the triangle inequality. Round-off of the file's digits is
+/// allowed at 1e-9 of the trace.
+fn non_physical(i: &[[f64; 3]; 3]) -> Option<&'static str> {
+    let tr = i[0][0] + i[1][1] + i[2][2];
+    let half = 0.5 * tr;
+    let s = [0, 1, 2].map(|a| [0, 1, 2].map(|b| if a == b { half } else { 0.0 } - i[a][b]));
+    if !positive_semi_definite(i, 1e-9 * tr.abs()) {
+        Some("is not positive semi-definite")
+    } else if !positive_semi_definite(&s, 1e-9 * tr.abs()) {
+        Some("violates the triangle inequality of the principal moments")
+    } else {
+        None
+    }
+}
+
+/// Every principal minor of the symmetric `m` is >= -tol (scaled to the minor's degree).
+fn positive_semi_definite(m: &[[f64; 3]; 3], tol: f64) -> bool {
+    let minor = |a: usize, b: usize| m[a][a] * m[b][b] - m[a][b] * m[a][b];
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[1][2])
+        - m[0][1] * (m[0][1] * m[2][2] - m[1][2] * m[0][2])
+        + m[0][2] * (m[0][1] * m[1][2] - m[1][1] * m[0][2]);
+    let scale = tol.max(f64::MIN_POSITIVE) / 1e-9;
+    (0..3).all(|k| m[k][k] >= -tol)
+        && [(0, 1), (1, 2), (0, 2)]
+            .iter()
+            .all(|&(a, b)| minor(a, b) >= -tol * scale)
+        && det >= -tol * scale * scale
 }

@@ -76,7 +76,8 @@ pub fn rotate_inertia(r: &[[f64; 3]; 3], i: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     mat_mul(&mat_mul(r, i), &transpose(r))
 }
 
-/// Two bodies' (mass, centre of mass, inertia about the centre of mass) as one body.
+/// Two bodies' (mass, centre of mass, inertia about the centre of mass) as one body. A massless
+/// body adds its rotational inertia only; two make a massless body at the first one's centre.
 pub fn merge_inertia(
     m1: f64,
     c1: &[f64; 3],
@@ -85,8 +86,15 @@ pub fn merge_inertia(
     c2: &[f64; 3],
     i2: &[[f64; 3]; 3],
 ) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+    // A massless body moves no centre of mass (exactly, not to round-off).
     let m = m1 + m2;
-    let c = [0, 1, 2].map(|k| (m1 * c1[k] + m2 * c2[k]) / m);
+    let c = if m2 == 0.0 {
+        *c1
+    } else if m1 == 0.0 {
+        *c2
+    } else {
+        [0, 1, 2].map(|k| (m1 * c1[k] + m2 * c2[k]) / m)
+    };
     let mut i = [[0.0; 3]; 3];
     for (mk, ck, ik) in [(m1, c1, i1), (m2, c2, i2)] {
         let d = [ck[0] - c[0], ck[1] - c[1], ck[2] - c[2]];

@@ -7,7 +7,8 @@ fn pose(p: &crate::math::Pose) -> String {
     format!("Pose {{ r: {:?}, p: {:?} }}", p.r, p.p)
 }
 
-/// `pub const NAME: Model<N> = Model { ... };` with `Model`, `Joint`, ... in scope.
+/// `pub const NAME: Model<N> = Model { ... };` with `Model`, `Joint`, ... in scope, and
+/// `pub const NAME_JOINT_NAMES: [&str; N]`, the coordinate order of `q`.
 pub fn to_rust_source(desc: &Description, const_name: &str, source_file: &str) -> String {
     let n = desc.joints.len();
     let mut s = String::new();
@@ -51,5 +52,14 @@ pub fn to_rust_source(desc: &Description, const_name: &str, source_file: &str) -
     let _ = writeln!(s, "    ],");
     let _ = writeln!(s, "    n_tools: {},", desc.tools.len());
     let _ = writeln!(s, "}};");
+    let names: Vec<&str> = desc.joints.iter().map(|j| j.name.as_str()).collect();
+    let _ = writeln!(
+        s,
+        "/// `{const_name}`'s coordinate order: joint names, depth-first from the root link, siblings in document order."
+    );
+    let _ = writeln!(
+        s,
+        "pub const {const_name}_JOINT_NAMES: [&str; {n}] = {names:?};"
+    );
     s
 }
