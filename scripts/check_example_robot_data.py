@@ -100,7 +100,7 @@ class Mapping:
             self.idx_q.append(j.idx_q)
             self.nq.append(j.nq)
             self.perm.append(j.idx_v)
-        self.perm = np.array(self.perm)
+        self.perm = np.array(self.perm, dtype=int)
 
     def config(self, q):
         qp = pin.neutral(self.model)
@@ -157,10 +157,10 @@ def sms_sim(path, lines, extra):
 
 def rel(a, b):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size == 0 and b.size == 0:
+        return 0.0
     if a.shape != b.shape:
         return float("inf")
-    if b.size == 0:
-        return 0.0
     return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
 
@@ -249,8 +249,11 @@ def main():
             status2, detail2, _ = check(path, model, ["--allow-non-physical-inertia"])
             if status2 == "accepted":
                 status, detail = "accepted with --allow-non-physical-inertia", detail2
+            else:
+                status, detail = status2, "with --allow-non-physical-inertia: " + str(detail2)
         if status == "rejected":
             clear = message_is_clear(path, detail)
+            detail = "\n    ".join(l for l in detail.splitlines() if "warning" not in l)
             rows.append((short, "rejected" + ("" if clear else " (UNCLEAR MESSAGE)"), detail.replace(path, "FILE")))
         elif status.startswith("accepted"):
             ok = detail <= RTOL

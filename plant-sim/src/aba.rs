@@ -38,7 +38,7 @@ pub enum PlantError {
     /// `input[index]` is NaN or infinite.
     NonFinite { input: PlantInput, index: usize },
     /// The articulated inertia about joint `joint`'s axis, D = S^T I^A S, is not positive
-    /// (within round-off of the articulated inertia's size): a singular configuration such as
+    /// (within round-off of the articulated inertia in the joint's units): a singular configuration such as
     /// gimbal lock of the virtual Euler joints, or a massless subtree.
     NonPositiveArticulatedInertia { joint: usize, value: f64 },
     /// A computed quantity came out non-finite from finite inputs (overflow).
@@ -270,7 +270,12 @@ fn aba_with_base_accel<const N: usize>(
         let ia = ws.art_inertia[i];
         let uf = ia * s;
         let d = s.dot(&uf);
-        let scale = ia.amax();
+        // Round-off is judged against the block of I^A in the joint's own units (kg m^2 for a
+        // revolute joint, kg for a prismatic one): a light wrist on a heavy arm is not singular.
+        let scale = match joint.kind {
+            JointKind::Revolute => ia.fixed_view::<3, 3>(0, 0).amax(),
+            JointKind::Prismatic => ia.fixed_view::<3, 3>(3, 3).amax(),
+        };
         if d.is_nan() || d <= 1e-12 * scale || !d.is_finite() {
             return Err(PlantError::NonPositiveArticulatedInertia { joint: i, value: d });
         }

@@ -71,9 +71,19 @@ fn answer<const N: usize>(
     Ok(out)
 }
 
+/// Answer every line of `input` on `output` in orbit (no gravity); returns the number of lines
+/// answered with an error.
+pub fn run<const N: usize>(
+    model: &Model<N>,
+    input: impl BufRead,
+    output: impl Write,
+) -> std::io::Result<usize> {
+    run_with_gravity(model, &Vector3::zeros(), input, output)
+}
+
 /// Answer every line of `input` on `output`, forward dynamics in the field `gravity` (m/s^2, in
 /// N); returns the number of lines answered with an error.
-pub fn run<const N: usize>(
+pub fn run_with_gravity<const N: usize>(
     model: &Model<N>,
     gravity: &Vector3<f64>,
     input: impl BufRead,

@@ -97,7 +97,8 @@ fn dynamics<const N: usize>(
     let model = to_joint_model::<N>(desc)?;
     let stdin = std::io::stdin().lock();
     let stdout = std::io::stdout().lock();
-    dynamics_cmd::run(&model, gravity, stdin, stdout).map_err(|e| format!("i/o error: {e}"))
+    dynamics_cmd::run_with_gravity(&model, gravity, stdin, stdout)
+        .map_err(|e| format!("i/o error: {e}"))
 }
 
 fn dynamics_command(

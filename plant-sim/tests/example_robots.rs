@@ -138,3 +138,19 @@ fn anymal_c_four_legs_match_pinocchio() {
 }
 
 const BAXTER_DOF: usize = 19;
+
+#[test]
+fn a_light_rotor_carrying_mass_on_its_axis_is_not_singular() {
+    // iCub's neck: a link of 1 kg with its centre of mass on the joint axis and 1e-13 kg m^2
+    // about it. D = S^T I^A S = I_zz is tiny next to the mass but not singular: the round-off
+    // test compares it with the articulated inertia in kg m^2, not with the mass. qdd = tau / I_zz.
+    let urdf = r#"<robot name="rotor"><link name="w"/>
+      <link name="r"><inertial><mass value="1"/><inertia ixx="1e-13" ixy="0" ixz="0" iyy="1e-13" iyz="0" izz="1e-13"/></inertial></link>
+      <joint name="spin" type="continuous"><parent link="w"/><child link="r"/><axis xyz="0 0 1"/></joint></robot>"#;
+    let model = to_joint_model::<1>(&urdf_import::parse_urdf(urdf).unwrap()).unwrap();
+    let mut ws = AbaWorkspace::<1>::new();
+    let z = SVector::<f64, 1>::zeros();
+    let tau = SVector::<f64, 1>::new(2e-13);
+    let qdd = aba(&model, &mut ws, &z, &z, &tau).unwrap();
+    assert!((qdd[0] - 2.0).abs() < 1e-12, "{qdd}");
+}

@@ -185,7 +185,18 @@ pub fn parse_urdf_with(text: &str, options: &ImportOptions) -> Result<Descriptio
     reject_xacro(&doc)?;
     let name = robot
         .attribute("name")
-        .ok_or_else(|| err("<robot>", "name", "is missing (a URDF robot has a name)"))?
+        .ok_or_else(|| {
+            let empty = if robot.children().any(|n| n.has_tag_name("link")) {
+                ""
+            } else {
+                ", and the file has no <link> either (an empty xacro expansion?)"
+            };
+            err(
+                "<robot>",
+                "name",
+                format!("is missing (a URDF robot has a name){empty}"),
+            )
+        })?
         .to_string();
     let mut warnings = Vec::new();
     let (links, link_index) = parse_links(robot, options.inertia, &mut warnings)?;
