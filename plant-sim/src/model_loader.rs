@@ -4,8 +4,8 @@
 use controller::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use urdf_import::{Description, JointKind as UrdfKind};
 
-/// Largest DoF count the host tools are compiled for: every N from 1 to 64 is its own exact
-/// instance (no padding: the results are those of `Model<n>`).
+/// Largest DoF count the host tools are compiled for: every N from 0 (one rigid body fixed to
+/// the world) to 64 is its own exact instance (no padding: the results are those of `Model<n>`).
 pub const MAX_HOST_DOF: usize = 64;
 
 /// The built-in robot's URDF (the project's `models/sms20.urdf`, embedded at compile time).
