@@ -6,6 +6,8 @@
 //! * [`model`]: the two seams, [`model::PlantModel`] and [`model::FlightLaw`], the state guard
 //!   and the demonstration plant and law; [`rig::build`] picks the pair a rehearsal runs.
 //! * [`plant`], [`flight`], [`hil`]: the three programs `sms-plant`, `sms-flight`, `sms-hil`.
+//! * [`two_task`]: the two-task law (command and gain threads) and its one-thread two-rate
+//!   reference.
 //! * [`sim`]: the in-process reference run and the trajectory file.
 //! * [`records`]: every file that crosses a process boundary, one typed definition each
 //!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
@@ -26,3 +28,4 @@ pub mod robot;
 pub mod sim;
 pub mod timing;
 pub mod transport;
+pub mod two_task;

@@ -167,6 +167,12 @@ pub fn command_service_name(prefix: &str) -> String {
     format!("{prefix}/sms-bridge/command")
 }
 
+/// Name of the event service by which the plant tells the controller that a state was
+/// published (the controller's command thread blocks on it instead of polling).
+pub fn state_ready_event_name(prefix: &str) -> String {
+    format!("{prefix}/sms-bridge/state-ready")
+}
+
 /// Node name of the plant process for a rehearsal prefix.
 pub fn plant_node_name(prefix: &str) -> String {
     format!("{prefix}/sms-plant")

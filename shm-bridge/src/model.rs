@@ -28,6 +28,12 @@ pub trait FlightLaw {
     /// arming state, by `sms-flight` and by the in-process reference alike; the default does
     /// nothing.
     fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) {}
+
+    /// The end of the run: stop any task the law runs beside the command and say what it
+    /// recorded (`Some` only for the two-task law, [`crate::two_task::TwoTaskLaw`]).
+    fn finish(&mut self) -> Option<crate::records::GainTaskStats> {
+        None
+    }
 }
 
 /// Range a state must be in before a law sees it (absolute value per coordinate).

@@ -7,6 +7,8 @@
 
 use crate::messages::DOF;
 use crate::model::{ComputeSpike, DoubleIntegrators, FlightLaw, PdLaw, PlantModel, StateLimits};
+use crate::records::LawTasks;
+use crate::robot::LawPlan;
 
 /// Command-line options that select and parameterise the plant and the law.
 #[derive(clap::Args, Debug, Clone, PartialEq)]
@@ -36,6 +38,15 @@ pub struct RigArgs {
     /// controller instead of the demonstration pair.
     #[arg(long)]
     pub scenario: Option<std::path::PathBuf>,
+    /// With a scenario: `two` runs the command law (u = X (x_ref - x) from the newest gain) and
+    /// the gain solve as two threads of the controller's CPU; `one` solves the whole step inside
+    /// each tick (paper-exact, bit for bit the in-process run). The demonstration law is one task.
+    #[arg(long, value_enum, default_value_t = LawTasks::Two)]
+    pub law_tasks: LawTasks,
+    /// Two tasks: every gain solve takes at least this long (busy work after the solve, before
+    /// publishing), rehearsing a slower flight computer (ms; 0: as fast as the host solves).
+    #[arg(long, default_value_t = 0.0)]
+    pub gain_min_ms: f64,
 }
 
 impl Default for RigArgs {
@@ -49,6 +60,8 @@ impl Default for RigArgs {
             spike_every: 0,
             spike_us: 0,
             scenario: None,
+            law_tasks: LawTasks::Two,
+            gain_min_ms: 0.0,
         }
     }
 }
@@ -65,6 +78,14 @@ impl RigArgs {
             format!("--qd-limit={:?}", self.qd_limit),
             format!("--spike-every={}", self.spike_every),
             format!("--spike-us={}", self.spike_us),
+            format!(
+                "--law-tasks={}",
+                match self.law_tasks {
+                    LawTasks::One => "one",
+                    LawTasks::Two => "two",
+                }
+            ),
+            format!("--gain-min-ms={:?}", self.gain_min_ms),
         ];
         if let Some(s) = &self.scenario {
             args.push(format!("--scenario={}", s.display()));
@@ -87,6 +108,39 @@ pub struct Rig {
     pub joint_names: Vec<String>,
     /// One line describing the rig, for reports.
     pub description: String,
+    /// Whether the law runs as two tasks (a scenario with `--law-tasks two`).
+    pub two_tasks: bool,
+}
+
+impl RigArgs {
+    /// How a scenario's controller runs.
+    fn plan(&self) -> LawPlan {
+        match self.law_tasks {
+            LawTasks::One => LawPlan::OneTask,
+            LawTasks::Two => LawPlan::TwoTasks {
+                gain_min_ms: self.gain_min_ms,
+            },
+        }
+    }
+}
+
+/// The rig of `args` with its scenario's controller run as the two-rate law in one thread (the
+/// in-process reference of a two-task run: see [`crate::two_task::TwoRateLaw`]).
+pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, String> {
+    let path = args
+        .scenario
+        .as_ref()
+        .ok_or("the two-rate reference needs a scenario")?;
+    let r = crate::robot::build_robot(path, LawPlan::TwoRate { period, latency })?;
+    Ok(Rig {
+        plant: Box::new(r.plant),
+        law: r.law,
+        limits: StateLimits::uniform(args.q_limit, args.qd_limit),
+        target_q: r.target_q,
+        joint_names: r.joint_names,
+        description: r.description,
+        two_tasks: false,
+    })
 }
 
 /// Builds the plant and the law of a rehearsal. Swap this function's body for the real plant
@@ -98,16 +152,24 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
         ("--q0-scale", args.q0_scale),
         ("--q-limit", args.q_limit),
         ("--qd-limit", args.qd_limit),
+        ("--gain-min-ms", args.gain_min_ms),
     ] {
         if !v.is_finite() {
             return Err(format!("{name}: must be finite, got {v}"));
         }
     }
+    if !(args.gain_min_ms >= 0.0 && args.gain_min_ms <= 1000.0) {
+        return Err(format!(
+            "--gain-min-ms: must be in [0, 1000], got {}",
+            args.gain_min_ms
+        ));
+    }
     if let Some(path) = &args.scenario {
-        let r = crate::robot::build_robot(path)?;
+        let r = crate::robot::build_robot(path, args.plan())?;
         return Ok(Rig {
             plant: Box::new(r.plant),
-            law: Box::new(r.law),
+            law: r.law,
+            two_tasks: args.law_tasks == LawTasks::Two,
             limits: StateLimits::uniform(args.q_limit, args.qd_limit),
             target_q: r.target_q,
             joint_names: r.joint_names,
@@ -136,6 +198,7 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
         limits: StateLimits::uniform(args.q_limit, args.qd_limit),
         target_q: [0.0; DOF],
         joint_names: (0..DOF).map(|i| format!("q{i}")).collect(),
+        two_tasks: false,
         description: format!(
             "demo: {DOF} unit-mass double integrators, PD law kp = {}, kd = {}",
             args.kp, args.kd
@@ -165,6 +228,8 @@ mod tests {
             spike_every: 3,
             spike_us: 40,
             scenario: Some("scenarios/x.toml".into()),
+            law_tasks: LawTasks::One,
+            gain_min_ms: 20.0,
         };
         let mut argv = vec!["x".to_string()];
         argv.extend(a.to_args());

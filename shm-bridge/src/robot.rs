@@ -3,6 +3,9 @@
 
 use crate::messages::{health, Health, DOF};
 use crate::model::{FlightLaw, PlantModel};
+use crate::two_task::{TwoRateLaw, TwoTaskLaw};
+use controller::control::command::{CommandLaw, CommandOptions};
+use controller::control::gain_solver::GainSolver;
 use controller::linalg::CarePath;
 use controller::models::SMS20;
 use controller::regulator::{Mode, Sms20Controller};
@@ -22,6 +25,23 @@ pub mod bits {
     pub const MODE_INFINITE_HORIZON: u32 = 1 << (LAW_SPECIFIC_SHIFT + 2);
     pub const MODE_LQR: u32 = 1 << (LAW_SPECIFIC_SHIFT + 3);
     pub const CARE_COLD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 4);
+    /// Two tasks: the command held the newest gain while solves failed.
+    pub const GAIN_HELD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 5);
+    /// Two tasks: the newest gain was too old; the command used the arming LQR gain.
+    pub const GAIN_FALLBACK: u32 = 1 << (LAW_SPECIFIC_SHIFT + 6);
+}
+
+/// How the scenario's controller runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LawPlan {
+    /// The whole step inside each tick ([`RobotLaw`], paper-exact).
+    OneTask,
+    /// Command and gain tasks on two threads ([`TwoTaskLaw`]); every solve padded to
+    /// `gain_min_ms`.
+    TwoTasks { gain_min_ms: f64 },
+    /// The two-rate law in one thread ([`TwoRateLaw`]): the gain every `period` ticks from the
+    /// state `latency` ticks earlier (the in-process reference of a two-task run).
+    TwoRate { period: u64, latency: u64 },
 }
 
 /// The plant of a scenario.
@@ -101,14 +121,14 @@ impl FlightLaw for RobotLaw {
 /// Plant, law, targets and joint names of a scenario on the built-in 20-DoF robot.
 pub struct RobotRig {
     pub plant: RobotPlant,
-    pub law: RobotLaw,
+    pub law: Box<dyn FlightLaw + Send>,
     pub target_q: [f64; DOF],
     pub joint_names: Vec<String>,
     pub description: String,
 }
 
-/// Build the rig of the scenario file at `path`.
-pub fn build_robot(path: &Path) -> Result<RobotRig, String> {
+/// Build the rig of the scenario file at `path`, its controller run as `plan` says.
+pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
     let revolute: Vec<bool> = SMS20
         .joints
         .iter()
@@ -130,22 +150,45 @@ pub fn build_robot(path: &Path) -> Result<RobotRig, String> {
         SVector::from_column_slice(&s.q0),
         SVector::from_column_slice(&s.qd0),
     );
-    let ctrl = Box::new(
-        Sms20Controller::new(ctrl_model, controller_config::<DOF, 40>(&s))
-            .map_err(|e| format!("{}: controller: {e:?}", path.display()))?,
-    );
     let max_abs_u = s.max_abs_u.as_ref().map(|v| {
         let mut a = [0.0; DOF];
         a.copy_from_slice(v);
         a
     });
+    let config = controller_config::<DOF, 40>(&s);
+    let bad = |e| format!("{}: controller: {e:?}", path.display());
+    let law: Box<dyn FlightLaw + Send> = match plan {
+        LawPlan::OneTask => Box::new(RobotLaw {
+            ctrl: Box::new(Sms20Controller::new(ctrl_model, config).map_err(bad)?),
+            max_abs_u,
+        }),
+        LawPlan::TwoTasks { gain_min_ms } => Box::new(TwoTaskLaw::new(
+            Box::new(GainSolver::new(ctrl_model, config).map_err(bad)?),
+            command_law(path)?,
+            gain_min_ms,
+            max_abs_u,
+        )),
+        LawPlan::TwoRate { period, latency } => Box::new(TwoRateLaw::new(
+            Box::new(GainSolver::new(ctrl_model, config).map_err(bad)?),
+            command_law(path)?,
+            period,
+            latency,
+            max_abs_u,
+        )),
+    };
     let mut target_q = [0.0; DOF];
     target_q.copy_from_slice(&s.q_ref);
     Ok(RobotRig {
         plant: RobotPlant { plant, x },
-        law: RobotLaw { ctrl, max_abs_u },
+        law,
         target_q,
         joint_names: SMS20.joints.iter().map(|j| j.name.to_string()).collect(),
         description: format!("{} ({})", s.name, path.display()),
     })
+}
+
+/// The command law with its default options (the gain-age limit of `CommandOptions`).
+fn command_law(path: &Path) -> Result<CommandLaw<DOF, 40>, String> {
+    CommandLaw::new(CommandOptions::default())
+        .map_err(|e| format!("{}: command law: {e:?}", path.display()))
 }

@@ -7,8 +7,8 @@
 //! controller never blocks the plant.
 
 use crate::messages::{
-    command_service_name, flight_node_name, plant_node_name, state_service_name, CommandMsg,
-    StateMsg,
+    command_service_name, flight_node_name, plant_node_name, state_ready_event_name,
+    state_service_name, CommandMsg, StateMsg,
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -24,6 +24,11 @@ pub type StateSubscriber = iceoryx2::port::subscriber::Subscriber<Svc, StateMsg,
 pub type CommandPublisher = iceoryx2::port::publisher::Publisher<Svc, CommandMsg, ()>;
 /// Subscriber of commands.
 pub type CommandSubscriber = iceoryx2::port::subscriber::Subscriber<Svc, CommandMsg, ()>;
+
+/// Notifies the controller that a state was published.
+pub type StateNotifier = iceoryx2::port::notifier::Notifier<Svc>;
+/// Wakes the controller's command thread when a state was published.
+pub type StateListener = iceoryx2::port::listener::Listener<Svc>;
 
 /// Samples a subscriber keeps when its reader falls behind (older ones are overwritten).
 pub const SUBSCRIBER_BUFFER: usize = 4;
@@ -64,6 +69,26 @@ fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
         .map_err(|e| format!("cannot open service `{name}`: {e:?}"))
 }
 
+/// The state-ready event service: one notifier (the plant), one listener (the controller); no
+/// deadline and no notifier lifecycle events (a wake-up always means "look at the states").
+fn open_event(
+    node: &Node<Svc>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, String> {
+    let service_name =
+        ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+    node.service_builder(&service_name)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(1)
+        .max_nodes(4)
+        .disable_notifier_created_event()
+        .disable_notifier_dropped_event()
+        .disable_notifier_dead_event()
+        .open_or_create()
+        .map_err(|e| format!("cannot open event service `{name}`: {e:?}"))
+}
+
 /// The ports of the plant side.
 pub struct PlantPorts {
     /// The plant's node.
@@ -78,6 +103,8 @@ pub struct PlantPorts {
     pub states: StatePublisher,
     /// Receives commands.
     pub commands: CommandSubscriber,
+    /// Tells the controller a state was published.
+    pub state_ready: StateNotifier,
 }
 
 impl PlantPorts {
@@ -96,6 +123,8 @@ pub struct FlightPorts {
     pub states: StateSubscriber,
     /// Publishes commands.
     pub commands: CommandPublisher,
+    /// Woken by the plant after each state (`--wait event`).
+    pub state_ready: StateListener,
 }
 
 /// Retries `f` (port creation) for up to `timeout_ms`, removing dead nodes between tries: a
@@ -139,12 +168,20 @@ pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
             .create()
             .map_err(|e| format!("command subscriber: {e:?} (another plant on this prefix?)"))
     })?;
+    let event = open_event(&node, &state_ready_event_name(prefix))?;
+    let state_ready = with_retry(&node, 2000, || {
+        event
+            .notifier_builder()
+            .create()
+            .map_err(|e| format!("state-ready notifier: {e:?} (another plant on this prefix?)"))
+    })?;
     Ok(PlantPorts {
         node,
         state_service,
         command_service,
         states,
         commands,
+        state_ready,
     })
 }
 
@@ -166,10 +203,17 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
             .create()
             .map_err(|e| format!("command publisher: {e:?} (another controller on this prefix?)"))
     })?;
+    let event = open_event(&node, &state_ready_event_name(prefix))?;
+    let state_ready = with_retry(&node, 2000, || {
+        event.listener_builder().create().map_err(|e| {
+            format!("state-ready listener: {e:?} (another controller on this prefix?)")
+        })
+    })?;
     Ok(FlightPorts {
         node,
         states,
         commands,
+        state_ready,
     })
 }
 

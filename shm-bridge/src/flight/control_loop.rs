@@ -8,7 +8,9 @@ use super::recorder::{Recorder, STALL_THRESHOLD_NS};
 use super::{FlightArgs, WaitMode};
 use crate::messages::{health, status, CommandMsg, Health, StateMsg, DOF};
 use crate::model::{guarded_step, FlightLaw, StateLimits};
-use crate::records::{FlightExit, FlightStats, PlantLost, PlantRecovered, RejectedState};
+use crate::records::{
+    FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState,
+};
 use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, thread_cpu_ns, RtReport};
 use crate::transport::FlightPorts;
 
@@ -152,11 +154,30 @@ impl<'a> ControlLoop<'a> {
         if drained > now + STALL_THRESHOLD_NS {
             self.rec.stall(now, drained);
         }
+        if let Some(m) = &newest {
+            self.note_late_pickup(m, skipped, drained);
+        }
         newest.map(|state| Taken {
             state,
             rx_ns: drained,
             skipped,
         })
+    }
+
+    /// A running state taken more than [`STALL_THRESHOLD_NS`] after its publish, or after
+    /// states this controller never saw (overwritten in the subscriber's buffer): the controller
+    /// did not run when they came (blocked in the event wait, or preempted), a stall from the
+    /// first state it missed to now. The loop's own check cannot see this while it blocks.
+    fn note_late_pickup(&mut self, m: &StateMsg, skipped: u32, drained: u64) {
+        if self.mode != Mode::Active || m.status & status::RUNNING == 0 {
+            return;
+        }
+        let unseen = m.seq.saturating_sub(self.last_seq + 1 + skipped as u64);
+        if unseen > 0 {
+            self.rec.stall(self.last_tick_ns + self.period_ns, drained);
+        } else if drained > m.pub_ns + STALL_THRESHOLD_NS {
+            self.rec.stall(m.pub_ns, drained);
+        }
     }
 
     /// The command skeleton echoing `t`'s state (an arming acknowledgement until filled in).
@@ -299,7 +320,12 @@ impl<'a> ControlLoop<'a> {
             return;
         }
         let expected = self.last_tick_ns + period_ns;
-        if now > expected + period_ns / 2 {
+        if self.wait == WaitMode::Event {
+            // Block until the plant's notification, at most until the state is overdue by half a
+            // period (then once per slow-poll interval), so that the plant-loss check still runs.
+            let until = (expected + period_ns / 2).max(now + SLOW_POLL_NS);
+            self.wait_for_event(until - now);
+        } else if now > expected + period_ns / 2 {
             self.resume_at = now_ns() + SLOW_POLL_NS;
             sleep_ns(SLOW_POLL_NS);
         } else if self.wait == WaitMode::Hybrid && now + self.guard_ns < expected {
@@ -311,8 +337,35 @@ impl<'a> ControlLoop<'a> {
         }
     }
 
+    /// Blocks on the state-ready event for up to `timeout_ns` (an iceoryx2 Listener's timed
+    /// wait: microsecond resolution, no polling); the notifications themselves carry nothing,
+    /// the next drain looks at the states. The wait is not a stall.
+    fn wait_for_event(&mut self, timeout_ns: u64) {
+        let r = self.ports.state_ready.timed_wait(
+            |_| {},
+            std::time::Duration::from_nanos(timeout_ns),
+        );
+        if r.is_err() {
+            // A broken listener must not turn into a busy loop.
+            self.rec.receive_errors += 1;
+            sleep_ns(SLOW_POLL_NS);
+        }
+        self.resume_at = now_ns();
+    }
+
+    /// Ends the law's own tasks (the two-task law's gain thread) and returns their record.
+    pub fn finish_law(&mut self) -> Option<GainTaskStats> {
+        self.law.finish()
+    }
+
     /// The run's `flight-N.json`.
-    pub fn stats(&self, args: &FlightArgs, rt: RtReport, exit: FlightExit) -> FlightStats {
+    pub fn stats(
+        &self,
+        args: &FlightArgs,
+        rt: RtReport,
+        exit: FlightExit,
+        gain_task: Option<GainTaskStats>,
+    ) -> FlightStats {
         self.rec.stats(
             self.pid,
             &args.prefix,
@@ -321,6 +374,7 @@ impl<'a> ControlLoop<'a> {
             args.plant_timeout_ticks,
             self.budget_ns(),
             exit,
+            gain_task,
         )
     }
 }

@@ -50,7 +50,7 @@ pub struct FlightArgs {
     #[arg(long, default_value_t = 10.0)]
     pub startup_timeout_s: f64,
     /// How to wait for states.
-    #[arg(long, value_enum, default_value_t = WaitMode::Hybrid)]
+    #[arg(long, value_enum, default_value_t = WaitMode::Event)]
     pub wait: WaitMode,
     /// Hybrid wait: start busy-polling this long before the next expected state.
     #[arg(long, default_value_t = 200)]
@@ -100,6 +100,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
     let ports = open_flight(&args.prefix)?;
     let mut control = ControlLoop::new(&args, &ports, rig.law, rig.limits);
     let exit = control.run()?;
+    let gain_task = control.finish_law();
     let rec = control.recorder();
     eprintln!(
         "sms-flight: exit ({}): {} states, {} commands, {} skipped, {} rejected",
@@ -110,7 +111,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
         rec.rejected.len()
     );
     if let Some(path) = &args.stats {
-        write_json(path, &control.stats(&args, rt, exit))?;
+        write_json(path, &control.stats(&args, rt, exit, gain_task))?;
     }
     drop(control);
     drop(ports);

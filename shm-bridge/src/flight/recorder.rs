@@ -1,7 +1,9 @@
 //! What the controller records about itself, in memory allocated before the first state, and
 //! its `flight-N.json` at exit.
 
-use crate::records::{FlightExit, FlightStats, PlantLost, PlantRecovered, RejectedState};
+use crate::records::{
+    FlightExit, FlightStats, GainTaskStats, LawTasks, PlantLost, PlantRecovered, RejectedState,
+};
 use crate::timing::RtReport;
 use plant_sim::stats::Percentiles;
 
@@ -111,6 +113,7 @@ impl Recorder {
         plant_timeout_ticks: u32,
         compute_budget_ns: u64,
         exit: FlightExit,
+        gain_task: Option<GainTaskStats>,
     ) -> FlightStats {
         let compute_us: Vec<f64> = self.compute_ns.iter().map(|&c| c as f64 * 1e-3).collect();
         FlightStats {
@@ -118,6 +121,11 @@ impl Recorder {
             prefix: prefix.to_string(),
             realtime: rt,
             wait,
+            law_tasks: if gain_task.is_some() {
+                LawTasks::Two
+            } else {
+                LawTasks::One
+            },
             plant_timeout_ticks,
             compute_budget_ns,
             exit_reason: exit,
@@ -140,6 +148,7 @@ impl Recorder {
             plant_lost: self.lost.clone(),
             plant_recovered: self.recovered.clone(),
             compute_us: Percentiles::of(&compute_us),
+            gain_task,
         }
     }
 }

@@ -9,9 +9,11 @@ use crate::faults::{FaultKind, FaultSpec, InjectedFault};
 use crate::flight::WaitMode;
 use crate::messages::DOF;
 use crate::model::SafeCommand;
-use crate::records::{read_json_if_present, read_timing_csv, FlightStats, PlantStats};
-use crate::report::{analyze, FlightRun, RunData};
-use crate::rig::{build, Rig, RigArgs};
+use crate::records::{
+    read_json_if_present, read_timing_csv, FlightStats, GainTaskStats, PlantStats,
+};
+use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
+use crate::rig::{build, build_two_rate, Rig, RigArgs};
 use crate::sim::{read_trajectory_csv, simulate, TrajectoryRow};
 use crate::timing::{now_ns, sleep_ns};
 use crate::transport::{
@@ -54,8 +56,11 @@ pub struct HilArgs {
     #[arg(long, default_value = "zero")]
     pub safe: String,
     /// Missing commands during which the plant holds the last valid one before the safe command.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = crate::plant::DEFAULT_HOLD_TICKS)]
     pub hold_ticks: u32,
+    /// The plant's clock sleeps until this long before each tick, then spins to it (0: off).
+    #[arg(long, default_value_t = 0)]
+    pub wake_spin_us: u64,
     /// Compute budget per control step in microseconds (0: half the period).
     #[arg(long, default_value_t = 0)]
     pub compute_budget_us: u64,
@@ -69,7 +74,7 @@ pub struct HilArgs {
     #[arg(long, default_value_t = 50)]
     pub rt_priority: i32,
     /// How the controller waits for states.
-    #[arg(long, value_enum, default_value_t = WaitMode::Hybrid)]
+    #[arg(long, value_enum, default_value_t = WaitMode::Event)]
     pub wait: WaitMode,
     /// Hybrid wait: the controller starts busy-polling this long before the next state is due.
     #[arg(long, default_value_t = 200)]
@@ -526,10 +531,16 @@ fn collect(
             exit: f.exit.clone().unwrap_or_else(|| "running".into()),
         });
     }
-    let reference = if traj.is_empty() {
-        None
-    } else {
-        Some(reference_run(plan)?)
+    // A two-task run is compared with the same law at two rates in process (final error: the
+    // gain's age over the bridge depends on scheduling); any other run bit for bit.
+    let two_rate_gains = flights
+        .iter()
+        .find_map(|f| f.stats.as_ref().and_then(|s| s.gain_task.as_ref()));
+    let (reference, two_rate) = match (traj.is_empty(), plan.rig.two_tasks, two_rate_gains) {
+        (true, _, _) => (None, None),
+        (false, false, _) => (Some(reference_run(plan)?), None),
+        (false, true, None) => (None, None),
+        (false, true, Some(g)) => (None, Some(two_rate_run(plan, g)?)),
     };
     let mut target_q = [0.0; DOF];
     target_q.copy_from_slice(&plan.rig.target_q);
@@ -551,6 +562,7 @@ fn collect(
         cleanup,
         stale_after_kill: ending.stale_after_kill,
         reference,
+        two_rate,
         target_q,
         joint_names: plan.rig.joint_names.clone(),
         realtime_requested: !a.no_rt,
@@ -581,4 +593,24 @@ fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, String> {
         1.0 / plan.args.rate_hz,
         plan.ticks,
     )
+}
+
+/// The in-process run of the two-task law at two rates, P and L matched to the bridge's gain
+/// record ([`crate::report::two_rate_of`]).
+fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, String> {
+    let (period, latency) = two_rate_of(g, plan.args.rate_hz);
+    let mut r = build_two_rate(&plan.args.rig, period, latency)?;
+    let traj = simulate(
+        r.plant.as_mut(),
+        r.law.as_mut(),
+        &r.limits,
+        &plan.safe,
+        1.0 / plan.args.rate_hz,
+        plan.ticks,
+    )?;
+    Ok(TwoRateRun {
+        period,
+        latency,
+        traj,
+    })
 }

@@ -154,7 +154,9 @@ impl Launcher {
             .arg("--safe")
             .arg(&a.safe)
             .arg("--hold-ticks")
-            .arg(a.hold_ticks.to_string());
+            .arg(a.hold_ticks.to_string())
+            .arg("--wake-spin-us")
+            .arg(a.wake_spin_us.to_string());
         for (tick, kind) in corrupt {
             cmd.arg("--corrupt").arg(format!("{tick}:{kind}"));
         }
@@ -210,6 +212,7 @@ impl Launcher {
             .arg(match a.wait {
                 WaitMode::Hybrid => "hybrid",
                 WaitMode::Spin => "spin",
+                WaitMode::Event => "event",
             })
             .arg("--guard-us")
             .arg(a.guard_us.to_string())

@@ -73,13 +73,17 @@ fn print_summary(r: &HilReport, report: &Path, png: Option<&Path>) {
         "  {:<22}{:>10}{:>10}{:>10}{:>10}{:>10}",
         "(microseconds)", "p50", "p99", "p99.9", "max", "count"
     );
-    for (label, p) in [
-        ("compute", &r.compute_us),
-        ("round trip", &r.round_trip_us),
-        ("period jitter", &r.period_jitter_us),
-        ("wake-up lateness", &r.wake_lateness_us),
-        ("state delivery", &r.state_delivery_us),
-    ] {
+    let g = r.gain_task.as_ref();
+    let rows = [
+        ("compute (command)", r.compute_us),
+        ("round trip", r.round_trip_us),
+        ("period jitter", r.period_jitter_us),
+        ("wake-up lateness", r.wake_lateness_us),
+        ("state delivery", r.state_delivery_us),
+        ("gain solve", g.and_then(|g| g.gain_solve_us)),
+        ("gain age (ticks)", g.and_then(|g| g.gain_age_ticks)),
+    ];
+    for (label, p) in rows.iter().take(if g.is_some() { 7 } else { 5 }) {
         let f = |v: fn(&Percentiles) -> f64| {
             p.as_ref()
                 .map(|p| format!("{:.1}", v(p)))
@@ -105,6 +109,19 @@ fn print_summary(r: &HilReport, report: &Path, png: Option<&Path>) {
         r.late_commands,
         r.missing_commands.during_injected_faults
     );
+    if let Some(g) = g {
+        println!(
+            "  gains: {} published ({:.0}/s), {} failed solves, padded to {} ms; commands: {} fresh, {} held, {} fallback, {} safe",
+            g.gains_published,
+            g.gains_per_s,
+            g.failed_solves,
+            g.gain_min_ms,
+            g.fresh_commands,
+            g.held_commands,
+            g.fallback_commands,
+            g.safe_commands
+        );
+    }
     if let Some(fe) = &r.final_error {
         println!(
             "  final error at t = {:?} s: max |q - target| = {:.3e}, max |qd| = {:.3e}",

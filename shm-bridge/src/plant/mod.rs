@@ -33,6 +33,13 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use ticks::{Clock, TickLoop};
 
+/// Missing commands held before the safe command. Three ticks at 1 kHz: a wake-up of the OS on
+/// this VM is 1-2 ms late at p99.9 (issue 13's cyclictest: p99.9 2.4 ms), so one or two missing
+/// answers are usually the host, not the controller, and holding the last command (a few ms old
+/// on a 10 s manoeuvre) rides through them; a dead or stalled controller is still caught within
+/// 3 ms + one tick, and the plant applies the safe command from then on.
+pub const DEFAULT_HOLD_TICKS: u32 = 3;
+
 fn parse_corruption(s: &str) -> Result<(u64, Corruption), String> {
     let (tick, kind) = s
         .split_once(':')
@@ -72,9 +79,12 @@ pub struct PlantArgs {
     #[arg(long, default_value = "zero")]
     pub safe: String,
     /// Consecutive missing commands during which the last valid command is held before the safe
-    /// command is applied.
-    #[arg(long, default_value_t = 0)]
+    /// command is applied (default 3; see `DEFAULT_HOLD_TICKS`).
+    #[arg(long, default_value_t = DEFAULT_HOLD_TICKS)]
     pub hold_ticks: u32,
+    /// Sleep until this long before each tick, then spin to it (0: sleep to the tick itself).
+    #[arg(long, default_value_t = 0)]
+    pub wake_spin_us: u64,
     /// How long to poll for the answer after publishing a state (microseconds, capped at T/2).
     #[arg(long, default_value_t = 250)]
     pub answer_window_us: u64,
@@ -137,6 +147,9 @@ fn publish(ports: &PlantPorts, mut msg: StateMsg) -> Result<u64, String> {
         .write_payload(msg)
         .send()
         .map_err(|e| format!("send state: {e:?}"))?;
+    // Wake a controller blocked on the event; one that polls ignores it. A failed notification
+    // only costs that controller its wake-up (it times out and looks at the states anyway).
+    let _ = ports.state_ready.notify();
     Ok(pub_ns)
 }
 
@@ -167,6 +180,7 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
         period_ns,
         dt: 1.0 / args.rate_hz,
         answer_window_ns: (args.answer_window_us * 1000).min(period_ns / 2),
+        wake_spin_ns: (args.wake_spin_us * 1000).min(period_ns / 2),
         ticks: args.ticks,
     };
 

@@ -20,6 +20,8 @@ pub(super) struct Clock {
     pub dt: f64,
     /// How long to poll for the answer after a publish.
     pub answer_window_ns: u64,
+    /// Sleep until this long before a tick, then spin to it (0: sleep to the tick).
+    pub wake_spin_ns: u64,
     /// Integration steps (ticks after tick 0).
     pub ticks: u64,
 }
@@ -123,8 +125,7 @@ impl TickLoop {
     /// never jumps).
     fn wake(&mut self, k: u64, sched: u64) -> (TimingRow, u64) {
         let period_ns = self.clock.period_ns;
-        sleep_until_ns(sched);
-        let wake = now_ns();
+        let wake = self.sleep_to(sched);
         let skipped = if wake >= sched + period_ns {
             (wake - sched) / period_ns
         } else {
@@ -135,6 +136,19 @@ impl TickLoop {
             self.skipped_total += skipped;
         }
         (TimingRow::woken(k, sched, wake, skipped as u32), skipped)
+    }
+
+    /// Sleeps to `sched` (with `--wake-spin-us`: to that long before it, then spins, so that the
+    /// kernel's wake-up latency falls inside the tail); returns the wake-up time.
+    fn sleep_to(&self, sched: u64) -> u64 {
+        let tail = self.clock.wake_spin_ns;
+        sleep_until_ns(sched.saturating_sub(tail));
+        let mut now = now_ns();
+        while tail > 0 && now < sched {
+            std::hint::spin_loop();
+            now = now_ns();
+        }
+        now
     }
 
     /// Takes the answer to state k - 1 and advances the plant one step with it (or with the
@@ -345,6 +359,7 @@ impl TickLoop {
             pid: std::process::id(),
             safe_command: self.safe.to_arg(),
             hold_ticks: self.hold_ticks,
+            wake_spin_ns: self.clock.wake_spin_ns,
             answer_window_ns: self.clock.answer_window_ns,
             realtime: rt,
             exit_reason: exit,

@@ -14,6 +14,60 @@ pub enum WaitMode {
     Hybrid,
     /// Busy-poll all the time.
     Spin,
+    /// Block on the plant's state-ready event (an iceoryx2 Listener's timed wait, microsecond
+    /// resolution) until a state arrives: no polling, so a lower-priority gain thread on the
+    /// same CPU runs while the command thread waits.
+    Event,
+}
+
+/// How the flight law runs on the controller's CPU.
+#[derive(
+    clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum LawTasks {
+    /// The whole law (gain solve and command) inside each tick (the paper-exact per-tick law).
+    One,
+    /// A command thread answering each state with the newest gain, beside a lower-priority
+    /// gain thread solving continuously from the newest state.
+    Two,
+}
+
+/// What the two tasks of a two-task law recorded (`flight-N.json`, and `hil-report.json`'s
+/// `gain_task`). The command's own compute time is the report's `compute_us`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GainTaskStats {
+    /// Every gain solve took at least this long (`--gain-min-ms`; 0: as fast as it runs).
+    pub gain_min_ms: f64,
+    /// Gain solves run by the gain thread (the arming solve not counted).
+    pub solves: u64,
+    /// Of which failed (nothing published; the command held the last good gain).
+    pub failed_solves: u64,
+    /// Gains published by the gain thread.
+    pub gains_published: u64,
+    /// Gains published per second of the gain thread's run.
+    pub gains_per_s: f64,
+    /// Wall time of one gain solve, the `--gain-min-ms` padding included, microseconds.
+    pub gain_solve_us: Option<Percentiles>,
+    /// The solver's own part of it (without the padding), microseconds.
+    pub gain_solver_only_us: Option<Percentiles>,
+    /// Age of the gain held at each command, in ticks (commands since the state it was solved
+    /// from).
+    pub gain_age_ticks: Option<Percentiles>,
+    /// Largest gain age at a command, in ticks.
+    pub gain_age_max_ticks: u64,
+    /// Commands from the newest gain while the newest solve had succeeded.
+    pub fresh_commands: u64,
+    /// Commands from a held gain (solves failed since it was published).
+    pub held_commands: u64,
+    /// Commands from the arming LQR gain (the newest gain was older than the limit).
+    pub fallback_commands: u64,
+    /// Commands with no gain at all, or a bad state (the command was withheld).
+    pub safe_commands: u64,
+    /// Gain age beyond which the fallback applies, seconds.
+    pub max_gain_age_s: f64,
+    /// The gain thread's scheduling, as set up ("SCHED_FIFO priority P", or why not).
+    pub gain_thread_sched: String,
 }
 
 /// Why the controller ended (its exit code in brackets).
@@ -96,6 +150,8 @@ pub struct FlightStats {
     pub realtime: RtReport,
     /// How it waited for states.
     pub wait: WaitMode,
+    /// How the law ran.
+    pub law_tasks: LawTasks,
     /// Periods of silence that declare the plant lost.
     pub plant_timeout_ticks: u32,
     /// Compute budget per step.
@@ -141,4 +197,6 @@ pub struct FlightStats {
     /// Wall time of the law steps, microseconds (exact nearest rank, `plant_sim::stats`; `None`
     /// for no step).
     pub compute_us: Option<Percentiles>,
+    /// The two tasks' record (`None` for a single-task law).
+    pub gain_task: Option<GainTaskStats>,
 }

@@ -2,6 +2,7 @@
 //! [`crate::report`] for how each number is found) and read by its summary, the tests and
 //! scripts. The key names are the file's interface: `README.md` and the tests name them.
 
+use super::GainTaskStats;
 use crate::sim::Comparison;
 use crate::timing::RtReport;
 use crate::transport::{CleanupReport, NodeEntry};
@@ -454,8 +455,12 @@ pub struct HilReport {
     pub final_error: Option<FinalError>,
     /// Injected faults.
     pub faults: Vec<FaultReport>,
-    /// Equality with the in-process run.
+    /// Equality with the in-process run (single-task law, or the demonstration pair).
     pub inprocess: Option<Comparison>,
+    /// The two-task law: what its command and gain threads recorded (the first controller's).
+    pub gain_task: Option<GainTaskStats>,
+    /// The two-task law: final error against the in-process run of the same two-rate law.
+    pub two_rate_reference: Option<TwoRateComparison>,
     /// Start-up cleanup.
     pub stale_cleanup: CleanupReport,
     /// Real-time set-up.
@@ -464,6 +469,26 @@ pub struct HilReport {
     pub pass: bool,
     /// The verdict lines.
     pub verdict: Vec<String>,
+}
+
+/// The final error of a two-task run beside the in-process run of the same law at two rates:
+/// the gain renewed every `gain_period_ticks` from the state `gain_latency_ticks` earlier, both
+/// chosen from the bridge's own gain record. The gain's age over the bridge depends on
+/// scheduling, so the trajectories cannot be equal bit for bit; the final errors can be close.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwoRateComparison {
+    /// P: ticks between gains (rate / gains per second, rounded, >= 1).
+    pub gain_period_ticks: u64,
+    /// L: age of a gain when first used (mean gain age - (P - 1) / 2, rounded, >= 0).
+    pub gain_latency_ticks: u64,
+    /// The bridge run's final max |q - target|.
+    pub bridge_max_abs_q_error: f64,
+    /// The in-process run's.
+    pub reference_max_abs_q_error: f64,
+    /// |bridge - reference| / reference.
+    pub relative_difference: f64,
+    /// The limit on it (issue 13: 5 %).
+    pub limit: f64,
 }
 
 impl HilReport {

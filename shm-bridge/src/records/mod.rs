@@ -16,13 +16,14 @@ mod plant_stats;
 mod timing_csv;
 
 pub use flight_stats::{
-    FlightExit, FlightStats, PlantLost, PlantRecovered, RejectedState, WaitMode,
+    FlightExit, FlightStats, GainTaskStats, LawTasks, PlantLost, PlantRecovered, RejectedState,
+    WaitMode,
 };
 pub use hil_report::{
     AnswerTiming, ControllerEntry, ControllerFaultOutcome, CorruptStateOutcome, FaultOutcome,
     FaultReport, FinalError, HilReport, KillAllOutcome, MissCause, MissCounts, MissDetail,
     MissReason, MissingCommands, PlantKillOutcome, PlantOverruns, RealtimeSummary, ResumeOutcome,
-    SafeCommands,
+    SafeCommands, TwoRateComparison,
 };
 pub use plant_stats::{CorruptionRecord, LateCommand, PlantExit, PlantStats};
 pub use timing_csv::{read_timing_csv, write_timing_csv, TimingRow};
@@ -91,6 +92,26 @@ pub(crate) mod tests {
         }
     }
 
+    pub fn gain_task_stats() -> GainTaskStats {
+        GainTaskStats {
+            gain_min_ms: 5.0,
+            solves: 10,
+            failed_solves: 1,
+            gains_published: 9,
+            gains_per_s: 180.5,
+            gain_solve_us: Percentiles::of(&[5000.0, 5100.0]),
+            gain_solver_only_us: Percentiles::of(&[900.0, 1500.0]),
+            gain_age_ticks: Percentiles::of(&[5.0, 6.0, 11.0]),
+            gain_age_max_ticks: 11,
+            fresh_commands: 20,
+            held_commands: 2,
+            fallback_commands: 1,
+            safe_commands: 0,
+            max_gain_age_s: 0.1,
+            gain_thread_sched: "SCHED_FIFO priority 49".into(),
+        }
+    }
+
     pub fn plant_stats() -> PlantStats {
         PlantStats {
             prefix: "t".into(),
@@ -104,6 +125,7 @@ pub(crate) mod tests {
             pid: 42,
             safe_command: "zero".into(),
             hold_ticks: 0,
+            wake_spin_ns: 75_000,
             answer_window_ns: 250_000,
             realtime: rt(),
             exit_reason: PlantExit::Finished,
@@ -129,6 +151,7 @@ pub(crate) mod tests {
             prefix: "t".into(),
             realtime: rt(),
             wait: WaitMode::Hybrid,
+            law_tasks: LawTasks::Two,
             plant_timeout_ticks: 3,
             compute_budget_ns: 500_000,
             exit_reason: FlightExit::PlantLost,
@@ -163,6 +186,7 @@ pub(crate) mod tests {
                 lost_for_ns: 2,
             }],
             compute_us: Percentiles::of(&[0.25, 1.5, 3.0]),
+            gain_task: Some(gain_task_stats()),
         }
     }
 

@@ -75,6 +75,8 @@ pub struct PlantStats {
     pub safe_command: String,
     /// Missing commands held before the safe command.
     pub hold_ticks: u32,
+    /// Spin tail of the clock's wake-up (0: plain absolute sleep).
+    pub wake_spin_ns: u64,
     /// Poll window after each publish.
     pub answer_window_ns: u64,
     /// Real-time set-up achieved.

@@ -22,8 +22,8 @@ mod verdict;
 use crate::faults::InjectedFault;
 use crate::messages::DOF;
 use crate::records::{
-    ControllerEntry, FinalError, FlightStats, HilReport, LateCommand, PlantOverruns, PlantStats,
-    RealtimeSummary, TimingRow,
+    ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand,
+    PlantOverruns, PlantStats, RealtimeSummary, TimingRow, TwoRateComparison,
 };
 use crate::sim::{compare, TrajectoryRow};
 use crate::transport::{CleanupReport, NodeEntry};
@@ -75,14 +75,61 @@ pub struct RunData {
     pub cleanup: CleanupReport,
     /// Nodes of this prefix left after a `kill-all`.
     pub stale_after_kill: Option<Vec<NodeEntry>>,
-    /// In-process reference trajectory of the same rig.
+    /// In-process reference trajectory of the same rig (compared bit for bit).
     pub reference: Option<Vec<TrajectoryRow>>,
+    /// Two-task law: the in-process run of the same law at two rates (compared by final error).
+    pub two_rate: Option<TwoRateRun>,
     /// Target positions.
     pub target_q: [f64; DOF],
     /// Coordinate names.
     pub joint_names: Vec<String>,
     /// Real-time set-up requested.
     pub realtime_requested: bool,
+}
+
+/// The in-process two-rate run a two-task rehearsal is compared with.
+#[derive(Debug, Clone)]
+pub struct TwoRateRun {
+    /// P: ticks between gains.
+    pub period: u64,
+    /// L: ticks from a gain's state to its first use.
+    pub latency: u64,
+    /// Its trajectory.
+    pub traj: Vec<TrajectoryRow>,
+}
+
+/// Issue 13: a two-task run's final error within 5 % of the in-process two-rate run's.
+pub const TWO_RATE_LIMIT: f64 = 0.05;
+
+/// The gain period P and latency L of the in-process two-rate run that matches a two-task
+/// record: P = rate / gains per second (rounded, >= 1); L = mean gain age - (P - 1) / 2 (the
+/// age of a gain renewed every P ticks runs L, L + 1, .., L + P - 1; rounded, >= 0).
+pub fn two_rate_of(g: &GainTaskStats, rate_hz: f64) -> (u64, u64) {
+    let period = if g.gains_per_s > 0.0 {
+        (rate_hz / g.gains_per_s).round().max(1.0) as u64
+    } else {
+        1
+    };
+    let mean_age = g.gain_age_ticks.map_or(0.0, |p| p.mean);
+    let latency = (mean_age - (period as f64 - 1.0) / 2.0).round().max(0.0) as u64;
+    (period, latency)
+}
+
+fn two_rate_comparison(d: &RunData, bridge: Option<&FinalError>) -> Option<TwoRateComparison> {
+    let run = d.two_rate.as_ref()?;
+    let b = bridge?.max_abs_q_error;
+    let last = run.traj.last()?;
+    let r = (0..DOF)
+        .map(|i| (last.q[i] - d.target_q[i]).abs())
+        .fold(0.0f64, f64::max);
+    Some(TwoRateComparison {
+        gain_period_ticks: run.period,
+        gain_latency_ticks: run.latency,
+        bridge_max_abs_q_error: b,
+        reference_max_abs_q_error: r,
+        relative_difference: (b - r).abs() / r,
+        limit: TWO_RATE_LIMIT,
+    })
 }
 
 /// The samples behind the report's distributions (nanoseconds).
@@ -243,6 +290,11 @@ pub fn analyze(d: &RunData) -> Analysis {
         wake_lateness_us: percentiles_us(&s.lateness_ns),
         state_delivery_us: percentiles_us(&s.delivery_ns),
         final_error: final_error(d),
+        gain_task: d
+            .flights
+            .iter()
+            .find_map(|f| f.stats.as_ref().and_then(|s| s.gain_task.clone())),
+        two_rate_reference: None,
         faults: d
             .faults
             .iter()
@@ -258,6 +310,7 @@ pub fn analyze(d: &RunData) -> Analysis {
         pass: false,
         verdict: vec![],
     };
+    report.two_rate_reference = two_rate_comparison(d, report.final_error.as_ref());
     let (pass, lines) = verdict::judge(d, &report);
     report.pass = pass;
     report.verdict = lines;
@@ -334,6 +387,7 @@ mod tests {
             plant_exit: "exit 0".into(),
             timing,
             reference: Some(traj.clone()),
+            two_rate: None,
             traj,
             flights: vec![FlightRun {
                 pid: 77,

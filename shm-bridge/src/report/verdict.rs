@@ -2,7 +2,7 @@
 
 use super::RunData;
 use crate::faults::FaultKind;
-use crate::records::{HilReport, PlantExit};
+use crate::records::{HilReport, PlantExit, TwoRateComparison};
 use crate::sim::Comparison;
 use std::collections::BTreeSet;
 
@@ -30,6 +30,9 @@ pub fn judge(d: &RunData, r: &HilReport) -> (bool, Vec<String>) {
     cross_talk(&mut v, d, r);
     if let Some(ip) = &r.inprocess {
         inprocess(&mut v, ip);
+    }
+    if let Some(tr) = &r.two_rate_reference {
+        two_rate(&mut v, tr);
     }
     for f in &r.faults {
         let reaction = f
@@ -146,4 +149,22 @@ fn inprocess(v: &mut Lines, ip: &Comparison) {
             ),
         );
     }
+}
+
+/// A two-task run ends within the limit of the in-process two-rate run's final error.
+fn two_rate(v: &mut Lines, tr: &TwoRateComparison) {
+    let ok = tr.relative_difference <= tr.limit;
+    v.check(
+        ok,
+        format!(
+            "{}  final max |q - target| {:.4} vs {:.4} in process at two rates (gain every {} ticks, {} ticks old): {:.1} % apart (limit {:.0} %)",
+            if ok { "ok  " } else { "FAIL" },
+            tr.bridge_max_abs_q_error,
+            tr.reference_max_abs_q_error,
+            tr.gain_period_ticks,
+            tr.gain_latency_ticks,
+            tr.relative_difference * 100.0,
+            tr.limit * 100.0
+        ),
+    );
 }
