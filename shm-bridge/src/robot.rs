@@ -156,20 +156,19 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
         a
     });
     let config = controller_config::<DOF, 40>(&s);
-    let bad = |e| format!("{}: controller: {e:?}", path.display());
     let law: Box<dyn FlightLaw + Send> = match plan {
         LawPlan::OneTask => Box::new(RobotLaw {
-            ctrl: Box::new(Sms20Controller::new(ctrl_model, config).map_err(bad)?),
+            ctrl: one_task_controller(path, ctrl_model, config)?,
             max_abs_u,
         }),
         LawPlan::TwoTasks { gain_min_ms } => Box::new(TwoTaskLaw::new(
-            Box::new(GainSolver::new(ctrl_model, config).map_err(bad)?),
+            gain_solver(path, ctrl_model, config)?,
             command_law(path)?,
             gain_min_ms,
             max_abs_u,
         )),
         LawPlan::TwoRate { period, latency } => Box::new(TwoRateLaw::new(
-            Box::new(GainSolver::new(ctrl_model, config).map_err(bad)?),
+            gain_solver(path, ctrl_model, config)?,
             command_law(path)?,
             period,
             latency,
@@ -191,4 +190,29 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
 fn command_law(path: &Path) -> Result<CommandLaw<DOF, 40>, String> {
     CommandLaw::new(CommandOptions::default())
         .map_err(|e| format!("{}: command law: {e:?}", path.display()))
+}
+
+/// The single-task controller, boxed. Apart from [`gain_solver`] (and not inlined) so that the
+/// stack never holds both: each is hundreds of kilobytes while it is built.
+#[inline(never)]
+fn one_task_controller(
+    path: &Path,
+    model: controller::Model<DOF>,
+    config: controller::regulator::Config<DOF, 40>,
+) -> Result<Box<Sms20Controller>, String> {
+    Sms20Controller::new(model, config)
+        .map(Box::new)
+        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
+}
+
+/// The gain solver of the two-task and two-rate laws, boxed (see [`one_task_controller`]).
+#[inline(never)]
+fn gain_solver(
+    path: &Path,
+    model: controller::Model<DOF>,
+    config: controller::regulator::Config<DOF, 40>,
+) -> Result<Box<crate::two_task::Solver>, String> {
+    GainSolver::new(model, config)
+        .map(Box::new)
+        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
 }

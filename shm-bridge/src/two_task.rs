@@ -199,7 +199,8 @@ impl TwoTaskLaw {
     }
 
     fn summary(&self, rec: &GainRecord) -> GainTaskStats {
-        let us = |v: &[u64]| Percentiles::of(&v.iter().map(|&n| n as f64 * 1e-3).collect::<Vec<_>>());
+        let us =
+            |v: &[u64]| Percentiles::of(&v.iter().map(|&n| n as f64 * 1e-3).collect::<Vec<_>>());
         let ages: Vec<f64> = self.gain_age_ticks.iter().map(|&a| a as f64).collect();
         let run_s = rec.end_ns.saturating_sub(rec.start_ns) as f64 * 1e-9;
         GainTaskStats {
@@ -271,7 +272,9 @@ impl FlightLaw for TwoTaskLaw {
             .spawn(move || gain_task(solver, &shared, pad));
         match spawned {
             Ok(h) => self.gain_task = Some(h),
-            Err(e) => eprintln!("sms-flight: cannot start the gain task: {e}; the arming gain is held"),
+            Err(e) => {
+                eprintln!("sms-flight: cannot start the gain task: {e}; the arming gain is held")
+            }
         }
     }
 
@@ -421,7 +424,9 @@ fn lower_own_priority() -> String {
     // SAFETY: queries and sets the calling thread's own scheduling; `param` is a valid pointer.
     unsafe {
         let mut param: libc::sched_param = std::mem::zeroed();
-        if libc::sched_getscheduler(0) != libc::SCHED_FIFO || libc::sched_getparam(0, &mut param) != 0 {
+        if libc::sched_getscheduler(0) != libc::SCHED_FIFO
+            || libc::sched_getparam(0, &mut param) != 0
+        {
             return "SCHED_OTHER (the command task is not SCHED_FIFO)".into();
         }
         let prio = (param.sched_priority - 1).max(1);
@@ -429,7 +434,11 @@ fn lower_own_priority() -> String {
         if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
             format!("SCHED_FIFO priority {prio}")
         } else {
-            format!("SCHED_FIFO priority {} (lowering failed: {})", prio + 1, std::io::Error::last_os_error())
+            format!(
+                "SCHED_FIFO priority {} (lowering failed: {})",
+                prio + 1,
+                std::io::Error::last_os_error()
+            )
         }
     }
 }
@@ -501,13 +510,22 @@ mod tests {
         let writer = std::thread::spawn(move || {
             for k in 1..200_000u64 {
                 let v = SVector::<f64, NX>::from_element(k as f64);
-                w.write(Stamp { tick: k, t: k as f64 * 1e-3 }, &v);
+                w.write(
+                    Stamp {
+                        tick: k,
+                        t: k as f64 * 1e-3,
+                    },
+                    &v,
+                );
             }
         });
         let mut accepted = 0;
         while !writer.is_finished() {
             if let Some(at) = slot.read(&mut x) {
-                assert!(x.iter().all(|&v| v == at.tick as f64), "torn copy at {at:?}");
+                assert!(
+                    x.iter().all(|&v| v == at.tick as f64),
+                    "torn copy at {at:?}"
+                );
                 assert_eq!(at.t, at.tick as f64 * 1e-3);
                 accepted += 1;
             }

@@ -139,6 +139,9 @@ fn assert_passed_but_for_host_steal(code: i32, r: &Value) {
 /// [`assert_passed_but_for_host_steal`]).
 const HOST_STEAL_MISSES: u64 = 3;
 
+/// The plant's default hold of missing commands before the safe command.
+const HOLD: u64 = shm_bridge::plant::DEFAULT_HOLD_TICKS as u64;
+
 fn timing_sources(out: &Path) -> Vec<u8> {
     let rows = shm_bridge::records::read_timing_csv(&out.join("timing.csv")).expect("timing.csv");
     rows.iter().map(|r| r.source as u8).collect()
@@ -221,14 +224,14 @@ fn bridge_trajectory_equals_in_process_simulation() {
 }
 
 #[test]
-fn controller_killed_plant_applies_safe_command_within_two_ticks() {
+fn controller_killed_plant_holds_then_applies_safe_command_within_two_ticks() {
     let _g = lock();
     let (code, r, out) = run_fault_rehearsal("kill", 1.5, "kill-controller@0.5");
     let f = fault(&r, "kill-controller");
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();
     assert!(
-        (1..=2).contains(&reaction),
+        (1 + HOLD..=2 + HOLD).contains(&reaction),
         "reaction {reaction} ticks: {f}"
     );
     assert_eq!(f["plant_kept_simulating"], true);
@@ -256,7 +259,7 @@ fn controller_stalled_then_continued_resumes() {
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();
     assert!(
-        (1..=2).contains(&reaction),
+        (1 + HOLD..=2 + HOLD).contains(&reaction),
         "reaction {reaction} ticks: {f}"
     );
     assert_eq!(f["resumed"], true);
@@ -266,6 +269,22 @@ fn controller_stalled_then_continued_resumes() {
     let safe_ticks = f["safe_command_ticks"].as_u64().unwrap();
     assert!((250..=350).contains(&safe_ticks), "{f}");
     let src = timing_sources(&out);
+    // The hold-then-safe rule: the HOLD ticks before the first safe one held the last command,
+    // the one before them was the controller's last answer, and every tick of the stall after
+    // them applied the safe command.
+    let safe_tick = f["safe_command_tick"].as_u64().unwrap() as usize;
+    let h = HOLD as usize;
+    assert!(
+        src[safe_tick - h..safe_tick]
+            .iter()
+            .all(|&s| s == CommandSource::Hold as u8),
+        "{:?}",
+        &src[safe_tick - h - 1..safe_tick + 2]
+    );
+    assert_eq!(src[safe_tick - h - 1], CommandSource::Fresh as u8);
+    assert_eq!(src[safe_tick], CommandSource::SafeMissing as u8);
+    let r_held = r["held_commands"].as_u64().unwrap();
+    assert!(r_held >= HOLD, "{r_held} held ticks");
     let resume_tick = f["resume_tick"].as_u64().unwrap() as usize;
     let fresh_after = src[resume_tick..].iter().filter(|&&s| s == 0).count();
     assert!(fresh_after as f64 > 0.9 * (src.len() - resume_tick) as f64);
@@ -282,7 +301,7 @@ fn controller_restarted_resumes() {
     assert_eq!(f["ok"], true, "{f}");
     let reaction = f["reaction_ticks"].as_u64().unwrap();
     assert!(
-        (1..=2).contains(&reaction),
+        (1 + HOLD..=2 + HOLD).contains(&reaction),
         "reaction {reaction} ticks: {f}"
     );
     assert_eq!(f["resumed"], true);
@@ -527,7 +546,11 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
     let mut attempt = 0;
     let (r, out) = loop {
         attempt += 1;
-        let (_, r, out) = run_hil("real", 0.5, &[scenario, "--compute-budget-us", "900"]);
+        let (_, r, out) = run_hil(
+            "real",
+            0.5,
+            &[scenario, "--law-tasks", "one", "--compute-budget-us", "900"],
+        );
         let answered = r["inprocess"]["compared_rows"].as_u64().unwrap_or(0) >= 2;
         if answered || attempt == 3 {
             break (r, out);

@@ -12,7 +12,7 @@ use crate::records::{
     FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState,
 };
 use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, thread_cpu_ns, RtReport};
-use crate::transport::FlightPorts;
+use crate::transport::{FlightPorts, StateListener};
 
 /// Poll interval once a state is overdue.
 const SLOW_POLL_NS: u64 = 50_000;
@@ -337,14 +337,11 @@ impl<'a> ControlLoop<'a> {
         }
     }
 
-    /// Blocks on the state-ready event for up to `timeout_ns` (an iceoryx2 Listener's timed
-    /// wait: microsecond resolution, no polling); the notifications themselves carry nothing,
-    /// the next drain looks at the states. The wait is not a stall.
+    /// Blocks on the state-ready event for up to `timeout_ns`, no polling; the notifications
+    /// carry nothing, the next drain looks at the states. The wait is not a stall.
     fn wait_for_event(&mut self, timeout_ns: u64) {
-        let r = self.ports.state_ready.timed_wait(
-            |_| {},
-            std::time::Duration::from_nanos(timeout_ns),
-        );
+        let r = wait_readable(&self.ports.state_ready, timeout_ns)
+            .and_then(|_| self.ports.state_ready.try_wait(|_| {}).map_err(|_| ()));
         if r.is_err() {
             // A broken listener must not turn into a busy loop.
             self.rec.receive_errors += 1;
@@ -391,4 +388,30 @@ fn send(ports: &FlightPorts, mut cmd: CommandMsg) -> Result<u64, String> {
         .send()
         .map_err(|e| format!("send command: {e:?}"))?;
     Ok(tx)
+}
+
+/// Waits until the listener's descriptor is readable (a notification came) or `timeout_ns`
+/// passed. `ppoll` sleeps on a high-resolution timer; the Listener's own `timed_wait` is a
+/// socket receive timeout (`SO_RCVTIMEO`), which Linux counts in scheduler ticks (4 ms at
+/// HZ = 250), too coarse for the plant-loss check of a few periods.
+fn wait_readable(listener: &StateListener, timeout_ns: u64) -> Result<bool, ()> {
+    use iceoryx2::prelude::FileDescriptorBased;
+    let mut pfd = libc::pollfd {
+        // SAFETY: the descriptor is only read here, not stored or closed.
+        fd: unsafe { listener.file_descriptor().native_handle() },
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: (timeout_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (timeout_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    let rc = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    match rc {
+        n if n > 0 => Ok(true),
+        0 => Ok(false),
+        _ if std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) => Ok(false),
+        _ => Err(()),
+    }
 }

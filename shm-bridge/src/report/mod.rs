@@ -22,8 +22,8 @@ mod verdict;
 use crate::faults::InjectedFault;
 use crate::messages::DOF;
 use crate::records::{
-    ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand,
-    PlantOverruns, PlantStats, RealtimeSummary, TimingRow, TwoRateComparison,
+    ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand, PlantOverruns,
+    PlantStats, RealtimeSummary, TimingRow, TwoRateComparison,
 };
 use crate::sim::{compare, TrajectoryRow};
 use crate::transport::{CleanupReport, NodeEntry};
