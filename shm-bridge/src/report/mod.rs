@@ -469,6 +469,24 @@ mod tests {
             .any(|l| l.starts_with("ok    fault range-state")));
     }
 
+    /// P and L of the matching two-rate run, by hand: 1000 Hz with 200 gains/s renews every 5
+    /// ticks; a gain renewed every 5 ticks first used L ticks old averages L + 2 ticks, so a
+    /// mean age of 9 is L = 7; one gain per tick at a mean age of 1 is the per-tick law one
+    /// tick late; no gain at all is P = 1 (the arming gain, aging), L = the mean age.
+    #[test]
+    fn two_rate_period_and_latency_from_a_gain_record() {
+        let mut g = crate::records::tests::gain_task_stats();
+        g.gains_per_s = 200.0;
+        g.gain_age_ticks = Percentiles::of(&[7.0, 8.0, 9.0, 10.0, 11.0]);
+        assert_eq!(two_rate_of(&g, 1000.0), (5, 7));
+        g.gains_per_s = 999.2;
+        g.gain_age_ticks = Percentiles::of(&[1.0; 4]);
+        assert_eq!(two_rate_of(&g, 1000.0), (1, 1));
+        g.gains_per_s = 0.0;
+        g.gain_age_ticks = Percentiles::of(&[2.0, 4.0]);
+        assert_eq!(two_rate_of(&g, 1000.0), (1, 3));
+    }
+
     /// The report as `sms-hil` writes it, read back by the reader's function, is the same
     /// value: with a fault outcome of every shape, and with the key names of the README.
     #[test]
