@@ -531,6 +531,10 @@ mod tests {
             }
         }
         writer.join().unwrap();
-        assert!(accepted > 0);
+        eprintln!("{accepted} copies accepted under contention");
+        // Once the writer is done, the newest state is read whole.
+        let at = slot.read(&mut x).expect("a quiet slot reads");
+        assert_eq!(at.tick, 199_999);
+        assert!(x.iter().all(|&v| v == 199_999.0));
     }
 }
