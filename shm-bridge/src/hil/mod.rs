@@ -59,7 +59,7 @@ pub struct HilArgs {
     #[arg(long, default_value_t = crate::plant::DEFAULT_HOLD_TICKS)]
     pub hold_ticks: u32,
     /// The plant's clock sleeps until this long before each tick, then spins to it (0: off).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = crate::plant::DEFAULT_WAKE_SPIN_US)]
     pub wake_spin_us: u64,
     /// Compute budget per control step in microseconds (0: half the period).
     #[arg(long, default_value_t = 0)]

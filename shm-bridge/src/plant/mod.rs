@@ -40,6 +40,13 @@ use ticks::{Clock, TickLoop};
 /// 3 ms + one tick, and the plant applies the safe command from then on.
 pub const DEFAULT_HOLD_TICKS: u32 = 3;
 
+/// The clock's busy tail: sleep until 75 us before a tick, then spin to it. An interleaved
+/// comparison on this VM (demonstration pair, 3 x 4 s each way, alternating; README) cut the
+/// wake-up lateness from p50 12 us / p99 21-57 us to 0 / 0 (the kernel's wake-up latency falls
+/// inside the tail); the p99.9 and the maximum are the host's either way. Cost: 7.5 % of the
+/// plant's CPU at 1 kHz.
+pub const DEFAULT_WAKE_SPIN_US: u64 = 75;
+
 fn parse_corruption(s: &str) -> Result<(u64, Corruption), String> {
     let (tick, kind) = s
         .split_once(':')
@@ -82,8 +89,9 @@ pub struct PlantArgs {
     /// command is applied (default 3; see `DEFAULT_HOLD_TICKS`).
     #[arg(long, default_value_t = DEFAULT_HOLD_TICKS)]
     pub hold_ticks: u32,
-    /// Sleep until this long before each tick, then spin to it (0: sleep to the tick itself).
-    #[arg(long, default_value_t = 0)]
+    /// Sleep until this long before each tick, then spin to it (0: sleep to the tick itself;
+    /// default `DEFAULT_WAKE_SPIN_US`).
+    #[arg(long, default_value_t = DEFAULT_WAKE_SPIN_US)]
     pub wake_spin_us: u64,
     /// How long to poll for the answer after publishing a state (microseconds, capped at T/2).
     #[arg(long, default_value_t = 250)]
