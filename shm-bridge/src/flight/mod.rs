@@ -5,11 +5,13 @@
 //! [`crate::model::guarded_step`]; publish the command with the echoed sequence number, session
 //! and compute time.
 //!
-//! Waiting (`--wait`): `hybrid` (default) sleeps with an absolute `clock_nanosleep` until
-//! `--guard-us` before the next expected state (`tick_ns + T` of the last one), then busy-polls;
-//! `spin` busy-polls all the time (lowest latency, one whole core). Once a state is overdue by
-//! half a period both modes poll every 50 us so that a SCHED_FIFO controller never starves its
-//! CPU while the plant is silent.
+//! Waiting (`--wait`): `event` (default) blocks on the plant's state-ready event (`ppoll` on
+//! the iceoryx2 Listener's descriptor, no polling, so the two-task law's gain thread runs on the
+//! same CPU meanwhile); `hybrid` sleeps with an absolute `clock_nanosleep` until `--guard-us`
+//! before the next expected state (`tick_ns + T` of the last one), then busy-polls; `spin`
+//! busy-polls all the time (lowest latency, one whole core). Once a state is overdue by half a
+//! period every mode looks every 50 us so that a SCHED_FIFO controller never starves its CPU
+//! while the plant is silent.
 //!
 //! Plant loss: no new state for `--plant-timeout-ticks` periods -> the controller declares the
 //! plant lost, stops commanding (it publishes only in answer to a state), and idles polling once
