@@ -178,7 +178,8 @@ impl TwoTaskLaw {
             max_abs_u,
             tf,
             ticks: 0,
-            gain_age_ticks: Vec::with_capacity(SAMPLE_LIMIT),
+            // Allocated at arming: the plant and sms-hil build the rig too, and drop the law.
+            gain_age_ticks: Vec::new(),
             sources: SourceCounts::default(),
             stats: None,
         }
@@ -254,6 +255,7 @@ impl FlightLaw for TwoTaskLaw {
         let Some(mut solver) = self.solver.take() else {
             return;
         };
+        self.gain_age_ticks.reserve_exact(SAMPLE_LIMIT);
         let x = state_vector(q, qd);
         let at = Stamp { tick: 0, t };
         if let Ok(lqr) = solver.arm(at, &x) {
@@ -279,6 +281,11 @@ impl FlightLaw for TwoTaskLaw {
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
+        if self.solver.is_some() {
+            // Never armed (a controller restarted mid-run sees no arming state): arm on this
+            // state, a cold solve inside this tick, as the single-task law's first step.
+            self.prepare(t, q, qd);
+        }
         let x = state_vector(q, qd);
         let now = Stamp {
             tick: self.ticks,
