@@ -5,11 +5,13 @@
 //! [`crate::model::guarded_step`]; publish the command with the echoed sequence number, session
 //! and compute time.
 //!
-//! Waiting (`--wait`): `hybrid` (default) sleeps with an absolute `clock_nanosleep` until
-//! `--guard-us` before the next expected state (`tick_ns + T` of the last one), then busy-polls;
-//! `spin` busy-polls all the time (lowest latency, one whole core). Once a state is overdue by
-//! half a period both modes poll every 50 us so that a SCHED_FIFO controller never starves its
-//! CPU while the plant is silent.
+//! Waiting (`--wait`): `event` (default) blocks on the plant's state-ready event (`ppoll` on
+//! the iceoryx2 Listener's descriptor, no polling, so the two-task law's gain thread runs on the
+//! same CPU meanwhile); `hybrid` sleeps with an absolute `clock_nanosleep` until `--guard-us`
+//! before the next expected state (`tick_ns + T` of the last one), then busy-polls; `spin`
+//! busy-polls all the time (lowest latency, one whole core). Once a state is overdue by half a
+//! period every mode looks every 50 us so that a SCHED_FIFO controller never starves its CPU
+//! while the plant is silent.
 //!
 //! Plant loss: no new state for `--plant-timeout-ticks` periods -> the controller declares the
 //! plant lost, stops commanding (it publishes only in answer to a state), and idles polling once
@@ -50,7 +52,7 @@ pub struct FlightArgs {
     #[arg(long, default_value_t = 10.0)]
     pub startup_timeout_s: f64,
     /// How to wait for states.
-    #[arg(long, value_enum, default_value_t = WaitMode::Hybrid)]
+    #[arg(long, value_enum, default_value_t = WaitMode::Event)]
     pub wait: WaitMode,
     /// Hybrid wait: start busy-polling this long before the next expected state.
     #[arg(long, default_value_t = 200)]
@@ -100,6 +102,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
     let ports = open_flight(&args.prefix)?;
     let mut control = ControlLoop::new(&args, &ports, rig.law, rig.limits);
     let exit = control.run()?;
+    let gain_task = control.finish_law();
     let rec = control.recorder();
     eprintln!(
         "sms-flight: exit ({}): {} states, {} commands, {} skipped, {} rejected",
@@ -110,7 +113,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
         rec.rejected.len()
     );
     if let Some(path) = &args.stats {
-        write_json(path, &control.stats(&args, rt, exit))?;
+        write_json(path, &control.stats(&args, rt, exit, gain_task))?;
     }
     drop(control);
     drop(ports);
