@@ -2,7 +2,8 @@
 //! - the simulation (this crate's root modules): models loaded from URDF files at run time
 //!   (`model_loader`), the independent plant used to check the controller (`aba`
 //!   articulated-body forward dynamics, `integrate`, `plant` zero-order-hold stepping),
-//!   scenario files (`scenario`), the closed-loop run (`run`) and order statistics (`stats`);
+//!   scenario files (`scenario`), the closed-loop run (`run`, with the per-tick law or the two-rate law of `two_rate`) and
+//!   order statistics (`stats`);
 //! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`);
 //! - `output`: the formats a run writes and a person reads (CSV, JSON summary, tables beside
 //!   the paper's, figures).
@@ -16,3 +17,4 @@ pub mod plant;
 pub mod run;
 pub mod scenario;
 pub mod stats;
+pub mod two_rate;

@@ -3,7 +3,8 @@
 
 use crate::integrate::State;
 use crate::plant::{IntegratorChoice, Plant};
-use crate::scenario::{Integrator, LawChoice, Scenario};
+use crate::scenario::{GainSchedule, Integrator, LawChoice, Scenario};
+use crate::two_rate::{Schedule, TwoRateLaw};
 use controller::dynamics::coriolis::coriolis_vector;
 use controller::dynamics::crba::crba;
 use controller::linalg::CareOptions;
@@ -34,6 +35,8 @@ pub struct RunResult<const N: usize> {
     pub final_q: SVector<f64, N>,
     pub final_qd: SVector<f64, N>,
     pub q_ref: SVector<f64, N>,
+    /// When the gain was solved (the scenario's `gain_period_ticks`, `gain_latency_ticks`).
+    pub gain_schedule: GainSchedule,
     /// Set when the run stopped early; everything up to the failure is kept.
     pub failure: Option<String>,
 }
@@ -197,6 +200,7 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
         final_q: x.q,
         final_qd: x.qd,
         q_ref,
+        gain_schedule: s.gain_schedule,
         failure,
     })
 }
@@ -225,26 +229,69 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
                 Ok((tau, None))
             })
         }
-        _ => {
-            let mut c = Box::new(
-                Controller::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s))
-                    .map_err(|e| format!("controller: {e:?}"))?,
-            );
-            let stack = |x: &State<N>| {
-                let mut xs = SVector::<f64, NX>::zeros();
-                xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
-                xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
-                xs
-            };
-            // Arming, as the flight process does before its clock starts: the cold start on the
-            // initial state, so that every control period (the first included) runs warm.
-            let _ = c.step(0.0, &stack(&x));
-            Box::new(move |t, x: &State<N>| {
-                let h = c.step(t, &stack(x));
-                Ok((c.u, Some(h)))
-            })
-        }
+        _ => match s.gain_schedule {
+            GainSchedule::PerTick => per_tick_law::<N, NX, NH>(s, ctrl_model, x)?,
+            GainSchedule::TwoRate {
+                period_ticks,
+                latency_ticks,
+            } => {
+                let schedule = Schedule {
+                    period_ticks,
+                    latency_ticks,
+                };
+                two_rate_law::<N, NX, NH>(s, ctrl_model, x, schedule)?
+            }
+        },
     })
+}
+
+/// x = [q; qd].
+fn stack<const N: usize, const NX: usize>(x: &State<N>) -> SVector<f64, NX> {
+    let mut xs = SVector::<f64, NX>::zeros();
+    xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
+    xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
+    xs
+}
+
+/// The paper-exact per-tick law: `Controller::step` solves every tick's own gain.
+fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
+    s: &Scenario,
+    ctrl_model: Model<N>,
+    x0: &State<N>,
+) -> Result<ControlLaw<N>, String> {
+    let mut c = Box::new(
+        Controller::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s))
+            .map_err(|e| format!("controller: {e:?}"))?,
+    );
+    // Arming, as the flight process does before its clock starts: the cold start on the
+    // initial state, so that every control period (the first included) runs warm.
+    let _ = c.step(0.0, &stack(x0));
+    Ok(Box::new(move |t, x: &State<N>| {
+        let h = c.step(t, &stack(x));
+        Ok((c.u, Some(h)))
+    }))
+}
+
+/// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,
+/// armed on the initial state before the clock starts.
+fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
+    s: &Scenario,
+    ctrl_model: Model<N>,
+    x0: &State<N>,
+    schedule: Schedule,
+) -> Result<ControlLaw<N>, String> {
+    let mut c = Box::new(TwoRateLaw::<N, NX, NH>::new(
+        ctrl_model,
+        controller_config::<N, NX>(s),
+        schedule,
+    )?);
+    c.arm(0.0, &stack(x0))
+        .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
+    let mut u = SVector::<f64, N>::zeros();
+    Ok(Box::new(move |t, x: &State<N>| {
+        let h = c.step(t, &stack(x), &mut u);
+        Ok((u, Some(h)))
+    }))
 }
 
 /// tau = M(q) qdd_des + c(q, qd), the open-loop feedback linearisation of Eq. 21.

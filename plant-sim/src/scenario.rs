@@ -78,6 +78,11 @@ struct ControllerFile {
     f: Option<WeightFile>,
     #[serde(default)]
     coriolis: CoriolisFile,
+    /// Two-rate law: the gain is renewed every this many control ticks (a whole number >= 1).
+    gain_period_ticks: Option<toml::Value>,
+    /// Two-rate law: the gain renewed at tick k is solved from the state of tick k - this (a
+    /// whole number >= 0).
+    gain_latency_ticks: Option<toml::Value>,
     #[serde(default)]
     model: ModelOverrides,
 }
@@ -167,6 +172,26 @@ impl Default for ModelOverrides {
     }
 }
 
+/// When the regulator's gain is solved (issue 13: a fast command task beside a slow gain task).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GainSchedule {
+    /// The paper-exact single-task law: every tick solves the gain of its own state and applies
+    /// it (`controller::regulator::Controller::step`). The default: neither field given.
+    PerTick,
+    /// The two-rate law: a gain solve starts from the state of every tick that is a multiple of
+    /// `period_ticks` and its gain is applied from `latency_ticks` ticks later until the next
+    /// one arrives; every tick commands u = X (x_ref - x) with the newest gain.
+    TwoRate {
+        period_ticks: u64,
+        latency_ticks: u64,
+    },
+}
+
+/// Largest gain period and latency a scenario may ask for, ticks (1 s at 1 kHz): the latency
+/// is a delay line of that many states, and a gain a second old is no feedback law worth
+/// simulating (the command law falls back to its arming LQR gain after 0.1 s anyway).
+pub const MAX_GAIN_TICKS: u64 = 1000;
+
 /// Plant integrator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Integrator {
@@ -192,6 +217,8 @@ pub struct Scenario {
     pub r: Vec<f64>,
     pub f: Vec<f64>,
     pub christoffel: bool,
+    /// `controller.gain_period_ticks` and `controller.gain_latency_ticks`.
+    pub gain_schedule: GainSchedule,
     pub controller_model: ModelOverrides,
     pub plant_model: ModelOverrides,
     pub integrator: Integrator,
@@ -377,6 +404,52 @@ fn integrator(p: &PlantFile) -> Result<Integrator, String> {
     })
 }
 
+/// A whole number of ticks in `min..=MAX_GAIN_TICKS` (a TOML integer; floats, even 5.0, and
+/// strings are refused so that a tick count is never rounded).
+fn ticks(field: &str, v: &toml::Value, min: u64) -> Result<u64, String> {
+    let bad = |what: &str| format!("{field} = {v}: {what}");
+    let toml::Value::Integer(i) = v else {
+        return Err(bad("must be a whole number of ticks (an integer)"));
+    };
+    match u64::try_from(*i) {
+        Ok(n) if (min..=MAX_GAIN_TICKS).contains(&n) => Ok(n),
+        _ => Err(bad(&format!(
+            "must be a whole number of ticks from {min} to {MAX_GAIN_TICKS}"
+        ))),
+    }
+}
+
+/// The gain schedule: the per-tick law when neither field is given, else the two-rate law
+/// (a missing period is 1 tick, a missing latency 0). The open-loop test has no gain.
+fn gain_schedule(c: &ControllerFile) -> Result<GainSchedule, String> {
+    let (p, l) = (&c.gain_period_ticks, &c.gain_latency_ticks);
+    if p.is_none() && l.is_none() {
+        return Ok(GainSchedule::PerTick);
+    }
+    if c.law == LawChoice::OpenLoopFl {
+        let field = if p.is_some() {
+            "controller.gain_period_ticks"
+        } else {
+            "controller.gain_latency_ticks"
+        };
+        return Err(format!(
+            "{field}: law = \"open_loop_fl\" solves no gain (remove the field)"
+        ));
+    }
+    let period_ticks = match p {
+        Some(v) => ticks("controller.gain_period_ticks", v, 1)?,
+        None => 1,
+    };
+    let latency_ticks = match l {
+        Some(v) => ticks("controller.gain_latency_ticks", v, 0)?,
+        None => 0,
+    };
+    Ok(GainSchedule::TwoRate {
+        period_ticks,
+        latency_ticks,
+    })
+}
+
 /// The open-loop test's (horizon, recompute each stage); required by `open_loop_fl` only.
 fn open_loop(o: &Option<OpenLoopFile>, law: LawChoice) -> Result<(f64, bool), String> {
     match (o, law) {
@@ -460,6 +533,7 @@ impl Scenario {
             None => None,
         };
         let (open_loop_horizon, open_loop_recompute) = open_loop(&file.open_loop, c.law)?;
+        let gain_schedule = gain_schedule(c)?;
         Ok(Scenario {
             name: file.name,
             paper_table: file.paper_table,
@@ -475,6 +549,7 @@ impl Scenario {
             r,
             f,
             christoffel: c.coriolis == CoriolisFile::Christoffel,
+            gain_schedule,
             controller_model: c.model.clone(),
             plant_model: file.plant.model.clone(),
             integrator,

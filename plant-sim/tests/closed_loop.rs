@@ -272,11 +272,12 @@ fn a_run_leaves_parseable_outputs() {
     assert_eq!(s["paper_table"], "B.4");
     assert!(s["max_abs_u"]["base_pz"].as_f64().unwrap() > 1.0);
 
-    // trajectory.csv: t, q, qd, u, qdd of 20 joints, 10 health columns; one row per period.
+    // trajectory.csv: t, q, qd, u, qdd of 20 joints, 14 health columns (10 of the regulator,
+    // the gain's source and age, the schedule's P and L); one row per period.
     let csv = std::fs::read_to_string(o.dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 1 + 4 * 20 + 10, "header: {header:?}");
+    assert_eq!(header.len(), 1 + 4 * 20 + 14, "header: {header:?}");
     assert_eq!(header[0], "t");
     assert_eq!(header[1], "q_base_px");
     assert!(

@@ -2,8 +2,9 @@
 //! round-trip numbers; written by `sms-sim run`, read back by `sms-sim compare`.
 
 use super::joints::Joints;
-use super::summary::mode_name;
+use super::summary::{mode_name, schedule_ticks, source_name};
 use crate::run::RunResult;
+use crate::scenario::GainSchedule;
 use controller::linalg::{CarePath, SolutionReport};
 use controller::regulator::Health;
 use std::fmt::Write as _;
@@ -176,6 +177,10 @@ pub fn csv_header(joints: &Joints, open_loop: bool) -> Vec<String> {
             "care_iterations_minus",
             "lyapunov_residual",
             "error",
+            "gain_source",
+            "gain_age_ticks",
+            "gain_period_ticks",
+            "gain_latency_ticks",
             "step_us",
         ]
         .map(String::from),
@@ -183,7 +188,25 @@ pub fn csv_header(joints: &Joints, open_loop: bool) -> Vec<String> {
     h
 }
 
-fn health_fields(h: &Option<Health>, out: &mut String) {
+/// The regulator's health of one step; then the gain behind the command (its source and age,
+/// empty for the safe command) and the schedule that solved it (P and L; 1 and 0 for the
+/// per-tick law); all empty for the open-loop test.
+fn health_fields(h: &Option<Health>, schedule: GainSchedule, out: &mut String) {
+    regulator_fields(h, out);
+    if let Some(h) = h {
+        let (p, l) = schedule_ticks(schedule);
+        let _ = write!(
+            out,
+            ",{},{},{p},{l}",
+            h.source.map_or("", source_name),
+            Opt(h.gain_age.map(|a| a.ticks))
+        );
+    } else {
+        out.push_str(",,,");
+    }
+}
+
+fn regulator_fields(h: &Option<Health>, out: &mut String) {
     match h {
         None => out.push_str("open_loop,,,,,,,,"),
         Some(h) => {
@@ -271,7 +294,7 @@ pub fn write_csv<const N: usize>(
             }
         }
         line.push(',');
-        health_fields(&s.health, &mut line);
+        health_fields(&s.health, r.gain_schedule, &mut line);
         let _ = write!(line, ",{}", Num(s.step_us));
         writeln!(w, "{line}")?;
     }

@@ -5,10 +5,10 @@
 use super::csv::Trajectory;
 use super::joints::Joints;
 use crate::run::RunResult;
-use crate::scenario::{LawChoice, Scenario};
+use crate::scenario::{GainSchedule, LawChoice, Scenario};
 use crate::stats::Percentiles;
 use controller::linalg::CarePath;
-use controller::regulator::Mode;
+use controller::regulator::{GainSource, Mode};
 use serde::de::{MapAccess, Visitor};
 use serde::ser::SerializeMap;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -85,6 +85,34 @@ pub struct HealthSummary {
     pub first_error: Option<String>,
 }
 
+/// When the regulator's gain was solved and how old it was at the commands (issue 13).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GainSummary {
+    /// "per_tick" (every tick solves its own gain: `Controller::step`), "two_rate" (the gain
+    /// renewed every `period_ticks` from the state `latency_ticks` earlier) or "none" (the
+    /// open-loop test).
+    pub schedule: String,
+    pub period_ticks: u64,
+    pub latency_ticks: u64,
+    /// Age of the gain held at each command, ticks since its state (`None`: no command held a
+    /// gain).
+    pub gain_age_ticks: Option<AgeTicks>,
+    /// Commands with the newest gain, its solve good.
+    pub fresh_steps: usize,
+    /// Commands with the newest gain held after failed solves (or too old, with no fallback).
+    pub held_steps: usize,
+    /// Commands with the arming LQR gain (the newest gain was too old).
+    pub fallback_steps: usize,
+}
+
+/// Percentiles of the gain age, ticks.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AgeTicks {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
 /// The open-loop feedback-linearisation check (section 5.1): plant acceleration against the
 /// desired one, SI units.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -128,6 +156,9 @@ pub struct Summary {
     pub max_abs_u: JointMap<f64>,
     pub step_time_us: Option<StepTimes>,
     pub health: HealthSummary,
+    /// Absent in summaries written before the two-rate law: the per-tick law.
+    #[serde(default)]
+    pub gain: GainSummary,
     pub open_loop: Option<OpenLoopSummary>,
 }
 
@@ -172,6 +203,26 @@ pub(super) fn mode_name(m: Mode) -> &'static str {
     }
 }
 
+/// Name of a gain source in the CSV.
+pub(super) fn source_name(s: GainSource) -> &'static str {
+    match s {
+        GainSource::Fresh => "fresh",
+        GainSource::Held { .. } => "held",
+        GainSource::Fallback => "fallback",
+    }
+}
+
+/// (P, L) of a schedule, ticks: the per-tick law is P = 1, L = 0.
+pub fn schedule_ticks(s: GainSchedule) -> (u64, u64) {
+    match s {
+        GainSchedule::PerTick => (1, 0),
+        GainSchedule::TwoRate {
+            period_ticks,
+            latency_ticks,
+        } => (period_ticks, latency_ticks),
+    }
+}
+
 fn per_joint<T>(joints: &Joints, f: impl Fn(usize) -> T) -> JointMap<T> {
     JointMap(
         joints
@@ -212,6 +263,7 @@ pub fn summarize<const N: usize>(
     });
 
     let health = health_summary(&r.samples);
+    let gain = gain_summary(s, &r.samples);
     let open_loop = open_loop_summary(joints, tr);
 
     Summary {
@@ -236,8 +288,43 @@ pub fn summarize<const N: usize>(
         }),
         step_time_us,
         health,
+        gain,
         open_loop,
     }
+}
+
+/// The gain schedule of the run and the sources and ages of the gains its commands used.
+fn gain_summary<const N: usize>(s: &Scenario, samples: &[crate::run::Sample<N>]) -> GainSummary {
+    let (period_ticks, latency_ticks) = schedule_ticks(s.gain_schedule);
+    let schedule = match (s.law, s.gain_schedule) {
+        (LawChoice::OpenLoopFl, _) => "none",
+        (_, GainSchedule::PerTick) => "per_tick",
+        (_, GainSchedule::TwoRate { .. }) => "two_rate",
+    };
+    let mut g = GainSummary {
+        schedule: schedule.to_string(),
+        period_ticks,
+        latency_ticks,
+        ..Default::default()
+    };
+    let mut ages = Vec::with_capacity(samples.len());
+    for h in samples.iter().filter_map(|x| x.health.as_ref()) {
+        match h.source {
+            Some(GainSource::Fresh) => g.fresh_steps += 1,
+            Some(GainSource::Held { .. }) => g.held_steps += 1,
+            Some(GainSource::Fallback) => g.fallback_steps += 1,
+            None => {}
+        }
+        if let Some(a) = h.gain_age {
+            ages.push(a.ticks as f64);
+        }
+    }
+    g.gain_age_ticks = Percentiles::of(&ages).map(|p| AgeTicks {
+        p50: p.p50,
+        p99: p.p99,
+        max: p.max,
+    });
+    g
 }
 
 /// Counts and worst figures of the regulator's health over the samples (open-loop samples
@@ -338,6 +425,7 @@ mod tests {
             final_q: nalgebra::SVector::zeros(),
             final_qd: nalgebra::SVector::zeros(),
             q_ref,
+            gain_schedule: GainSchedule::PerTick,
             failure: Some("t = 0.000 s: plant: test".into()),
         };
         let summary = summarize(&s, Path::new("x.toml"), &joints, &r, &Trajectory::default());

@@ -263,6 +263,10 @@ pub fn health_line(s: &Summary) -> String {
             h.steps, h.cold_steps, h.fallbacks, h.safe_steps, h.max_care_residual, h.max_lyapunov_residual
         );
     }
+    let g = &s.gain;
+    if h.steps > 0 {
+        let _ = write!(out, "\n{}", gain_line(g));
+    }
     if let Some(e) = &h.first_error {
         let _ = write!(out, "\nfirst step error: {e}");
     }
@@ -273,6 +277,26 @@ pub fn health_line(s: &Summary) -> String {
             100.0 * o.relative_error
         );
     }
+    out
+}
+
+/// The gain schedule and the gains the commands used, one line.
+fn gain_line(g: &super::summary::GainSummary) -> String {
+    let mut out = match g.schedule.as_str() {
+        "two_rate" => format!(
+            "gain: two-rate law, renewed every {} ticks from the state {} ticks earlier",
+            g.period_ticks, g.latency_ticks
+        ),
+        _ => "gain: per-tick law (each tick solves its own gain)".to_string(),
+    };
+    if let Some(a) = &g.gain_age_ticks {
+        let _ = write!(out, "; age p50 {} p99 {} max {} ticks", a.p50, a.p99, a.max);
+    }
+    let _ = write!(
+        out,
+        "; {} fresh, {} held, {} fallback",
+        g.fresh_steps, g.held_steps, g.fallback_steps
+    );
     out
 }
 
@@ -299,6 +323,9 @@ pub fn run_markdown(s: &Summary, table: &ErrorTable) -> String {
             "; CARE: cold steps {}, fallbacks {}, max residual {:.1e}",
             h.cold_steps, h.fallbacks, h.max_care_residual
         );
+        if s.gain.schedule == "two_rate" {
+            let _ = write!(out, "; {}", gain_line(&s.gain));
+        }
     }
     if let Some(o) = &s.open_loop {
         let _ = write!(

@@ -1,0 +1,131 @@
+//! The two-rate law of issue 13 in one thread, for simulation: the fast command task
+//! u = X (x_ref - x) every tick (the paper's Eq. 17) beside a slow gain task (SDC, Eq. 12 ->
+//! CARE -> finite-time K(t) -> X, Eq. 14) that renews X every P ticks from a state L ticks old.
+//!
+//! The schedule models a gain processor that takes a state snapshot every P ticks and needs L
+//! ticks to solve it: the snapshot of tick jP is solved and its gain applied from tick jP + L
+//! until the next gain arrives (P ticks later). In steady state a command's gain is therefore
+//! L to L + P - 1 ticks old. Before the first delivery (ticks 0 .. L - 1) the command uses the
+//! gain of the initial state solved at arming, before the clock starts (the per-tick run's cold
+//! start on x0). The pieces are the controller's own (`controller::control`: `GainSolver`,
+//! `CommandLaw`), called as its module notes ("Two rates in one thread") say; P = 1, L = 0 is
+//! the per-tick law up to the rounding of u (X dx here, R^-1 B' (K dx) in the paper-exact
+//! `Controller::step`).
+
+use controller::control::command::{CommandLaw, CommandOptions};
+use controller::control::gain::Stamp;
+use controller::control::gain_solver::{GainSolver, SolveReport};
+use controller::regulator::{Config, ConfigError, Health, StepError};
+use controller::Model;
+use nalgebra::SVector;
+use std::collections::VecDeque;
+
+/// The gain task's schedule, in control ticks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Schedule {
+    /// A gain solve starts every this many ticks (>= 1).
+    pub period_ticks: u64,
+    /// A solve's gain is applied this many ticks after its state was taken (>= 0).
+    pub latency_ticks: u64,
+}
+
+/// The two-rate regulator for an `N`-joint model, `NX = 2N` states, `NH = 2NX`.
+pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
+    solver: GainSolver<N, NX, NH>,
+    law: CommandLaw<N, NX>,
+    schedule: Schedule,
+    /// Snapshots taken for a gain solve whose gain has not yet arrived, oldest first (at most
+    /// L / P + 1 of them).
+    pending: VecDeque<(Stamp, SVector<f64, NX>)>,
+    /// Ticks since the clock started.
+    tick: u64,
+}
+
+impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
+    /// A two-rate law for `model` with `config`, the default command options and `schedule`
+    /// (a period of 0 is refused as a configuration error of the command law's own kind would
+    /// be: it cannot be flown).
+    pub fn new(model: Model<N>, config: Config<N, NX>, schedule: Schedule) -> Result<Self, String> {
+        if schedule.period_ticks == 0 {
+            return Err("gain period: 0 ticks (must be at least 1)".into());
+        }
+        let err = |e: ConfigError| format!("controller: {e:?}");
+        let capacity = (schedule.latency_ticks / schedule.period_ticks) as usize + 1;
+        Ok(TwoRateLaw {
+            solver: GainSolver::new(model, config).map_err(err)?,
+            law: CommandLaw::new(CommandOptions::default())
+                .map_err(|e| err(ConfigError::Command(e)))?,
+            schedule,
+            pending: VecDeque::with_capacity(capacity),
+            tick: 0,
+        })
+    }
+
+    pub fn schedule(&self) -> Schedule {
+        self.schedule
+    }
+
+    /// The command law (the gain it holds, the arming fallback).
+    pub fn command_law(&self) -> &CommandLaw<N, NX> {
+        &self.law
+    }
+
+    /// Arm at the initial state `x` at time `t`, before the clock starts: the LQR fallback of
+    /// A, B frozen there, then the gain of `x` itself (cold, as the per-tick run's first solve),
+    /// which the command uses until the first scheduled gain arrives.
+    pub fn arm(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
+        let at = Stamp { tick: 0, t };
+        let lqr = self.solver.arm(at, x)?;
+        self.law.set_fallback(lqr);
+        self.solver.solve(at, x)?;
+        if let Some(g) = self.solver.gain() {
+            self.law.accept(g);
+        }
+        Ok(())
+    }
+
+    /// One control tick at time `t` and state `x`: take the snapshot if a solve starts now,
+    /// deliver the gain due now, then command into `u` with the newest gain.
+    pub fn step(&mut self, t: f64, x: &SVector<f64, NX>, u: &mut SVector<f64, N>) -> Health {
+        let now = Stamp { tick: self.tick, t };
+        self.tick += 1;
+        if now.tick % self.schedule.period_ticks == 0 {
+            self.pending.push_back((now, *x));
+        }
+        let solved = self.deliver(now.tick);
+        let (report, solve_error) = match solved {
+            Some(Ok(r)) => (Some(r), None),
+            Some(Err(e)) => (None, Some(e)),
+            None => (None, None),
+        };
+        let ch = self.law.command(now, x, u);
+        Health {
+            mode: ch.mode,
+            error: ch.error.or(solve_error),
+            care: report.and_then(|r| r.care),
+            lyapunov_residual: report.and_then(|r| r.lyapunov_residual),
+            time_to_go: self.solver.config().tf - t,
+            source: ch.source,
+            gain_age: ch.gain_age,
+        }
+    }
+
+    /// Solve the snapshot whose gain is due at `tick` and hand the gain to the command law (a
+    /// failed solve keeps the last good gain, held); `None` when no gain is due.
+    fn deliver(&mut self, tick: u64) -> Option<Result<SolveReport, StepError>> {
+        let due = self
+            .pending
+            .front()
+            .is_some_and(|(at, _)| at.tick + self.schedule.latency_ticks == tick);
+        if !due {
+            return None;
+        }
+        let (at, x) = self.pending.pop_front()?;
+        let result = self.solver.solve(at, &x);
+        match (&result, self.solver.gain()) {
+            (Ok(_), Some(g)) => self.law.accept(g),
+            _ => self.law.note_failed_solve(),
+        }
+        Some(result)
+    }
+}
