@@ -44,6 +44,21 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// How fast must the SDRE be re-solved? Run SCENARIO with the per-tick law, then with the
+    /// two-rate law for each gain period P (latency L = P, and L = 0 for the --zero-latency
+    /// periods); write DIR/gain_period.md, DIR/gain_period.png, DIR/gain_sweep.json and each
+    /// run's DIR/<run>/summary.json.
+    GainSweep {
+        scenario: PathBuf,
+        /// Gain periods, control ticks, comma separated (latency = period).
+        #[arg(long, default_value = "1,2,5,10,20,50")]
+        periods: String,
+        /// Gain periods also run with zero latency, comma separated.
+        #[arg(long, default_value = "")]
+        zero_latency: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Overlay two finished runs (their DIR/trajectory.csv) in one figure per quantity and print
     /// both final errors side by side.
     Compare {
@@ -92,6 +107,19 @@ fn main() -> ExitCode {
             out,
             quiet,
         } => command_status(plant_sim::commands::run::run_command(scenario, out, !quiet)),
+        Command::GainSweep {
+            scenario,
+            periods,
+            zero_latency,
+            out,
+        } => {
+            use plant_sim::commands::gain_sweep::{gain_sweep_command, parse_periods};
+            command_status(
+                parse_periods("--periods", periods)
+                    .and_then(|p| Ok((p, parse_periods("--zero-latency", zero_latency)?)))
+                    .and_then(|(p, z)| gain_sweep_command(scenario, &p, &z, out)),
+            )
+        }
         Command::Compare {
             dir1,
             dir2,

@@ -280,11 +280,7 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     x0: &State<N>,
     schedule: Schedule,
 ) -> Result<ControlLaw<N>, String> {
-    let mut c = Box::new(TwoRateLaw::<N, NX, NH>::new(
-        ctrl_model,
-        controller_config::<N, NX>(s),
-        schedule,
-    )?);
+    let mut c = TwoRateLaw::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s), schedule)?;
     c.arm(0.0, &stack(x0))
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let mut u = SVector::<f64, N>::zeros();

@@ -31,7 +31,8 @@ pub struct Schedule {
 
 /// The two-rate regulator for an `N`-joint model, `NX = 2N` states, `NH = 2NX`.
 pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
-    solver: GainSolver<N, NX, NH>,
+    /// On the heap: about a megabyte of workspaces.
+    solver: Box<GainSolver<N, NX, NH>>,
     law: CommandLaw<N, NX>,
     schedule: Schedule,
     /// Snapshots taken for a gain solve whose gain has not yet arrived, oldest first (at most
@@ -52,7 +53,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         let err = |e: ConfigError| format!("controller: {e:?}");
         let capacity = (schedule.latency_ticks / schedule.period_ticks) as usize + 1;
         Ok(TwoRateLaw {
-            solver: GainSolver::new(model, config).map_err(err)?,
+            solver: Box::new(GainSolver::new(model, config).map_err(err)?),
             law: CommandLaw::new(CommandOptions::default())
                 .map_err(|e| err(ConfigError::Command(e)))?,
             schedule,

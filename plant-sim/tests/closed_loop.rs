@@ -301,6 +301,27 @@ fn a_run_leaves_parseable_outputs() {
     }
     let mode = header.iter().position(|h| *h == "mode").unwrap();
     assert_eq!(rows[0].split(',').nth(mode), Some("finite_time"));
+    // The per-tick law: each tick's own gain (age 0), P = 1, L = 0, in the CSV and the summary.
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for r in rows.iter().step_by(997) {
+        let f: Vec<&str> = r.split(',').collect();
+        let gain = [
+            "gain_source",
+            "gain_age_ticks",
+            "gain_period_ticks",
+            "gain_latency_ticks",
+        ]
+        .map(|n| f[col(n)]);
+        assert_eq!(gain, ["fresh", "0", "1", "0"]);
+    }
+    let g = &s["gain"];
+    assert_eq!(g["schedule"], "per_tick");
+    assert_eq!(
+        (g["period_ticks"].as_u64(), g["latency_ticks"].as_u64()),
+        (Some(1), Some(0))
+    );
+    assert_eq!(g["gain_age_ticks"]["max"].as_f64(), Some(0.0));
+    assert_eq!(g["fresh_steps"], 10_000);
 
     for png in ["positions.png", "rates.png", "forces.png"] {
         let bytes = std::fs::read(o.dir.join(png)).unwrap_or_default();
@@ -381,6 +402,11 @@ fn a_scenario_with_a_bad_field_fails_naming_it() {
             "misspelt_key",
             good.replace("tf = 10.0", "t_final = 10.0"),
             "t_final",
+        ),
+        (
+            "bad_gain_period",
+            good.replace("coriolis = ", "gain_period_ticks = 0\ncoriolis = "),
+            "controller.gain_period_ticks = 0",
         ),
         (
             "bad_target",

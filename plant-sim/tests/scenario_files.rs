@@ -135,3 +135,89 @@ fn paper_scenarios_state_the_problem_of_controller_paper() {
     let s = load("paper_regulation.toml");
     assert!(s.f.iter().zip(&s.q).all(|(f, q)| *f == paper::F_OVER_Q * q));
 }
+
+/// The gain schedule: absent, the per-tick law (every shipped scenario); given, the two-rate
+/// law with the missing field at its default (period 1, latency 0).
+#[test]
+fn gain_schedule_fields_select_the_two_rate_law() {
+    use plant_sim::scenario::GainSchedule;
+    let good = std::fs::read_to_string(scenario_dir().join("paper_regulation.toml")).unwrap();
+    assert_eq!(
+        load("paper_regulation.toml").gain_schedule,
+        GainSchedule::PerTick
+    );
+    let with = |fields: &str| {
+        let text = good.replace("coriolis = ", &format!("{fields}\ncoriolis = "));
+        assert_ne!(text, good);
+        Scenario::parse(&text, &revolute()).map(|s| s.gain_schedule)
+    };
+    let two = |p, l| {
+        Ok(GainSchedule::TwoRate {
+            period_ticks: p,
+            latency_ticks: l,
+        })
+    };
+    assert_eq!(
+        with("gain_period_ticks = 5\ngain_latency_ticks = 5"),
+        two(5, 5)
+    );
+    assert_eq!(with("gain_period_ticks = 20"), two(20, 0));
+    assert_eq!(with("gain_latency_ticks = 3"), two(1, 3));
+    assert_eq!(with("gain_latency_ticks = 0"), two(1, 0));
+}
+
+#[test]
+fn bad_gain_schedules_are_named_with_their_value() {
+    let good = std::fs::read_to_string(scenario_dir().join("paper_regulation.toml")).unwrap();
+    let with =
+        |fields: &str| error_of(&good.replace("coriolis = ", &format!("{fields}\ncoriolis = ")));
+    for (fields, named) in [
+        ("gain_period_ticks = 0", "controller.gain_period_ticks = 0"),
+        (
+            "gain_period_ticks = -5",
+            "controller.gain_period_ticks = -5",
+        ),
+        (
+            "gain_period_ticks = 5.5",
+            "controller.gain_period_ticks = 5.5",
+        ),
+        (
+            "gain_period_ticks = 5.0",
+            "controller.gain_period_ticks = 5.0",
+        ),
+        (
+            "gain_period_ticks = \"5\"",
+            "controller.gain_period_ticks = \"5\"",
+        ),
+        (
+            "gain_period_ticks = 1001",
+            "controller.gain_period_ticks = 1001",
+        ),
+        (
+            "gain_latency_ticks = 1001",
+            "controller.gain_latency_ticks = 1001",
+        ),
+        (
+            "gain_latency_ticks = -1",
+            "controller.gain_latency_ticks = -1",
+        ),
+        (
+            "gain_latency_ticks = 0.5",
+            "controller.gain_latency_ticks = 0.5",
+        ),
+    ] {
+        let e = with(fields);
+        assert!(e.contains(named), "{fields}: {e}");
+    }
+    let e = with("gain_period_tick = 5");
+    assert!(e.contains("gain_period_tick"), "{e}");
+    // The open-loop test solves no gain.
+    let ol = std::fs::read_to_string(scenario_dir().join("open_loop_fl.toml")).unwrap();
+    let text = ol.replace("[controller]", "[controller]\ngain_period_ticks = 5");
+    assert_ne!(text, ol);
+    let e = error_of(&text);
+    assert!(
+        e.contains("controller.gain_period_ticks") && e.contains("open_loop_fl"),
+        "{e}"
+    );
+}

@@ -1,10 +1,11 @@
 //! The `sms-sim` subcommands, one per file: `run` and `compare` (scenario runs and their
-//! outputs), `dynamics` and `care` (JSON filters on stdin). `main.rs` only parses the flags and
+//! outputs), `gain-sweep` (one scenario under the per-tick and two-rate laws), `dynamics` and `care` (JSON filters on stdin). `main.rs` only parses the flags and
 //! maps these results to exit statuses.
 
 pub mod care;
 pub mod compare;
 pub mod dynamics;
+pub mod gain_sweep;
 pub mod run;
 
 /// Why a command did not finish: bad input (nothing written, exit status 2) or a failure after

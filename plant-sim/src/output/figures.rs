@@ -464,3 +464,99 @@ pub fn compare_figures(
     }
     Ok(out)
 }
+
+/// One joint group of `gain_period.png`: (gain period in ms, final error over the per-tick
+/// law's) with the latency equal to the period, and with zero latency.
+pub struct SweepLine {
+    pub label: String,
+    pub latency_equal_period: Vec<(f64, f64)>,
+    pub zero_latency: Vec<(f64, f64)>,
+}
+
+/// `gain_period.png` of `sms-sim gain-sweep`: each group's final error relative to the per-tick
+/// law against the gain period (log scale), solid with filled dots for L = P, open circles for
+/// L = 0; dashed black at 1 (the per-tick law), dashed grey at 1.05 (issue 13's 5 % target).
+pub fn sweep_figure(path: &Path, title: &str, lines: &[SweepLine]) -> Result<(), String> {
+    register_font()?;
+    let fail = |e: String| format!("{}: {e}", path.display());
+    let pts = || {
+        lines
+            .iter()
+            .flat_map(|l| l.latency_equal_period.iter().chain(&l.zero_latency))
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0)
+    };
+    let x1 = pts().fold(1.0f64, |m, p| m.max(p.0)) * 1.3;
+    let x0 = pts().fold(1.0f64, |m, p| m.min(p.0)) / 1.3;
+    let y1 = pts().fold(1.06f64, |m, p| m.max(p.1));
+    let y0 = pts().fold(0.94f64, |m, p| m.min(p.1));
+    let pad = 0.05 * (y1 - y0);
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0 - pad)..(y1 + pad))
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("gain period P (ms); latency L = P, open circles L = 0")
+        .y_desc("final error / per-tick law's (max over the group)")
+        .x_label_formatter(&|v: &f64| format!("{v}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    for (level, color) in [(1.0, RGBColor(0, 0, 0)), (1.05, RGBColor(150, 150, 150))] {
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: 1,
+        };
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x0, level), (x1, level)],
+                8,
+                5,
+                style,
+            ))
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    for (k, l) in lines.iter().enumerate() {
+        let c = COLORS[k % COLORS.len()];
+        let style = ShapeStyle {
+            color: c.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
+        chart
+            .draw_series(LineSeries::new(
+                l.latency_equal_period.iter().copied(),
+                style,
+            ))
+            .map_err(|e| fail(e.to_string()))?
+            .label(l.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        chart
+            .draw_series(
+                l.latency_equal_period
+                    .iter()
+                    .map(|&p| Circle::new(p, 4, style.filled())),
+            )
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .draw_series(l.zero_latency.iter().map(|&p| Circle::new(p, 7, style)))
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    root.present().map_err(|e| fail(e.to_string()))
+}
