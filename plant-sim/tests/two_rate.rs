@@ -296,7 +296,22 @@ fn gain_sweep_writes_its_table_and_figure() {
         String::from_utf8_lossy(&o.stderr)
     );
     let md = std::fs::read_to_string(out.join("gain_period.md")).unwrap();
-    assert_eq!(md.lines().count(), 2 + 4 + 1, "{md}");
+    let rows = |prefix: &str| md.lines().filter(|l| l.starts_with(prefix)).count();
+    assert_eq!(
+        (
+            rows("| per-tick"),
+            rows("| two-rate"),
+            rows("| paper Table B.4")
+        ),
+        (1, 3, 1),
+        "{md}"
+    );
+    // The deviation table: one row per two-rate run.
+    assert_eq!(
+        rows("| 5 | 0 |") + rows("| 5 | 5 |") + rows("| 1 | 1 |"),
+        3,
+        "{md}"
+    );
     assert!(
         md.contains("paper Table B.4") && md.contains("| two-rate | 5 | 0 |"),
         "{md}"

@@ -30,6 +30,10 @@ pub struct SweepRun {
     pub group_max: Vec<f64>,
     /// `group_max` over the per-tick law's.
     pub relative_to_per_tick: Vec<f64>,
+    /// Largest |q(t) - q_per_tick(t)| of each joint group over the run (m, deg): how far the
+    /// trajectory strays from the per-tick law's, not only where it ends.
+    pub max_deviation_from_per_tick: Vec<f64>,
+    pub gain_age_mean_ticks: Option<f64>,
     pub gain_age_p99_ticks: Option<f64>,
     pub gain_age_max_ticks: Option<f64>,
     pub held_steps: usize,
@@ -87,6 +91,8 @@ pub fn gain_sweep_command(
     let joints = Joints::from_model(&model);
     let gs = groups(&joints);
     let mut summaries = Vec::new();
+    let mut reference: Option<Vec<nalgebra::SVector<f64, 20>>> = None;
+    let mut deviations = Vec::new();
     for sch in schedules {
         let s = Scenario {
             gain_schedule: sch,
@@ -97,6 +103,9 @@ pub fn gain_sweep_command(
         let r = crate::run::run::<20, 40, 80>(&model, &s, |_, _| {})
             .map_err(|e| CmdError::Input(format!("{}: {e}", file.display())))?;
         let summary = summarize(&s, file, &joints, &r, &Trajectory::default());
+        let q: Vec<_> = r.samples.iter().map(|x| x.q).chain([r.final_q]).collect();
+        let per_tick = reference.get_or_insert_with(|| q.clone());
+        deviations.push(max_deviation(&joints, &gs, per_tick, &q));
         let dir = out.join(&label);
         std::fs::create_dir_all(&dir)
             .map_err(|e| CmdError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
@@ -106,7 +115,7 @@ pub fn gain_sweep_command(
             .map_err(|e| CmdError::Failed(format!("{}: {e}", dir.display())))?;
         summaries.push((label, summary));
     }
-    let sweep = tabulate(&base, file, &joints, &gs, &summaries);
+    let sweep = tabulate(&base, file, &joints, &gs, &summaries, &deviations);
     write_outputs(out, &sweep)?;
     print!("{}", markdown(&sweep));
     println!("wrote {}", out.display());
@@ -151,12 +160,35 @@ fn group_max(j: &Joints, g: &Group, errors: &[f64]) -> f64 {
         .fold(f64::NAN, f64::max)
 }
 
+/// Largest |q(t) - q_ref(t)| of each group over the common samples, in the shown units.
+fn max_deviation(
+    j: &Joints,
+    gs: &[Group],
+    reference: &[nalgebra::SVector<f64, 20>],
+    q: &[nalgebra::SVector<f64, 20>],
+) -> Vec<f64> {
+    gs.iter()
+        .map(|g| {
+            reference
+                .iter()
+                .zip(q)
+                .flat_map(|(a, b)| {
+                    g.indices
+                        .iter()
+                        .map(move |&i| j.shown(i, b[i] - a[i]).abs())
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
 fn tabulate(
     base: &Scenario,
     file: &Path,
     j: &Joints,
     gs: &[Group],
     summaries: &[(String, Summary)],
+    deviations: &[Vec<f64>],
 ) -> Sweep {
     let maxima = |e: &[f64]| -> Vec<f64> { gs.iter().map(|g| group_max(j, g, e)).collect() };
     let reference = summaries
@@ -165,7 +197,8 @@ fn tabulate(
         .unwrap_or_default();
     let runs = summaries
         .iter()
-        .map(|(label, s)| {
+        .zip(deviations)
+        .map(|((label, s), dev)| {
             let m = maxima(&s.final_errors());
             let age = s.gain.gain_age_ticks.as_ref();
             SweepRun {
@@ -174,6 +207,8 @@ fn tabulate(
                 latency_ticks: s.gain.latency_ticks,
                 relative_to_per_tick: m.iter().zip(&reference).map(|(a, b)| a / b).collect(),
                 group_max: m,
+                max_deviation_from_per_tick: dev.clone(),
+                gain_age_mean_ticks: age.map(|a| a.mean),
                 gain_age_p99_ticks: age.map(|a| a.p99),
                 gain_age_max_ticks: age.map(|a| a.max),
                 held_steps: s.gain.held_steps,
@@ -214,7 +249,7 @@ pub fn markdown(s: &Sweep) -> String {
     head.extend(s.groups.iter().map(|(g, u)| format!("{g} ({u})")));
     head.extend([
         "largest change vs per-tick".to_string(),
-        "gain age p99 / max (ticks)".into(),
+        "gain age mean / max (ticks)".into(),
         "held / fallback / safe".into(),
     ]);
     let _ = writeln!(out, "| {} |", head.join(" | "));
@@ -230,8 +265,8 @@ pub fn markdown(s: &Sweep) -> String {
             "two-rate"
         };
         let worst = largest_change(&r.relative_to_per_tick);
-        let age = match (r.gain_age_p99_ticks, r.gain_age_max_ticks) {
-            (Some(p), Some(m)) => format!("{p} / {m}"),
+        let age = match (r.gain_age_mean_ticks, r.gain_age_max_ticks) {
+            (Some(p), Some(m)) => format!("{p:.1} / {m}"),
             _ => "-".into(),
         };
         let mut row = vec![
@@ -256,6 +291,31 @@ pub fn markdown(s: &Sweep) -> String {
     out
 }
 
+/// The second table: how far each run's q(t) strays from the per-tick law's over the run.
+pub fn deviation_markdown(s: &Sweep) -> String {
+    let ms = |ticks: u64| 1e3 * ticks as f64 / s.control_rate_hz;
+    let mut out = String::new();
+    let mut head = vec!["P (ms)".to_string(), "L (ms)".into()];
+    head.extend(s.groups.iter().map(|(g, u)| format!("{g} ({u})")));
+    let _ = writeln!(out, "| {} |", head.join(" | "));
+    let _ = writeln!(out, "|---:|---:|{}", "---:|".repeat(s.groups.len()));
+    for r in s.runs.iter().filter(|r| r.label != "per_tick") {
+        let mut row = vec![
+            format!("{}", ms(r.period_ticks)),
+            format!("{}", ms(r.latency_ticks)),
+        ];
+        row.extend(r.max_deviation_from_per_tick.iter().map(|&v| {
+            if v != 0.0 && v < 1e-2 {
+                format!("{v:.2e}")
+            } else {
+                format!("{v:.3}")
+            }
+        }));
+        let _ = writeln!(out, "| {} |", row.join(" | "));
+    }
+    out
+}
+
 /// The group's ratio to the per-tick law farthest from 1, as a signed change (ratio - 1).
 pub fn largest_change(ratios: &[f64]) -> f64 {
     ratios
@@ -269,7 +329,12 @@ fn write_outputs(out: &Path, s: &Sweep) -> Result<(), CmdError> {
     let json = serde_json::to_string_pretty(s).map_err(|e| io("gain_sweep.json", e.to_string()))?;
     write_atomic(&out.join("gain_sweep.json"), json.as_bytes())
         .map_err(|e| io("gain_sweep.json", e.to_string()))?;
-    write_atomic(&out.join("gain_period.md"), markdown(s).as_bytes())
+    let md = format!(
+        "{}\nLargest |q(t) - q(t) of the per-tick law| over the run:\n\n{}",
+        markdown(s),
+        deviation_markdown(s)
+    );
+    write_atomic(&out.join("gain_period.md"), md.as_bytes())
         .map_err(|e| io("gain_period.md", e.to_string()))?;
     let lines: Vec<SweepLine> = s
         .groups

@@ -111,6 +111,7 @@ pub struct AgeTicks {
     pub p50: f64,
     pub p99: f64,
     pub max: f64,
+    pub mean: f64,
 }
 
 /// The open-loop feedback-linearisation check (section 5.1): plant acceleration against the
@@ -323,6 +324,7 @@ fn gain_summary<const N: usize>(s: &Scenario, samples: &[crate::run::Sample<N>])
         p50: p.p50,
         p99: p.p99,
         max: p.max,
+        mean: p.mean,
     });
     g
 }
