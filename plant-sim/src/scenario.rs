@@ -4,6 +4,10 @@
 //! Weights are diagonals, written as a list of numbers or in the paper's block notation
 //! `"[10; 6, 8; 14, 1; 20]"` (value; count, ...), and the terminal weight may be a multiple of Q
 //! (`"20 Q"`).
+//!
+//! `[controller] gain_period_ticks = P`, `gain_latency_ticks = L` (whole ticks, P in 1..=1000,
+//! L in 0..=1000) select the two-rate law of issue 13 (`crate::two_rate`); without them the
+//! per-tick law flies.
 
 use serde::Deserialize;
 use std::path::Path;

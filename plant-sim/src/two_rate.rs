@@ -44,8 +44,7 @@ pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
 
 impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
     /// A two-rate law for `model` with `config`, the default command options and `schedule`
-    /// (a period of 0 is refused as a configuration error of the command law's own kind would
-    /// be: it cannot be flown).
+    /// (a period of 0 ticks is refused: no gain would ever be solved).
     pub fn new(model: Model<N>, config: Config<N, NX>, schedule: Schedule) -> Result<Self, String> {
         if schedule.period_ticks == 0 {
             return Err("gain period: 0 ticks (must be at least 1)".into());

@@ -142,9 +142,34 @@ fn paper_scenarios_state_the_problem_of_controller_paper() {
 fn gain_schedule_fields_select_the_two_rate_law() {
     use plant_sim::scenario::GainSchedule;
     let good = std::fs::read_to_string(scenario_dir().join("paper_regulation.toml")).unwrap();
+    // Every shipped scenario flies the per-tick law but the two-rate example.
+    for name in [
+        "paper_regulation.toml",
+        "paper_regulation_f100.toml",
+        "lqr_comparison.toml",
+        "depleted_fuel.toml",
+        "model_mismatch.toml",
+        "open_loop_fl.toml",
+    ] {
+        assert_eq!(load(name).gain_schedule, GainSchedule::PerTick, "{name}");
+    }
+    let example = load("paper_regulation_two_rate.toml");
     assert_eq!(
-        load("paper_regulation.toml").gain_schedule,
-        GainSchedule::PerTick
+        example.gain_schedule,
+        GainSchedule::TwoRate {
+            period_ticks: 5,
+            latency_ticks: 5
+        }
+    );
+    // Otherwise the printed problem of paper_regulation.toml.
+    let printed = load("paper_regulation.toml");
+    assert_eq!(
+        Scenario {
+            gain_schedule: GainSchedule::PerTick,
+            name: printed.name.clone(),
+            ..example
+        },
+        printed
     );
     let with = |fields: &str| {
         let text = good.replace("coriolis = ", &format!("{fields}\ncoriolis = "));
