@@ -9,6 +9,7 @@
 
 pub mod control;
 pub mod dynamics;
+pub mod in_place;
 pub mod linalg;
 pub mod multibody;
 pub mod paper;

@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 1156712
+#define SMS20_CONTROLLER_SIZE 1156728
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 1155264
+#define SMS20_CONTROLLER_SIZE 1155280
 #endif
 
 // Alignment in bytes the slot must have.
@@ -82,9 +82,27 @@ typedef struct Sms20Controller Sms20Controller;
 // A step produced the safe command (zero force): `Sms20Health::error` says why.
 #define SMS20_ERR_STEP 11
 
-// `Sms20ConfigError::code`: the command law's maximum gain age is not finite and positive
+// `Sms20ConfigError::code`: `Sms20Config::max_gain_age_s` is not finite and positive
 // (`value` says it).
 #define SMS20_ERR_CONFIG_MAX_GAIN_AGE 12
+
+// `sms20_gain_solve`: another call of it is running on the same controller (one gain task
+// per controller); nothing was solved.
+#define SMS20_ERR_BUSY 13
+
+// `Sms20Health::gain_state`: no gain was applied (the safe command).
+#define SMS20_GAIN_NONE 0
+
+// `Sms20Health::gain_state`: the newest solved gain, and the newest gain solve succeeded.
+#define SMS20_GAIN_FRESH 1
+
+// `Sms20Health::gain_state`: the newest solved gain, held: gain solves failed since
+// (`gain_failed_solves`), or it is older than `max_gain_age_s` and no fallback was designed.
+#define SMS20_GAIN_HELD 2
+
+// `Sms20Health::gain_state`: the newest gain was older than `max_gain_age_s`: the LQR gain
+// designed at arming.
+#define SMS20_GAIN_FALLBACK 3
 
 // `Sms20Health::mode`: finite-time SDRE (t < Tf).
 #define SMS20_MODE_FINITE_TIME 0
@@ -132,6 +150,24 @@ typedef struct Sms20Controller Sms20Controller;
 // `Sms20Health::care_path`: cold solve (sign function).
 #define SMS20_CARE_COLD 2
 
+#if defined(SMS20_PTR64)
+// Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
+// on a 64-bit target ...
+#define SMS20_TWO_TASK_SIZE 1170088
+#endif
+
+#if defined(SMS20_PTR32)
+// ... and on a 32-bit one; checked against `size_of` at compile time.
+#define SMS20_TWO_TASK_SIZE 1168640
+#endif
+
+// Alignment in bytes the two-task slot must have.
+#define SMS20_TWO_TASK_ALIGN 8
+
+// The two-task controller: opaque to C (`SMS20_TWO_TASK_SIZE` bytes aligned to
+// `SMS20_TWO_TASK_ALIGN`).
+typedef struct Sms20TwoTask Sms20TwoTask;
+
 // The regulator's configuration (the paper's section 3). `sms20_config_paper` fills it with
 // the paper's Table 3 problem; `sms20_init` checks every field.
 typedef struct Sms20Config {
@@ -143,6 +179,9 @@ typedef struct Sms20Config {
   double f[SMS20_STATES];
   // Final time Tf of the finite-time problem, s, > 0.
   double tf;
+  // A solved gain older than this (s since its state) gives way to the LQR gain designed at
+  // arming, > 0 (`sms20_config_paper`: 0.1 s, the controller's default).
+  double max_gain_age_s;
   // Target joint positions (m for the base position, rad otherwise), reached at rest.
   double q_ref[SMS20_DOF];
   // One of the `SMS20_LAW_*` values.
@@ -159,11 +198,7 @@ typedef struct Sms20ConfigError {
   double value;
 } Sms20ConfigError;
 
-// Health of one step.
-//
-// `reserved` is kept zero and keeps the record's size when the command/gain split of the
-// two-task law lands (issue 13): it will carry the age of the gain the command used and
-// whether that gain is fresh, held after a failed solve, or the LQR fallback.
+// Health of one step (`sms20_step`) or one command (`sms20_command`: no Riccati figures).
 typedef struct Sms20Health {
   // One of the `SMS20_MODE_*` values.
   uint32_t mode;
@@ -187,9 +222,45 @@ typedef struct Sms20Health {
   double lyapunov_residual;
   // Tf - t, s (negative after Tf).
   double time_to_go;
-  // Zero; room for the gain age and the held / fallback state of the two-task law.
-  uint64_t reserved[4];
+  // Age of the newest solved gain the command holds, in control ticks and in s since the
+  // state it was solved from (also when the fallback was applied); `UINT64_MAX` and
+  // +infinity when no gain was received yet.
+  uint64_t gain_age_ticks;
+  double gain_age_s;
+  // One of the `SMS20_GAIN_*` values: the gain the command applied.
+  uint32_t gain_state;
+  // Gain solves failed since the held gain was solved (saturates at `UINT32_MAX`).
+  uint32_t gain_failed_solves;
+  // Zero.
+  uint64_t reserved;
 } Sms20Health;
+
+// Health of one gain solve (`sms20_gain_solve`).
+typedef struct Sms20GainHealth {
+  // The `SMS20_MODE_*` of the gain solved; `SMS20_MODE_SAFE` when the solve failed.
+  uint32_t mode;
+  // One of the `SMS20_STEP_*` values (`SMS20_STEP_OK`: a gain was published).
+  uint32_t error;
+  // The state entry for `SMS20_STEP_NON_FINITE_STATE`, else -1.
+  int32_t error_index;
+  // One of the `SMS20_CARE_*` values.
+  uint32_t care_path;
+  // 1 when the warm Riccati path was abandoned for the cold one.
+  uint32_t care_fallback;
+  // Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
+  uint32_t care_iterations_plus;
+  uint32_t care_iterations_minus;
+  uint32_t _pad;
+  // Relative residuals of the Riccati solutions (0 when not computed).
+  double care_residual_plus;
+  double care_residual_minus;
+  // Relative residual of the E Lyapunov equation (finite-time mode, else 0).
+  double lyapunov_residual;
+  // Tf - t of the state solved, s.
+  double time_to_go;
+  // Publication number of the gain published (1 for the first), 0 when nothing was.
+  uint64_t serial;
+} Sms20GainHealth;
 
 // Fill `config` with the paper's regulation problem (Table 3 weights, F = 20 Q, Tf = 10 s, the
 // target of section 5.2) for `law`. Returns `SMS20_OK`, `SMS20_ERR_NULL` or
@@ -230,5 +301,65 @@ int32_t sms20_step(Sms20Controller *ctrl,
 // # Safety
 // `ctrl` is null or a slot `sms20_init` succeeded on.
 int32_t sms20_reset(Sms20Controller *ctrl);
+
+// Check `config` and build the two-task controller into `slot` (`SMS20_TWO_TASK_SIZE` bytes
+// aligned to `SMS20_TWO_TASK_ALIGN`), as `sms20_init` does. Returns `SMS20_OK` or an
+// `SMS20_ERR_*` code; `error` (may be null) receives the code, the entry and the value.
+//
+// # Safety
+// `slot` is null or points to `SMS20_TWO_TASK_SIZE` writable bytes that no task uses yet;
+// `config` is null or points to an `Sms20Config`; `error` is null or points to a writable
+// `Sms20ConfigError`.
+int32_t sms20_two_task_init(struct Sms20TwoTask *slot,
+                            const struct Sms20Config *config,
+                            struct Sms20ConfigError *error);
+
+// Arm at the state `x` (`SMS20_STATES` doubles) of control tick `tick` at time `t`: the LQR
+// gain of A, B frozen there, the command's fallback when solved gains grow older than
+// `max_gain_age_s`. Before the tasks start (it touches both tasks' parts). Returns `SMS20_OK`,
+// `SMS20_ERR_STEP` (the design failed: `gain_health`, may be null, says why; the command then
+// holds old gains however old) or `SMS20_ERR_NULL`.
+//
+// # Safety
+// `ctrl` is null or a slot `sms20_two_task_init` succeeded on, used by no task during the
+// call; `x` is null or points to `SMS20_STATES` doubles; `gain_health` is null or writable.
+int32_t sms20_two_task_arm(struct Sms20TwoTask *ctrl,
+                           uint64_t tick,
+                           double t,
+                           const double *x,
+                           struct Sms20GainHealth *gain_health);
+
+// The gain task (low priority): solve the gain of the state snapshot `x` of control tick
+// `tick` at time `t` and publish it to the command task. Returns `SMS20_OK` (published),
+// `SMS20_ERR_STEP` (the solve failed: nothing published, the command holds the last good
+// gain; `gain_health` says why), `SMS20_ERR_BUSY` (another gain solve runs on this slot) or
+// `SMS20_ERR_NULL`. Bounded: every loop of the solve is capped.
+//
+// # Safety
+// `ctrl` is null or an armed slot (a second concurrent call returns `SMS20_ERR_BUSY` without
+// touching the solver: the hand-over's one publisher guards it); `x` is null or points to
+// `SMS20_STATES` doubles; `gain_health` is null or writable.
+int32_t sms20_gain_solve(struct Sms20TwoTask *ctrl,
+                         uint64_t tick,
+                         double t,
+                         const double *x,
+                         struct Sms20GainHealth *gain_health);
+
+// The command task (high priority): u = X (x_ref - x) at control tick `tick`, time `t`, state
+// `x` from the newest published gain (held after failed solves; the arming LQR gain when it is
+// older than `max_gain_age_s`) into `u` (`SMS20_DOF` doubles), the health (gain age and state)
+// to `health` (may be null). No iteration, never waits for the gain task. Returns `SMS20_OK`,
+// `SMS20_ERR_STEP` (the safe command: a bad state, a non-finite command or no gain) or
+// `SMS20_ERR_NULL`.
+//
+// # Safety
+// `ctrl` is null or an armed slot; one command task per slot; `x`, `u` are null or point to
+// arrays of the sizes above; `health` is null or writable.
+int32_t sms20_command(struct Sms20TwoTask *ctrl,
+                      uint64_t tick,
+                      double t,
+                      const double *x,
+                      double *u,
+                      struct Sms20Health *health);
 
 #endif  /* SMS20_H */

@@ -11,15 +11,18 @@
 //! every entry point returns an error code, none panics.
 #![cfg_attr(target_os = "none", no_std)]
 
-use controller::linalg::CarePath;
+use controller::control::command::CommandOptions;
+use controller::linalg::{CarePath, CareReport};
 use controller::models::SMS20;
 use controller::paper::regulation_config;
 pub use controller::regulator::Sms20Controller;
-use controller::regulator::{Config, Health, Law, Mode, StepError};
+use controller::regulator::{Config, GainAge, GainSource, Health, Law, Mode, StepError};
 use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
 pub mod replay;
+pub mod two_task;
+pub use two_task::*;
 
 /// Joints (generalized forces) of the controller.
 pub const SMS20_DOF: usize = 20;
@@ -29,10 +32,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1156712;
+pub const SMS20_CONTROLLER_SIZE: usize = 1156728;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1155264;
+pub const SMS20_CONTROLLER_SIZE: usize = 1155280;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -72,9 +75,23 @@ pub const SMS20_ERR_MODEL: i32 = 9;
 pub const SMS20_ERR_SOLVER_SETUP: i32 = 10;
 /// A step produced the safe command (zero force): `Sms20Health::error` says why.
 pub const SMS20_ERR_STEP: i32 = 11;
-/// `Sms20ConfigError::code`: the command law's maximum gain age is not finite and positive
+/// `Sms20ConfigError::code`: `Sms20Config::max_gain_age_s` is not finite and positive
 /// (`value` says it).
 pub const SMS20_ERR_CONFIG_MAX_GAIN_AGE: i32 = 12;
+/// `sms20_gain_solve`: another call of it is running on the same controller (one gain task
+/// per controller); nothing was solved.
+pub const SMS20_ERR_BUSY: i32 = 13;
+
+/// `Sms20Health::gain_state`: no gain was applied (the safe command).
+pub const SMS20_GAIN_NONE: u32 = 0;
+/// `Sms20Health::gain_state`: the newest solved gain, and the newest gain solve succeeded.
+pub const SMS20_GAIN_FRESH: u32 = 1;
+/// `Sms20Health::gain_state`: the newest solved gain, held: gain solves failed since
+/// (`gain_failed_solves`), or it is older than `max_gain_age_s` and no fallback was designed.
+pub const SMS20_GAIN_HELD: u32 = 2;
+/// `Sms20Health::gain_state`: the newest gain was older than `max_gain_age_s`: the LQR gain
+/// designed at arming.
+pub const SMS20_GAIN_FALLBACK: u32 = 3;
 
 /// `Sms20Health::mode`: finite-time SDRE (t < Tf).
 pub const SMS20_MODE_FINITE_TIME: u32 = 0;
@@ -123,6 +140,9 @@ pub struct Sms20Config {
     pub f: [f64; SMS20_STATES],
     /// Final time Tf of the finite-time problem, s, > 0.
     pub tf: f64,
+    /// A solved gain older than this (s since its state) gives way to the LQR gain designed at
+    /// arming, > 0 (`sms20_config_paper`: 0.1 s, the controller's default).
+    pub max_gain_age_s: f64,
     /// Target joint positions (m for the base position, rad otherwise), reached at rest.
     pub q_ref: [f64; SMS20_DOF],
     /// One of the `SMS20_LAW_*` values.
@@ -141,11 +161,7 @@ pub struct Sms20ConfigError {
     pub value: f64,
 }
 
-/// Health of one step.
-///
-/// `reserved` is kept zero and keeps the record's size when the command/gain split of the
-/// two-task law lands (issue 13): it will carry the age of the gain the command used and
-/// whether that gain is fresh, held after a failed solve, or the LQR fallback.
+/// Health of one step (`sms20_step`) or one command (`sms20_command`: no Riccati figures).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sms20Health {
@@ -171,8 +187,17 @@ pub struct Sms20Health {
     pub lyapunov_residual: f64,
     /// Tf - t, s (negative after Tf).
     pub time_to_go: f64,
-    /// Zero; room for the gain age and the held / fallback state of the two-task law.
-    pub reserved: [u64; 4],
+    /// Age of the newest solved gain the command holds, in control ticks and in s since the
+    /// state it was solved from (also when the fallback was applied); `UINT64_MAX` and
+    /// +infinity when no gain was received yet.
+    pub gain_age_ticks: u64,
+    pub gain_age_s: f64,
+    /// One of the `SMS20_GAIN_*` values: the gain the command applied.
+    pub gain_state: u32,
+    /// Gain solves failed since the held gain was solved (saturates at `UINT32_MAX`).
+    pub gain_failed_solves: u32,
+    /// Zero.
+    pub reserved: u64,
 }
 
 /// Fill `config` with the paper's regulation problem (Table 3 weights, F = 20 Q, Tf = 10 s, the
@@ -195,6 +220,7 @@ pub unsafe extern "C" fn sms20_config_paper(config: *mut Sms20Config, law: u32) 
         r: c.r.into(),
         f: c.f.into(),
         tf: c.tf,
+        max_gain_age_s: CommandOptions::default().max_gain_age_s,
         q_ref: core::array::from_fn(|i| c.x_ref[i]),
         law: law_code(law),
     };
@@ -296,8 +322,8 @@ unsafe fn init_checked(
     }
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
     let (slot, config) = unsafe { (&mut *slot, &*config) };
-    let config = controller_config(config)?;
-    match Sms20Controller::new(SMS20, config) {
+    let (config, options) = controller_config(config)?;
+    match Sms20Controller::with_options(SMS20, config, options) {
         Ok(c) => {
             slot.write(c);
             Ok(())
@@ -306,9 +332,12 @@ unsafe fn init_checked(
     }
 }
 
-/// The controller's configuration from the C one (the law checked here, the rest by `new`); the
-/// Coriolis factorisation and the solver options are the paper's (`regulation_config`).
-fn controller_config(c: &Sms20Config) -> Result<Config<SMS20_DOF, SMS20_STATES>, Sms20ConfigError> {
+/// The controller's configuration and command options from the C one (the law checked here,
+/// the rest by the controller); the Coriolis factorisation and the solver options are the
+/// paper's (`regulation_config`).
+pub(crate) fn controller_config(
+    c: &Sms20Config,
+) -> Result<(Config<SMS20_DOF, SMS20_STATES>, CommandOptions), Sms20ConfigError> {
     let Some(law) = law_of(c.law) else {
         return Err(config_error(SMS20_ERR_CONFIG_LAW, -1, 0.0));
     };
@@ -318,11 +347,14 @@ fn controller_config(c: &Sms20Config) -> Result<Config<SMS20_DOF, SMS20_STATES>,
     config.f = SVector::from(c.f);
     config.tf = c.tf;
     config.x_ref = SVector::from_fn(|i, _| if i < SMS20_DOF { c.q_ref[i] } else { 0.0 });
-    Ok(config)
+    let options = CommandOptions {
+        max_gain_age_s: c.max_gain_age_s,
+    };
+    Ok((config, options))
 }
 
 /// The C error of a rejected configuration.
-fn reject(e: controller::regulator::ConfigError) -> Sms20ConfigError {
+pub(crate) fn reject(e: controller::regulator::ConfigError) -> Sms20ConfigError {
     use controller::regulator::ConfigError as E;
     match e {
         E::Weight {
@@ -347,7 +379,7 @@ fn reject(e: controller::regulator::ConfigError) -> Sms20ConfigError {
     }
 }
 
-fn config_error(code: i32, index: i32, value: f64) -> Sms20ConfigError {
+pub(crate) fn config_error(code: i32, index: i32, value: f64) -> Sms20ConfigError {
     Sms20ConfigError { code, index, value }
 }
 
@@ -370,24 +402,32 @@ fn law_code(law: Law) -> u32 {
 
 /// The C health record of one step.
 pub fn health_record(h: &Health) -> Sms20Health {
-    let mode = match h.mode {
-        Mode::FiniteTime => SMS20_MODE_FINITE_TIME,
-        Mode::StationKeeping => SMS20_MODE_STATION_KEEPING,
-        Mode::InfiniteHorizon => SMS20_MODE_INFINITE_HORIZON,
-        Mode::Lqr => SMS20_MODE_LQR,
-        Mode::Safe => SMS20_MODE_SAFE,
+    let mut r = command_record(h.mode, h.error, h.source, h.gain_age, h.time_to_go);
+    r.lyapunov_residual = h.lyapunov_residual.map_or(0.0, finite_or_zero);
+    let c = care_fields(&h.care);
+    (r.care_path, r.care_fallback) = (c.path, c.fallback);
+    (r.care_iterations_plus, r.care_iterations_minus) = (c.iterations_plus, c.iterations_minus);
+    (r.care_residual_plus, r.care_residual_minus) = (c.residual_plus, c.residual_minus);
+    r
+}
+
+/// The C health record of a command (no Riccati figures: `SMS20_CARE_NONE`, zeros).
+pub(crate) fn command_record(
+    mode: Mode,
+    error: Option<StepError>,
+    source: Option<GainSource>,
+    gain_age: Option<GainAge>,
+    time_to_go: f64,
+) -> Sms20Health {
+    let (error, error_index) = error_code(error);
+    let (gain_state, failed) = match source {
+        None => (SMS20_GAIN_NONE, 0),
+        Some(GainSource::Fresh) => (SMS20_GAIN_FRESH, 0),
+        Some(GainSource::Held { failed_solves }) => (SMS20_GAIN_HELD, failed_solves),
+        Some(GainSource::Fallback) => (SMS20_GAIN_FALLBACK, 0),
     };
-    let (error, error_index) = match h.error {
-        None => (SMS20_STEP_OK, -1),
-        Some(StepError::NonFiniteState { index }) => (SMS20_STEP_NON_FINITE_STATE, index as i32),
-        Some(StepError::NonFiniteTime) => (SMS20_STEP_NON_FINITE_TIME, -1),
-        Some(StepError::Dynamics(_)) => (SMS20_STEP_DYNAMICS, -1),
-        Some(StepError::Solver(_)) => (SMS20_STEP_SOLVER, -1),
-        Some(StepError::NonFiniteCommand) => (SMS20_STEP_NON_FINITE_COMMAND, -1),
-        Some(StepError::NoGain) => (SMS20_STEP_NO_GAIN, -1),
-    };
-    let mut r = Sms20Health {
-        mode,
+    Sms20Health {
+        mode: mode_code(mode),
         error,
         error_index,
         care_path: SMS20_CARE_NONE,
@@ -397,27 +437,78 @@ pub fn health_record(h: &Health) -> Sms20Health {
         _pad: 0,
         care_residual_plus: 0.0,
         care_residual_minus: 0.0,
-        lyapunov_residual: h.lyapunov_residual.map_or(0.0, finite_or_zero),
-        time_to_go: h.time_to_go,
-        reserved: [0; 4],
+        lyapunov_residual: 0.0,
+        time_to_go,
+        gain_age_ticks: gain_age.map_or(u64::MAX, |a| a.ticks),
+        gain_age_s: gain_age.map_or(f64::INFINITY, |a| a.seconds),
+        gain_state,
+        gain_failed_solves: u32::try_from(failed).unwrap_or(u32::MAX),
+        reserved: 0,
+    }
+}
+
+pub(crate) fn mode_code(mode: Mode) -> u32 {
+    match mode {
+        Mode::FiniteTime => SMS20_MODE_FINITE_TIME,
+        Mode::StationKeeping => SMS20_MODE_STATION_KEEPING,
+        Mode::InfiniteHorizon => SMS20_MODE_INFINITE_HORIZON,
+        Mode::Lqr => SMS20_MODE_LQR,
+        Mode::Safe => SMS20_MODE_SAFE,
+    }
+}
+
+/// `SMS20_STEP_*` and the state entry of an error.
+pub(crate) fn error_code(error: Option<StepError>) -> (u32, i32) {
+    match error {
+        None => (SMS20_STEP_OK, -1),
+        Some(StepError::NonFiniteState { index }) => (SMS20_STEP_NON_FINITE_STATE, index as i32),
+        Some(StepError::NonFiniteTime) => (SMS20_STEP_NON_FINITE_TIME, -1),
+        Some(StepError::Dynamics(_)) => (SMS20_STEP_DYNAMICS, -1),
+        Some(StepError::Solver(_)) => (SMS20_STEP_SOLVER, -1),
+        Some(StepError::NonFiniteCommand) => (SMS20_STEP_NON_FINITE_COMMAND, -1),
+        Some(StepError::NoGain) => (SMS20_STEP_NO_GAIN, -1),
+    }
+}
+
+/// The Riccati figures of a health record.
+pub(crate) struct CareFields {
+    pub path: u32,
+    pub fallback: u32,
+    pub iterations_plus: u32,
+    pub iterations_minus: u32,
+    pub residual_plus: f64,
+    pub residual_minus: f64,
+}
+
+pub(crate) fn care_fields(care: &Option<CareReport>) -> CareFields {
+    let Some(c) = care else {
+        return CareFields {
+            path: SMS20_CARE_NONE,
+            fallback: 0,
+            iterations_plus: 0,
+            iterations_minus: 0,
+            residual_plus: 0.0,
+            residual_minus: 0.0,
+        };
     };
-    if let Some(c) = &h.care {
-        r.care_path = match c.path {
+    CareFields {
+        path: match c.path {
             CarePath::Warm => SMS20_CARE_WARM,
             CarePath::Cold => SMS20_CARE_COLD,
-        };
-        r.care_fallback = u32::from(c.fallback.is_some());
-        r.care_iterations_plus = c.stabilizing.map_or(0, |s| s.iterations as u32);
-        r.care_iterations_minus = c.antistabilizing.map_or(0, |s| s.iterations as u32);
-        r.care_residual_plus = c.stabilizing.map_or(0.0, |s| finite_or_zero(s.residual));
-        r.care_residual_minus = c.antistabilizing.map_or(0.0, |s| finite_or_zero(s.residual));
+        },
+        fallback: u32::from(c.fallback.is_some()),
+        iterations_plus: c.stabilizing.map_or(0, |s| s.iterations as u32),
+        iterations_minus: c.antistabilizing.map_or(0, |s| s.iterations as u32),
+        residual_plus: c.stabilizing.map_or(0.0, |s| finite_or_zero(s.residual)),
+        residual_minus: c
+            .antistabilizing
+            .map_or(0.0, |s| finite_or_zero(s.residual)),
     }
-    r
 }
 
 /// A residual the step did not compute (or a non-finite one) is 0 in the C record, with 0
 /// iterations: C callers compare residuals against limits, and NaN compares false.
-fn finite_or_zero(v: f64) -> f64 {
+pub(crate) fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() {
         v
     } else {

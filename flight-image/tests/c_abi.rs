@@ -55,13 +55,18 @@ fn paper_configuration_is_table_3() {
 #[test]
 fn every_bad_field_is_named() {
     let base = paper();
-    let cases: [(fn(&mut Sms20Config), i32, i32); 7] = [
+    let cases: [(fn(&mut Sms20Config), i32, i32); 8] = [
         (|c| c.q[7] = -1.0, SMS20_ERR_CONFIG_Q, 7),
         (|c| c.r[3] = 0.0, SMS20_ERR_CONFIG_R, 3),
         (|c| c.f[39] = f64::NAN, SMS20_ERR_CONFIG_F, 39),
         (|c| c.tf = -2.0, SMS20_ERR_CONFIG_TF, -1),
         (|c| c.q_ref[12] = f64::INFINITY, SMS20_ERR_CONFIG_Q_REF, 12),
         (|c| c.law = 3, SMS20_ERR_CONFIG_LAW, -1),
+        (
+            |c| c.max_gain_age_s = 0.0,
+            SMS20_ERR_CONFIG_MAX_GAIN_AGE,
+            -1,
+        ),
         (|_| {}, SMS20_OK, -1),
     ];
     for (spoil, code, index) in cases {
@@ -102,6 +107,8 @@ fn layout_constants_are_the_rust_layout() {
         SMS20_CONTROLLER_ALIGN,
         std::mem::align_of::<Sms20Controller>()
     );
+    assert_eq!(SMS20_TWO_TASK_SIZE, std::mem::size_of::<Sms20TwoTask>());
+    assert_eq!(SMS20_TWO_TASK_ALIGN, std::mem::align_of::<Sms20TwoTask>());
 }
 
 #[test]
@@ -129,7 +136,12 @@ fn step_command_health_and_safe_command() {
         "{h:?}"
     );
     assert_eq!(h.time_to_go, controller::paper::TF);
-    assert_eq!(h.reserved, [0; 4]);
+    // The first step's own gain, fresh, of age 0 (the single task solves every tick).
+    assert_eq!(
+        (h.gain_state, h.gain_age_ticks, h.gain_age_s),
+        (SMS20_GAIN_FRESH, 0, 0.0)
+    );
+    assert_eq!((h.gain_failed_solves, h.reserved), (0, 0));
     // SAFETY: as above.
     assert_eq!(
         unsafe { sms20_step(ctrl, 0.001, [0.0; 40].as_ptr(), u.as_mut_ptr(), &mut h) },
@@ -153,4 +165,126 @@ fn step_command_health_and_safe_command() {
         unsafe { sms20_step(ctrl, 0.0, null(), u.as_mut_ptr(), null_mut()) },
         SMS20_ERR_NULL
     );
+}
+
+fn zeroed<T>() -> T {
+    // SAFETY: used for the C records only (integers and doubles: all-zero bytes are a value).
+    unsafe { std::mem::zeroed() }
+}
+
+/// The two-task entry points and their degraded modes: no gain before arming (the safe
+/// command), the arming LQR fallback before the first gain, a fresh published gain with its
+/// age, a failed gain solve (nothing published, the gain held and the failure counted), and
+/// the fallback again once the held gain is older than `max_gain_age_s`.
+#[test]
+fn two_task_entry_points_and_degraded_modes() {
+    let config = paper();
+    let mut slot = Box::new(MaybeUninit::<Sms20TwoTask>::uninit());
+    let ctrl = slot.as_mut_ptr();
+    let mut e: Sms20ConfigError = zeroed();
+    // SAFETY: live pointers of the right types; one thread plays both tasks.
+    unsafe {
+        assert_eq!(sms20_two_task_init(ctrl, &config, &mut e), SMS20_OK);
+        let x0 = [0.0; 40];
+        let (mut u, mut h, mut g) = (
+            [f64::NAN; 20],
+            zeroed::<Sms20Health>(),
+            zeroed::<Sms20GainHealth>(),
+        );
+        // Not armed, nothing published: the safe command.
+        assert_eq!(
+            sms20_command(ctrl, 0, 0.0, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_ERR_STEP
+        );
+        assert_eq!(
+            (h.error, h.gain_state, h.mode),
+            (SMS20_STEP_NO_GAIN, SMS20_GAIN_NONE, SMS20_MODE_SAFE)
+        );
+        assert_eq!((h.gain_age_ticks, h.gain_age_s), (u64::MAX, f64::INFINITY));
+        assert!(u.iter().all(|&v| v == 0.0));
+        // Armed: the LQR design is the command until a gain is published.
+        assert_eq!(
+            sms20_two_task_arm(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
+            SMS20_OK
+        );
+        assert_eq!(
+            (g.mode, g.error, g.care_path),
+            (SMS20_MODE_LQR, SMS20_STEP_OK, SMS20_CARE_NONE)
+        );
+        assert_eq!(
+            sms20_command(ctrl, 0, 0.0, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_OK
+        );
+        assert_eq!(
+            (h.gain_state, h.mode),
+            (SMS20_GAIN_FALLBACK, SMS20_MODE_LQR)
+        );
+        let lqr_u = u;
+        // The first gain solve: cold, published as serial 1; the command applies it a tick later.
+        assert_eq!(
+            sms20_gain_solve(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
+            SMS20_OK
+        );
+        assert_eq!(
+            (g.mode, g.care_path, g.serial),
+            (SMS20_MODE_FINITE_TIME, SMS20_CARE_COLD, 1)
+        );
+        assert!(
+            g.care_residual_minus > 0.0 && g.care_residual_minus < 1e-8,
+            "{g:?}"
+        );
+        assert_eq!(
+            sms20_command(ctrl, 1, 0.001, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_OK
+        );
+        assert_eq!(
+            (h.gain_state, h.gain_age_ticks, h.gain_age_s),
+            (SMS20_GAIN_FRESH, 1, 0.001)
+        );
+        assert_eq!(
+            (h.mode, h.time_to_go),
+            (SMS20_MODE_FINITE_TIME, config.tf - 0.001)
+        );
+        assert_ne!(u, lqr_u);
+        let fresh_u = u;
+        // A failed solve (a NaN state): nothing published, the gain is held.
+        let mut bad = x0;
+        bad[7] = f64::NAN;
+        assert_eq!(
+            sms20_gain_solve(ctrl, 2, 0.002, bad.as_ptr(), &mut g),
+            SMS20_ERR_STEP
+        );
+        assert_eq!(
+            (g.error, g.error_index, g.serial),
+            (SMS20_STEP_NON_FINITE_STATE, 7, 0)
+        );
+        assert_eq!(
+            sms20_command(ctrl, 3, 0.001, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_OK
+        );
+        assert_eq!(
+            (h.gain_state, h.gain_failed_solves, h.gain_age_ticks),
+            (SMS20_GAIN_HELD, 1, 3)
+        );
+        assert_eq!(u, fresh_u);
+        // Older than max_gain_age_s (0.1 s): the LQR fallback again.
+        assert_eq!(
+            sms20_command(ctrl, 200, 0.2, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_OK
+        );
+        assert_eq!(
+            (h.gain_state, h.mode, h.gain_age_ticks),
+            (SMS20_GAIN_FALLBACK, SMS20_MODE_LQR, 200)
+        );
+        assert_eq!(u, lqr_u);
+        // Null pointers.
+        assert_eq!(
+            sms20_command(null_mut(), 0, 0.0, x0.as_ptr(), u.as_mut_ptr(), &mut h),
+            SMS20_ERR_NULL
+        );
+        assert_eq!(
+            sms20_gain_solve(ctrl, 0, 0.0, null(), &mut g),
+            SMS20_ERR_NULL
+        );
+    }
 }

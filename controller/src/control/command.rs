@@ -10,6 +10,7 @@
 use crate::control::gain::{Gain, Stamp};
 use crate::control::handover::{GainHandover, Read};
 use crate::control::health::{CommandHealth, GainAge, GainSource, Mode, StepError, SAFE_COMMAND};
+use crate::in_place::InPlace;
 use nalgebra::SVector;
 
 /// Limits of the command law.
@@ -50,7 +51,7 @@ pub struct CommandLaw<const N: usize, const NX: usize> {
     /// Solves failed since the held gain.
     failed_solves: u64,
     /// The LQR gain designed at arming (`None` before arming).
-    fallback: Option<Gain<N, NX>>,
+    fallback: InPlace<Gain<N, NX>>,
 }
 
 impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
@@ -64,7 +65,7 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
             copies: [Gain::zeroed(), Gain::zeroed()],
             held: None,
             failed_solves: 0,
-            fallback: None,
+            fallback: InPlace::empty(Gain::zeroed()),
         })
     }
 
@@ -76,19 +77,17 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
     pub fn reset(&mut self) {
         self.held = None;
         self.failed_solves = 0;
-        self.fallback = None;
+        self.fallback.clear();
     }
 
     /// The fallback: the LQR gain designed at arming for the current target
     /// ([`crate::control::gain_solver::GainSolver::arm`]).
     pub fn set_fallback(&mut self, lqr: &Gain<N, NX>) {
-        self.fallback
-            .get_or_insert_with(Gain::zeroed)
-            .clone_from(lqr);
+        self.fallback.fill_from(lqr);
     }
 
     pub fn fallback(&self) -> Option<&Gain<N, NX>> {
-        self.fallback.as_ref()
+        self.fallback.get()
     }
 
     /// The newest solved gain held.
@@ -177,7 +176,7 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
         let held = GainSource::Held {
             failed_solves: self.failed_solves,
         };
-        match (self.held_gain(), &self.fallback) {
+        match (self.held_gain(), self.fallback.get()) {
             (_, Some(f)) if too_old => Some((f, GainSource::Fallback)),
             (Some(g), _) if too_old || self.failed_solves > 0 => Some((g, held)),
             (Some(g), _) => Some((g, GainSource::Fresh)),

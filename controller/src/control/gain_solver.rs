@@ -14,10 +14,11 @@ use crate::control::finite_time::{FiniteTimeReport, FiniteTimeWorkspace};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Mode, StepError};
 use crate::control::regulator::{Config, ConfigError, Law};
-use crate::multibody::data::Data;
-use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
-use crate::multibody::model::Model;
 use crate::dynamics::sdc::{sdc, Sdc};
+use crate::in_place::InPlace;
+use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::multibody::data::Data;
+use crate::multibody::model::Model;
 use nalgebra::{Const, SMatrix, SVector};
 
 /// What the Riccati buffers of the [`GainSolver`] hold.
@@ -72,7 +73,7 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     gains: [Gain<N, NX>; 2],
     good: Option<usize>,
     /// The LQR gain designed at arming (A, B frozen at the arming state).
-    lqr: Option<Gain<N, NX>>,
+    lqr: InPlace<Gain<N, NX>>,
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
@@ -101,7 +102,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             solution: Solution::None,
             gains: [Gain::zeroed(), Gain::zeroed()],
             good: None,
-            lqr: None,
+            lqr: InPlace::empty(Gain::zeroed()),
         })
     }
 
@@ -121,7 +122,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     pub fn reset(&mut self) {
         self.care.invalidate();
         self.finite.forget_kappa();
-        self.lqr = None;
+        self.lqr.clear();
         self.good = None;
         self.solution = Solution::None;
     }
@@ -132,7 +133,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// cold solve of an unarmed run.
     pub fn arm(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Result<&Gain<N, NX>, StepError> {
         check_state(at.t, x)?;
-        self.lqr = None;
+        self.lqr.clear();
         self.update_sdc(x)?;
         let rep = self.solve_care(CareSolve::Cold);
         self.care.invalidate();
@@ -140,14 +141,12 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         rep?;
         self.k.copy_from(self.care.stabilizing());
         let i = self.form_gain(at, Mode::Lqr)?;
-        let lqr = self.lqr.get_or_insert_with(Gain::zeroed);
-        lqr.clone_from(&self.gains[i]);
-        Ok(lqr)
+        Ok(self.lqr.fill_from(&self.gains[i]))
     }
 
     /// The arming design ([`Self::arm`]).
     pub fn lqr_gain(&self) -> Option<&Gain<N, NX>> {
-        self.lqr.as_ref()
+        self.lqr.get()
     }
 
     /// Solve the gain of the state `x` stamped `at` (t in s from the start of the manoeuvre).
@@ -188,13 +187,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             let rep = self.solve_care(CareSolve::Cold)?;
             self.k.copy_from(self.care.stabilizing());
             let i = self.form_gain(at, Mode::Lqr)?;
-            self.lqr
-                .get_or_insert_with(Gain::zeroed)
-                .clone_from(&self.gains[i]);
+            self.lqr.fill_from(&self.gains[i]);
             care = Some(rep);
         }
         let i = self.good.map_or(0, |i| 1 - i);
-        if let Some(lqr) = &self.lqr {
+        if let Some(lqr) = self.lqr.get() {
             self.gains[i].clone_from(lqr);
             self.gains[i].state = at;
         }

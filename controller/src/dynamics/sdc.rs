@@ -73,19 +73,12 @@ pub fn sdc<const N: usize, const NX: usize>(
         CoriolisChoice::PseudoInverse => {
             let n2 = qd.norm_squared();
             if n2 > 0.0 {
-                let y = data.mass_inv * data.coriolis_vector;
-                out.a
-                    .fixed_view_mut::<N, N>(N, N)
-                    .gemm(-1.0 / n2, &y, &qd.transpose(), 0.0);
+                minus_rank_one(out, &data.mass_inv, &data.coriolis_vector, qd, n2);
             } else {
                 out.a.fixed_view_mut::<N, N>(N, N).fill(0.0);
             }
         }
-        CoriolisChoice::Christoffel => {
-            out.a
-                .fixed_view_mut::<N, N>(N, N)
-                .gemm(-1.0, &data.mass_inv, &data.coriolis, 0.0);
-        }
+        CoriolisChoice::Christoffel => minus_product(out, &data.mass_inv, &data.coriolis),
     }
     out.b.fixed_view_mut::<N, N>(N, 0).copy_from(&data.mass_inv);
     if out
@@ -99,4 +92,45 @@ pub fn sdc<const N: usize, const NX: usize>(
     } else {
         Err(DynamicsError::Overflow)
     }
+}
+
+/// The lower-right block of A for the rank-one C: -(M^-1 c) qd' / (qd' qd), written in place,
+/// with nalgebra's operations in nalgebra's order (`M^-1 * c` and `gemm(-1 / n2, y, qd', 0)`:
+/// y_i = sum_j M^-1_ij c_j accumulated over j, then a_ij = (alpha y_i) qd_j), bit for bit.
+/// Plain loops because the nalgebra calls, unrolled for N = 20 on the Cortex-A53, kept a
+/// 12 kB frame of spills and a 6 kB product temporary on the step's stack.
+#[inline(never)]
+fn minus_rank_one<const N: usize, const NX: usize>(
+    out: &mut Sdc<N, NX>,
+    mass_inv: &SMatrix<f64, N, N>,
+    c: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    n2: f64,
+) {
+    let mut y = [0.0f64; N];
+    for (j, &cj) in c.iter().enumerate() {
+        let col = mass_inv.column(j);
+        for (yi, &m) in y.iter_mut().zip(col.iter()) {
+            *yi = if j == 0 { m * cj } else { m * cj + *yi };
+        }
+    }
+    let alpha = -1.0 / n2;
+    for (j, &qj) in qd.iter().enumerate() {
+        for (i, &yi) in y.iter().enumerate() {
+            out.a[(N + i, N + j)] = alpha * yi * qj;
+        }
+    }
+}
+
+/// The lower-right block of A for a full C: -M^-1 C, written in place. Not inlined: the
+/// unrolled 20 x 20 x 20 product's spills stay in this frame, off the pseudo-inverse path.
+#[inline(never)]
+fn minus_product<const N: usize, const NX: usize>(
+    out: &mut Sdc<N, NX>,
+    mass_inv: &SMatrix<f64, N, N>,
+    coriolis: &SMatrix<f64, N, N>,
+) {
+    out.a
+        .fixed_view_mut::<N, N>(N, N)
+        .gemm(-1.0, mass_inv, coriolis, 0.0);
 }

@@ -482,12 +482,12 @@ fn table(paths: &[String]) -> Result<bool, String> {
 /// types (`controller/src/linalg/care.rs`, `lyapunov.rs`, `expm.rs`, `finite_time.rs`), with a
 /// check that the listed buffers add up to the workspace's `size_of`.
 fn buffers() -> Result<bool, String> {
-    use controller::multibody::data::Data;
+    use controller::dynamics::sdc::Sdc;
     use controller::finite_time::FiniteTimeWorkspace;
     use controller::linalg::{CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace};
+    use controller::multibody::data::Data;
     use controller::multibody::model::Model;
     use controller::regulator::Config;
-    use controller::dynamics::sdc::Sdc;
     use nalgebra::{Const, SMatrix};
     use std::mem::size_of;
     type Care = CareWorkspace<Const<40>, Const<20>, Const<80>>;

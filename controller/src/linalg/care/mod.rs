@@ -29,6 +29,7 @@ use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
 use super::lyapunov::LyapunovWorkspace;
 use super::{check_finite, check_shape, check_symmetric, symmetrize, LinalgError};
+use crate::in_place::InPlace;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use warm_start::History;
@@ -278,22 +279,18 @@ where
 /// The factor `L` of `R = L L'` for `q`, `r`: the stored one when they are the weights last
 /// checked (the usual case: the same every call), else checked and factored anew in place.
 fn checked_factor<'a, D: Dim, M: Dim>(
-    slot: &'a mut Option<CheckedWeights<D, M>>,
+    slot: &'a mut InPlace<CheckedWeights<D, M>>,
     q: &OMatrix<f64, D, D>,
     r: &OMatrix<f64, M, M>,
 ) -> Result<&'a OMatrix<f64, M, M>, LinalgError>
 where
     DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
 {
-    if !slot.as_ref().is_some_and(|w| w.matches(q, r)) {
-        let (n, m) = (q.shape_generic().0, r.shape_generic().0);
-        let w = slot.get_or_insert_with(|| CheckedWeights::zeros(n, m));
-        if let Err(e) = w.check(q, r) {
-            *slot = None;
-            return Err(e);
-        }
+    if !slot.get().is_some_and(|w| w.matches(q, r)) {
+        // Checked in the slot's own buffers (no copy of the weights on the stack).
+        return slot.fill_with(|w| w.check(q, r)).map(|w| &w.l);
     }
-    match slot {
+    match slot.get() {
         Some(w) => Ok(&w.l),
         None => Err(LinalgError::NotReady {
             what: "CARE weights not checked",
@@ -318,7 +315,7 @@ where
     gt: OMatrix<f64, M, D>,
     /// The weights of the last call that passed their checks: a call with the same weights
     /// skips those checks and the factorisation of R.
-    weights: Option<CheckedWeights<D, M>>,
+    weights: InPlace<CheckedWeights<D, M>>,
     /// `K+` and `K-` with their closed loops, indexed by [`Branch`].
     branches: [Solution<D>; 2],
     kg: OMatrix<f64, D, M>,
@@ -375,7 +372,7 @@ where
             s: z(),
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
-            weights: None,
+            weights: InPlace::empty(CheckedWeights::zeros(n, m)),
             branches: [solution(), solution()],
             kg: OMatrix::zeros_generic(n, m),
             kgt: OMatrix::zeros_generic(m, n),
