@@ -9,9 +9,9 @@
 use crate::control::command::{check_state, CommandLaw, CommandOptions, CommandOptionsError};
 use crate::control::gain::Stamp;
 use crate::control::gain_solver::{GainSolver, SolveReport};
-use crate::dynamics::sdc::CoriolisChoice;
 use crate::linalg::{CareOptions, LinalgError};
 use crate::multibody::model::Model;
+use crate::dynamics::sdc::CoriolisChoice;
 use nalgebra::{SMatrix, SVector};
 
 pub use crate::control::health::{GainAge, GainSource, Health, Mode, StepError, SAFE_COMMAND};
