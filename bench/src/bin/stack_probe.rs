@@ -24,14 +24,14 @@
 
 use bench::rig;
 
-use controller::multibody::data::Data;
-use controller::finite_time::FiniteTimeWorkspace;
+use controller::dynamics::sdc::Sdc;
+use controller::finite_time::FactoredFiniteTime;
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
+use controller::multibody::data::Data;
 use controller::multibody::model::Model;
 use controller::regulator::{Config, Health, Sms20Controller};
-use controller::dynamics::sdc::Sdc;
 use nalgebra::{Const, SMatrix, SVector};
 use serde_json::json;
 use std::hint::black_box;
@@ -194,10 +194,10 @@ impl StaticSizes {
             ("Sdc<20, 40> (A, B)", size_of::<Sdc<20, 40>>()),
             ("CareWorkspace<40, 20, 80>", size_of::<Care>()),
             (
-                "FiniteTimeWorkspace<40>",
-                size_of::<FiniteTimeWorkspace<40>>(),
+                "FactoredFiniteTime<40> (finite-time flight path)",
+                size_of::<FactoredFiniteTime<40>>(),
             ),
-            ("Q, R, K, gain X, u and flags (rest)", 0),
+            ("Q, R, K, the gains, u and flags (rest)", 0),
         ];
         let total = size_of::<Sms20Controller>();
         let listed: usize = parts.iter().map(|p| p.1).sum();
@@ -205,7 +205,7 @@ impl StaticSizes {
         parts.last_mut().unwrap().1 = total - listed;
         let sub = [
             (
-                "LyapunovWorkspace<40> (2 in the CARE workspace, 1 in the finite-time one)",
+                "LyapunovWorkspace<40> (2 in the CARE workspace)",
                 size_of::<LyapunovWorkspace<Const<40>>>(),
             ),
             ("ExpmWorkspace<40>", size_of::<ExpmWorkspace<Const<40>>>()),
@@ -329,7 +329,7 @@ fn stage_probes(
     let mut data = Box::new(Data::<20>::new());
     let mut sd = Box::new(Sdc::<20, 40>::new());
     let mut care = Box::new(Care::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
-    let mut fin = Box::new(FiniteTimeWorkspace::<40>::new());
+    let mut fin = Box::new(FactoredFiniteTime::<40>::new());
     let mut k = Box::new(SMatrix::<f64, 40, 40>::zeros());
     let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
     let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
@@ -341,7 +341,8 @@ fn stage_probes(
     stages.push((
         "sdc (crba, Coriolis, M^-1, A, B)",
         probe_fn(&mut || {
-            controller::dynamics::sdc::sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis).unwrap();
+            controller::dynamics::sdc::sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis)
+                .unwrap();
         }),
     ));
     stages.push((

@@ -4,7 +4,7 @@
 //! kappa(t) = E + exp(Acl (t - Tf)) (kappa(Tf) - E) exp(Acl' (t - Tf)), and K(t) = K- + kappa^-1,
 //! so that K(Tf) = F and K -> K+ far from Tf (E = (K+ - K-)^-1).
 //!
-//! The flight path ([`FiniteTimeWorkspace::gain_factored`]) works in the real Schur basis of
+//! The flight path ([`FactoredFiniteTime::gain_factored`]) works in the real Schur basis of
 //! Acl = U T U' (the factorisation the Riccati solver leaves behind): T E~ + E~ T' = U' S U,
 //! exp(Acl tau) = U exp(T tau) U' with the quasi-triangular exponential, and
 //! kappa = U [E~ + e^{T tau} (U' kappa_f U - E~) e^{T' tau}] U', so only a few dense products
@@ -20,21 +20,17 @@ use crate::linalg::{
 };
 use nalgebra::{Const, SMatrix, SVector};
 
-/// Buffers of the finite-time gain for `NX` states.
-pub struct FiniteTimeWorkspace<const NX: usize> {
-    lyap: LyapunovWorkspace<Const<NX>>,
+/// Buffers of the finite-time gain for `NX` states on the flight path (the Schur basis of the
+/// Riccati solver's closed loop: [`Self::gain_factored`]); what the gain solver holds.
+pub struct FactoredFiniteTime<const NX: usize> {
     expm: ExpmWorkspace<Const<NX>>,
     chol: CholeskyWorkspace<Const<NX>>,
     /// Cholesky factor of `kappa_schur` (valid when `kappa_state` is `Factored`).
     chol_kappa: CholeskyWorkspace<Const<NX>>,
     kappa_state: Kappa,
-    /// Acl = A - S K- (dense reference path [`Self::gain`]).
-    pub acl: SMatrix<f64, NX, NX>,
-    /// E of the algebraic Lyapunov equation (dense path; after [`Self::gain_factored`] call
+    /// E of the algebraic Lyapunov equation (dense path [`FiniteTimeWorkspace::gain`]; after [`Self::gain_factored`] call
     /// [`Self::e_matrix`], which forms it from `e_schur`).
     pub e: SMatrix<f64, NX, NX>,
-    /// kappa(t) (dense reference path [`Self::gain`] only).
-    pub kappa: SMatrix<f64, NX, NX>,
     /// U' kappa(t) U, kappa in the Schur basis of Acl ([`Self::gain_factored`]).
     pub kappa_schur: SMatrix<f64, NX, NX>,
     /// U' E U ([`Self::gain_factored`]).
@@ -49,12 +45,24 @@ pub struct FiniteTimeWorkspace<const NX: usize> {
     ext: [usize; NX],
 }
 
-/// Whether kappa(t) is factored in `chol_kappa` (what [`FiniteTimeWorkspace::riccati`] and
-/// [`FiniteTimeWorkspace::riccati_times`] need).
+/// The flight path's buffers plus the dense reference path's own ([`Self::gain`]: its own
+/// Schur factorisation of Acl and the dense exponential). Derefs to [`FactoredFiniteTime`], so
+/// every flight-path method and field is reached through it too.
+pub struct FiniteTimeWorkspace<const NX: usize> {
+    factored: FactoredFiniteTime<NX>,
+    lyap: LyapunovWorkspace<Const<NX>>,
+    /// Acl = A - S K- (dense reference path [`Self::gain`]).
+    pub acl: SMatrix<f64, NX, NX>,
+    /// kappa(t) (dense reference path [`Self::gain`] only).
+    pub kappa: SMatrix<f64, NX, NX>,
+}
+
+/// Whether kappa(t) is factored in `chol_kappa` (what [`FactoredFiniteTime::riccati`] and
+/// [`FactoredFiniteTime::riccati_times`] need).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Kappa {
     NotFactored,
-    /// By the last successful [`FiniteTimeWorkspace::kappa_factored`], at Tf - t = `time_to_go`.
+    /// By the last successful [`FactoredFiniteTime::kappa_factored`], at Tf - t = `time_to_go`.
     Factored {
         time_to_go: f64,
     },
@@ -106,18 +114,15 @@ pub struct FiniteTimeReport {
     pub expm_denominator_cond1: f64,
 }
 
-impl<const NX: usize> FiniteTimeWorkspace<NX> {
+impl<const NX: usize> FactoredFiniteTime<NX> {
     pub fn new() -> Self {
         let n = Const::<NX>;
-        let mut ws = FiniteTimeWorkspace {
-            lyap: LyapunovWorkspace::new(n),
+        let mut ws = FactoredFiniteTime {
             expm: ExpmWorkspace::new(n),
             chol: CholeskyWorkspace::new(n),
             chol_kappa: CholeskyWorkspace::new(n),
             kappa_state: Kappa::NotFactored,
-            acl: SMatrix::zeros(),
             e: SMatrix::zeros(),
-            kappa: SMatrix::zeros(),
             kappa_schur: SMatrix::zeros(),
             e_schur: SMatrix::zeros(),
             phi: SMatrix::zeros(),
@@ -140,52 +145,6 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     ) -> Result<(), LinalgError> {
         chol.factor(src)?;
         chol.inverse_to(dst)
-    }
-
-    /// The finite-time Riccati solution K(t) into `k`, from A, S = B R^-1 B', the
-    /// anti-stabilising K- and the terminal weight F, at time `t` with horizon `tf` (t <= tf).
-    pub fn gain(
-        &mut self,
-        a: &SMatrix<f64, NX, NX>,
-        s: &SMatrix<f64, NX, NX>,
-        k_minus: &SMatrix<f64, NX, NX>,
-        f: &SMatrix<f64, NX, NX>,
-        t: f64,
-        tf: f64,
-        k: &mut SMatrix<f64, NX, NX>,
-    ) -> Result<FiniteTimeReport, LinalgError> {
-        self.acl.copy_from(a);
-        self.acl.gemm(-1.0, s, k_minus, 1.0);
-        let rep = lyapunov(
-            &mut self.lyap,
-            &self.acl,
-            s,
-            LyapunovForm::Standard,
-            &mut self.e,
-        )?;
-        self.e_form = EForm::Formed;
-        // kappa(Tf) = (F - K-)^-1 (positive definite: F >= 0 and K- < 0).
-        self.tmp.copy_from(f);
-        self.tmp -= k_minus;
-        Self::spd_inverse(&mut self.chol, &self.tmp, &mut self.tmp2)?;
-        self.tmp2 -= &self.e;
-        let time_to_go = tf - t;
-        let ex = expm_scaled(&mut self.expm, &self.acl, -time_to_go, &mut self.phi)?;
-        // kappa = E + Phi (kappa_f - E) Phi'.
-        self.tmp.gemm(1.0, &self.phi, &self.tmp2, 0.0);
-        self.kappa.copy_from(&self.e);
-        self.kappa.gemm(1.0, &self.tmp, &self.phi.transpose(), 1.0);
-        symmetrize(&mut self.kappa);
-        Self::spd_inverse(&mut self.chol, &self.kappa, k)?;
-        *k += k_minus;
-        Ok(FiniteTimeReport {
-            lyapunov_residual: rep.residual,
-            expm_squarings: ex.squarings,
-            time_to_go,
-            expm_degree: ex.degree,
-            expm_split: ex.split,
-            expm_denominator_cond1: ex.denominator_cond1,
-        })
     }
 
     /// The finite-time Riccati solution K(t) into `k`: [`Self::kappa_factored`] followed by
@@ -456,10 +415,10 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     ) -> Result<(), LinalgError> {
         self.require_kappa()?;
         let mut y = SVector::<f64, NX>::zeros();
-        y.gemv(1.0, &self.ut, v, 0.0);
+        gemv(&mut y, &self.ut, v, 0.0);
         self.chol_kappa.solve_in_place(&mut y)?;
-        out.gemv_tr(1.0, &self.ut, &y, 0.0);
-        out.gemv(1.0, k_minus, v, 1.0);
+        gemv_tr(out, &self.ut, &y);
+        gemv(out, k_minus, v, 1.0);
         if !out.iter().all(|x| x.is_finite()) {
             return Err(LinalgError::NonFinite {
                 what: "finite-time K(t) v",
@@ -469,7 +428,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     }
 }
 
-impl<const NX: usize> FiniteTimeWorkspace<NX> {
+impl<const NX: usize> FactoredFiniteTime<NX> {
     /// E = U E~ U' of the last [`Self::gain_factored`] (two dense products, formed once).
     pub fn e_matrix(&mut self) -> &SMatrix<f64, NX, NX> {
         if self.e_form == EForm::SchurBasis {
@@ -518,8 +477,118 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     }
 }
 
+impl<const NX: usize> Default for FactoredFiniteTime<NX> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const NX: usize> FiniteTimeWorkspace<NX> {
+    pub fn new() -> Self {
+        FiniteTimeWorkspace {
+            factored: FactoredFiniteTime::new(),
+            lyap: LyapunovWorkspace::new(Const::<NX>),
+            acl: SMatrix::zeros(),
+            kappa: SMatrix::zeros(),
+        }
+    }
+
+    /// The finite-time Riccati solution K(t) into `k`, from A, S = B R^-1 B', the
+    /// anti-stabilising K- and the terminal weight F, at time `t` with horizon `tf` (t <= tf).
+    pub fn gain(
+        &mut self,
+        a: &SMatrix<f64, NX, NX>,
+        s: &SMatrix<f64, NX, NX>,
+        k_minus: &SMatrix<f64, NX, NX>,
+        f: &SMatrix<f64, NX, NX>,
+        t: f64,
+        tf: f64,
+        k: &mut SMatrix<f64, NX, NX>,
+    ) -> Result<FiniteTimeReport, LinalgError> {
+        self.acl.copy_from(a);
+        self.acl.gemm(-1.0, s, k_minus, 1.0);
+        let rep = lyapunov(
+            &mut self.lyap,
+            &self.acl,
+            s,
+            LyapunovForm::Standard,
+            &mut self.factored.e,
+        )?;
+        self.factored.e_form = EForm::Formed;
+        // kappa(Tf) = (F - K-)^-1 (positive definite: F >= 0 and K- < 0).
+        self.factored.tmp.copy_from(f);
+        self.factored.tmp -= k_minus;
+        FactoredFiniteTime::spd_inverse(
+            &mut self.factored.chol,
+            &self.factored.tmp,
+            &mut self.factored.tmp2,
+        )?;
+        self.factored.tmp2 -= &self.factored.e;
+        let time_to_go = tf - t;
+        let ex = expm_scaled(
+            &mut self.factored.expm,
+            &self.acl,
+            -time_to_go,
+            &mut self.factored.phi,
+        )?;
+        // kappa = E + Phi (kappa_f - E) Phi'.
+        self.factored
+            .tmp
+            .gemm(1.0, &self.factored.phi, &self.factored.tmp2, 0.0);
+        self.kappa.copy_from(&self.factored.e);
+        self.kappa
+            .gemm(1.0, &self.factored.tmp, &self.factored.phi.transpose(), 1.0);
+        symmetrize(&mut self.kappa);
+        FactoredFiniteTime::spd_inverse(&mut self.factored.chol, &self.kappa, k)?;
+        *k += k_minus;
+        Ok(FiniteTimeReport {
+            lyapunov_residual: rep.residual,
+            expm_squarings: ex.squarings,
+            time_to_go,
+            expm_degree: ex.degree,
+            expm_split: ex.split,
+            expm_denominator_cond1: ex.denominator_cond1,
+        })
+    }
+}
+
 impl<const NX: usize> Default for FiniteTimeWorkspace<NX> {
     fn default() -> Self {
         Self::new()
     }
+}
+
+impl<const NX: usize> core::ops::Deref for FiniteTimeWorkspace<NX> {
+    type Target = FactoredFiniteTime<NX>;
+    fn deref(&self) -> &FactoredFiniteTime<NX> {
+        &self.factored
+    }
+}
+
+impl<const NX: usize> core::ops::DerefMut for FiniteTimeWorkspace<NX> {
+    fn deref_mut(&mut self) -> &mut FactoredFiniteTime<NX> {
+        &mut self.factored
+    }
+}
+
+/// `y = A x + beta y` (nalgebra's `gemv`). Not inlined: on the Cortex-A53 the unrolled 40 x 40
+/// products kept kilobytes of spills in the frame of the step's command path.
+#[inline(never)]
+pub(crate) fn gemv<const R: usize, const C: usize>(
+    y: &mut SVector<f64, R>,
+    a: &SMatrix<f64, R, C>,
+    x: &SVector<f64, C>,
+    beta: f64,
+) {
+    y.gemv(1.0, a, x, beta);
+}
+
+/// `y = A' x` (nalgebra's `gemv_tr`), not inlined for the same reason as [`gemv`].
+#[inline(never)]
+pub(crate) fn gemv_tr<const R: usize, const C: usize>(
+    y: &mut SVector<f64, C>,
+    a: &SMatrix<f64, R, C>,
+    x: &SVector<f64, R>,
+) {
+    y.gemv_tr(1.0, a, x, 0.0);
 }

@@ -10,7 +10,7 @@
 //! CARE then holds no solution and its next solve runs cold).
 
 use crate::control::command::check_state;
-use crate::control::finite_time::{FiniteTimeReport, FiniteTimeWorkspace};
+use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Mode, StepError};
 use crate::control::regulator::{Config, ConfigError, Law};
@@ -62,7 +62,7 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     pub data: Data<N>,
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
-    finite: FiniteTimeWorkspace<NX>,
+    finite: FactoredFiniteTime<NX>,
     qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
     /// Riccati matrix K of the last successful solve, as `solution` says.
@@ -95,7 +95,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             data: Data::new(),
             sdc: Sdc::new(),
             care,
-            finite: FiniteTimeWorkspace::new(),
+            finite: FactoredFiniteTime::new(),
             qm: SMatrix::from_diagonal(&config.q),
             rm: SMatrix::from_diagonal(&config.r),
             k: SMatrix::zeros(),
@@ -334,13 +334,13 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
                     what: "paper command: no successful solve",
                 }))
             }
-            (Solution::Infinite, Some(i)) => u.gemv(1.0, &self.gains[i].x, &dx, 0.0),
+            (Solution::Infinite, Some(i)) => gemv(u, &self.gains[i].x, &dx, 0.0),
             (Solution::FiniteTime, Some(_)) => {
                 let mut kdx = SVector::<f64, NX>::zeros();
                 self.finite
                     .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)
                     .map_err(StepError::Solver)?;
-                u.gemv_tr(1.0, &self.sdc.b, &kdx, 0.0);
+                gemv_tr(u, &self.sdc.b, &kdx);
                 for i in 0..N {
                     u[i] /= self.config.r[i];
                 }

@@ -6,7 +6,7 @@ use crate::dynamics::error::DynamicsError;
 use crate::dynamics::rnea::rnea;
 use crate::multibody::data::Data;
 use crate::multibody::model::Model;
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 
 /// c(q, qd) into `data.coriolis_vector`.
 pub fn coriolis_vector<const N: usize>(
@@ -30,7 +30,7 @@ pub fn coriolis_matrix_pinv<const N: usize>(
     coriolis_vector(model, data, q, qd)?;
     let n2 = qd.norm_squared();
     if n2 > 0.0 && n2.is_finite() {
-        data.coriolis = data.coriolis_vector * (qd.transpose() / n2);
+        rank_one(&mut data.coriolis, &data.coriolis_vector, qd, n2);
     } else {
         data.coriolis.as_mut_slice().fill(0.0);
     }
@@ -38,5 +38,24 @@ pub fn coriolis_matrix_pinv<const N: usize>(
         Ok(())
     } else {
         Err(DynamicsError::Overflow)
+    }
+}
+
+/// C = c (qd' / n2) in place, entry by entry as nalgebra's `c * (qd.transpose() / n2)` computes
+/// it (C_ij = (1 c_i) (qd_j / n2), and 1 c_i = c_i exactly), bit for bit. Plain loops, not
+/// inlined: the nalgebra product, unrolled for N = 20, kept a 20 x 20 temporary and 4 kB of
+/// spills on the Cortex-A53's step stack.
+#[inline(never)]
+fn rank_one<const N: usize>(
+    out: &mut SMatrix<f64, N, N>,
+    c: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    n2: f64,
+) {
+    for (j, &qj) in qd.iter().enumerate() {
+        let s = qj / n2;
+        for (i, &ci) in c.iter().enumerate() {
+            out[(i, j)] = ci * s;
+        }
     }
 }

@@ -122,15 +122,27 @@ fn minus_rank_one<const N: usize, const NX: usize>(
     }
 }
 
-/// The lower-right block of A for a full C: -M^-1 C, written in place. Not inlined: the
-/// unrolled 20 x 20 x 20 product's spills stay in this frame, off the pseudo-inverse path.
+/// The lower-right block of A for a full C: -M^-1 C, written in place, with the operations of
+/// nalgebra's `gemm(-1, M^-1, C, 0)` (column j: a_ij = sum over k of (-1 m_ik) c_kj,
+/// accumulated from k = 0 up, the first term alone), bit for bit. Plain loops, not inlined:
+/// the unrolled 20 x 20 x 20 nalgebra product kept an 11 kB frame of spills.
 #[inline(never)]
 fn minus_product<const N: usize, const NX: usize>(
     out: &mut Sdc<N, NX>,
     mass_inv: &SMatrix<f64, N, N>,
     coriolis: &SMatrix<f64, N, N>,
 ) {
-    out.a
-        .fixed_view_mut::<N, N>(N, N)
-        .gemm(-1.0, mass_inv, coriolis, 0.0);
+    for j in 0..N {
+        let mut col = [0.0f64; N];
+        for k in 0..N {
+            let ckj = coriolis[(k, j)];
+            for (i, y) in col.iter_mut().enumerate() {
+                let term = -1.0 * mass_inv[(i, k)] * ckj;
+                *y = if k == 0 { term } else { term + *y };
+            }
+        }
+        for (i, &y) in col.iter().enumerate() {
+            out.a[(N + i, N + j)] = y;
+        }
+    }
 }

@@ -479,11 +479,13 @@ fn table(paths: &[String]) -> Result<bool, String> {
 /// What each buffer of the controller costs on this host (64-bit; a 32-bit target differs in
 /// the `usize` index arrays only). The parts are `size_of` of the controller's public types;
 /// the buffers inside the solver workspaces are private fields, listed from their declared
-/// types (`controller/src/linalg/care.rs`, `lyapunov.rs`, `expm.rs`, `finite_time.rs`), with a
+/// types (`controller/src/linalg/care/mod.rs`, `lyapunov.rs`, `expm.rs`,
+/// `controller/src/control/finite_time.rs`), with a
 /// check that the listed buffers add up to the workspace's `size_of`.
 fn buffers() -> Result<bool, String> {
+    use controller::control::gain::Gain;
     use controller::dynamics::sdc::Sdc;
-    use controller::finite_time::FiniteTimeWorkspace;
+    use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
     use controller::linalg::{CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace};
     use controller::multibody::data::Data;
     use controller::multibody::model::Model;
@@ -506,8 +508,8 @@ fn buffers() -> Result<bool, String> {
         ("Sdc<20, 40> (A, B)", size_of::<Sdc<20, 40>>()),
         ("CareWorkspace<40, 20, 80>", size_of::<Care>()),
         (
-            "FiniteTimeWorkspace<40>",
-            size_of::<FiniteTimeWorkspace<40>>(),
+            "FactoredFiniteTime<40> (finite-time flight path)",
+            size_of::<FactoredFiniteTime<40>>(),
         ),
     ];
     let listed: usize = parts.iter().map(|p| p.1).sum();
@@ -515,12 +517,13 @@ fn buffers() -> Result<bool, String> {
     for (name, b) in parts {
         println!("| {name} | | {b} |");
     }
-    println!("| Controller fields qm, rm, k, gain, u, flags | Q, R, K, X (40x40, 20x20, 40x40, 20x40) | {} |", total - listed);
+    let gain = size_of::<Gain<20, 40>>();
+    println!("| Controller, the rest | Q, R, K (40x40, 20x20, 40x40); gains: the solver's 2 and its LQR design, the command law's 2 and its fallback (6 x Gain<20, 40> of {gain} B: X 20x40, x_ref, stamp); u; flags | {} |", total - listed);
     println!("| **Sms20Controller** | | **{total}** |");
     let usz = size_of::<usize>();
     let groups: [(&str, &str, usize, usize); 4] = [
-        ("CareWorkspace<40, 20, 80>", "s, q_checked, kp, km, res, delta, t1, t2, t3 (9 x 40x40); g, gt, kg, kgt (4 x 40x20); rl, r_checked (2 x 20x20)", 9 * m40 + 4 * m40x20 + 2 * m20, 0),
-        ("CareWorkspace<40, 20, 80>", "lyap_p, lyap_m (2 LyapunovWorkspace<40>)", 2 * lyap, 0),
+        ("CareWorkspace<40, 20, 80>", "s, weights.q (the checked Q), branches K+ and K-, res, delta, t1, t2, t3 (9 x 40x40); g, gt, kg, kgt (4 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor)", 9 * m40 + 4 * m40x20 + 2 * m20, 0),
+        ("CareWorkspace<40, 20, 80>", "the closed loops of K+ and K- (2 LyapunovWorkspace<40>: the warm Schur forms)", 2 * lyap, 0),
         ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80, the cold path's sign function); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
         ("CareWorkspace<40, 20, 80>", "history (6 x 40x40, the warm start's extrapolation)", 6 * m40, size_of::<Care>()),
     ];
@@ -532,16 +535,17 @@ fn buffers() -> Result<bool, String> {
             println!("| {part} | scalars and flags | {} |", whole - care_sum);
         }
     }
-    let ft = size_of::<FiniteTimeWorkspace<40>>();
-    let ft_listed = lyap + expm + 2 * chol + 9 * m40 + 40 * usz;
-    println!("| FiniteTimeWorkspace<40> | lyap (LyapunovWorkspace<40>) | {lyap} |");
-    println!("| FiniteTimeWorkspace<40> | expm (ExpmWorkspace<40>) | {expm} |");
+    let ft = size_of::<FactoredFiniteTime<40>>();
+    let ft_listed = expm + 2 * chol + 7 * m40 + 40 * usz;
+    println!("| FactoredFiniteTime<40> | expm (ExpmWorkspace<40>) | {expm} |");
     println!(
-        "| FiniteTimeWorkspace<40> | chol, chol_kappa (2 CholeskyWorkspace<40>) | {} |",
+        "| FactoredFiniteTime<40> | chol, chol_kappa (2 CholeskyWorkspace<40>) | {} |",
         2 * chol
     );
-    println!("| FiniteTimeWorkspace<40> | acl, e, kappa, kappa_schur, e_schur, phi, ut, tmp, tmp2 (9 x 40x40); ext (40 usize) | {} |", 9 * m40 + 40 * usz);
-    println!("| FiniteTimeWorkspace<40> | flags | {} |", ft - ft_listed);
+    println!("| FactoredFiniteTime<40> | e, kappa_schur, e_schur, phi, ut, tmp, tmp2 (7 x 40x40); ext (40 usize) | {} |", 7 * m40 + 40 * usz);
+    println!("| FactoredFiniteTime<40> | flags | {} |", ft - ft_listed);
+    let dense = size_of::<FiniteTimeWorkspace<40>>();
+    println!("| FiniteTimeWorkspace<40> (the dense reference path, not in the controller) | FactoredFiniteTime<40>; lyap (LyapunovWorkspace<40>); acl, kappa (2 x 40x40) | {dense} |");
     println!("| LyapunovWorkspace<40> | a, u, ut, t, tt, t2, t2t, w, tmp, tmp2 (10 x 40x40); scalars | {lyap} |");
     println!("| ExpmWorkspace<40> | a, a2, a4, a6, u, v, tmp, b1, b2 (9 x 40x40); ipiv, x1, x2, ext | {expm} |");
     println!("| CholeskyWorkspace<40> | l (40x40); v, w | {chol} |");
@@ -551,6 +555,7 @@ fn buffers() -> Result<bool, String> {
         && size_of::<Care>() - care_sum < 256
         && ft_listed <= ft
         && ft - ft_listed < 64
+        && dense == ft + lyap + 2 * m40
         && lyap_listed <= lyap
         && lyap - lyap_listed < 64
         && expm_listed <= expm
