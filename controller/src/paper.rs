@@ -5,7 +5,7 @@
 //! Weights exactly as printed: Q = diag(10 x6, 8 x14, 1 x20), R = diag(1e-3 x6, 10 x14),
 //! F = 20 Q; Tf = 10 s; the target pose of section 5.2 at rest.
 
-use crate::control::regulator::{Config, Law};
+use crate::control::config::{Config, Law};
 use crate::linalg::CareOptions;
 use crate::CoriolisChoice;
 use nalgebra::SVector;

@@ -42,10 +42,20 @@ fn in_place_blocks_are_the_nalgebra_products_bit_for_bit() {
                 }
             }
             let block = out.a.fixed_view::<20, 20>(20, 20).into_owned();
-            assert_eq!(bits(block.as_slice()), bits(expected.as_slice()), "{choice:?}");
+            assert_eq!(
+                bits(block.as_slice()),
+                bits(expected.as_slice()),
+                "{choice:?}"
+            );
             // The constant blocks and B = [0; M^-1] as before.
-            assert_eq!(out.a.fixed_view::<20, 20>(0, 20).into_owned(), SMatrix::<f64, 20, 20>::identity());
-            assert_eq!(out.b.fixed_view::<20, 20>(20, 0).into_owned(), data.mass_inv);
+            assert_eq!(
+                out.a.fixed_view::<20, 20>(0, 20).into_owned(),
+                SMatrix::<f64, 20, 20>::identity()
+            );
+            assert_eq!(
+                out.b.fixed_view::<20, 20>(20, 0).into_owned(),
+                data.mass_inv
+            );
         }
     }
 }

@@ -209,3 +209,18 @@ mod tests {
         assert!(Health::NOMINAL.command_valid());
     }
 }
+
+/// Law-specific health bits of the scenario's regulator (above `health::LAW_SPECIFIC_SHIFT`):
+/// its mode, Riccati path and, with two tasks, the gain's state.
+pub mod robot_bits {
+    use crate::messages::health::LAW_SPECIFIC_SHIFT;
+    pub const MODE_FINITE_TIME: u32 = 1 << LAW_SPECIFIC_SHIFT;
+    pub const MODE_STATION_KEEPING: u32 = 1 << (LAW_SPECIFIC_SHIFT + 1);
+    pub const MODE_INFINITE_HORIZON: u32 = 1 << (LAW_SPECIFIC_SHIFT + 2);
+    pub const MODE_LQR: u32 = 1 << (LAW_SPECIFIC_SHIFT + 3);
+    pub const CARE_COLD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 4);
+    /// Two tasks: the command held the newest gain while solves failed.
+    pub const GAIN_HELD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 5);
+    /// Two tasks: the newest gain was too old; the command used the arming LQR gain.
+    pub const GAIN_FALLBACK: u32 = 1 << (LAW_SPECIFIC_SHIFT + 6);
+}

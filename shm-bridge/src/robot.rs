@@ -1,6 +1,7 @@
 //! The real rig: the plant-sim plant (ABA + integrator) and the flight controller crate's
 //! regulator, built from a scenario file, behind the bridge's two seams.
 
+use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
 use crate::model::{FlightLaw, PlantModel};
 use crate::two_task::{TwoRateLaw, TwoTaskLaw};
@@ -16,20 +17,6 @@ use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
 use std::path::Path;
-
-/// Law-specific health bits (above `health::LAW_SPECIFIC_SHIFT`): the regulator's mode and path.
-pub mod bits {
-    use crate::messages::health::LAW_SPECIFIC_SHIFT;
-    pub const MODE_FINITE_TIME: u32 = 1 << LAW_SPECIFIC_SHIFT;
-    pub const MODE_STATION_KEEPING: u32 = 1 << (LAW_SPECIFIC_SHIFT + 1);
-    pub const MODE_INFINITE_HORIZON: u32 = 1 << (LAW_SPECIFIC_SHIFT + 2);
-    pub const MODE_LQR: u32 = 1 << (LAW_SPECIFIC_SHIFT + 3);
-    pub const CARE_COLD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 4);
-    /// Two tasks: the command held the newest gain while solves failed.
-    pub const GAIN_HELD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 5);
-    /// Two tasks: the newest gain was too old; the command used the arming LQR gain.
-    pub const GAIN_FALLBACK: u32 = 1 << (LAW_SPECIFIC_SHIFT + 6);
-}
 
 /// How the scenario's controller runs.
 #[derive(Debug, Clone, Copy, PartialEq)]

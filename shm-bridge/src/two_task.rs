@@ -21,10 +21,10 @@
 //! sleep is throttled for the remaining 50 ms, the command thread with it. Resting a tenth of
 //! each solve keeps the CPU's real-time load under about 91 %.
 
+use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
 use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
-use crate::robot::bits;
 use crate::timing::{now_ns, sleep_ns};
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;

@@ -10,9 +10,9 @@
 //! attributed, and a few are allowed ([`HOST_MISSES`]).
 
 use serde_json::Value;
+use shm_bridge::messages::robot_bits as bits;
 use shm_bridge::records::{read_json, read_timing_csv, FlightStats, HilReport};
 use shm_bridge::rig::{build, build_two_rate, RigArgs};
-use shm_bridge::robot::bits;
 use shm_bridge::sim::{read_trajectory_csv, simulate, CommandSource};
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -10,10 +10,10 @@
 //! CARE then holds no solution and its next solve runs cold).
 
 use crate::control::command::check_state;
+use crate::control::config::{Config, ConfigError, Law};
 use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Mode, StepError};
-use crate::control::regulator::{Config, ConfigError, Law};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
 use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};

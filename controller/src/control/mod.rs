@@ -10,6 +10,7 @@
 //!   solution.
 
 pub mod command;
+pub mod config;
 pub mod finite_time;
 pub mod gain;
 pub mod gain_solver;

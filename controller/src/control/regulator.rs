@@ -6,84 +6,15 @@
 //! X = R^-1 B' K (Eq. 14) -> u = X (x_ref - x) (Eq. 17). Past Tf the infinite-horizon SDRE (K+)
 //! keeps station. LQR: A, B frozen at the first state, K+ solved once.
 
-use crate::control::command::{check_state, CommandLaw, CommandOptions, CommandOptionsError};
+use crate::control::command::{check_state, CommandLaw, CommandOptions};
 use crate::control::gain::Stamp;
 use crate::control::gain_solver::{GainSolver, SolveReport};
 use crate::linalg::{CareOptions, LinalgError};
 use crate::multibody::model::Model;
-use crate::dynamics::sdc::CoriolisChoice;
 use nalgebra::{SMatrix, SVector};
 
+pub use crate::control::config::{Config, ConfigError, Law};
 pub use crate::control::health::{GainAge, GainSource, Health, Mode, StepError, SAFE_COMMAND};
-
-/// Which regulator runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Law {
-    /// Finite-time SDRE up to Tf, then infinite-horizon SDRE.
-    FiniteTimeSdre,
-    /// Infinite-horizon SDRE throughout.
-    InfiniteSdre,
-    /// LQR with A, B frozen at the first state of the run (section 5.3).
-    Lqr,
-}
-
-/// The regulator's fixed configuration.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Config<const N: usize, const NX: usize> {
-    pub law: Law,
-    /// Diagonal of Q (state weight), NX entries, >= 0.
-    pub q: SVector<f64, NX>,
-    /// Diagonal of R (input weight), N entries, > 0.
-    pub r: SVector<f64, N>,
-    /// Diagonal of F (terminal weight), NX entries, >= 0.
-    pub f: SVector<f64, NX>,
-    /// Final time Tf of the finite-time problem, s.
-    pub tf: f64,
-    /// Target state x_ref = [q_ref; 0].
-    pub x_ref: SVector<f64, NX>,
-    pub coriolis: CoriolisChoice,
-    pub care: CareOptions,
-}
-
-/// A configuration that cannot be flown.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ConfigError {
-    /// `field[index]` is out of range or not finite.
-    Weight {
-        field: &'static str,
-        index: usize,
-        value: f64,
-    },
-    FinalTime {
-        value: f64,
-    },
-    Target {
-        index: usize,
-        value: f64,
-    },
-    Model(crate::multibody::model::ModelError),
-    Solver(LinalgError),
-    Command(CommandOptionsError),
-}
-
-impl<const N: usize, const NX: usize> Config<N, NX> {
-    /// The first weight, final time or target entry that cannot be flown.
-    pub fn check(&self) -> Result<(), ConfigError> {
-        check_weight("Q", self.q.as_slice(), |v| v >= 0.0)?;
-        check_weight("F", self.f.as_slice(), |v| v >= 0.0)?;
-        check_weight("R", self.r.as_slice(), |v| v > 0.0)?;
-        if !(self.tf.is_finite() && self.tf > 0.0) {
-            return Err(ConfigError::FinalTime { value: self.tf });
-        }
-        if let Some(i) = self.x_ref.iter().position(|v| !v.is_finite()) {
-            return Err(ConfigError::Target {
-                index: i,
-                value: self.x_ref[i],
-            });
-        }
-        Ok(())
-    }
-}
 
 /// The single-task regulator for an `N`-joint model, `NX = 2N` states and the `NH = 2NX`
 /// Hamiltonian: every tick solves the gain of its own state and applies it.
@@ -237,22 +168,6 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
 
     /// Size of the controller's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
-}
-
-/// The first entry of a weight diagonal that is not finite or fails `ok`.
-fn check_weight(
-    field: &'static str,
-    w: &[f64],
-    ok: impl Fn(f64) -> bool,
-) -> Result<(), ConfigError> {
-    match w.iter().position(|&v| !(v.is_finite() && ok(v))) {
-        Some(index) => Err(ConfigError::Weight {
-            field,
-            index,
-            value: w[index],
-        }),
-        None => Ok(()),
-    }
 }
 
 /// The 20-DoF robot's controller.

@@ -1,27 +1,7 @@
 //! The 1-norm condition estimate of Hager (1984) as refined by Higham (ACM TOMS 14, 1988,
 //! Alg. 4.1; LAPACK `dlacn2`): `||B||_1` of an operator known only through `B x` and `B' x`,
-//! applied to `A^-1` through its factors.
-
-use super::lu::{lu_solve_slice, lu_solve_t_slice};
-
-/// Higham's estimate of `||A^{-1}||_1` from the LU factors (Alg. 4.1 of Higham 1988: at most
-/// five power-method steps on `sign(A^{-1} x)`, plus the alternating-sign safeguard vector).
-/// `x`, `xi` are length-`n` scratch vectors. Returns `(estimate, solves used)`.
-pub(crate) fn inv_norm1_estimate(
-    lu: &[f64],
-    n: usize,
-    ipiv: &[usize],
-    x: &mut [f64],
-    xi: &mut [f64],
-) -> (f64, usize) {
-    norm1_estimate(
-        n,
-        x,
-        xi,
-        |v| lu_solve_slice(lu, n, ipiv, v),
-        |v| lu_solve_t_slice(lu, n, ipiv, v),
-    )
-}
+//! applied to `A^-1` through its factors by the callers (`lu::inv_norm1_estimate`, the Cholesky
+//! and Pade solves).
 
 /// Hager-Higham estimate of `||B||_1` for an operator given by `apply(x) = B x` and
 /// `apply_t(x) = B' x` (in place on length-`n` vectors). Returns `(estimate, applications)`.

@@ -5,7 +5,7 @@
 //! The kernels work in place on column-major slices; [`LuWorkspace`] owns the buffers and the
 //! factorisation is a value it holds (queried through its methods).
 
-use super::condition::inv_norm1_estimate;
+use super::condition::norm1_estimate;
 use super::dense::{dot, poison};
 use super::{check_finite, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
@@ -447,4 +447,23 @@ where
             self.ipiv.as_slice(),
         ))
     }
+}
+
+/// Higham's estimate of `||A^{-1}||_1` from the LU factors (Alg. 4.1 of Higham 1988: at most
+/// five power-method steps on `sign(A^{-1} x)`, plus the alternating-sign safeguard vector).
+/// `x`, `xi` are length-`n` scratch vectors. Returns `(estimate, solves used)`.
+pub(crate) fn inv_norm1_estimate(
+    lu: &[f64],
+    n: usize,
+    ipiv: &[usize],
+    x: &mut [f64],
+    xi: &mut [f64],
+) -> (f64, usize) {
+    norm1_estimate(
+        n,
+        x,
+        xi,
+        |v| lu_solve_slice(lu, n, ipiv, v),
+        |v| lu_solve_t_slice(lu, n, ipiv, v),
+    )
 }

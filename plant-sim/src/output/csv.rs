@@ -2,7 +2,7 @@
 //! round-trip numbers; written by `sms-sim run`, read back by `sms-sim compare`.
 
 use super::joints::Joints;
-use super::summary::{mode_name, schedule_ticks, source_name};
+use super::names::{mode_name, schedule_ticks, source_name};
 use crate::run::RunResult;
 use crate::scenario::GainSchedule;
 use controller::linalg::{CarePath, SolutionReport};

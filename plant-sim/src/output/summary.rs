@@ -4,6 +4,7 @@
 
 use super::csv::Trajectory;
 use super::joints::Joints;
+use super::names::{law_name, schedule_ticks};
 use crate::run::RunResult;
 use crate::scenario::{GainSchedule, LawChoice, Scenario};
 use crate::stats::Percentiles;
@@ -181,46 +182,6 @@ impl Summary {
             .iter()
             .map(|n| self.final_error.get(n).copied().unwrap_or(f64::NAN))
             .collect()
-    }
-}
-
-/// Name of a law as written in scenario files.
-pub fn law_name(l: LawChoice) -> &'static str {
-    match l {
-        LawChoice::FiniteTimeSdre => "finite_time_sdre",
-        LawChoice::InfiniteSdre => "infinite_sdre",
-        LawChoice::Lqr => "lqr",
-        LawChoice::OpenLoopFl => "open_loop_fl",
-    }
-}
-
-pub(super) fn mode_name(m: Mode) -> &'static str {
-    match m {
-        Mode::FiniteTime => "finite_time",
-        Mode::StationKeeping => "station_keeping",
-        Mode::InfiniteHorizon => "infinite_horizon",
-        Mode::Lqr => "lqr",
-        Mode::Safe => "safe",
-    }
-}
-
-/// Name of a gain source in the CSV.
-pub(super) fn source_name(s: GainSource) -> &'static str {
-    match s {
-        GainSource::Fresh => "fresh",
-        GainSource::Held { .. } => "held",
-        GainSource::Fallback => "fallback",
-    }
-}
-
-/// (P, L) of a schedule, ticks: the per-tick law is P = 1, L = 0.
-pub fn schedule_ticks(s: GainSchedule) -> (u64, u64) {
-    match s {
-        GainSchedule::PerTick => (1, 0),
-        GainSchedule::TwoRate {
-            period_ticks,
-            latency_ticks,
-        } => (period_ticks, latency_ticks),
     }
 }
 
