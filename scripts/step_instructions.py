@@ -7,7 +7,7 @@ Each FILE is a callgrind.out of `step_instructions --steps N` collected only ins
 `counted_steps` (scripts/step_instructions.sh runs them). Inclusive costs are summed per function
 name over every source file its inlined code came from (callgrind_annotate --inclusive=yes shows
 them split by file), from the raw call graph: inclusive(f) = self(f) + the cost of f's calls to
-other functions. Stages are functions of the call tree under `Controller::step`; `N2 - N1`
+other functions. A stage is the cost of its calls caller -> callee under `Controller::step`; `N2 - N1`
 differences cancel the cold first step. Writes OUT_DIR/step_instructions.{md,json}.
 """
 import json
@@ -26,7 +26,7 @@ KAPPA = "finite_time::FactoredFiniteTime<_>::kappa_factored"
 
 # Stages: (name, depth, edges); a stage's cost is the inclusive cost of the calls caller -> callee
 # listed (caller None: every call of callee), so a stage and its parts are exact parts of the
-# step. "other" rows (the parent minus its listed parts) are added below each parent.
+# step. A parent's cost not in its listed parts gets a row of its own, named in OTHER.
 STAGES = [
     ("whole control step", 0, [(None, STEP)]),
     ("gain solve", 1, [(STEP, SOLVE)]),
@@ -44,6 +44,12 @@ STAGES = [
      [(SOLVE, "FactoredFiniteTime<_>::riccati")]),
     ("gain forming (form_gain)", 2, [(SOLVE, "GainSolver<_,_,_>::form_gain")]),
 ]
+OTHER = {
+    "whole control step": "command u = R^-1 B' K(t) (x_ref - x), checks (rest of step)",
+    "gain solve": "rest of the gain solve",
+    "CARE K- (solve_warm_single)": "warm start extrapolation, checks (rest of solve_warm_single)",
+    "finite-time part": "W in the Schur basis, terminal kappa, kappa(t) Cholesky (rest of kappa_factored)",
+}
 
 
 def parse(path):
@@ -104,7 +110,7 @@ def with_other_rows(costs):
         while stack and stack[-1][1] >= depth:
             name, d, parts = stack.pop()
             if parts is not None:
-                rows.append((f"other of {name}", d + 1, costs[name] - parts))
+                rows.append((OTHER.get(name, f"rest of {name}"), d + 1, costs[name] - parts))
 
     for i, (name, depth, _) in enumerate(STAGES):
         close_to(depth)
@@ -139,12 +145,28 @@ def stage_costs(path):
     return with_other_rows(costs), summary
 
 
+def check(path, rows, total):
+    """Fail loudly when the stage names no longer match the binary (a renamed or inlined
+    function would otherwise count as 0): the step must be nearly all that was collected, and
+    every warm-path stage must have been called."""
+    step = rows[0][2]
+    if not total or not 0.99 * total <= step <= total:
+        sys.exit(f"{path}: the step ({STEP}) has {step} of {total} collected instructions; "
+                 "check the function names in scripts/step_instructions.py against "
+                 "callgrind_annotate --inclusive=yes")
+    for name, _, cost in rows:
+        if cost <= 0 and "cold" not in name and not name.startswith("rest of"):
+            sys.exit(f"{path}: stage '{name}' has no instructions; is its function still called "
+                     "by that name (scripts/step_instructions.py, STAGES)?")
+
+
 def main():
     out_dir = sys.argv[1]
     runs = []
     for arg in sys.argv[2:]:
         n, path = arg.split(":", 1)
         rows, total = stage_costs(path)
+        check(path, rows, total)
         runs.append({"steps": int(n), "file": os.path.basename(path), "collected_ir": total,
                      "stages": [{"stage": r[0], "depth": r[1], "ir": r[2]} for r in rows]})
     runs.sort(key=lambda r: r["steps"])
@@ -154,6 +176,8 @@ def main():
     commit = git("rev-parse", "--short=12", "HEAD")
     if git("status", "--porcelain", "--untracked-files=no", "--", "controller", "bench", "plant-sim"):
         commit += " (with uncommitted changes)"
+    valgrind = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
+    build = f"cargo --release, RUSTFLAGS='{os.environ.get('RUSTFLAGS', '')}'"
     names = [(s["stage"], s["depth"]) for s in runs[0]["stages"]]
     columns = [(f"mean of {r['steps']} steps", [s["ir"] / r["steps"] for s in r["stages"]]) for r in runs]
     if len(runs) >= 2:
@@ -168,6 +192,8 @@ def main():
                     "one pass, the first step cold",
         "cpu_model": cpu,
         "git_commit": commit,
+        "valgrind": valgrind,
+        "build": build,
         "unit": "instructions (Ir) per control step, inclusive",
         "runs": runs,
         "per_step": {title: {n: v for (n, _), v in zip(names, col)} for title, col in columns},
@@ -175,7 +201,7 @@ def main():
     lines = [
         "# Instructions per control step (callgrind)",
         "",
-        f"`scripts/step_instructions.sh`, commit {commit}, run on {cpu}. "
+        f"`scripts/step_instructions.sh`, commit {commit}, {build}, {valgrind}, run on {cpu}. "
         "Instruction counts depend on the build and the states, not on the machine's load.",
         "The paper's regulation, the first N states at 1 kHz, one pass from a cold start. "
         "Inclusive instructions per step, millions (share of the whole step); indentation marks "
@@ -188,7 +214,7 @@ def main():
         cells = []
         for _, col in columns:
             share = f" ({100 * col[i] / col[0]:.0f} %)" if i and col[0] else ""
-            cells.append(f"{col[i] / 1e6:.3f}{share}")
+            cells.append(f"{col[i] / 1e6 + 0.0:.3f}{share}".replace("-0.000", "0.000").replace("(-0 %)", "(0 %)"))
         lines.append(f"| {'&nbsp;' * 4 * depth}{name} | " + " | ".join(cells) + " |")
     lines.append("")
     os.makedirs(out_dir, exist_ok=True)

@@ -11,7 +11,7 @@
 # (scripts/step_instructions.py). With two or more N, the difference of the largest and smallest
 # run gives the warm steps alone: (I(N2) - I(N1)) / (N2 - N1).
 # Writes OUT_DIR/step_instructions.{md,json} (default OUT_DIR: bench/results) and keeps the
-# callgrind.out files in OUT_DIR/callgrind/ for callgrind_annotate --inclusive=yes.
+# callgrind.out files in target/callgrind/ for callgrind_annotate --inclusive=yes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -35,10 +35,11 @@ command -v valgrind >/dev/null || { echo "step_instructions.sh: valgrind is not 
 
 cargo build --release -p bench --bin step_instructions
 bin=target/release/step_instructions
-mkdir -p "$out/callgrind"
+cg=target/callgrind
+mkdir -p "$cg"
 args=()
 for n in $steps; do
-    f="$out/callgrind/callgrind.out.steps$n"
+    f="$cg/callgrind.out.steps$n"
     echo "callgrind: $n steps -> $f" >&2
     valgrind --tool=callgrind --collect-atstart=no \
         --toggle-collect='step_instructions::counted_steps*' \
