@@ -1,6 +1,6 @@
 //! Riccati solver: CAREX benchmarks and scipy references, both solutions, warm = cold, errors.
 mod linalg_common;
-use controller::linalg::{CareOptions, CarePath, CareWorkspace, LinalgError};
+use controller::linalg::{Accuracy, CareOptions, CarePath, CareWorkspace, LinalgError};
 use linalg_common::*;
 use nalgebra::{DMatrix, Dyn, SMatrix, U20, U40, U80};
 
@@ -130,16 +130,15 @@ fn carex_and_scipy_fixtures() {
         let km_ref = mat(&case["Km"]);
         let result = solve_dyn(&a, &b, &q, &r);
         let Some(km_ref) = km_ref else {
-            // No anti-stabilising solution: the solver must say so.
-            match result {
-                Err(LinalgError::NoAntiStabilizingSolution { .. })
-                | Err(LinalgError::NoConvergence { .. }) => {}
-                Err(LinalgError::NotStable { .. }) => {}
-                other => panic!(
-                    "{name}: expected a no-anti-stabilising-solution error, got {:?}",
-                    other.map(|s| s.rep)
-                ),
-            }
+            // No anti-stabilising solution: K+ all the same (scipy's), K- reported absent.
+            let sol = result.unwrap_or_else(|e| panic!("{name}: no K+: {e}"));
+            assert!(
+                sol.rep.antistabilizing.is_none() && sol.rep.antistabilizing_error.is_some(),
+                "{name}: K- should be reported absent, got {:?}",
+                sol.rep
+            );
+            let dp = rel_diff(&sol.kp, &kp_ref);
+            assert!(dp < 1e-8, "{name}: K+ differs from scipy by {dp:e}");
             continue;
         };
         let sol = result.unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -579,4 +578,223 @@ fn a_report_holds_exactly_the_solutions_the_call_computed() {
     ws.invalidate();
     assert!(!ws.has_solution());
     assert!(ws.current_closed_loop_minus().is_none());
+}
+
+/// Largest real part of the spectrum of `m` (nalgebra's Schur form, independent of the solver's).
+fn max_real_eig(m: &DMatrix<f64>) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .fold(f64::NEG_INFINITY, |x, e| x.max(e.re))
+}
+
+/// The BB01AD / CAREX examples (Abels & Benner, SLICOT Working Note 1999-14) with their
+/// default parameters that the cold solve used to reject: `(name, A, B, Q, R, exact K+)`.
+#[allow(clippy::type_complexity)]
+fn carex_hard() -> Vec<(
+    &'static str,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    Option<DMatrix<f64>>,
+)> {
+    let m = |r: usize, c: usize, v: &[f64]| DMatrix::from_row_slice(r, c, v);
+    let mut out = Vec::new();
+    // 1.2: Laub 1979 Ex. 2; (A, B) has the uncontrollable mode -0.5, so no K-.
+    let q12 = m(2, 2, &[9.0, 6.0, 6.0, 4.0]);
+    out.push((
+        "carex_1_2",
+        m(2, 2, &[4.0, 3.0, -4.5, -3.5]),
+        m(2, 1, &[1.0, -1.0]),
+        q12.clone(),
+        m(1, 1, &[1.0]),
+        Some(q12 * (1.0 + 2f64.sqrt())),
+    ));
+    // 1.6: the committed fixture (BB01106.dat), Q = C'C, R = I.
+    let fx = load_json("controller/tests/data/care_fixtures.json");
+    let c16 = fx["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "carex_1_6")
+        .unwrap();
+    let get = |k: &str| mat(&c16[k]).unwrap();
+    out.push(("carex_1_6", get("A"), get("B"), get("Q"), get("R"), None));
+    // 2.1: Kenney, Laub & Wette 1989 Ex. 1, eps = 1e-6; the mode -2 is uncontrollable.
+    let d = 1e-6f64;
+    let (dd, s) = (d * d, (1.0 + d * d).sqrt());
+    let s2 = 2.0 + s;
+    out.push((
+        "carex_2_1",
+        m(2, 2, &[1.0, 0.0, 0.0, -2.0]),
+        m(2, 1, &[d, 0.0]),
+        m(2, 2, &[1.0, 1.0, 1.0, 1.0]),
+        m(1, 1, &[1.0]),
+        Some(m(
+            2,
+            2,
+            &[
+                (1.0 + s) / dd,
+                1.0 / s2,
+                1.0 / s2,
+                (1.0 - dd / (s2 * s2)) / 4.0,
+            ],
+        )),
+    ));
+    // 2.4: A = [d+1 1; 1 d+1], B = R = I, Q = d^2 I, d = 1e-7 (ill conditioned as d -> 0).
+    let d = 1e-7f64;
+    let d1 = d + 1.0;
+    let x1 = (2.0 * d1 + (2.0 * d1 * d1 + 2.0).sqrt() + 2f64.sqrt() * d) / 2.0;
+    let x2 = x1 / (x1 - d1);
+    out.push((
+        "carex_2_4",
+        m(2, 2, &[d1, 1.0, 1.0, d1]),
+        DMatrix::identity(2, 2),
+        DMatrix::identity(2, 2) * (d * d),
+        DMatrix::identity(2, 2),
+        Some(m(2, 2, &[x1, x2, x2, x1])),
+    ));
+    // 4.3: string of l = 30 masses, mu = 4, delta = 4, kappa = 1; n = 60, m = 2, Q = I, R = I.
+    let (l, mu, delta, kappa) = (30usize, 4.0, 4.0, 1.0);
+    let n = 2 * l;
+    let mut a = DMatrix::zeros(n, n);
+    for i in 0..l {
+        a[(i, l + i)] = 1.0;
+        let diag = if i == 0 || i == l - 1 { 1.0 } else { 2.0 };
+        a[(l + i, i)] = -kappa * diag / mu;
+        if i + 1 < l {
+            a[(l + i, i + 1)] = kappa / mu;
+            a[(l + i + 1, i)] = kappa / mu;
+        }
+        a[(l + i, l + i)] = -delta / mu;
+    }
+    let mut b = DMatrix::zeros(n, 2);
+    b[(l, 0)] = 1.0 / mu;
+    b[(n - 1, 1)] = -1.0 / mu;
+    out.push((
+        "carex_4_3",
+        a,
+        b,
+        DMatrix::identity(n, n),
+        DMatrix::identity(2, 2),
+        None,
+    ));
+    out
+}
+
+/// The stabilising solution is returned whenever it exists: the relative residual (independent
+/// nalgebra evaluation) at most 1e-10, the exact X of BB01AD where it is known, A - S K+
+/// Hurwitz (nalgebra's eigenvalues); K- either a certified anti-stabilising solution or
+/// reported absent with its reason.
+#[test]
+fn carex_stabilizing_solution_whenever_it_exists() {
+    for (name, a, b, q, r, exact) in carex_hard() {
+        let sol = solve_dyn(&a, &b, &q, &r).unwrap_or_else(|e| panic!("{name}: no K+: {e}"));
+        let plus = sol.rep.stabilizing.unwrap();
+        let rp = residual(&a, &b, &q, &r, &sol.kp);
+        assert!(rp <= 1e-10, "{name}: residual of K+ {rp:e}");
+        assert!(
+            (plus.residual - rp).abs() <= 0.1 * rp + 1e-15,
+            "{name}: reported residual {:e} vs {rp:e}",
+            plus.residual
+        );
+        if let Some(x) = exact {
+            let e = rel_diff(&sol.kp, &x);
+            assert!(e <= 1e-8, "{name}: K+ differs from the exact X by {e:e}");
+        }
+        let s = s_of(&b, &r);
+        let xp = max_real_eig(&(&a - &s * &sol.kp));
+        assert!(xp < 0.0, "{name}: A - S K+ has an eigenvalue at {xp:e}");
+        match (sol.rep.antistabilizing, sol.rep.antistabilizing_error) {
+            (Some(minus), None) => {
+                let rm = residual(&a, &b, &q, &r, &sol.km);
+                assert!(
+                    rm <= 1e-8 && minus.residual <= 1e-8,
+                    "{name}: K- residual {rm:e}"
+                );
+                let eigs = (&a - &s * &sol.km).complex_eigenvalues();
+                let xm = eigs.iter().fold(f64::INFINITY, |x, e| x.min(e.re));
+                assert!(xm > 0.0, "{name}: A - S K- has an eigenvalue at {xm:e}");
+            }
+            (None, Some(e)) => println!("{name}: K- absent: {e}"),
+            other => panic!("{name}: K- neither returned nor reported absent: {other:?}"),
+        }
+        println!(
+            "{name:10} n={:2} res+ {rp:.1e} accuracy {:?}",
+            a.nrows(),
+            plus.accuracy
+        );
+    }
+}
+
+/// 1.2 and 2.1 have an uncontrollable stable mode, so -A is not stabilisable and K- cannot
+/// exist: it must be reported absent with the no-anti-stabilising-solution reason.
+#[test]
+fn missing_antistabilizing_solution_is_reported_with_its_reason() {
+    for (name, a, b, q, r, _) in carex_hard().into_iter().take(3) {
+        if name == "carex_1_6" {
+            continue;
+        }
+        let sol = solve_dyn(&a, &b, &q, &r).unwrap();
+        assert!(sol.rep.antistabilizing.is_none(), "{name}");
+        assert!(
+            matches!(
+                sol.rep.antistabilizing_error,
+                Some(LinalgError::NoAntiStabilizingSolution { .. })
+            ),
+            "{name}: {:?}",
+            sol.rep.antistabilizing_error
+        );
+        // The finite-time law's solve (K- alone) gets the absence as its error.
+        let (n, m) = (a.nrows(), b.ncols());
+        let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
+        let e = ws.solve_warm_antistabilizing(&a, &b, &q, &r, &CareOptions::default());
+        assert!(
+            matches!(e, Err(LinalgError::NoAntiStabilizingSolution { .. })),
+            "{name}: {e:?}"
+        );
+        // K+ alone is delivered, repeatedly (the warm start is dropped, each call is cold).
+        for _ in 0..2 {
+            let rep = ws
+                .solve_warm_stabilizing(&a, &b, &q, &r, &CareOptions::default())
+                .unwrap();
+            assert_eq!(rep.path, CarePath::Cold, "{name}");
+            assert!(
+                residual(&a, &b, &q, &r, ws.stabilizing()) <= 1e-10,
+                "{name}"
+            );
+        }
+    }
+}
+
+/// The acceptance level: with `accept` tighter than the refinement reaches, the solution comes
+/// back flagged `Accepted` with its achieved residual (<= `usable`); with `usable` tighter still,
+/// the solve is an error.
+#[test]
+fn acceptance_level_returns_a_flagged_solution_or_an_error() {
+    let (_, a, b, q, r, _) = carex_hard().swap_remove(0);
+    let strict = CareOptions {
+        tol: 0.0,
+        accept: 0.0,
+        max_newton: 2,
+        ..CareOptions::default()
+    };
+    let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
+    let rep = ws.solve_cold(&a, &b, &q, &r, &strict).unwrap();
+    let plus = rep.stabilizing.unwrap();
+    assert_eq!(plus.accuracy, Accuracy::Accepted);
+    let rp = residual(&a, &b, &q, &r, ws.stabilizing());
+    assert!(plus.residual > 0.0 && plus.residual <= strict.usable);
+    assert!((plus.residual - rp).abs() <= 0.1 * rp + 1e-16);
+    // The default options converge on the same problem.
+    let rep = ws
+        .solve_cold(&a, &b, &q, &r, &CareOptions::default())
+        .unwrap();
+    assert_eq!(rep.stabilizing.unwrap().accuracy, Accuracy::Converged);
+    let stricter = CareOptions {
+        usable: 0.0,
+        ..strict
+    };
+    let e = ws.solve_cold(&a, &b, &q, &r, &stricter);
+    assert!(matches!(e, Err(LinalgError::NoConvergence { .. })), "{e:?}");
 }

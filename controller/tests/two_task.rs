@@ -7,10 +7,10 @@ use controller::control::command::{CommandLaw, CommandOptions, CommandOptionsErr
 use controller::control::gain::{Gain, Stamp};
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::{GainHandover, Read};
+use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::{CareOptions, CarePath, CareWorkspace};
 use controller::models::SMS20;
 use controller::regulator::{GainSource, Law, Mode, StepError};
-use controller::dynamics::sdc::{sdc, Sdc};
 use controller::Data;
 use nalgebra::{SMatrix, SVector};
 use regulator_common::*;
@@ -51,6 +51,7 @@ fn failing_care() -> CareOptions {
     CareOptions {
         tol: 0.0,
         accept: 0.0,
+        usable: 0.0,
         max_newton: 0,
         max_warm_iterations: 0,
         ..CareOptions::default()

@@ -47,6 +47,7 @@ fn double_integrator_has_its_closed_form() {
     }
     assert!(v["residual_stabilizing"].as_f64().unwrap() < 1e-12);
     assert!(v["residual_antistabilizing"].as_f64().unwrap() < 1e-12);
+    assert!(v["antistabilizing_error"].is_null(), "{v}");
 }
 
 #[test]
@@ -103,4 +104,32 @@ fn malformed_and_unsolvable_problems_exit_nonzero_with_a_reason() {
         care(r#"{"A": [[1,0],[0,-1]], "B": [[0],[1]], "Q": [[1,0],[0,1]], "R": [[1]]}"#);
     assert_eq!(code, Some(1), "{v}");
     assert!(v["error"].as_str().unwrap().contains("stabilising"), "{v}");
+}
+
+#[test]
+fn carex_1_2_gives_k_plus_and_reports_k_minus_absent() {
+    // CAREX 1.2 (BB01AD; Laub 1979, Ex. 2): (A, B) has the uncontrollable stable mode -0.5, so
+    // the anti-stabilising solution cannot exist; K+ = (1 + sqrt 2) Q exactly.
+    let (v, code) =
+        care(r#"{"A": [[4,3],[-4.5,-3.5]], "B": [[1],[-1]], "Q": [[9,6],[6,4]], "R": [[1]]}"#);
+    assert_eq!(code, Some(0), "{v}");
+    let q = [[9.0, 6.0], [6.0, 4.0]];
+    for i in 0..2 {
+        for j in 0..2 {
+            let exact = (1.0 + 2f64.sqrt()) * q[i][j];
+            let got = v["stabilizing"][i][j].as_f64().unwrap();
+            assert!((got - exact).abs() <= 1e-10 * exact.abs(), "{v}");
+        }
+    }
+    assert!(v["residual_stabilizing"].as_f64().unwrap() <= 1e-10, "{v}");
+    assert_eq!(v["accuracy_stabilizing"], "converged", "{v}");
+    assert!(v["antistabilizing"].is_null(), "{v}");
+    assert!(v["residual_antistabilizing"].is_null(), "{v}");
+    assert!(
+        v["antistabilizing_error"]
+            .as_str()
+            .unwrap()
+            .contains("no anti-stabilising solution"),
+        "{v}"
+    );
 }

@@ -1,8 +1,10 @@
 //! `sms-sim care`: one CARE problem as JSON on stdin, both solutions and their residuals as JSON
 //! on stdout, by the same generic solver that flies (`controller::linalg::CareWorkspace`), here
-//! on heap-backed `Dyn` matrices.
+//! on heap-backed `Dyn` matrices. Only K+ is required: without K-, `"antistabilizing": null`
+//! and `"antistabilizing_error"` says why (exit 0); `"accuracy_*"` is `"converged"` or
+//! `"accepted"` (see `CareOptions::usable`).
 
-use controller::linalg::{CareOptions, CareWorkspace};
+use controller::linalg::{Accuracy, CareOptions, CareWorkspace, SolutionReport};
 use nalgebra::{DMatrix, Dyn};
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -70,11 +72,20 @@ pub fn solve(input: &str) -> Result<Value, String> {
     let rep = ws
         .solve_cold(&a, &b, &q, &r, &CareOptions::default())
         .map_err(|e| e.to_string())?;
+    let accuracy = |s: Option<SolutionReport>| {
+        s.map(|s| match s.accuracy {
+            Accuracy::Converged => "converged",
+            Accuracy::Accepted => "accepted",
+        })
+    };
     Ok(json!({
         "stabilizing": rows(ws.stabilizing()),
-        "antistabilizing": rows(ws.antistabilizing()),
+        "antistabilizing": rep.antistabilizing.map(|_| rows(ws.antistabilizing())),
+        "antistabilizing_error": rep.antistabilizing_error.map(|e| e.to_string()),
         "residual_stabilizing": rep.stabilizing.map(|s| s.residual),
         "residual_antistabilizing": rep.antistabilizing.map(|s| s.residual),
+        "accuracy_stabilizing": accuracy(rep.stabilizing),
+        "accuracy_antistabilizing": accuracy(rep.antistabilizing),
         "iterations": {"sign": rep.sign_iterations, "newton_stabilizing": rep.stabilizing.map(|s| s.iterations), "newton_antistabilizing": rep.antistabilizing.map(|s| s.iterations)},
     }))
 }

@@ -42,8 +42,14 @@ pub const MAX_EXTRAPOLATION_ORDER: usize = 5;
 pub struct CareOptions {
     /// Target relative residual: iterations stop below it (default `1e-12`).
     pub tol: f64,
-    /// Largest relative residual returned as success (default `1e-10`).
+    /// Largest relative residual returned as success, [`Accuracy::Converged`] (default `1e-10`).
     pub accept: f64,
+    /// Largest relative residual of a cold solution still returned when the refinement ends
+    /// above `accept` (ill-conditioned data, e.g. CAREX 2.4 ends at 1.3e-10), flagged
+    /// [`Accuracy::Accepted`] with its residual; above it the solve is an error (default `1e-8`:
+    /// about the square root of the rounding unit, the accuracy of a Riccati solution whose
+    /// condition number is near `1e8`). The warm paths return only `Converged` solutions.
+    pub usable: f64,
     /// Sign-function iterations allowed (default 100).
     pub max_sign_iterations: usize,
     /// Sign iteration stops when `||Z_{k+1} - Z_k||_1 <= sign_tol ||Z_{k+1}||_1` (default `1e-12`).
@@ -73,6 +79,7 @@ impl Default for CareOptions {
         CareOptions {
             tol: 1e-12,
             accept: 1e-10,
+            usable: 1e-8,
             max_sign_iterations: 100,
             sign_tol: 1e-12,
             max_newton: 10,
@@ -93,9 +100,21 @@ pub enum CarePath {
     Warm,
 }
 
+/// How a returned solution compares with the documented levels of [`CareOptions`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Accuracy {
+    /// Relative residual at most `CareOptions::accept`.
+    Converged,
+    /// The refinement ended above `accept` but at most `CareOptions::usable`: the solution is
+    /// returned, its residual in [`SolutionReport::residual`].
+    Accepted,
+}
+
 /// Per-solution figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolutionReport {
+    /// Whether the residual met `accept` or only `usable`.
+    pub accuracy: Accuracy,
     /// Relative residual of the returned solution (see the module header).
     pub residual: f64,
     /// Relative residual of the starting point (the previous solution on the warm path, the
@@ -124,6 +143,11 @@ pub struct CareReport {
     pub stabilizing: Option<SolutionReport>,
     /// `K-`, when this call computed it.
     pub antistabilizing: Option<SolutionReport>,
+    /// Why `K-` does not exist for this call's data, when a cold solve found `K+` but not
+    /// `K-` (then `antistabilizing` is `None`, [`CareWorkspace::antistabilizing`] holds no
+    /// solution and the warm start is dropped; the finite-time law, which needs `K-`, gets
+    /// this as the error of [`CareWorkspace::solve_warm_antistabilizing`]).
+    pub antistabilizing_error: Option<LinalgError>,
 }
 
 impl CareReport {
@@ -400,7 +424,8 @@ where
         &self.branch(Branch::Stabilizing).k
     }
 
-    /// The anti-stabilising solution `K-` of the last successful call.
+    /// The anti-stabilising solution `K-` of the last successful call (not a solution when its
+    /// report's `antistabilizing_error` is set).
     pub fn antistabilizing(&self) -> &OMatrix<f64, D, D> {
         &self.branch(Branch::Antistabilizing).k
     }
@@ -569,17 +594,25 @@ where
         check_finite(&self.s, "CARE S = B R^-1 B'")?;
         let sign_iterations = self.sign_function(a, q, opts)?;
         self.extract(Branch::Stabilizing)?;
-        self.extract(Branch::Antistabilizing)?;
+        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
+        let minus = self.extract(Branch::Antistabilizing);
         let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
-        let antistabilizing = self.newton_refine(Branch::Antistabilizing, a, q, opts)?;
-        self.check_gap()?;
-        self.valid = true;
+        let minus = minus
+            .and_then(|()| self.newton_refine(Branch::Antistabilizing, a, q, opts))
+            .and_then(|k| self.check_gap().map(|()| k));
+        let (antistabilizing, antistabilizing_error) = match minus {
+            Ok(k) => (Some(k), None),
+            Err(e) => (None, Some(e)),
+        };
+        // The warm start needs both solutions.
+        self.valid = antistabilizing_error.is_none();
         Ok(CareReport {
             path: CarePath::Cold,
             fallback,
             sign_iterations,
             stabilizing: Some(stabilizing),
-            antistabilizing: Some(antistabilizing),
+            antistabilizing,
+            antistabilizing_error,
         })
     }
 
@@ -610,6 +643,7 @@ where
                 sign_iterations: 0,
                 stabilizing: Some(stabilizing),
                 antistabilizing: Some(antistabilizing),
+                antistabilizing_error: None,
             }),
             Err(e) => self.cold(a, q, opts, Some(e)),
         }

@@ -4,7 +4,7 @@
 //! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
 //! only when the contraction is poor.
 
-use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
+use super::{Accuracy, Branch, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::dense;
 use crate::linalg::lyapunov::LyapunovForm;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
@@ -98,6 +98,7 @@ where
         opts: &CareOptions,
     ) -> Result<SolutionReport, LinalgError> {
         let mut rep = SolutionReport {
+            accuracy: Accuracy::Converged,
             residual: f64::INFINITY,
             start_residual: f64::NAN,
             iterations: 0,
@@ -144,6 +145,9 @@ where
         }
         if rep.residual <= opts.accept {
             Ok(rep)
+        } else if rep.residual <= opts.usable {
+            rep.accuracy = Accuracy::Accepted;
+            Ok(rep)
         } else {
             Err(LinalgError::NoConvergence {
                 what: "CARE Newton-Kleinman refinement",
@@ -171,6 +175,7 @@ where
                 what: "CARE warm start without a stored Schur form",
             })?;
         let mut rep = SolutionReport {
+            accuracy: Accuracy::Converged,
             residual: f64::INFINITY,
             start_residual: f64::NAN,
             iterations: 0,

@@ -197,6 +197,7 @@ where
                         sign_iterations: 0,
                         stabilizing: None,
                         antistabilizing: None,
+                        antistabilizing_error: None,
                     };
                     *rep.solution_mut(branch) = Some(one);
                     return Ok(rep);
@@ -206,6 +207,11 @@ where
         } else {
             self.cold(a, q, opts, None)?
         };
+        // The finite-time law needs K-: its absence is this call's error.
+        if let (Branch::Antistabilizing, Some(e)) = (branch, rep.antistabilizing_error) {
+            return Err(e);
+        }
+        let valid = self.valid;
         // The cold method may end on a rounding-level stagnation with the Schur form of the
         // previous iterate: factor the final closed loop so the caller can reuse it.
         if !self.branches[branch.index()].exact {
@@ -216,7 +222,7 @@ where
                 one.closed_loop_real_part = x;
                 one.schur_factorizations += 1;
             }
-            self.valid = true;
+            self.valid = valid;
         }
         Ok(rep)
     }
