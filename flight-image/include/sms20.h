@@ -26,7 +26,7 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 1003088
+#define SMS20_CONTROLLER_SIZE 1003096
 #endif
 
 #if defined(SMS20_PTR32)
@@ -153,7 +153,7 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 1016448
+#define SMS20_TWO_TASK_SIZE 1016456
 #endif
 
 #if defined(SMS20_PTR32)
