@@ -51,6 +51,7 @@ fn failing_care() -> CareOptions {
     CareOptions {
         tol: 0.0,
         accept: 0.0,
+        usable: 0.0,
         max_newton: 0,
         max_warm_iterations: 0,
         ..CareOptions::default()
