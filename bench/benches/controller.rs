@@ -10,13 +10,13 @@
 //! time consecutive states: each pass starts with an untimed cold solve at the first state.
 //! Medians are in target/criterion/controller/<name>/new/estimates.json.
 
+use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CareWorkspace, ExpmWorkspace,
     LyapunovForm, LyapunovWorkspace,
 };
 use controller::models::SMS20;
 use controller::regulator::Law;
-use controller::dynamics::sdc::{sdc, Sdc};
 use controller::Data;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{SMatrix, SVector, U20, U40, U80};

@@ -25,17 +25,17 @@ use bench::rig;
 use controller::dynamics::christoffel::coriolis_matrix_christoffel;
 use controller::dynamics::coriolis::{coriolis_matrix_pinv, coriolis_vector};
 use controller::dynamics::crba::crba;
-use controller::finite_time::FiniteTimeWorkspace;
 use controller::dynamics::fk::forward_kinematics;
+use controller::dynamics::mass_matrix::mass_matrix_rnea;
+use controller::dynamics::rnea::rnea;
+use controller::dynamics::sdc::sdc;
+use controller::finite_time::FiniteTimeWorkspace;
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CarePath, CareWorkspace,
     ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
-use controller::dynamics::mass_matrix::mass_matrix_rnea;
 use controller::models::SMS20;
 use controller::regulator::Health;
-use controller::dynamics::rnea::rnea;
-use controller::dynamics::sdc::sdc;
 use controller::{CoriolisChoice, Data, Sdc};
 use nalgebra::{Const, SMatrix, SVector};
 use plant_sim::stats::percentile;
