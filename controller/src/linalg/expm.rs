@@ -2,11 +2,11 @@
 //! 9 or 13, chosen by the 1-norm (Higham, "The scaling and squaring method for the matrix
 //! exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Algorithm 2.3).
 
+use super::bartels_stewart::tri_sylvester_split;
 use super::condition::norm1_estimate;
 use super::dense;
 use super::lu::inv_norm1_estimate;
 use super::lu::{lu_factor_slice, lu_solve_slice};
-use super::lyapunov::tri_sylvester_split;
 use super::quasi_triangular as qt;
 use super::schur::block_real_parts;
 use super::{check_finite, check_shape, norm1_slice, LinalgError};

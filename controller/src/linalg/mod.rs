@@ -8,6 +8,7 @@
 //! and works on caller-owned workspaces: a call allocates nothing and never panics. Matrices are
 //! column-major; the numerical kernels run on the contiguous column slices of the workspace.
 
+pub(crate) mod bartels_stewart;
 pub mod care;
 pub mod cholesky;
 pub(crate) mod condition;
