@@ -38,7 +38,7 @@ STAGES = [
     ("residuals (residual_of)", 3, [(WARM, "residual_of")]),
     ("cold solve (CareWorkspace::cold, first step)", 3, [(WARM, "CareWorkspace<D,M,H>::cold")]),
     ("finite-time part", 2, [(SOLVE, KAPPA), (SOLVE, "FactoredFiniteTime<_>::riccati")]),
-    ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "lyapunov::tri_lyap")]),
+    ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "bartels_stewart::tri_lyap")]),
     ("exponential (expm_quasi_triangular)", 3, [(KAPPA, "expm::expm_quasi_triangular")]),
     ("K(t) = K- + kappa^-1 (FactoredFiniteTime::riccati)", 3,
      [(SOLVE, "FactoredFiniteTime<_>::riccati")]),
