@@ -299,11 +299,26 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn form_gain(&mut self, at: Stamp, mode: Mode) -> Result<usize, StepError> {
         let i = self.good.map_or(0, |i| 1 - i);
         let g = &mut self.gains[i];
-        g.x.gemm_tr(1.0, &self.sdc.b, &self.k, 0.0);
-        for i in 0..N {
-            let ri = 1.0 / self.config.r[i];
-            for j in 0..NX {
-                g.x[(i, j)] *= ri;
+        // The SDC's B = [0; M^-1] (NX = 2N) with M^-1 exactly symmetric (mirrored by its
+        // Cholesky inverse): B' K = M^-1 K[N.., :], a quarter of the dense product.
+        crate::linalg::dense::gemm_strided(
+            1.0,
+            self.sdc.b.as_slice(),
+            N,
+            NX,
+            N,
+            N,
+            &self.k.as_slice()[N..],
+            NX,
+            NX,
+            0.0,
+            g.x.as_mut_slice(),
+            N,
+        );
+        let rinv = self.config.r.map(|r| 1.0 / r);
+        for col in g.x.as_mut_slice().chunks_exact_mut(N) {
+            for (x, ri) in col.iter_mut().zip(rinv.iter()) {
+                *x *= ri;
             }
         }
         g.x_ref.copy_from(&self.config.x_ref);
