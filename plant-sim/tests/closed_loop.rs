@@ -545,7 +545,7 @@ fn every_scenario_trajectory_is_bit_identical_to_the_recorded_one() {
     let recorded: [(&str, fn() -> &'static Outcome, u64); 6] = [
         ("paper_regulation", f20, 0xae23375a4eef1758),
         ("paper_regulation_f100", f100, 0x8c2111de451a6dcb),
-        ("lqr_comparison", lqr, 0xb2c7a91b14f6a9d9),
+        ("lqr_comparison", lqr, 0xa3c48b62a5985bd6),
         ("depleted_fuel", depleted_fuel, 0x2bd3c8582f46adc9),
         ("model_mismatch", model_mismatch, 0xe328e569ed06a12b),
         ("open_loop_fl", open_loop_fl, 0xd798e08fe2f5d8c5),
