@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 1003096
+#define SMS20_CONTROLLER_SIZE 1016560
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 1001648
+#define SMS20_CONTROLLER_SIZE 1015112
 #endif
 
 // Alignment in bytes the slot must have.
@@ -140,6 +140,13 @@ typedef struct Sms20Controller Sms20Controller;
 // `Sms20Health::error`: no gain was ever solved and no fallback was designed at arming.
 #define SMS20_STEP_NO_GAIN 6
 
+// `Sms20Health::margins`: no margins this step (not a finite-time gain solve: LQR, infinite
+// horizon, station keeping, a failed step, or a command without a solve).
+#define SMS20_MARGINS_NONE 0
+
+// `Sms20Health::margins`: the finite-time solve's controllability and observability margins.
+#define SMS20_MARGINS_FINITE_TIME 1
+
 // `Sms20Health::care_path`: no Riccati equation was solved this step (LQR after its first
 // step, or a failed step).
 #define SMS20_CARE_NONE 0
@@ -153,12 +160,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 1016456
+#define SMS20_TWO_TASK_SIZE 1029920
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one; checked against `size_of` at compile time.
-#define SMS20_TWO_TASK_SIZE 1015008
+#define SMS20_TWO_TASK_SIZE 1028472
 #endif
 
 // Alignment in bytes the two-task slot must have.
@@ -213,13 +220,22 @@ typedef struct Sms20Health {
   // Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
   uint32_t care_iterations_plus;
   uint32_t care_iterations_minus;
-  uint32_t _pad;
+  // One of the `SMS20_MARGINS_*` values: whether the two margins below are this step's.
+  uint32_t margins;
   // Relative residuals of the stabilising and the anti-stabilising Riccati solutions (0 when
   // not computed this step).
   double care_residual_plus;
   double care_residual_minus;
   // Relative residual of the E Lyapunov equation (finite-time mode, else 0).
   double lyapunov_residual;
+  // The paper's Condition 1 (section 4.1), as a margin in [0, 1]: the reciprocal 1-norm
+  // condition estimate of E, the controllability Gramian of (-(A - S K-), B R^-1/2), 0 when
+  // (A, B) is uncontrollable to working precision (`SMS20_MARGINS_FINITE_TIME`, else 0).
+  double controllability_margin;
+  // The paper's Condition 2: sqrt(min q / max q), the reciprocal condition of Q^1/2, a lower
+  // bound of the PBH observability margin of (A, Q^1/2) for every state
+  // (`SMS20_MARGINS_FINITE_TIME`, else 0).
+  double observability_margin;
   // Tf - t, s (negative after Tf).
   double time_to_go;
   // Age of the newest solved gain the command holds, in control ticks and in s since the
@@ -250,12 +266,17 @@ typedef struct Sms20GainHealth {
   // Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
   uint32_t care_iterations_plus;
   uint32_t care_iterations_minus;
-  uint32_t _pad;
+  // One of the `SMS20_MARGINS_*` values (as `Sms20Health::margins`).
+  uint32_t margins;
   // Relative residuals of the Riccati solutions (0 when not computed).
   double care_residual_plus;
   double care_residual_minus;
   // Relative residual of the E Lyapunov equation (finite-time mode, else 0).
   double lyapunov_residual;
+  // The solve's controllability and observability margins (as in `Sms20Health`; 0 with
+  // `SMS20_MARGINS_NONE`).
+  double controllability_margin;
+  double observability_margin;
   // Tf - t of the state solved, s.
   double time_to_go;
   // Publication number of the gain published (1 for the first), 0 when nothing was.

@@ -16,7 +16,7 @@ use controller::linalg::{CarePath, CareReport};
 use controller::models::SMS20;
 use controller::paper::regulation_config;
 pub use controller::regulator::Sms20Controller;
-use controller::regulator::{Config, GainAge, GainSource, Health, Law, Mode, StepError};
+use controller::regulator::{Config, GainAge, GainSource, Health, Law, Margins, Mode, StepError};
 use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
@@ -32,10 +32,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1003096;
+pub const SMS20_CONTROLLER_SIZE: usize = 1016560;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1001648;
+pub const SMS20_CONTROLLER_SIZE: usize = 1015112;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -119,6 +119,12 @@ pub const SMS20_STEP_NON_FINITE_COMMAND: u32 = 5;
 /// `Sms20Health::error`: no gain was ever solved and no fallback was designed at arming.
 pub const SMS20_STEP_NO_GAIN: u32 = 6;
 
+/// `Sms20Health::margins`: no margins this step (not a finite-time gain solve: LQR, infinite
+/// horizon, station keeping, a failed step, or a command without a solve).
+pub const SMS20_MARGINS_NONE: u32 = 0;
+/// `Sms20Health::margins`: the finite-time solve's controllability and observability margins.
+pub const SMS20_MARGINS_FINITE_TIME: u32 = 1;
+
 /// `Sms20Health::care_path`: no Riccati equation was solved this step (LQR after its first
 /// step, or a failed step).
 pub const SMS20_CARE_NONE: u32 = 0;
@@ -178,13 +184,22 @@ pub struct Sms20Health {
     /// Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
     pub care_iterations_plus: u32,
     pub care_iterations_minus: u32,
-    pub _pad: u32,
+    /// One of the `SMS20_MARGINS_*` values: whether the two margins below are this step's.
+    pub margins: u32,
     /// Relative residuals of the stabilising and the anti-stabilising Riccati solutions (0 when
     /// not computed this step).
     pub care_residual_plus: f64,
     pub care_residual_minus: f64,
     /// Relative residual of the E Lyapunov equation (finite-time mode, else 0).
     pub lyapunov_residual: f64,
+    /// The paper's Condition 1 (section 4.1), as a margin in [0, 1]: the reciprocal 1-norm
+    /// condition estimate of E, the controllability Gramian of (-(A - S K-), B R^-1/2), 0 when
+    /// (A, B) is uncontrollable to working precision (`SMS20_MARGINS_FINITE_TIME`, else 0).
+    pub controllability_margin: f64,
+    /// The paper's Condition 2: sqrt(min q / max q), the reciprocal condition of Q^1/2, a lower
+    /// bound of the PBH observability margin of (A, Q^1/2) for every state
+    /// (`SMS20_MARGINS_FINITE_TIME`, else 0).
+    pub observability_margin: f64,
     /// Tf - t, s (negative after Tf).
     pub time_to_go: f64,
     /// Age of the newest solved gain the command holds, in control ticks and in s since the
@@ -404,11 +419,24 @@ fn law_code(law: Law) -> u32 {
 pub fn health_record(h: &Health) -> Sms20Health {
     let mut r = command_record(h.mode, h.error, h.source, h.gain_age, h.time_to_go);
     r.lyapunov_residual = h.lyapunov_residual.map_or(0.0, finite_or_zero);
+    (r.margins, r.controllability_margin, r.observability_margin) = margin_fields(h.margins);
     let c = care_fields(&h.care);
     (r.care_path, r.care_fallback) = (c.path, c.fallback);
     (r.care_iterations_plus, r.care_iterations_minus) = (c.iterations_plus, c.iterations_minus);
     (r.care_residual_plus, r.care_residual_minus) = (c.residual_plus, c.residual_minus);
     r
+}
+
+/// `(SMS20_MARGINS_*, controllability, observability)` of a solve's margins.
+pub(crate) fn margin_fields(m: Option<Margins>) -> (u32, f64, f64) {
+    match m {
+        Some(m) => (
+            SMS20_MARGINS_FINITE_TIME,
+            finite_or_zero(m.controllability),
+            finite_or_zero(m.observability),
+        ),
+        None => (SMS20_MARGINS_NONE, 0.0, 0.0),
+    }
 }
 
 /// The C health record of a command (no Riccati figures: `SMS20_CARE_NONE`, zeros).
@@ -434,10 +462,12 @@ pub(crate) fn command_record(
         care_fallback: 0,
         care_iterations_plus: 0,
         care_iterations_minus: 0,
-        _pad: 0,
+        margins: SMS20_MARGINS_NONE,
         care_residual_plus: 0.0,
         care_residual_minus: 0.0,
         lyapunov_residual: 0.0,
+        controllability_margin: 0.0,
+        observability_margin: 0.0,
         time_to_go,
         gain_age_ticks: gain_age.map_or(u64::MAX, |a| a.ticks),
         gain_age_s: gain_age.map_or(f64::INFINITY, |a| a.seconds),

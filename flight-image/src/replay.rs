@@ -76,8 +76,8 @@ pub struct OutputTail {
 
 const _: () = assert!(core::mem::size_of::<InputHead>() == 8 + 8 * SMS20_STATES);
 const _: () = assert!(core::mem::size_of::<InputStep>() == 8 * (1 + SMS20_STATES));
-const _: () = assert!(core::mem::size_of::<Sms20Health>() == 96);
-const _: () = assert!(core::mem::size_of::<OutputStep>() == 8 * SMS20_DOF + 96 + 16);
+const _: () = assert!(core::mem::size_of::<Sms20Health>() == 112);
+const _: () = assert!(core::mem::size_of::<OutputStep>() == 8 * SMS20_DOF + 112 + 16);
 const _: () = assert!(core::mem::size_of::<OutputTail>() == 56);
 
 /// The bytes of a record (all fields are plain numbers: every byte pattern is a value).

@@ -14,13 +14,13 @@
 
 use crate::{
     care_fields, command_record, config_error, controller_config, error_code, finite_or_zero,
-    mode_code, reject, Sms20Config, Sms20ConfigError, Sms20Health, SMS20_CONTROLLER_ALIGN,
-    SMS20_DOF, SMS20_ERR_ALIGN, SMS20_ERR_BUSY, SMS20_ERR_NULL, SMS20_ERR_STEP, SMS20_MODE_SAFE,
-    SMS20_OK, SMS20_STATES,
+    margin_fields, mode_code, reject, Sms20Config, Sms20ConfigError, Sms20Health,
+    SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_ALIGN, SMS20_ERR_BUSY, SMS20_ERR_NULL,
+    SMS20_ERR_STEP, SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
 };
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
-use controller::control::gain_solver::GainSolver;
+use controller::control::gain_solver::{GainSolver, SolveReport};
 use controller::control::handover::GainHandover;
 use controller::control::regulator::ConfigError;
 use controller::models::SMS20;
@@ -49,10 +49,10 @@ struct CommandPart {
 /// Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 /// on a 64-bit target ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_TWO_TASK_SIZE: usize = 1016456;
+pub const SMS20_TWO_TASK_SIZE: usize = 1029920;
 /// ... and on a 32-bit one; checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_TWO_TASK_SIZE: usize = 1015008;
+pub const SMS20_TWO_TASK_SIZE: usize = 1028472;
 /// Alignment in bytes the two-task slot must have.
 pub const SMS20_TWO_TASK_ALIGN: usize = 8;
 
@@ -77,12 +77,17 @@ pub struct Sms20GainHealth {
     /// Newton-Kleinman / chord steps of the stabilising and the anti-stabilising solution.
     pub care_iterations_plus: u32,
     pub care_iterations_minus: u32,
-    pub _pad: u32,
+    /// One of the `SMS20_MARGINS_*` values (as `Sms20Health::margins`).
+    pub margins: u32,
     /// Relative residuals of the Riccati solutions (0 when not computed).
     pub care_residual_plus: f64,
     pub care_residual_minus: f64,
     /// Relative residual of the E Lyapunov equation (finite-time mode, else 0).
     pub lyapunov_residual: f64,
+    /// The solve's controllability and observability margins (as in `Sms20Health`; 0 with
+    /// `SMS20_MARGINS_NONE`).
+    pub controllability_margin: f64,
+    pub observability_margin: f64,
     /// Tf - t of the state solved, s.
     pub time_to_go: f64,
     /// Publication number of the gain published (1 for the first), 0 when nothing was.
@@ -146,10 +151,15 @@ pub unsafe extern "C" fn sms20_two_task_arm(
     let (code, record) = match ctrl.gain.arm(at, &x) {
         Ok(lqr) => {
             ctrl.command.law.set_fallback(lqr);
-            (
-                SMS20_OK,
-                solved_record(lqr.mode, None, None, ctrl.command.tf - t, 0),
-            )
+            let time_to_go = ctrl.command.tf - t;
+            let report = SolveReport {
+                mode: lqr.mode,
+                care: None,
+                lyapunov_residual: None,
+                margins: None,
+                time_to_go,
+            };
+            (SMS20_OK, solved_record(&report, time_to_go, 0))
         }
         Err(e) => (SMS20_ERR_STEP, failed_record(e, ctrl.command.tf - t)),
     };
@@ -196,11 +206,7 @@ pub unsafe extern "C" fn sms20_gain_solve(
         Ok(r) => match solver.gain() {
             Some(g) => {
                 let serial = publisher.publish(g);
-                let lyap = r.lyapunov_residual;
-                (
-                    SMS20_OK,
-                    solved_record(r.mode, r.care, lyap, time_to_go, serial),
-                )
+                (SMS20_OK, solved_record(&r, time_to_go, serial))
             }
             None => {
                 publisher.report_failure();
@@ -290,26 +296,23 @@ unsafe fn init_checked(
     Ok(())
 }
 
-fn solved_record(
-    mode: controller::regulator::Mode,
-    care: Option<controller::linalg::CareReport>,
-    lyapunov_residual: Option<f64>,
-    time_to_go: f64,
-    serial: u64,
-) -> Sms20GainHealth {
-    let c = care_fields(&care);
+fn solved_record(r: &SolveReport, time_to_go: f64, serial: u64) -> Sms20GainHealth {
+    let c = care_fields(&r.care);
+    let (margins, controllability_margin, observability_margin) = margin_fields(r.margins);
     Sms20GainHealth {
-        mode: mode_code(mode),
+        mode: mode_code(r.mode),
         error: error_code(None).0,
         error_index: -1,
         care_path: c.path,
         care_fallback: c.fallback,
         care_iterations_plus: c.iterations_plus,
         care_iterations_minus: c.iterations_minus,
-        _pad: 0,
+        margins,
         care_residual_plus: c.residual_plus,
         care_residual_minus: c.residual_minus,
-        lyapunov_residual: lyapunov_residual.map_or(0.0, finite_or_zero),
+        lyapunov_residual: r.lyapunov_residual.map_or(0.0, finite_or_zero),
+        controllability_margin,
+        observability_margin,
         time_to_go,
         serial,
     }
@@ -326,10 +329,12 @@ fn failed_record(e: StepError, time_to_go: f64) -> Sms20GainHealth {
         care_fallback: 0,
         care_iterations_plus: 0,
         care_iterations_minus: 0,
-        _pad: 0,
+        margins: SMS20_MARGINS_NONE,
         care_residual_plus: 0.0,
         care_residual_minus: 0.0,
         lyapunov_residual: 0.0,
+        controllability_margin: 0.0,
+        observability_margin: 0.0,
         time_to_go,
         serial: 0,
     }

@@ -142,6 +142,14 @@ fn step_command_health_and_safe_command() {
         (SMS20_GAIN_FRESH, 0, 0.0)
     );
     assert_eq!((h.gain_failed_solves, h.reserved), (0, 0));
+    // The finite-time solve's margins (the Rust health's, `controller::control::health::Margins`):
+    // Table 3's weights 1 to 10 give sqrt(1 / 10) for observability.
+    assert_eq!(h.margins, SMS20_MARGINS_FINITE_TIME);
+    assert!(
+        h.controllability_margin > 0.0 && h.controllability_margin <= 1.0,
+        "{h:?}"
+    );
+    assert_eq!(h.observability_margin, 0.1f64.sqrt());
     // SAFETY: as above.
     assert_eq!(
         unsafe { sms20_step(ctrl, 0.001, [0.0; 40].as_ptr(), u.as_mut_ptr(), &mut h) },

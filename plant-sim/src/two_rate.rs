@@ -104,6 +104,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
             error: ch.error.or(solve_error),
             care: report.and_then(|r| r.care),
             lyapunov_residual: report.and_then(|r| r.lyapunov_residual),
+            margins: report.and_then(|r| r.margins),
             time_to_go: self.solver.config().tf - t,
             source: ch.source,
             gain_age: ch.gain_age,

@@ -84,6 +84,7 @@ fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &SVector<f64, 40>) -> H
         error: None,
         care: None,
         lyapunov_residual: None,
+        margins: None,
         time_to_go: 0.0,
         source: None,
         gain_age: None,

@@ -13,10 +13,10 @@ use crate::control::command::check_state;
 use crate::control::config::{Config, ConfigError, Law};
 use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
 use crate::control::gain::{Gain, Stamp};
-use crate::control::health::{Mode, StepError};
+use crate::control::health::{Margins, Mode, StepError};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
-use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::linalg::{CareOptions, CareReport, CareWorkspace, CholeskyWorkspace, LinalgError};
 use crate::multibody::data::Data;
 use crate::multibody::model::Model;
 use nalgebra::{Const, SMatrix, SVector};
@@ -49,6 +49,8 @@ pub struct SolveReport {
     pub care: Option<CareReport>,
     /// Relative residual of the E Lyapunov equation (finite-time mode only).
     pub lyapunov_residual: Option<f64>,
+    /// Controllability and observability margins (finite-time mode only: [`Margins`]).
+    pub margins: Option<Margins>,
     /// Tf - t of the snapshot (negative after Tf).
     pub time_to_go: f64,
 }
@@ -63,6 +65,8 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
     finite: FactoredFiniteTime<NX>,
+    /// Cholesky factor of E~ for the controllability margin ([`Margins::of_finite_time`]).
+    margin_chol: CholeskyWorkspace<Const<NX>>,
     qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
     /// Riccati matrix K of the last successful solve, as `solution` says.
@@ -96,6 +100,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             sdc: Sdc::new(),
             care,
             finite: FactoredFiniteTime::new(),
+            margin_chol: CholeskyWorkspace::new(Const::<NX>),
             qm: SMatrix::from_diagonal(&config.q),
             rm: SMatrix::from_diagonal(&config.r),
             k: SMatrix::zeros(),
@@ -161,7 +166,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             Law::FiniteTimeSdre => self.infinite_horizon_solve(at, x, Mode::StationKeeping),
             Law::InfiniteSdre => self.infinite_horizon_solve(at, x, Mode::InfiniteHorizon),
         };
-        let (mode, care, lyapunov_residual) = result.inspect_err(|_| {
+        let (mode, care, lyapunov_residual, margins) = result.inspect_err(|_| {
             // No E or kappa to reuse; the CARE keeps its warm start unless it failed itself.
             self.solution = Solution::None;
             self.finite.forget_kappa();
@@ -170,6 +175,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             mode,
             care,
             lyapunov_residual,
+            margins,
             time_to_go,
         })
     }
@@ -197,11 +203,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         }
         self.good = Some(i);
         self.solution = Solution::Infinite;
-        Ok((Mode::Lqr, care, None))
+        Ok((Mode::Lqr, care, None, None))
     }
 
     /// Finite-time SDRE before Tf: only K- is needed (Acl = A - S K-, E and Phi from its Schur
-    /// form), then K(t) = K- + kappa(t)^-1 and X.
+    /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~.
     fn finite_time_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
@@ -211,7 +217,14 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             .map_err(StepError::Solver)?;
         self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
-        Ok((Mode::FiniteTime, Some(care), Some(ft.lyapunov_residual)))
+        let margins =
+            Margins::of_finite_time(&mut self.margin_chol, &self.finite.e_schur, &self.config.q);
+        Ok((
+            Mode::FiniteTime,
+            Some(care),
+            Some(ft.lyapunov_residual),
+            Some(margins),
+        ))
     }
 
     /// kappa(t) of this solve's K- and its closed-loop Schur form.
@@ -244,7 +257,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.k.copy_from(self.care.stabilizing());
         self.good = Some(self.form_gain(at, mode)?);
         self.solution = Solution::Infinite;
-        Ok((mode, Some(care), None))
+        Ok((mode, Some(care), None, None))
     }
 
     /// Hand-over from the finite-time law: K+ = K- + E^-1 (last solve's E) is the warm start
@@ -369,5 +382,5 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     pub const BYTES: usize = core::mem::size_of::<Self>();
 }
 
-/// Mode, CARE figures and Lyapunov residual of one successful solve of one law.
-type Solved = Result<(Mode, Option<CareReport>, Option<f64>), StepError>;
+/// Mode, CARE figures, Lyapunov residual and margins of one successful solve of one law.
+type Solved = Result<(Mode, Option<CareReport>, Option<f64>, Option<Margins>), StepError>;

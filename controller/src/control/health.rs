@@ -1,8 +1,9 @@
 //! What the regulator reports: the mode of the law, why a command is degraded or zero, how old
-//! the gain behind it is.
+//! the gain behind it is, and the controllability and observability margins of its solve.
 
-use crate::linalg::{CarePath, CareReport, LinalgError};
+use crate::linalg::{CarePath, CareReport, CholeskyWorkspace, LinalgError};
 use crate::DynamicsError;
+use nalgebra::{Const, SMatrix, SVector};
 
 /// What the step is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,6 +107,9 @@ pub struct Health {
     /// Relative residual of the E Lyapunov equation (`None` unless a finite-time gain was
     /// computed).
     pub lyapunov_residual: Option<f64>,
+    /// Controllability and observability margins of this step's solve (`None` unless a
+    /// finite-time gain was computed: see [`Margins`]).
+    pub margins: Option<Margins>,
     /// Tf - t (negative after Tf).
     pub time_to_go: f64,
     /// The gain the command used (`None`: the safe command).
@@ -120,6 +124,87 @@ impl Health {
     }
     pub fn care_path(&self) -> Option<CarePath> {
         self.care.map(|c| c.path)
+    }
+}
+
+/// The paper's Conditions 1 and 2 (section 4.1: (A, B) controllable, (A, Q^1/2) observable at
+/// the state of the solve), as margins a finite-time gain solve gets for about one Cholesky
+/// factorisation: each is a reciprocal condition number in [0, 1], 0 when the condition is lost
+/// to working precision.
+///
+/// **Controllability** is the reciprocal 1-norm condition number of E. In the finite-time mode
+/// E solves Acl E + E Acl' = S (S = B R^-1 B' = G G', Acl = A - S K- anti-Hurwitz), i.e.
+/// (-Acl) E + E (-Acl)' + G G' = 0 with -Acl Hurwitz: E is the controllability Gramian of
+/// (-Acl, G), E = int_0^inf exp(-Acl s) G G' exp(-Acl' s) ds. It is positive definite if and only
+/// if (-Acl, G) is controllable, which holds if and only if (A, B) is (a state feedback
+/// -Acl = -A + G (G' K-) and the sign of A keep the controllable subspace; G = B R^-1/2 has
+/// the range of B). E = (K+ - K-)^-1 where both solutions exist. The step has E in the Schur
+/// basis of Acl, E~ = U' E U (same eigenvalues, so the same 2-norm condition); the margin is
+/// `1 / (||E~||_1 est(||E~^-1||_1))` from a Cholesky factorisation of E~ and the Hager-Higham
+/// estimate (`CholeskyWorkspace::cond1_estimate`, LAPACK `dpocon`). The estimate never exceeds
+/// `||E~^-1||_1`, and `kappa_2 / n <= kappa_1 <= n kappa_2` for any n x n matrix, so the margin
+/// is at least `rcond_2(E) / n` (and typically within a factor 3 of `rcond_1(E~)`). An E~ that
+/// does not factor (not positive definite to working precision) has margin 0.
+///
+/// **Observability** is `sigma_min(Q^1/2) / sigma_max(Q^1/2) = sqrt(min q / max q)` of the
+/// diagonal weight. With Q > 0 the pair (A, Q^1/2) is observable for every A (its first
+/// Kalman block Q^1/2 already has rank n), and the PBH matrix `[A - lambda I; Q^1/2]` has
+/// `sigma_min >= sigma_min(Q^1/2)` for every A and lambda ([X; C]' [X; C] >= C' C): this
+/// margin is a lower bound of the PBH margin normalised by `||Q^1/2||_2`, for every state. A
+/// zero weight gives 0 here though the pair may still be observable through A (the
+/// simulation's PBH test decides then). A state-dependent figure would need K+, which the
+/// finite-time step does not compute (and K- < 0 only covers A's anti-stable modes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margins {
+    /// Reciprocal 1-norm condition estimate of E (the Gramian of (-Acl, G)), in [0, 1].
+    pub controllability: f64,
+    /// Reciprocal condition of Q^1/2, in [0, 1].
+    pub observability: f64,
+}
+
+impl Margins {
+    /// The margins of a finite-time solve from its E~ = U' E U (`e_schur`, factored into
+    /// `chol`) and the diagonal `q` of the state weight.
+    pub fn of_finite_time<const NX: usize>(
+        chol: &mut CholeskyWorkspace<Const<NX>>,
+        e_schur: &SMatrix<f64, NX, NX>,
+        q: &SVector<f64, NX>,
+    ) -> Margins {
+        Margins {
+            controllability: gramian_reciprocal_condition(chol, e_schur),
+            observability: weight_reciprocal_condition(q),
+        }
+    }
+}
+
+/// `1 / kappa_1` estimate of the symmetric `e` by its Cholesky factorisation (0 when it does
+/// not factor or the estimate is not finite).
+pub fn gramian_reciprocal_condition<const NX: usize>(
+    chol: &mut CholeskyWorkspace<Const<NX>>,
+    e: &SMatrix<f64, NX, NX>,
+) -> f64 {
+    if chol.factor(e).is_err() {
+        return 0.0;
+    }
+    let kappa = chol.cond1_estimate(e);
+    // kappa >= 1 in exact arithmetic (the estimate is ||E^-1 x||_1 for some ||x||_1 = 1).
+    if kappa.is_finite() && kappa > 0.0 {
+        (1.0 / kappa).min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// `sqrt(min q / max q)`: the reciprocal 2-norm condition of `diag(q)^1/2` (0 for a zero or
+/// non-finite weight, or an all-zero one).
+pub fn weight_reciprocal_condition<const NX: usize>(q: &SVector<f64, NX>) -> f64 {
+    let (min, max) = q.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+        (lo.min(*v), hi.max(*v))
+    });
+    if max > 0.0 && max.is_finite() && min >= 0.0 {
+        crate::linalg::sqrt(min / max)
+    } else {
+        0.0
     }
 }
 

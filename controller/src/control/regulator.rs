@@ -14,7 +14,9 @@ use crate::multibody::model::Model;
 use nalgebra::{SMatrix, SVector};
 
 pub use crate::control::config::{Config, ConfigError, Law};
-pub use crate::control::health::{GainAge, GainSource, Health, Mode, StepError, SAFE_COMMAND};
+pub use crate::control::health::{
+    GainAge, GainSource, Health, Margins, Mode, StepError, SAFE_COMMAND,
+};
 
 /// The single-task regulator for an `N`-joint model, `NX = 2N` states and the `NH = 2NX`
 /// Hamiltonian: every tick solves the gain of its own state and applies it.
@@ -106,6 +108,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             error: ch.error.or(error),
             care: report.and_then(|r| r.care),
             lyapunov_residual: report.and_then(|r| r.lyapunov_residual),
+            margins: report.and_then(|r| r.margins),
             time_to_go: self.solver.config().tf - t,
             source: ch.source,
             gain_age: ch.gain_age,
