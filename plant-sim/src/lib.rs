@@ -13,6 +13,7 @@ pub mod commands;
 pub mod integrate;
 pub mod model_loader;
 pub mod output;
+pub mod pbh;
 pub mod plant;
 pub mod run;
 pub mod scenario;

@@ -164,7 +164,9 @@ pub struct Margins {
 
 impl Margins {
     /// The margins of a finite-time solve from its E~ = U' E U (`e_schur`, factored into
-    /// `chol`) and the diagonal `q` of the state weight.
+    /// `chol`) and the diagonal `q` of the state weight. Not inlined, so that instruction
+    /// counts (`scripts/step_instructions.sh`) show its cost apart.
+    #[inline(never)]
     pub fn of_finite_time<const NX: usize>(
         chol: &mut CholeskyWorkspace<Const<NX>>,
         e_schur: &SMatrix<f64, NX, NX>,
