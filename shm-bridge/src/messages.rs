@@ -9,6 +9,7 @@
 //! Time stamps (`*_ns`) are `CLOCK_MONOTONIC` nanoseconds. Both processes run on the same host,
 //! so the two clocks are the same clock and differences across the processes are meaningful.
 
+use controller::control::health::Margins;
 use iceoryx2::prelude::*;
 
 /// Number of generalized coordinates carried by the messages (the 20-DoF robot).
@@ -51,6 +52,9 @@ pub mod health {
     pub const SKIPPED_STALE_STATES: u32 = 1 << 7;
     /// Answer to an [`super::status::ARMING`] state (no law call).
     pub const ARMING_ACK: u32 = 1 << 8;
+    /// `Health::controllability_margin` and `observability_margin` hold this step's margins
+    /// (read them with `Health::margins`).
+    pub const MARGINS: u32 = 1 << 9;
     /// First bit the law may use for its own flags.
     pub const LAW_SPECIFIC_SHIFT: u32 = 16;
 }
@@ -84,7 +88,7 @@ pub struct StateMsg {
 
 /// The controller's health summary, returned by every law step.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("sms_bridge::Health/v1")]
+#[type_name("sms_bridge::Health/v2")]
 #[repr(C)]
 pub struct Health {
     /// [`health`] bits; zero is nominal.
@@ -97,6 +101,11 @@ pub struct Health {
     pub time_to_go: f64,
     /// A spare figure of merit the law may fill (for example a condition estimate).
     pub aux: f64,
+    /// The law's controllability margin (the paper's section 4.1,
+    /// `controller::control::health::Margins`), valid with the [`health::MARGINS`] bit.
+    pub controllability_margin: f64,
+    /// The law's observability margin, valid with the [`health::MARGINS`] bit.
+    pub observability_margin: f64,
 }
 
 impl Health {
@@ -107,7 +116,33 @@ impl Health {
         residual: 0.0,
         time_to_go: f64::NAN,
         aux: 0.0,
+        controllability_margin: 0.0,
+        observability_margin: 0.0,
     };
+
+    /// This health with the law's margins (`None`: none computed this step; the bit cleared).
+    pub fn with_margins(mut self, m: Option<Margins>) -> Health {
+        match m {
+            Some(m) => {
+                self.flags |= health::MARGINS;
+                self.controllability_margin = m.controllability;
+                self.observability_margin = m.observability;
+            }
+            None => {
+                self.flags &= !health::MARGINS;
+                (self.controllability_margin, self.observability_margin) = (0.0, 0.0);
+            }
+        }
+        self
+    }
+
+    /// The margins this health carries (`None` without the [`health::MARGINS`] bit).
+    pub fn margins(&self) -> Option<Margins> {
+        (self.flags & health::MARGINS != 0).then_some(Margins {
+            controllability: self.controllability_margin,
+            observability: self.observability_margin,
+        })
+    }
 
     /// A health word that withholds the command for `reason` (one of the [`health`] bits).
     pub fn invalid(reason: u32) -> Health {
@@ -125,7 +160,7 @@ impl Health {
 
 /// The controller's answer to one state.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("sms_bridge::CommandMsg/v1")]
+#[type_name("sms_bridge::CommandMsg/v2")]
 #[repr(C)]
 pub struct CommandMsg {
     /// `StateMsg::seq` of the state this command answers.
@@ -196,9 +231,9 @@ mod tests {
     fn layouts_are_plain_and_stable() {
         // 8 (seq) + 8 + 8 + 160 + 160 + 4 + 4 + 8 + 8 + 8
         assert_eq!(core::mem::size_of::<StateMsg>(), 376);
-        assert_eq!(core::mem::size_of::<Health>(), 32);
-        // 8 + 8 + 160 + 32 + 8 * 8
-        assert_eq!(core::mem::size_of::<CommandMsg>(), 272);
+        assert_eq!(core::mem::size_of::<Health>(), 48);
+        // 8 + 8 + 160 + 48 + 8 * 8
+        assert_eq!(core::mem::size_of::<CommandMsg>(), 288);
         assert_eq!(core::mem::align_of::<StateMsg>(), 8);
     }
 
@@ -207,6 +242,23 @@ mod tests {
         let h = Health::invalid(health::STATE_NONFINITE);
         assert!(!h.command_valid());
         assert!(Health::NOMINAL.command_valid());
+    }
+
+    /// The margins a law writes are the margins the plant reads, and none is none (the bit,
+    /// not a placeholder value, says which); the other flags are kept.
+    #[test]
+    fn margins_round_trip_through_the_health_word() {
+        let m = Margins {
+            controllability: 3.5e-9,
+            observability: 0.5,
+        };
+        let h = Health::invalid(health::LAW_ERROR).with_margins(Some(m));
+        assert_eq!(h.margins(), Some(m));
+        assert!(!h.command_valid());
+        assert_eq!(Health::NOMINAL.margins(), None);
+        let cleared = h.with_margins(None);
+        assert_eq!(cleared.margins(), None);
+        assert_eq!(cleared.flags, health::COMMAND_INVALID | health::LAW_ERROR);
     }
 }
 

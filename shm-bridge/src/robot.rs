@@ -101,7 +101,9 @@ impl FlightLaw for RobotLaw {
             residual,
             time_to_go: h.time_to_go,
             aux: h.lyapunov_residual.unwrap_or(0.0),
+            ..Health::NOMINAL
         }
+        .with_margins(h.margins)
     }
 }
 

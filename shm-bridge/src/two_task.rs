@@ -415,6 +415,7 @@ pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
         residual: 0.0,
         time_to_go,
         aux: h.gain_age.map_or(f64::NAN, |a| a.ticks as f64),
+        ..Health::NOMINAL
     }
 }
 

@@ -8,7 +8,7 @@ use super::{publish, PlantArgs};
 use crate::faults::Corruption;
 use crate::messages::{all_finite, status, StateMsg, DOF};
 use crate::model::{PlantModel, SafeCommand};
-use crate::records::{CorruptionRecord, PlantExit, PlantStats, TimingRow};
+use crate::records::{CorruptionRecord, PlantExit, PlantStats, SmallestMargins, TimingRow};
 use crate::sim::{CommandSource, TrajectoryRow};
 use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, RtReport};
 use crate::transport::PlantPorts;
@@ -52,6 +52,8 @@ pub(super) struct TickLoop {
     overrun_ticks: u64,
     skipped_total: u64,
     invalid_commands: u64,
+    /// The smallest margins the applied commands carried.
+    smallest_margins: Option<SmallestMargins>,
 }
 
 impl TickLoop {
@@ -78,6 +80,7 @@ impl TickLoop {
             overrun_ticks: 0,
             skipped_total: 0,
             invalid_commands: 0,
+            smallest_margins: None,
         }
     }
 
@@ -203,6 +206,13 @@ impl TickLoop {
         self.consecutive_missing = 0;
         if p.cmd.health.command_valid() && all_finite(&p.cmd.u) {
             self.last_valid = Some(p.cmd.u);
+            if let Some(m) = p.cmd.health.margins() {
+                self.smallest_margins = Some(SmallestMargins::note(
+                    self.smallest_margins,
+                    m,
+                    p.cmd.seq_echo,
+                ));
+            }
             Applied {
                 u: p.cmd.u,
                 source: CommandSource::Fresh,
@@ -373,6 +383,7 @@ impl TickLoop {
             late_commands: self.inbox.late.clone(),
             controller_stalls_ns: self.inbox.stalls.clone(),
             corruptions: self.corruptions.clone(),
+            smallest_margins: self.smallest_margins,
         }
     }
 }

@@ -25,7 +25,7 @@ pub use hil_report::{
     MissReason, MissingCommands, PlantKillOutcome, PlantOverruns, RealtimeSummary, ResumeOutcome,
     SafeCommands, TwoRateComparison,
 };
-pub use plant_stats::{CorruptionRecord, LateCommand, PlantExit, PlantStats};
+pub use plant_stats::{CorruptionRecord, LateCommand, PlantExit, PlantStats, SmallestMargins};
 pub use timing_csv::{read_timing_csv, write_timing_csv, TimingRow};
 
 use serde::de::DeserializeOwned;
@@ -142,6 +142,12 @@ pub(crate) mod tests {
                 tick: 3,
                 kind: Corruption::OutOfRange,
             }],
+            smallest_margins: Some(SmallestMargins {
+                controllability: 2.5e-9,
+                controllability_tick: 4,
+                observability: 0.316,
+                observability_tick: 0,
+            }),
         }
     }
 

@@ -103,4 +103,67 @@ pub struct PlantStats {
     pub controller_stalls_ns: Vec<[u64; 2]>,
     /// Corrupted states published (fault injection).
     pub corruptions: Vec<CorruptionRecord>,
+    /// The smallest controllability and observability margins the applied commands carried
+    /// (`None`: none carried margins; absent in files written before them).
+    #[serde(default)]
+    pub smallest_margins: Option<SmallestMargins>,
+}
+
+/// The smallest margins of the controller's health over a run (the paper's section 4.1,
+/// `controller::control::health::Margins`, read from each command by `Health::margins`), each
+/// with the tick of the state it answered.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SmallestMargins {
+    pub controllability: f64,
+    pub controllability_tick: u64,
+    pub observability: f64,
+    pub observability_tick: u64,
+}
+
+impl SmallestMargins {
+    /// `current` with the margins `m` of the command answering tick `tick` taken in.
+    pub fn note(
+        current: Option<SmallestMargins>,
+        m: controller::control::health::Margins,
+        tick: u64,
+    ) -> SmallestMargins {
+        let mut s = current.unwrap_or(SmallestMargins {
+            controllability: f64::INFINITY,
+            controllability_tick: tick,
+            observability: f64::INFINITY,
+            observability_tick: tick,
+        });
+        if m.controllability < s.controllability {
+            (s.controllability, s.controllability_tick) = (m.controllability, tick);
+        }
+        if m.observability < s.observability {
+            (s.observability, s.observability_tick) = (m.observability, tick);
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SmallestMargins;
+    use controller::control::health::Margins;
+
+    /// The smallest of each margin is kept with its own tick.
+    #[test]
+    fn smallest_margins_keep_each_minimum_and_its_tick() {
+        let m = |c, o| Margins {
+            controllability: c,
+            observability: o,
+        };
+        let mut s = None;
+        for (tick, (c, o)) in [(1e-6, 0.4), (2e-7, 0.5), (5e-7, 0.3), (3e-7, 0.35)]
+            .into_iter()
+            .enumerate()
+        {
+            s = Some(SmallestMargins::note(s, m(c, o), tick as u64));
+        }
+        let s = s.unwrap();
+        assert_eq!((s.controllability, s.controllability_tick), (2e-7, 1));
+        assert_eq!((s.observability, s.observability_tick), (0.3, 2));
+    }
 }
