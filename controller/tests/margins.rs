@@ -59,9 +59,9 @@ fn margin_of<const NX: usize>(e: &SMatrix<f64, NX, NX>) -> f64 {
 }
 
 /// Decoupled scalar systems x_i' = a_i x_i + b_i u_i, q_i = r_i = 1: the CARE is scalar,
-/// k± = (a ± sqrt(a² + b²)) / b², Acl = sqrt(a² + b²), and E_i = b² / (2 sqrt(a² + b²)), so
-/// the exact reciprocal condition is min E_i / max E_i. With b_2 = eps the second mode loses
-/// controllability: the margin falls like eps² (a Gramian), to 0.
+/// k± = (a ± sqrt(a² + b²)) / b², Acl = sqrt(a² + b²), and E_i = b² / (2 sqrt(a² + b²)), so the
+/// margin 1 / (trace(E) trace(E^-1)) is e1 e2 / (e1 + e2)². With b_2 = eps the second mode
+/// loses controllability: the margin falls like eps² (a Gramian), to 0.
 #[test]
 fn decoupled_systems_have_the_closed_form_gramian_margin_falling_to_zero() {
     let (a1, a2) = (0.5, -0.3);
@@ -72,7 +72,7 @@ fn decoupled_systems_have_the_closed_form_gramian_margin_falling_to_zero() {
         let s = finite_time_e::<2, 2, 4>(&a, &b, &SVector::repeat(1.0), &SVector::repeat(1.0));
         let e = |a: f64, b: f64| b * b / (2.0 * (a * a + b * b).sqrt());
         let (e1, e2) = (e(a1, 1.0), e(a2, eps));
-        let exact = e1.min(e2) / e1.max(e2);
+        let exact = e1 * e2 / ((e1 + e2) * (e1 + e2));
         let got = margin_of(&s.e_schur);
         assert!(
             (got - exact).abs() <= 1e-9 * exact,
@@ -84,12 +84,13 @@ fn decoupled_systems_have_the_closed_form_gramian_margin_falling_to_zero() {
     assert!(last < 1e-5, "{last:e}");
 }
 
-/// A coupled, open-loop unstable 4-state pair: the margin is the 1-norm reciprocal condition of
-/// E~ up to the estimator (never above the exact one's reciprocal, within the estimator's usual
-/// factor 3), at least rcond_2(E) / n; and E~ has the eigenvalues of E = (K+ - K-)^-1 (computed
-/// from the two CARE solutions, not from the Lyapunov equation).
+/// A coupled, open-loop unstable 4-state pair: E~ has the eigenvalues of E = (K+ - K-)^-1
+/// (from the two CARE solutions, not from the Lyapunov equation), and the margin is
+/// 1 / (sum lambda_i sum 1 / lambda_i) of those eigenvalues (nalgebra's symmetric eigensolver),
+/// between rcond_2(E) / n² and rcond_2(E); the same in any orthogonal basis.
 #[test]
-fn a_coupled_pair_has_the_condition_of_e_and_e_is_the_inverse_of_k_plus_minus_k_minus() {
+fn a_coupled_pair_has_the_margin_of_the_eigenvalues_of_e_and_e_is_the_inverse_of_k_plus_minus_k_minus(
+) {
     #[rustfmt::skip]
     let a = SMatrix::<f64, 4, 4>::new(
         0.2, 1.0, 0.0, 0.3,
@@ -109,11 +110,6 @@ fn a_coupled_pair_has_the_condition_of_e_and_e_is_the_inverse_of_k_plus_minus_k_
     let s = finite_time_e::<4, 2, 8>(&a, &b, &q, &r);
     let got = margin_of(&s.e_schur);
 
-    let inv = s.e_schur.try_inverse().unwrap();
-    let rcond1 = 1.0 / (norm1(&s.e_schur) * norm1(&inv));
-    assert!(got >= rcond1 * (1.0 - 1e-12), "{got:e} < {rcond1:e}");
-    assert!(got <= 3.0 * rcond1, "{got:e} > 3 x {rcond1:e}");
-
     let e_identity = (s.k_plus - s.k_minus).try_inverse().unwrap();
     let mut l1: Vec<f64> = e_identity.symmetric_eigenvalues().iter().copied().collect();
     let mut l2: Vec<f64> = s.e_schur.symmetric_eigenvalues().iter().copied().collect();
@@ -125,18 +121,16 @@ fn a_coupled_pair_has_the_condition_of_e_and_e_is_the_inverse_of_k_plus_minus_k_
             "eigenvalues {l1:?} vs {l2:?}"
         );
     }
+    let exact = 1.0 / (l1.iter().sum::<f64>() * l1.iter().map(|v| 1.0 / v).sum::<f64>());
+    assert!((got - exact).abs() <= 1e-9 * exact, "{got:e} vs {exact:e}");
     let rcond2 = l1[0] / l1[3];
     assert!(
-        got >= rcond2 / 4.0,
-        "{got:e} < rcond_2 / n = {:e}",
-        rcond2 / 4.0
+        got >= rcond2 / 16.0 && got <= rcond2,
+        "{got:e}, rcond_2 {rcond2:e}"
     );
-}
-
-fn norm1<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
-    m.column_iter()
-        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
+    // E itself (U E~ U' = (K+ - K-)^-1, another basis) has the same margin.
+    let other = margin_of(&e_identity);
+    assert!((other - got).abs() <= 1e-8 * got, "{other:e} vs {got:e}");
 }
 
 /// Along the paper's regulation the finite-time steps report margins (controllability in

@@ -228,9 +228,10 @@ typedef struct Sms20Health {
   double care_residual_minus;
   // Relative residual of the E Lyapunov equation (finite-time mode, else 0).
   double lyapunov_residual;
-  // The paper's Condition 1 (section 4.1), as a margin in [0, 1]: the reciprocal 1-norm
-  // condition estimate of E, the controllability Gramian of (-(A - S K-), B R^-1/2), 0 when
-  // (A, B) is uncontrollable to working precision (`SMS20_MARGINS_FINITE_TIME`, else 0).
+  // The paper's Condition 1 (section 4.1), as a margin in [0, 1]: 1 / (trace(E) trace(E^-1))
+  // of E, the controllability Gramian of (-(A - S K-), B R^-1/2), between rcond_2(E) / 1600
+  // and rcond_2(E), 0 when (A, B) is uncontrollable to working precision
+  // (`SMS20_MARGINS_FINITE_TIME`, else 0).
   double controllability_margin;
   // The paper's Condition 2: sqrt(min q / max q), the reciprocal condition of Q^1/2, a lower
   // bound of the PBH observability margin of (A, Q^1/2) for every state

@@ -132,19 +132,21 @@ impl Health {
 /// factorisation: each is a reciprocal condition number in [0, 1], 0 when the condition is lost
 /// to working precision.
 ///
-/// **Controllability** is the reciprocal 1-norm condition number of E. In the finite-time mode
-/// E solves Acl E + E Acl' = S (S = B R^-1 B' = G G', Acl = A - S K- anti-Hurwitz), i.e.
+/// **Controllability** is a reciprocal condition number of E. In the finite-time mode E solves
+/// Acl E + E Acl' = S (S = B R^-1 B' = G G', Acl = A - S K- anti-Hurwitz), i.e.
 /// (-Acl) E + E (-Acl)' + G G' = 0 with -Acl Hurwitz: E is the controllability Gramian of
 /// (-Acl, G), E = int_0^inf exp(-Acl s) G G' exp(-Acl' s) ds. It is positive definite if and only
 /// if (-Acl, G) is controllable, which holds if and only if (A, B) is (a state feedback
 /// -Acl = -A + G (G' K-) and the sign of A keep the controllable subspace; G = B R^-1/2 has
 /// the range of B). E = (K+ - K-)^-1 where both solutions exist. The step has E in the Schur
-/// basis of Acl, E~ = U' E U (same eigenvalues, so the same 2-norm condition); the margin is
-/// `1 / (||E~||_1 est(||E~^-1||_1))` from a Cholesky factorisation of E~ and the Hager-Higham
-/// estimate (`CholeskyWorkspace::cond1_estimate`, LAPACK `dpocon`). The estimate never exceeds
-/// `||E~^-1||_1`, and `kappa_2 / n <= kappa_1 <= n kappa_2` for any n x n matrix, so the margin
-/// is at least `rcond_2(E) / n` (and typically within a factor 3 of `rcond_1(E~)`). An E~ that
-/// does not factor (not positive definite to working precision) has margin 0.
+/// basis of Acl, E~ = U' E U, with the eigenvalues of E; the margin is
+/// `1 / (trace(E~) trace(E~^-1))`, exact from a Cholesky factorisation E~ = L L'
+/// (trace(E~^-1) = ||L^-1||_F^2, n^3 / 6 multiply-adds more) and, unlike a norm of E~, the same
+/// for every orthogonal basis (a 1-norm estimate of E~ jumps with the Schur basis from step to
+/// step). With lambda_max <= trace(E) <= n lambda_max and 1 / lambda_min <= trace(E^-1) <=
+/// n / lambda_min, it lies between `rcond_2(E) / n^2` and `rcond_2(E) = lambda_min /
+/// lambda_max`. An E~ that does not factor (not positive definite to working precision) has
+/// margin 0.
 ///
 /// **Observability** is `sigma_min(Q^1/2) / sigma_max(Q^1/2) = sqrt(min q / max q)` of the
 /// diagonal weight. With Q > 0 the pair (A, Q^1/2) is observable for every A (its first
@@ -156,7 +158,7 @@ impl Health {
 /// finite-time step does not compute (and K- < 0 only covers A's anti-stable modes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Margins {
-    /// Reciprocal 1-norm condition estimate of E (the Gramian of (-Acl, G)), in [0, 1].
+    /// `1 / (trace(E) trace(E^-1))` of E (the Gramian of (-Acl, G)), in [0, 1].
     pub controllability: f64,
     /// Reciprocal condition of Q^1/2, in [0, 1].
     pub observability: f64,
@@ -179,8 +181,9 @@ impl Margins {
     }
 }
 
-/// `1 / kappa_1` estimate of the symmetric `e` by its Cholesky factorisation (0 when it does
-/// not factor or the estimate is not finite).
+/// `1 / (trace(e) trace(e^-1))` of the symmetric `e` by its Cholesky factorisation (0 when it
+/// does not factor or the product is not finite): in [rcond_2 / n^2, rcond_2] and invariant under
+/// orthogonal similarity.
 pub fn gramian_reciprocal_condition<const NX: usize>(
     chol: &mut CholeskyWorkspace<Const<NX>>,
     e: &SMatrix<f64, NX, NX>,
@@ -188,13 +191,40 @@ pub fn gramian_reciprocal_condition<const NX: usize>(
     if chol.factor(e).is_err() {
         return 0.0;
     }
-    let kappa = chol.cond1_estimate(e);
-    // kappa >= 1 in exact arithmetic (the estimate is ||E^-1 x||_1 for some ||x||_1 = 1).
-    if kappa.is_finite() && kappa > 0.0 {
-        (1.0 / kappa).min(1.0)
+    let trace: f64 = (0..NX).map(|i| e[(i, i)]).sum();
+    let mut column = [0.0f64; NX];
+    let product = trace * inverse_trace(chol.factor_l().as_slice(), NX, &mut column);
+    // trace(E) trace(E^-1) >= lambda_max / lambda_min >= 1.
+    if product.is_finite() && product > 0.0 {
+        (1.0 / product).min(1.0)
     } else {
         0.0
     }
+}
+
+/// `trace(A^-1) = ||L^-1||_F^2` for `A = L L'` (`l` column-major, lower, n x n): column i of
+/// L^-1 by forward substitution from row i (the rows above are zero), column-oriented so the
+/// update runs down contiguous columns of L; n^3 / 6 multiply-adds, `y` (length n) as scratch.
+fn inverse_trace(l: &[f64], n: usize, y: &mut [f64]) -> f64 {
+    if l.len() < n * n || y.len() < n {
+        return f64::NAN;
+    }
+    let mut sum = 0.0;
+    for i in 0..n {
+        let y = &mut y[i..n];
+        y.fill(0.0);
+        y[0] = 1.0;
+        for k in 0..y.len() {
+            let col = &l[(i + k) * n + i + k..(i + k + 1) * n];
+            let yk = y[k] / col[0];
+            y[k] = yk;
+            sum += yk * yk;
+            for (v, lrk) in y[k + 1..].iter_mut().zip(&col[1..]) {
+                *v -= lrk * yk;
+            }
+        }
+    }
+    sum
 }
 
 /// `sqrt(min q / max q)`: the reciprocal 2-norm condition of `diag(q)^1/2` (0 for a zero or
