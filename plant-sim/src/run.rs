@@ -1,16 +1,20 @@
 //! One closed-loop (or open-loop) run of a scenario, in process: the controller crate's step at
-//! the control rate, the plant's ABA + integrator with zero-order hold in between.
+//! the control rate, the plant's ABA + integrator with zero-order hold in between; at every
+//! step of a regulator, the paper's controllability and observability check (section 4.1) on
+//! the SDC pair of the state ([`crate::pbh`]).
 
 use crate::integrate::State;
+use crate::pbh::{pbh_margins, PbhError, PbhMargins};
 use crate::plant::{IntegratorChoice, Plant};
 use crate::scenario::{GainSchedule, Integrator, LawChoice, Scenario};
 use crate::two_rate::{Schedule, TwoRateLaw};
 use controller::dynamics::coriolis::coriolis_vector;
 use controller::dynamics::crba::crba;
+use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::CareOptions;
 use controller::regulator::{Config, Controller, Health, Law};
 use controller::{CoriolisChoice, Data, Model};
-use nalgebra::SVector;
+use nalgebra::{DMatrix, DVector, SVector};
 use std::time::Instant;
 
 /// One recorded control period.
@@ -26,6 +30,9 @@ pub struct Sample<const N: usize> {
     pub health: Option<Health>,
     /// Wall time of the control computation, us.
     pub step_us: f64,
+    /// The PBH test of the controller's SDC pair at this state (`None` for the open-loop
+    /// test, which has no SDRE to check, and when the run does not check: [`MarginCheck`]).
+    pub pbh: Option<Result<PbhMargins, PbhError>>,
 }
 
 /// A finished (or stopped) run.
@@ -104,6 +111,49 @@ pub fn controller_config<const N: usize, const NX: usize>(s: &Scenario) -> Confi
     }
 }
 
+/// The paper's check of section 4.1 at every step: the PBH test of the SDC pair (A(x), B(x)) the
+/// controller solves (its model and Coriolis factorisation) and of (A(x), Q^1/2) with the
+/// scenario's weight ([`crate::pbh`]).
+struct SdcMonitor<const N: usize, const NX: usize> {
+    model: Model<N>,
+    data: Box<Data<N>>,
+    sdc: Box<Sdc<N, NX>>,
+    coriolis: CoriolisChoice,
+    /// Q^1/2 (Q diagonal: its Cholesky factor, the paper's Condition 2).
+    c: DMatrix<f64>,
+}
+
+impl<const N: usize, const NX: usize> SdcMonitor<N, NX> {
+    fn new(model: Model<N>, s: &Scenario) -> Self {
+        let cfg = controller_config::<N, NX>(s);
+        SdcMonitor {
+            model,
+            data: Box::new(Data::new()),
+            sdc: Box::new(Sdc::new()),
+            coriolis: cfg.coriolis,
+            c: DMatrix::from_diagonal(&DVector::from_iterator(
+                NX,
+                cfg.q.iter().map(|v| v.max(0.0).sqrt()),
+            )),
+        }
+    }
+
+    fn check(&mut self, x: &State<N>) -> Result<PbhMargins, PbhError> {
+        sdc(
+            &self.model,
+            &mut self.data,
+            &mut self.sdc,
+            &x.q,
+            &x.qd,
+            self.coriolis,
+        )
+        .map_err(|e| PbhError::Sdc(e.to_string()))?;
+        let a = DMatrix::from_column_slice(NX, NX, self.sdc.a.as_slice());
+        let b = DMatrix::from_column_slice(NX, N, self.sdc.b.as_slice());
+        pbh_margins(&a, &b, &self.c)
+    }
+}
+
 /// The rest-to-rest acceleration profile of the open-loop test (section 5.1).
 pub fn open_loop_qdd<const N: usize>(
     theta: &SVector<f64, N>,
@@ -121,10 +171,33 @@ pub fn open_loop_qdd<const N: usize>(
 type ControlLaw<const N: usize> =
     Box<dyn FnMut(f64, &State<N>) -> Result<(SVector<f64, N>, Option<Health>), String>>;
 
-/// Run scenario `s` on the base model. `progress(k, n)` is called every control period.
+/// Whether a run checks the paper's section 4.1 conditions at every step ([`crate::pbh`]; the
+/// test costs about as much as the control step itself, so runs that only want the trajectory
+/// leave it off).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MarginCheck {
+    /// The PBH test of the SDC pair at every step of a regulator (`Sample::pbh`).
+    EveryStep,
+    /// No test (`Sample::pbh` is `None`).
+    Off,
+}
+
+/// Run scenario `s` on the base model, without the margin check ([`run_with`]).
+/// `progress(k, n)` is called every control period.
 pub fn run<const N: usize, const NX: usize, const NH: usize>(
     base: &Model<N>,
     s: &Scenario,
+    progress: impl FnMut(usize, usize),
+) -> Result<RunResult<N>, String> {
+    run_with::<N, NX, NH>(base, s, MarginCheck::Off, progress)
+}
+
+/// Run scenario `s` on the base model, with the margin check `check` (`sms-sim run`: every
+/// step). `progress(k, n)` is called every control period.
+pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
+    base: &Model<N>,
+    s: &Scenario,
+    check: MarginCheck,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunResult<N>, String> {
     let (plant_model, ctrl_model) = build_models(base, s)?;
@@ -144,6 +217,8 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
 
     let fl_recompute = s.law == LawChoice::OpenLoopFl && s.open_loop_recompute;
     let mut fl_data = Box::new(Data::<N>::new());
+    let checked = check == MarginCheck::EveryStep && s.law != LawChoice::OpenLoopFl;
+    let mut monitor = checked.then(|| SdcMonitor::<N, NX>::new(ctrl_model, s));
     for k in 0..steps {
         let t = k as f64 * dt;
         let started = Instant::now();
@@ -175,6 +250,7 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
             qdd,
             health,
             step_us,
+            pbh: monitor.as_mut().map(|m| m.check(&x)),
         });
         let next = if fl_recompute {
             let (ctrl_model, data) = (&fl_model, &mut fl_data);

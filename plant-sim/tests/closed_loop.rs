@@ -273,11 +273,11 @@ fn a_run_leaves_parseable_outputs() {
     assert!(s["max_abs_u"]["base_pz"].as_f64().unwrap() > 1.0);
 
     // trajectory.csv: t, q, qd, u, qdd of 20 joints, 14 health columns (10 of the regulator,
-    // the gain's source and age, the schedule's P and L); one row per period.
+    // the gain's source and age, the schedule's P and L), 6 of the margins; one row per period.
     let csv = std::fs::read_to_string(o.dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 1 + 4 * 20 + 14, "header: {header:?}");
+    assert_eq!(header.len(), 1 + 4 * 20 + 14 + 6, "header: {header:?}");
     assert_eq!(header[0], "t");
     assert_eq!(header[1], "q_base_px");
     assert!(
@@ -342,6 +342,71 @@ fn a_run_leaves_parseable_outputs() {
             .any(|l| l.starts_with("r_joint2") && l.contains("-0.0290")),
         "{out}"
     );
+}
+
+/// The paper's section 4.1 check in a run's outputs: summary.json's `margins` (smallest PBH
+/// margins with their step and time, ranks full and unchanged, the tolerance stated, the
+/// controller's own margins), the six CSV columns (their minima are the summary's, read back
+/// by the CSV reader), `margins.png`; the LQR law reports no controller margins and the
+/// open-loop test no margins at all.
+#[test]
+fn a_run_reports_its_controllability_and_observability_margins() {
+    use plant_sim::output::csv::Trajectory;
+    use plant_sim::output::joints::Joints;
+    let o = f20();
+    let m = &o.summary["margins"];
+    assert_eq!(m["steps_checked"], 10_000);
+    assert_eq!(m["failed_steps"], 0);
+    assert!(m["rank_tolerance"].as_str().unwrap().contains("eps"));
+    let tr = Trajectory::read_csv(
+        &o.dir.join("trajectory.csv"),
+        &Joints::from_model(&controller::models::SMS20),
+        Vec::new(),
+    )
+    .unwrap();
+    let min_of = |v: &[Option<f64>]| v.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    let series = [
+        ("controllability", &tr.margins.pbh_controllability),
+        ("observability", &tr.margins.pbh_observability),
+    ];
+    for (name, col) in series {
+        let p = &m[name];
+        assert_eq!(p["rank_changed"], false, "{name}: {p}");
+        assert_eq!(
+            (p["min_rank"].as_u64(), p["states"].as_u64()),
+            (Some(40), Some(40))
+        );
+        let (min, step) = (
+            p["min_margin"].as_f64().unwrap(),
+            p["step"].as_u64().unwrap(),
+        );
+        assert!(min > 0.0 && min <= 1.0, "{name}: {p}");
+        assert_eq!(p["t"].as_f64().unwrap(), tr.t[step as usize]);
+        assert_eq!(col[step as usize], Some(min));
+        assert_eq!(min_of(col), min, "{name}: CSV minimum");
+    }
+    assert!(tr
+        .margins
+        .pbh_rank_controllability
+        .iter()
+        .all(|r| *r == Some(40.0)));
+    // The controller's margins: the Gramian's in (0, 1], Table 3's weights 1 to 10 for
+    // observability, and that is below the PBH observability margin (its lower bound when
+    // ||[A; Q^1/2]|| = ||Q^1/2||, as here: A is small against sqrt(10)).
+    let c = m["controller_controllability"]["value"].as_f64().unwrap();
+    assert!(c > 0.0 && c <= 1.0);
+    assert_eq!(min_of(&tr.margins.controller_controllability), c);
+    let obs = m["controller_observability"]["value"].as_f64().unwrap();
+    assert_eq!(obs, 0.1f64.sqrt());
+    assert!(obs <= m["observability"]["min_margin"].as_f64().unwrap());
+    let png = std::fs::read(o.dir.join("margins.png")).unwrap_or_default();
+    assert!(png.len() > 10_000 && png.starts_with(b"\x89PNG"));
+    assert!(o.stdout().contains("margins (PBH, 10000 steps)"));
+
+    let l = &lqr().summary["margins"];
+    assert!(l["controller_controllability"].is_null(), "{l}");
+    assert_eq!(l["controllability"]["rank_changed"], false);
+    assert!(open_loop_fl().summary["margins"].is_null());
 }
 
 #[test]

@@ -102,7 +102,8 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
         )));
     }
     let bar = progress_bar(file, &s, progress);
-    let result = crate::run::run::<20, 40, 80>(&model, &s, |k, _| {
+    let check = crate::run::MarginCheck::EveryStep;
+    let result = crate::run::run_with::<20, 40, 80>(&model, &s, check, |k, _| {
         if k % 20 == 0 {
             bar.set_position(k as u64);
         }

@@ -2,7 +2,7 @@
 //! round-trip numbers; written by `sms-sim run`, read back by `sms-sim compare`.
 
 use super::joints::Joints;
-use super::names::{mode_name, schedule_ticks, source_name};
+use super::names::{mode_name, schedule_ticks, source_name, MARGIN_COLUMNS};
 use crate::run::RunResult;
 use crate::scenario::GainSchedule;
 use controller::linalg::{CarePath, SolutionReport};
@@ -26,6 +26,80 @@ pub struct Trajectory {
     pub qdd_err_hold: Vec<Vec<f64>>,
     /// Target position of each joint.
     pub q_ref: Vec<f64>,
+    /// The controllability and observability margins at each sample (empty series when a
+    /// file has no such columns).
+    pub margins: MarginSeries,
+}
+
+/// The columns [`MARGIN_COLUMNS`] of `trajectory.csv`, one entry per sample (`None`: an empty
+/// field, nothing computed at that step).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MarginSeries {
+    /// The controller's Gramian margin and weight margin (its health).
+    pub controller_controllability: Vec<Option<f64>>,
+    pub controller_observability: Vec<Option<f64>>,
+    /// The simulation's PBH margins and numerical ranks.
+    pub pbh_controllability: Vec<Option<f64>>,
+    pub pbh_observability: Vec<Option<f64>>,
+    pub pbh_rank_controllability: Vec<Option<f64>>,
+    pub pbh_rank_observability: Vec<Option<f64>>,
+}
+
+impl MarginSeries {
+    /// The series of a run's samples, in [`MARGIN_COLUMNS`] order.
+    fn from_samples<const N: usize>(samples: &[crate::run::Sample<N>]) -> Self {
+        let mut m = MarginSeries::default();
+        for s in samples {
+            for (col, v) in m.columns_mut().into_iter().zip(margin_values(s)) {
+                col.push(v);
+            }
+        }
+        m
+    }
+
+    /// One CSV row's fields of the columns `cols` ([`MARGIN_COLUMNS`] order): an empty field is
+    /// `None`, anything else must be a number (`num` names the line and column when not).
+    fn push_fields(
+        &mut self,
+        cols: &[usize],
+        fields: &[&str],
+        num: impl Fn(usize) -> Result<f64, String>,
+    ) -> Result<(), String> {
+        for (series, &c) in self.columns_mut().into_iter().zip(cols) {
+            series.push(if fields[c].is_empty() {
+                None
+            } else {
+                Some(num(c)?)
+            });
+        }
+        Ok(())
+    }
+
+    /// The six series in [`MARGIN_COLUMNS`] order.
+    fn columns_mut(&mut self) -> [&mut Vec<Option<f64>>; 6] {
+        [
+            &mut self.controller_controllability,
+            &mut self.controller_observability,
+            &mut self.pbh_controllability,
+            &mut self.pbh_observability,
+            &mut self.pbh_rank_controllability,
+            &mut self.pbh_rank_observability,
+        ]
+    }
+}
+
+/// The values of [`MARGIN_COLUMNS`] of one sample.
+fn margin_values<const N: usize>(s: &crate::run::Sample<N>) -> [Option<f64>; 6] {
+    let ctrl = s.health.as_ref().and_then(|h| h.margins);
+    let pbh = s.pbh.as_ref().and_then(|r| r.as_ref().ok());
+    [
+        ctrl.map(|m| m.controllability),
+        ctrl.map(|m| m.observability),
+        pbh.map(|p| p.controllability.margin()),
+        pbh.map(|p| p.observability.margin()),
+        pbh.map(|p| p.controllability.rank as f64),
+        pbh.map(|p| p.observability.rank as f64),
+    ]
 }
 
 /// Extra series of the open-loop test, computed by the caller that owns the plant.
@@ -51,6 +125,7 @@ impl Trajectory {
             qdd_des: ol.qdd_des,
             qdd_err_hold: ol.qdd_err_hold,
             q_ref: r.q_ref.iter().copied().collect(),
+            margins: MarginSeries::from_samples(&r.samples),
         }
     }
 
@@ -87,16 +162,16 @@ impl Trajectory {
                 .collect()
         };
         let (qc, qdc, uc, qddc) = (cols("q")?, cols("qd")?, cols("u")?, cols("qdd")?);
-        let desc: Option<Vec<usize>> = joints
-            .names
-            .iter()
-            .map(|n| find_opt(&format!("qdd_des_{n}")))
-            .collect();
-        let errc: Option<Vec<usize>> = joints
-            .names
-            .iter()
-            .map(|n| find_opt(&format!("qdd_err_hold_{n}")))
-            .collect();
+        let opt_cols = |prefix: &str| -> Option<Vec<usize>> {
+            joints
+                .names
+                .iter()
+                .map(|n| find_opt(&format!("{prefix}_{n}")))
+                .collect()
+        };
+        let (desc, errc) = (opt_cols("qdd_des"), opt_cols("qdd_err_hold"));
+        // Files written before the margins have none of these columns.
+        let marginc: Option<Vec<usize>> = MARGIN_COLUMNS.iter().map(|c| find_opt(c)).collect();
         let n = joints.len();
         let mut tr = Trajectory {
             q: vec![Vec::new(); n],
@@ -151,6 +226,9 @@ impl Trajectory {
                     tr.qdd_err_hold[j].push(num(e[j])?);
                 }
             }
+            if let Some(mc) = &marginc {
+                tr.margins.push_fields(mc, &fields, num)?;
+            }
         }
         Ok(tr)
     }
@@ -185,6 +263,7 @@ pub fn csv_header(joints: &Joints, open_loop: bool) -> Vec<String> {
         ]
         .map(String::from),
     );
+    h.extend(MARGIN_COLUMNS.map(String::from));
     h
 }
 
@@ -296,6 +375,9 @@ pub fn write_csv<const N: usize>(
         line.push(',');
         health_fields(&s.health, r.gain_schedule, &mut line);
         let _ = write!(line, ",{}", Num(s.step_us));
+        for v in margin_values(s) {
+            let _ = write!(line, ",{}", Opt(v.map(Num)));
+        }
         writeln!(w, "{line}")?;
     }
     w.flush()

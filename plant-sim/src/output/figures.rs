@@ -392,7 +392,66 @@ pub fn run_figures(
             Quantity::AccelerationError,
         )?;
     }
+    if let Some(panels) = margin_panels(tr) {
+        draw(
+            &dir.join("margins.png"),
+            &format!("{scenario}: controllability and observability margins (section 4.1)"),
+            &panels,
+            2,
+        )?;
+        out.push("margins.png".to_string());
+    }
     Ok(out)
+}
+
+/// `margins.png`: log10 of the simulation's PBH margins (blue) and the controller's own margins
+/// (orange: the Gramian's reciprocal condition, the weight's bound) over the run, one panel for
+/// controllability and one for observability; `None` when the run has no margins.
+fn margin_panels(tr: &Trajectory) -> Option<Vec<Panel>> {
+    let m = &tr.margins;
+    let log_line = |label: &str, v: &[Option<f64>], color: RGBColor| -> Option<Line> {
+        let (t, y): (Vec<f64>, Vec<f64>) =
+            tr.t.iter()
+                .zip(v)
+                .filter_map(|(t, v)| v.filter(|x| *x > 0.0).map(|x| (*t, x.log10())))
+                .unzip();
+        let (t, y) = thin(&t, &y);
+        (!t.is_empty()).then(|| Line {
+            label: Some(label.to_string()),
+            t,
+            y,
+            color,
+            dashed: false,
+            width: 2,
+        })
+    };
+    let (blue, orange) = (COLORS[0], COLORS[1]);
+    let panel = |title: &str, pbh: &[Option<f64>], ctrl: &[Option<f64>], ctrl_label: &str| Panel {
+        title: title.to_string(),
+        y_label: "log10 margin".to_string(),
+        lines: [
+            log_line("simulation: PBH", pbh, blue),
+            log_line(ctrl_label, ctrl, orange),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
+    };
+    let panels = vec![
+        panel(
+            "controllability of (A, B)",
+            &m.pbh_controllability,
+            &m.controller_controllability,
+            "controller: 1 / cond(E)",
+        ),
+        panel(
+            "observability of (A, Q^1/2)",
+            &m.pbh_observability,
+            &m.controller_observability,
+            "controller: 1 / cond(Q^1/2)",
+        ),
+    ];
+    panels.iter().any(|p| !p.lines.is_empty()).then_some(panels)
 }
 
 /// Overlay two runs: `a` in colour, `b` in black (dashed targets in grey); returns file names.

@@ -6,6 +6,7 @@
 pub mod csv;
 pub mod figures;
 pub mod joints;
+pub mod margins;
 pub mod names;
 pub mod paper_tables;
 pub mod summary;

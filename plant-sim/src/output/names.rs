@@ -44,3 +44,16 @@ pub fn schedule_ticks(s: GainSchedule) -> (u64, u64) {
         } => (period_ticks, latency_ticks),
     }
 }
+
+/// Columns of `trajectory.csv` after `step_us`: the paper's section 4.1 check at each step. The
+/// controller's margins (`controller::control::health::Margins`, empty when its step computed
+/// none), then the simulation's PBH test of the SDC pair (`crate::pbh`: relative margins and
+/// numerical ranks; empty for the open-loop test or where the test failed).
+pub const MARGIN_COLUMNS: [&str; 6] = [
+    "margin_controllability",
+    "margin_observability",
+    "pbh_controllability",
+    "pbh_observability",
+    "pbh_rank_controllability",
+    "pbh_rank_observability",
+];

@@ -4,6 +4,7 @@
 
 use super::csv::Trajectory;
 use super::joints::Joints;
+use super::margins::{margins_summary, MarginsSummary};
 use super::names::{law_name, schedule_ticks};
 use crate::run::RunResult;
 use crate::scenario::{GainSchedule, LawChoice, Scenario};
@@ -161,6 +162,10 @@ pub struct Summary {
     /// Absent in summaries written before the two-rate law: the per-tick law.
     #[serde(default)]
     pub gain: GainSummary,
+    /// The paper's section 4.1 check over the run (`None`: the open-loop test; absent in
+    /// summaries written before it).
+    #[serde(default)]
+    pub margins: Option<MarginsSummary>,
     pub open_loop: Option<OpenLoopSummary>,
 }
 
@@ -251,6 +256,7 @@ pub fn summarize<const N: usize>(
         step_time_us,
         health,
         gain,
+        margins: margins_summary(&r.samples),
         open_loop,
     }
 }

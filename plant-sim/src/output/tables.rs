@@ -270,6 +270,9 @@ pub fn health_line(s: &Summary) -> String {
     if let Some(e) = &h.first_error {
         let _ = write!(out, "\nfirst step error: {e}");
     }
+    if let Some(m) = &s.margins {
+        let _ = write!(out, "\n{}", super::margins::margins_line(m));
+    }
     if let Some(o) = &s.open_loop {
         let _ = write!(
             out,
