@@ -593,6 +593,25 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
             assert_eq!(b.qd[i], p.qd[i], "t = {}: qd[{i}]", b.t);
         }
     }
+    // The controller's margins crossed the process boundary in its health: the plant's smallest
+    // is one the in-process controller computed at one of these states, bit for bit, and the
+    // observability margin is Table 3's sqrt(1 / 10).
+    let stats: shm_bridge::records::PlantStats = serde_json::from_str(
+        &std::fs::read_to_string(out.join("plant-stats.json")).expect("plant-stats.json"),
+    )
+    .expect("plant-stats.json parses");
+    let m = stats.smallest_margins.expect("margins in the commands");
+    assert_eq!(m.observability, 0.1f64.sqrt());
+    let in_process: Vec<f64> = sim
+        .samples
+        .iter()
+        .filter_map(|p| p.health.and_then(|h| h.margins))
+        .map(|x| x.controllability)
+        .collect();
+    assert!(
+        in_process.contains(&m.controllability),
+        "{m:?} not among the in-process margins"
+    );
     cleanup(&out);
 }
 
