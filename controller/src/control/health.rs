@@ -1,8 +1,9 @@
 //! What the regulator reports: the mode of the law, why a command is degraded or zero, how old
-//! the gain behind it is.
+//! the gain behind it is, and the controllability and observability margins of its solve.
 
-use crate::linalg::{CarePath, CareReport, LinalgError};
+use crate::linalg::{CarePath, CareReport, CholeskyWorkspace, LinalgError};
 use crate::DynamicsError;
+use nalgebra::{Const, SMatrix, SVector};
 
 /// What the step is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,6 +107,9 @@ pub struct Health {
     /// Relative residual of the E Lyapunov equation (`None` unless a finite-time gain was
     /// computed).
     pub lyapunov_residual: Option<f64>,
+    /// Controllability and observability margins of this step's solve (`None` unless a
+    /// finite-time gain was computed: see [`Margins`]).
+    pub margins: Option<Margins>,
     /// Tf - t (negative after Tf).
     pub time_to_go: f64,
     /// The gain the command used (`None`: the safe command).
@@ -120,6 +124,119 @@ impl Health {
     }
     pub fn care_path(&self) -> Option<CarePath> {
         self.care.map(|c| c.path)
+    }
+}
+
+/// The paper's Conditions 1 and 2 (section 4.1: (A, B) controllable, (A, Q^1/2) observable at
+/// the state of the solve), as margins a finite-time gain solve gets for about one Cholesky
+/// factorisation: each is a reciprocal condition number in [0, 1], 0 when the condition is lost
+/// to working precision.
+///
+/// **Controllability** is a reciprocal condition number of E. In the finite-time mode E solves
+/// Acl E + E Acl' = S (S = B R^-1 B' = G G', Acl = A - S K- anti-Hurwitz), i.e.
+/// (-Acl) E + E (-Acl)' + G G' = 0 with -Acl Hurwitz: E is the controllability Gramian of
+/// (-Acl, G), E = int_0^inf exp(-Acl s) G G' exp(-Acl' s) ds. It is positive definite if and only
+/// if (-Acl, G) is controllable, which holds if and only if (A, B) is (a state feedback
+/// -Acl = -A + G (G' K-) and the sign of A keep the controllable subspace; G = B R^-1/2 has
+/// the range of B). E = (K+ - K-)^-1 where both solutions exist. The step has E in the Schur
+/// basis of Acl, E~ = U' E U, with the eigenvalues of E; the margin is
+/// `1 / (trace(E~) trace(E~^-1))`, exact from a Cholesky factorisation E~ = L L'
+/// (trace(E~^-1) = ||L^-1||_F^2, n^3 / 6 multiply-adds more) and, unlike a norm of E~, the same
+/// for every orthogonal basis (a 1-norm estimate of E~ jumps with the Schur basis from step to
+/// step). With lambda_max <= trace(E) <= n lambda_max and 1 / lambda_min <= trace(E^-1) <=
+/// n / lambda_min, it lies between `rcond_2(E) / n^2` and `rcond_2(E) = lambda_min /
+/// lambda_max`. An E~ that does not factor (not positive definite to working precision) has
+/// margin 0.
+///
+/// **Observability** is `sigma_min(Q^1/2) / sigma_max(Q^1/2) = sqrt(min q / max q)` of the
+/// diagonal weight. With Q > 0 the pair (A, Q^1/2) is observable for every A (its first
+/// Kalman block Q^1/2 already has rank n), and the PBH matrix `[A - lambda I; Q^1/2]` has
+/// `sigma_min >= sigma_min(Q^1/2)` for every A and lambda ([X; C]' [X; C] >= C' C): this
+/// margin is a lower bound of the PBH margin normalised by `||Q^1/2||_2`, for every state. A
+/// zero weight gives 0 here though the pair may still be observable through A (the
+/// simulation's PBH test decides then). A state-dependent figure would need K+, which the
+/// finite-time step does not compute (and K- < 0 only covers A's anti-stable modes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margins {
+    /// `1 / (trace(E) trace(E^-1))` of E (the Gramian of (-Acl, G)), in [0, 1].
+    pub controllability: f64,
+    /// Reciprocal condition of Q^1/2, in [0, 1].
+    pub observability: f64,
+}
+
+impl Margins {
+    /// The margins of a finite-time solve from its E~ = U' E U (`e_schur`, factored into
+    /// `chol`) and the diagonal `q` of the state weight. Not inlined, so that instruction
+    /// counts (`scripts/step_instructions.sh`) show its cost apart.
+    #[inline(never)]
+    pub fn of_finite_time<const NX: usize>(
+        chol: &mut CholeskyWorkspace<Const<NX>>,
+        e_schur: &SMatrix<f64, NX, NX>,
+        q: &SVector<f64, NX>,
+    ) -> Margins {
+        Margins {
+            controllability: gramian_reciprocal_condition(chol, e_schur),
+            observability: weight_reciprocal_condition(q),
+        }
+    }
+}
+
+/// `1 / (trace(e) trace(e^-1))` of the symmetric `e` by its Cholesky factorisation (0 when it
+/// does not factor or the product is not finite): in [rcond_2 / n^2, rcond_2] and invariant under
+/// orthogonal similarity.
+pub fn gramian_reciprocal_condition<const NX: usize>(
+    chol: &mut CholeskyWorkspace<Const<NX>>,
+    e: &SMatrix<f64, NX, NX>,
+) -> f64 {
+    if chol.factor(e).is_err() {
+        return 0.0;
+    }
+    let trace: f64 = (0..NX).map(|i| e[(i, i)]).sum();
+    let mut column = [0.0f64; NX];
+    let product = trace * inverse_trace(chol.factor_l().as_slice(), NX, &mut column);
+    // trace(E) trace(E^-1) >= lambda_max / lambda_min >= 1.
+    if product.is_finite() && product > 0.0 {
+        (1.0 / product).min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// `trace(A^-1) = ||L^-1||_F^2` for `A = L L'` (`l` column-major, lower, n x n): column i of
+/// L^-1 by forward substitution from row i (the rows above are zero), column-oriented so the
+/// update runs down contiguous columns of L; n^3 / 6 multiply-adds, `y` (length n) as scratch.
+fn inverse_trace(l: &[f64], n: usize, y: &mut [f64]) -> f64 {
+    if l.len() < n * n || y.len() < n {
+        return f64::NAN;
+    }
+    let mut sum = 0.0;
+    for i in 0..n {
+        let y = &mut y[i..n];
+        y.fill(0.0);
+        y[0] = 1.0;
+        for k in 0..y.len() {
+            let col = &l[(i + k) * n + i + k..(i + k + 1) * n];
+            let yk = y[k] / col[0];
+            y[k] = yk;
+            sum += yk * yk;
+            for (v, lrk) in y[k + 1..].iter_mut().zip(&col[1..]) {
+                *v -= lrk * yk;
+            }
+        }
+    }
+    sum
+}
+
+/// `sqrt(min q / max q)`: the reciprocal 2-norm condition of `diag(q)^1/2` (0 for a zero or
+/// non-finite weight, or an all-zero one).
+pub fn weight_reciprocal_condition<const NX: usize>(q: &SVector<f64, NX>) -> f64 {
+    let (min, max) = q.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+        (lo.min(*v), hi.max(*v))
+    });
+    if max > 0.0 && max.is_finite() && min >= 0.0 {
+        crate::linalg::sqrt(min / max)
+    } else {
+        0.0
     }
 }
 
