@@ -32,10 +32,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1003096;
+pub const SMS20_CONTROLLER_SIZE: usize = 965632;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 1001648;
+pub const SMS20_CONTROLLER_SIZE: usize = 964208;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -323,13 +323,11 @@ unsafe fn init_checked(
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
     let (slot, config) = unsafe { (&mut *slot, &*config) };
     let (config, options) = controller_config(config)?;
-    match Sms20Controller::with_options(SMS20, config, options) {
-        Ok(c) => {
-            slot.write(c);
-            Ok(())
-        }
-        Err(e) => Err(reject(e)),
-    }
+    // The all-zero unconfigured controller is a constant: the slot takes it by a copy of
+    // constant memory (a memset), then it is checked and configured where it lies. No
+    // controller-sized temporaries on the stack.
+    let ctrl = slot.write(Sms20Controller::UNCONFIGURED);
+    ctrl.configure(&SMS20, &config, options).map_err(reject)
 }
 
 /// The controller's configuration and command options from the C one (the law checked here,

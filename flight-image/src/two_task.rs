@@ -49,10 +49,10 @@ struct CommandPart {
 /// Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 /// on a 64-bit target ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_TWO_TASK_SIZE: usize = 1016456;
+pub const SMS20_TWO_TASK_SIZE: usize = 978984;
 /// ... and on a 32-bit one; checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_TWO_TASK_SIZE: usize = 1015008;
+pub const SMS20_TWO_TASK_SIZE: usize = 977560;
 /// Alignment in bytes the two-task slot must have.
 pub const SMS20_TWO_TASK_ALIGN: usize = 8;
 
@@ -279,15 +279,21 @@ unsafe fn init_checked(
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
     let (slot, config) = unsafe { (&mut *slot, &*config) };
     let (config, options) = controller_config(config)?;
-    let tf = config.tf;
-    let gain = GainSolver::new(SMS20, config).map_err(reject)?;
-    let law = CommandLaw::new(options).map_err(|e| reject(ConfigError::Command(e)))?;
-    slot.write(Sms20TwoTask {
-        gain,
-        command: CommandPart { law, tf },
+    // Built where it lies, then checked and configured in place (no controller-sized
+    // temporaries on the stack).
+    let two = slot.write(Sms20TwoTask {
+        gain: GainSolver::UNCONFIGURED,
+        command: CommandPart {
+            law: CommandLaw::UNCONFIGURED,
+            tf: config.tf,
+        },
         handover: GainHandover::new(),
     });
-    Ok(())
+    two.gain.configure(&SMS20, &config).map_err(reject)?;
+    two.command
+        .law
+        .configure(options)
+        .map_err(|e| reject(ConfigError::Command(e)))
 }
 
 fn solved_record(

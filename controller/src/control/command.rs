@@ -56,17 +56,33 @@ pub struct CommandLaw<const N: usize, const NX: usize> {
 
 impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
     pub fn new(options: CommandOptions) -> Result<Self, CommandOptionsError> {
+        let mut law = Self::UNCONFIGURED;
+        law.configure(options)?;
+        Ok(law)
+    }
+
+    /// Every buffer zero and `max_gain_age_s = 0` (no gain is ever young enough), at compile
+    /// time: for a caller that places the law itself and then calls [`Self::configure`].
+    pub const UNCONFIGURED: Self = CommandLaw {
+        options: CommandOptions {
+            max_gain_age_s: 0.0,
+        },
+        copies: [Gain::BUFFER, Gain::BUFFER],
+        held: None,
+        failed_solves: 0,
+        fallback: InPlace::empty(Gain::BUFFER),
+    };
+
+    /// Check `options` and take them: a new run (no gain held, no fallback). On an error
+    /// nothing changes.
+    pub fn configure(&mut self, options: CommandOptions) -> Result<(), CommandOptionsError> {
         let a = options.max_gain_age_s;
         if !(a.is_finite() && a > 0.0) {
             return Err(CommandOptionsError::MaxGainAge { value: a });
         }
-        Ok(CommandLaw {
-            options,
-            copies: [Gain::zeroed(), Gain::zeroed()],
-            held: None,
-            failed_solves: 0,
-            fallback: InPlace::empty(Gain::zeroed()),
-        })
+        self.options = options;
+        self.reset();
+        Ok(())
     }
 
     pub fn options(&self) -> &CommandOptions {

@@ -3,7 +3,7 @@
 
 use crate::control::command::CommandOptionsError;
 use crate::dynamics::sdc::CoriolisChoice;
-use crate::linalg::{CareOptions, LinalgError};
+use crate::linalg::{filled, CareOptions, LinalgError};
 use nalgebra::SVector;
 
 /// Which regulator runs.
@@ -57,6 +57,30 @@ pub enum ConfigError {
 }
 
 impl<const N: usize, const NX: usize> Config<N, NX> {
+    /// Every field zero (its first variant for the enums), at compile time: the placeholder of
+    /// an unconfigured controller, never flown (`check` rejects it: R = 0).
+    pub(crate) const UNSET: Self = Config {
+        law: Law::FiniteTimeSdre,
+        q: filled(0.0),
+        r: filled(0.0),
+        f: filled(0.0),
+        tf: 0.0,
+        x_ref: filled(0.0),
+        coriolis: CoriolisChoice::PseudoInverse,
+        care: CareOptions {
+            tol: 0.0,
+            accept: 0.0,
+            usable: 0.0,
+            max_sign_iterations: 0,
+            sign_tol: 0.0,
+            max_newton: 0,
+            max_warm_iterations: 0,
+            refresh_ratio: 0.0,
+            warm_max_start_residual: 0.0,
+            extrapolation_order: 0,
+        },
+    };
+
     /// The first weight, final time or target entry that cannot be flown.
     pub fn check(&self) -> Result<(), ConfigError> {
         check_weight("Q", self.q.as_slice(), |v| v >= 0.0)?;

@@ -13,11 +13,11 @@
 use crate::linalg::cholesky::chol_forward_slice;
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
-use crate::linalg::symmetrize;
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
     ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace,
 };
+use crate::linalg::{filled, symmetrize};
 use nalgebra::{Const, SMatrix, SVector};
 
 /// Buffers of the finite-time gain for `NX` states on the flight path (the Schur basis of the
@@ -116,25 +116,34 @@ pub struct FiniteTimeReport {
 
 impl<const NX: usize> FactoredFiniteTime<NX> {
     pub fn new() -> Self {
-        let n = Const::<NX>;
-        let mut ws = FactoredFiniteTime {
-            expm: ExpmWorkspace::new(n),
-            chol: CholeskyWorkspace::new(n),
-            chol_kappa: CholeskyWorkspace::new(n),
-            kappa_state: Kappa::NotFactored,
-            e: SMatrix::zeros(),
-            kappa_schur: SMatrix::zeros(),
-            e_schur: SMatrix::zeros(),
-            phi: SMatrix::zeros(),
-            ut: SMatrix::zeros(),
-            e_form: EForm::SchurBasis,
-            tmp: SMatrix::zeros(),
-            tmp2: SMatrix::zeros(),
-            ext: [0; NX],
-        };
-        // The step needs the exponential only (the report's expm_denominator_cond1 is NaN).
-        ws.expm.estimate_condition = false;
+        let mut ws = Self::ZEROED;
+        ws.set_expm_options();
         ws
+    }
+
+    /// Every buffer zero, at compile time (an unconfigured controller's; its owner calls
+    /// [`Self::set_expm_options`] before the first gain).
+    pub const ZEROED: Self = FactoredFiniteTime {
+        expm: ExpmWorkspace::ZEROED,
+        chol: CholeskyWorkspace::ZEROED,
+        chol_kappa: CholeskyWorkspace::ZEROED,
+        kappa_state: Kappa::NotFactored,
+        e: filled(0.0),
+        kappa_schur: filled(0.0),
+        e_schur: filled(0.0),
+        phi: filled(0.0),
+        ut: filled(0.0),
+        e_form: EForm::SchurBasis,
+        tmp: filled(0.0),
+        tmp2: filled(0.0),
+        ext: [0; NX],
+    };
+
+    /// The exponential's options of the step: the block Parlett split on, no condition
+    /// estimate (the report's `expm_denominator_cond1` is NaN).
+    pub fn set_expm_options(&mut self) {
+        self.expm.estimate_condition = false;
+        self.expm.allow_split = true;
     }
 
     /// Inverse of the symmetric positive definite `src` into `dst` by Cholesky.

@@ -4,6 +4,7 @@
 //! that fills it, the hand-over that carries it and the command that applies it.
 
 use crate::control::health::Mode;
+use crate::linalg::filled;
 use nalgebra::{SMatrix, SVector};
 
 /// When a state was taken: the control tick (counted by the caller, e.g. the plant's sequence
@@ -32,6 +33,16 @@ pub struct Gain<const N: usize, const NX: usize> {
 }
 
 impl<const N: usize, const NX: usize> Gain<N, NX> {
+    /// Every byte zero, at compile time: a buffer to be filled (its mode, the first variant,
+    /// means nothing until a gain is written into it).
+    pub const BUFFER: Self = Gain {
+        x: filled(0.0),
+        x_ref: filled(0.0),
+        state: Stamp { tick: 0, t: 0.0 },
+        mode: Mode::FiniteTime,
+        serial: 0,
+    };
+
     /// An all-zero gain (a buffer to be filled).
     pub fn zeroed() -> Self {
         Gain {

@@ -16,7 +16,7 @@ use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Mode, StepError};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
-use crate::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
 use crate::multibody::data::Data;
 use crate::multibody::model::Model;
 use nalgebra::{Const, SMatrix, SVector};
@@ -31,6 +31,16 @@ enum Solution {
     /// `k` holds the finite-time K(t), `gain` its X, and the finite-time workspace this
     /// solve's kappa(t) and E (E seeds the hand-over to station keeping).
     FiniteTime,
+}
+
+/// The robot of a configured solver. `repr(C, u8)`, so that the unconfigured value is the tag
+/// 0 followed by nothing: an `Option<Model>` would keep `None` in a niche of the model's joint
+/// enums, one non-zero byte that makes the all-zero [`GainSolver::UNCONFIGURED`] a constant
+/// of its own in the image instead of a `memset`.
+#[repr(C, u8)]
+enum Robot<const N: usize> {
+    Unset,
+    Set(Model<N>),
 }
 
 /// Which CARE solve a step runs (the inputs are always this step's SDC A, B and the weights).
@@ -56,7 +66,8 @@ pub struct SolveReport {
 /// All state and buffers of the gain solve for an `N`-joint model, `NX = 2N` states and the
 /// `NH = 2NX` Hamiltonian (every matrix lives here, none on the stack).
 pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
-    pub model: Model<N>,
+    /// The robot ([`Robot::Unset`] until [`Self::configure`] succeeds).
+    model: Robot<N>,
     /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
     config: Config<N, NX>,
     pub data: Data<N>,
@@ -82,28 +93,69 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         "the gain solver needs NX = 2 N and NH = 2 NX"
     );
 
-    /// A gain solver for `model` with `config`, checked.
+    /// A gain solver for `model` with `config`, checked: [`Self::unconfigured`] then
+    /// [`Self::configure`].
     pub fn new(model: Model<N>, config: Config<N, NX>) -> Result<Self, ConfigError> {
+        let mut solver = Self::UNCONFIGURED;
+        solver.configure(&model, &config)?;
+        Ok(solver)
+    }
+
+    /// No model, every buffer zero (an all-zero value), at compile time: the first half of
+    /// [`Self::new`], for a caller that places the solver itself (a static or C-owned slot
+    /// takes it by a copy of constant memory, no stack temporaries) and then calls
+    /// [`Self::configure`] there. Until then every solve and arming is an error.
+    pub const UNCONFIGURED: Self = {
         let () = Self::SIZES_MATCH;
+        GainSolver {
+            model: Robot::Unset,
+            config: Config::UNSET,
+            data: Data::ZEROED,
+            sdc: Sdc::ZEROED,
+            care: CareWorkspace::ZEROED,
+            finite: FactoredFiniteTime::ZEROED,
+            qm: filled(0.0),
+            rm: filled(0.0),
+            k: filled(0.0),
+            solution: Solution::None,
+            gains: [Gain::BUFFER, Gain::BUFFER],
+            good: None,
+            lqr: InPlace::empty(Gain::BUFFER),
+        }
+    };
+
+    /// Check `model` and `config` and take them, where the solver lies: a new run (no warm
+    /// start, no gain, not armed). On an error nothing changes.
+    pub fn configure(
+        &mut self,
+        model: &Model<N>,
+        config: &Config<N, NX>,
+    ) -> Result<(), ConfigError> {
         model.validate().map_err(ConfigError::Model)?;
         config.check()?;
-        let care = CareWorkspace::new(Const::<NX>, Const::<N>, Const::<NH>)
-            .map_err(ConfigError::Solver)?;
-        Ok(GainSolver {
-            model,
-            config,
-            data: Data::new(),
-            sdc: Sdc::new(),
-            care,
-            finite: FactoredFiniteTime::new(),
-            qm: SMatrix::from_diagonal(&config.q),
-            rm: SMatrix::from_diagonal(&config.r),
-            k: SMatrix::zeros(),
-            solution: Solution::None,
-            gains: [Gain::zeroed(), Gain::zeroed()],
-            good: None,
-            lqr: InPlace::empty(Gain::zeroed()),
-        })
+        self.model = Robot::Set(*model);
+        self.config = *config;
+        self.data.reset();
+        self.sdc.set_constant_blocks();
+        self.finite.set_expm_options();
+        self.qm.fill(0.0);
+        for i in 0..NX {
+            self.qm[(i, i)] = config.q[i];
+        }
+        self.rm.fill(0.0);
+        for i in 0..N {
+            self.rm[(i, i)] = config.r[i];
+        }
+        self.reset();
+        Ok(())
+    }
+
+    /// The robot model (`None` until configured).
+    pub fn model(&self) -> Option<&Model<N>> {
+        match &self.model {
+            Robot::Set(model) => Some(model),
+            Robot::Unset => None,
+        }
     }
 
     /// The configuration the solver was built with (fixed: the weight matrices are cached from
@@ -280,10 +332,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     }
 
     fn update_sdc(&mut self, x: &SVector<f64, NX>) -> Result<(), StepError> {
+        let Robot::Set(model) = &self.model else {
+            return Err(StepError::Solver(LinalgError::NotReady {
+                what: "gain solver not configured",
+            }));
+        };
         let q: SVector<f64, N> = x.fixed_rows::<N>(0).into_owned();
         let qd: SVector<f64, N> = x.fixed_rows::<N>(N).into_owned();
         sdc(
-            &self.model,
+            model,
             &mut self.data,
             &mut self.sdc,
             &q,
@@ -299,7 +356,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn form_gain(&mut self, at: Stamp, mode: Mode) -> Result<usize, StepError> {
         let i = self.good.map_or(0, |i| 1 - i);
         let g = &mut self.gains[i];
-        g.x.gemm_tr(1.0, &self.sdc.b, &self.k, 0.0);
+        b_transpose_times(&mut g.x, &self.sdc.b, &self.k);
         for i in 0..N {
             let ri = 1.0 / self.config.r[i];
             for j in 0..NX {
@@ -367,6 +424,19 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// Size of the solver's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
+}
+
+/// `x = B' K` (nalgebra's `gemm_tr`). Not inlined: inlined into `form_gain`, the 20 x 40 x 40
+/// product's code (and the step's instruction count, +0.8 % on the Cortex-M7) changed with
+/// unrelated edits elsewhere in the crate (LLVM's inlining budget of the caller); out of line
+/// it is compiled the same way every time.
+#[inline(never)]
+fn b_transpose_times<const N: usize, const NX: usize>(
+    x: &mut SMatrix<f64, N, NX>,
+    b: &SMatrix<f64, NX, N>,
+    k: &SMatrix<f64, NX, NX>,
+) {
+    x.gemm_tr(1.0, b, k, 0.0);
 }
 
 /// Mode, CARE figures and Lyapunov residual of one successful solve of one law.

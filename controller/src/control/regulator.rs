@@ -9,7 +9,7 @@
 use crate::control::command::{check_state, CommandLaw, CommandOptions};
 use crate::control::gain::Stamp;
 use crate::control::gain_solver::{GainSolver, SolveReport};
-use crate::linalg::{CareOptions, LinalgError};
+use crate::linalg::{filled, CareOptions, LinalgError};
 use crate::multibody::model::Model;
 use nalgebra::{SMatrix, SVector};
 
@@ -21,6 +21,8 @@ pub use crate::control::health::{GainAge, GainSource, Health, Mode, StepError, S
 pub struct Controller<const N: usize, const NX: usize, const NH: usize> {
     solver: GainSolver<N, NX, NH>,
     law: CommandLaw<N, NX>,
+    /// A [`Self::configure`] succeeded (the configuration is checked).
+    configured: bool,
     /// Ticks since construction (the single task counts its own).
     ticks: u64,
     /// Command of the last step.
@@ -33,18 +35,48 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         Self::with_options(model, config, CommandOptions::default())
     }
 
-    /// A controller with explicit command-law options.
+    /// A controller with explicit command-law options: [`Self::unconfigured`] then
+    /// [`Self::configure`].
     pub fn with_options(
         model: Model<N>,
         config: Config<N, NX>,
         options: CommandOptions,
     ) -> Result<Self, ConfigError> {
-        Ok(Controller {
-            solver: GainSolver::new(model, config)?,
-            law: CommandLaw::new(options).map_err(ConfigError::Command)?,
-            ticks: 0,
-            u: SVector::zeros(),
-        })
+        let mut c = Self::UNCONFIGURED;
+        c.configure(&model, &config, options)?;
+        Ok(c)
+    }
+
+    /// No model, every buffer zero (an all-zero value), at compile time: the first half of
+    /// [`Self::with_options`], for a caller that places the controller itself (the C
+    /// interface's slot takes it by a copy of constant memory, a `memset`, instead of the
+    /// megabytes of stack temporaries a by-value constructor builds) and then calls
+    /// [`Self::configure`] there. Until a `configure` succeeds every step is the safe command
+    /// (no gain: [`StepError::NoGain`]) and arming is [`LinalgError::NotReady`].
+    pub const UNCONFIGURED: Self = Controller {
+        solver: GainSolver::UNCONFIGURED,
+        law: CommandLaw::UNCONFIGURED,
+        configured: false,
+        ticks: 0,
+        u: filled(0.0),
+    };
+
+    /// Check `model`, `config` and `options` and take them, where the controller lies: a new
+    /// run (no warm start, no gain, not armed; the tick count restarts). On an error the
+    /// controller is left unconfigured (every step the safe command).
+    pub fn configure(
+        &mut self,
+        model: &Model<N>,
+        config: &Config<N, NX>,
+        options: CommandOptions,
+    ) -> Result<(), ConfigError> {
+        self.configured = false;
+        self.solver.configure(model, config)?;
+        self.law.configure(options).map_err(ConfigError::Command)?;
+        self.ticks = 0;
+        self.u.fill(0.0);
+        self.configured = true;
+        Ok(())
     }
 
     /// The configuration the controller was built with (fixed: the weight matrices are
@@ -85,7 +117,10 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         };
         self.ticks = self.ticks.wrapping_add(1);
         let solved = match check_state(t, x) {
-            Ok(()) => self.solve(now, x),
+            Ok(()) if self.configured => self.solve(now, x),
+            Ok(()) => Err(StepError::Solver(LinalgError::NotReady {
+                what: "controller not configured",
+            })),
             Err(e) => Err(e),
         };
         let (report, error) = match solved {
@@ -118,6 +153,11 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     /// the first step of an unarmed run). Unarmed, a failed solve holds the last good gain
     /// however old. The LQR law arms itself at its first state.
     pub fn arm(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
+        if !self.configured {
+            return Err(StepError::Solver(LinalgError::NotReady {
+                what: "controller not configured",
+            }));
+        }
         let at = Stamp {
             tick: self.ticks,
             t,

@@ -6,6 +6,7 @@ use crate::dynamics::christoffel::coriolis_matrix_christoffel;
 use crate::dynamics::coriolis::coriolis_matrix_pinv;
 use crate::dynamics::crba::crba;
 use crate::dynamics::error::DynamicsError;
+use crate::linalg::filled;
 use crate::multibody::data::Data;
 use crate::multibody::model::Model;
 use nalgebra::{SMatrix, SVector};
@@ -31,13 +32,25 @@ impl<const N: usize, const NX: usize> Sdc<N, NX> {
     /// The constant blocks (the zeros and the identity) are set here once; [`sdc`] rewrites only
     /// the state-dependent blocks -M^-1 C and M^-1.
     pub fn new() -> Self {
+        let mut sdc = Self::ZEROED;
+        sdc.set_constant_blocks();
+        sdc
+    }
+
+    /// All zero, at compile time (the buffers of an unconfigured controller; not an SDC pair
+    /// until [`Self::set_constant_blocks`]).
+    pub const ZEROED: Self = {
         let () = Self::SIZES_MATCH;
-        let mut a = SMatrix::<f64, NX, NX>::zeros();
-        a.fixed_view_mut::<N, N>(0, N).fill_with_identity();
         Sdc {
-            a,
-            b: SMatrix::zeros(),
+            a: filled(0.0),
+            b: filled(0.0),
         }
+    };
+
+    /// The constant blocks of A: zero, the identity above right.
+    pub fn set_constant_blocks(&mut self) {
+        self.a.fill(0.0);
+        self.a.fixed_view_mut::<N, N>(0, N).fill_with_identity();
     }
 }
 

@@ -7,8 +7,8 @@
 use super::condition::norm1_estimate;
 use super::dense::{add_columns, axpy, dot, poison};
 use super::lu::SolveReport;
-use super::{check_finite, check_shape, norm1_slice, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use super::{check_finite, check_shape, filled, norm1_slice, LinalgError};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// In-place Cholesky `A = L L'` (lower triangle; the strict upper triangle is zeroed).
 /// Returns the index of the first non-positive (or non-finite) pivot as error. Left-looking
@@ -253,6 +253,16 @@ where
 pub struct PivotRange {
     pub min: f64,
     pub max: f64,
+}
+
+impl<const N: usize> CholeskyWorkspace<Const<N>> {
+    /// [`Self::new`] of a fixed size, at compile time.
+    pub const ZEROED: Self = CholeskyWorkspace {
+        l: filled(0.0),
+        v: filled(0.0),
+        w: filled(0.0),
+        pivots: None,
+    };
 }
 
 impl<D: Dim> CholeskyWorkspace<D>

@@ -9,8 +9,8 @@ use super::lu::inv_norm1_estimate;
 use super::lu::{lu_factor_slice, lu_solve_slice};
 use super::quasi_triangular as qt;
 use super::schur::block_real_parts;
-use super::{check_finite, check_shape, norm1_slice, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use super::{check_finite, check_shape, filled, norm1_slice, LinalgError};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// Higham 2005, Table 2.3: largest `||A||_1` for which the degree-`m` Pade approximant has
 /// backward error below the unit roundoff of IEEE double.
@@ -129,6 +129,29 @@ where
             b2: z(),
         }
     }
+}
+
+impl<const N: usize> ExpmWorkspace<Const<N>> {
+    /// Every buffer zero and both options off, at compile time (the all-zero value an
+    /// unconfigured controller's slot takes by a copy of constant memory); the owner sets the
+    /// options it wants ([`Self::new`]'s defaults are both on).
+    pub const ZEROED: Self = ExpmWorkspace {
+        a: filled(0.0),
+        a2: filled(0.0),
+        a4: filled(0.0),
+        a6: filled(0.0),
+        u: filled(0.0),
+        v: filled(0.0),
+        tmp: filled(0.0),
+        ipiv: filled(0),
+        x1: filled(0.0),
+        x2: filled(0.0),
+        ext: filled(0),
+        estimate_condition: false,
+        allow_split: false,
+        b1: filled(0.0),
+        b2: filled(0.0),
+    };
 }
 
 impl<D: Dim> ExpmWorkspace<D>

@@ -10,8 +10,8 @@
 use super::bartels_stewart::tri_lyap;
 use super::dense;
 use super::schur::{real_part_range, real_schur_slice};
-use super::{check_finite, check_shape, check_symmetric, fro_slice, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use super::{check_finite, check_shape, check_symmetric, filled, fro_slice, LinalgError};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix};
 
 /// Which Lyapunov equation to solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,6 +70,23 @@ struct SchurSpectrum {
     /// Largest and smallest real part of the eigenvalues.
     max_real: f64,
     min_real: f64,
+}
+
+impl<const N: usize> LyapunovWorkspace<Const<N>> {
+    /// [`Self::new`] of a fixed size, at compile time.
+    pub const ZEROED: Self = LyapunovWorkspace {
+        a: filled(0.0),
+        u: filled(0.0),
+        ut: filled(0.0),
+        t: filled(0.0),
+        tt: filled(0.0),
+        t2: filled(0.0),
+        t2t: filled(0.0),
+        w: filled(0.0),
+        tmp: filled(0.0),
+        tmp2: filled(0.0),
+        schur: None,
+    };
 }
 
 impl<D: Dim> LyapunovWorkspace<D>

@@ -27,7 +27,14 @@ pub use lu::{LuReport, LuWorkspace, SolveReport};
 pub use lyapunov::{lyapunov, LyapunovForm, LyapunovReport, LyapunovWorkspace};
 
 use core::fmt;
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use nalgebra::{allocator::Allocator, ArrayStorage, DefaultAllocator, Dim, OMatrix, SMatrix};
+
+/// A fixed-size matrix with every entry `zero`, usable in a `const` (nalgebra's `zeros` is not
+/// a `const fn`): the compile-time buffers of an unconfigured controller, which a slot takes
+/// by a copy of constant memory instead of stack temporaries.
+pub(crate) const fn filled<T: Copy, const R: usize, const C: usize>(zero: T) -> SMatrix<T, R, C> {
+    SMatrix::from_array_storage(ArrayStorage([[zero; R]; C]))
+}
 
 /// What went wrong in a linear-algebra routine. `what` names the matrix or stage.
 #[derive(Clone, Copy, Debug, PartialEq)]

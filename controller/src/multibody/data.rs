@@ -1,7 +1,7 @@
 //! The caller-owned workspace of the dynamics algorithms (Pinocchio's `Data`): every buffer an
 //! algorithm writes lives here, so no call allocates or keeps large matrices on the stack.
 
-use crate::linalg::CholeskyWorkspace;
+use crate::linalg::{filled, CholeskyWorkspace};
 use crate::multibody::model::MAX_TOOL_FRAMES;
 use crate::multibody::spatial::{SpatialInertia, Transform, Twist, Wrench};
 use nalgebra::{Const, Matrix6, SMatrix, SVector};
@@ -49,29 +49,65 @@ pub struct Data<const N: usize> {
 }
 
 impl<const N: usize> Data<N> {
-    pub fn new() -> Self {
+    /// Every buffer zero (zero poses, not identities), at compile time: the buffers of an
+    /// unconfigured controller; [`Self::reset`] gives the values of [`Self::new`].
+    pub const ZEROED: Self = {
+        const ZERO_POSE: Transform = Transform {
+            r: filled(0.0),
+            p: filled(0.0),
+        };
         Data {
-            world_pose: [Transform::IDENTITY; N],
-            world_tool_pose: [Transform::IDENTITY; MAX_TOOL_FRAMES],
-            poe: [Transform::IDENTITY; N],
+            world_pose: [ZERO_POSE; N],
+            world_tool_pose: [ZERO_POSE; MAX_TOOL_FRAMES],
+            poe: [ZERO_POSE; N],
             world_screw: [Twist::ZERO; N],
             world_twist: [Twist::ZERO; N],
             world_screw_rate: [Twist::ZERO; N],
             world_inertia: [SpatialInertia::ZERO; N],
             world_composite_inertia: [SpatialInertia::ZERO; N],
-            world_composite_b: [Matrix6::zeros(); N],
-            parent_pose: [Transform::IDENTITY; N],
+            world_composite_b: [filled(0.0); N],
+            parent_pose: [ZERO_POSE; N],
             local_twist: [Twist::ZERO; N],
             local_accel: [Twist::ZERO; N],
             local_wrench: [Wrench::ZERO; N],
-            tau: SVector::zeros(),
-            mass: SMatrix::zeros(),
-            coriolis_vector: SVector::zeros(),
-            coriolis: SMatrix::zeros(),
-            mass_inv: SMatrix::zeros(),
-            scratch_q: SVector::zeros(),
-            chol: CholeskyWorkspace::new(Const::<N>),
+            tau: filled(0.0),
+            mass: filled(0.0),
+            coriolis_vector: filled(0.0),
+            coriolis: filled(0.0),
+            mass_inv: filled(0.0),
+            scratch_q: filled(0.0),
+            chol: CholeskyWorkspace::ZEROED,
         }
+    };
+
+    pub fn new() -> Self {
+        let mut data = Self::ZEROED;
+        data.reset();
+        data
+    }
+
+    /// The values of [`Self::new`], in place: identity poses, everything else zero.
+    pub fn reset(&mut self) {
+        self.world_pose = [Transform::IDENTITY; N];
+        self.world_tool_pose = [Transform::IDENTITY; MAX_TOOL_FRAMES];
+        self.poe = [Transform::IDENTITY; N];
+        self.world_screw = [Twist::ZERO; N];
+        self.world_twist = [Twist::ZERO; N];
+        self.world_screw_rate = [Twist::ZERO; N];
+        self.world_inertia = [SpatialInertia::ZERO; N];
+        self.world_composite_inertia = [SpatialInertia::ZERO; N];
+        self.world_composite_b = [Matrix6::zeros(); N];
+        self.parent_pose = [Transform::IDENTITY; N];
+        self.local_twist = [Twist::ZERO; N];
+        self.local_accel = [Twist::ZERO; N];
+        self.local_wrench = [Wrench::ZERO; N];
+        self.tau.fill(0.0);
+        self.mass.fill(0.0);
+        self.coriolis_vector.fill(0.0);
+        self.coriolis.fill(0.0);
+        self.mass_inv.fill(0.0);
+        self.scratch_q.fill(0.0);
+        self.chol = CholeskyWorkspace::ZEROED;
     }
 
     /// Size of the workspace in bytes (it is all static: no heap).

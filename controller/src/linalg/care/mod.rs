@@ -28,9 +28,9 @@ pub use residual::care_residual_norm1;
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
 use super::lyapunov::LyapunovWorkspace;
-use super::{check_finite, check_shape, check_symmetric, symmetrize, LinalgError};
+use super::{check_finite, check_shape, check_symmetric, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use warm_start::History;
 
@@ -300,6 +300,22 @@ where
     }
 }
 
+impl<const N: usize> Solution<Const<N>> {
+    const ZEROED: Self = Solution {
+        k: filled(0.0),
+        closed_loop: LyapunovWorkspace::ZEROED,
+        exact: false,
+    };
+}
+
+impl<const N: usize, const M: usize> CheckedWeights<Const<N>, Const<M>> {
+    const ZEROED: Self = CheckedWeights {
+        q: filled(0.0),
+        r: filled(0.0),
+        l: filled(0.0),
+    };
+}
+
 /// The factor `L` of `R = L L'` for `q`, `r`: the stored one when they are the weights last
 /// checked (the usual case: the same every call), else checked and factored anew in place.
 fn checked_factor<'a, D: Dim, M: Dim>(
@@ -363,6 +379,32 @@ where
     history: History<D>,
 }
 
+impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Const<M>, Const<H>> {
+    /// [`CareWorkspace::new`] of a fixed size, at compile time (`H = 2 N` is the owner's to
+    /// guarantee, as for [`CareWorkspace::zeroed`]).
+    pub(crate) const ZEROED: Self = CareWorkspace {
+        s: filled(0.0),
+        g: filled(0.0),
+        gt: filled(0.0),
+        weights: InPlace::empty(CheckedWeights::ZEROED),
+        branches: [Solution::ZEROED, Solution::ZEROED],
+        kg: filled(0.0),
+        kgt: filled(0.0),
+        res: filled(0.0),
+        delta: filled(0.0),
+        t1: filled(0.0),
+        t2: filled(0.0),
+        t3: filled(0.0),
+        z: filled(0.0),
+        zlu: filled(0.0),
+        zinv: filled(0.0),
+        hpiv: filled(0),
+        valid: false,
+        half: 0,
+        history: History::ZEROED,
+    };
+}
+
 impl<D, M, H> CareWorkspace<D, M, H>
 where
     D: Dim,
@@ -385,6 +427,13 @@ where
                 got: (h.value(), h.value()),
             });
         }
+        Ok(Self::zeroed(n, m, h))
+    }
+
+    /// Buffers for `n` states, `m` inputs and `h` (the caller guarantees `h = 2 n`, e.g. by a
+    /// compile-time assertion on fixed sizes), all zero; infallible, so that the value is
+    /// built in the caller's place.
+    pub(crate) fn zeroed(n: D, m: M, h: H) -> Self {
         let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
         let zh = || OMatrix::<f64, H, H>::zeros_generic(h, h);
         let solution = || Solution {
@@ -392,7 +441,7 @@ where
             closed_loop: LyapunovWorkspace::new(n),
             exact: false,
         };
-        Ok(CareWorkspace {
+        CareWorkspace {
             s: z(),
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
@@ -412,7 +461,7 @@ where
             valid: false,
             half: 0,
             history: History::new(n),
-        })
+        }
     }
 
     fn branch(&self, branch: Branch) -> &Solution<D> {

@@ -5,8 +5,8 @@
 //! certifies its half plane and is left for the caller.
 
 use super::{Branch, CareOptions, CarePath, CareReport, CareWorkspace, MAX_EXTRAPOLATION_ORDER};
-use crate::linalg::LinalgError;
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use crate::linalg::{filled, LinalgError};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// Solutions kept for the extrapolation.
 const HISTORY: usize = MAX_EXTRAPOLATION_ORDER + 1;
@@ -16,30 +16,53 @@ const MAX_HISTORY_AGE: usize = 16;
 const REFRESH_AGE: usize = 4;
 
 /// Refined solutions of the single-solution warm path, newest first, with their ages in calls
-/// (1 = the last call's), how many are there, and of which branch. (A ring: `slot[j]` is the
-/// slot of the j-th newest, so a new solution moves no matrix.)
+/// (1 = the last call's), how many are there, and of which branch. A ring: the j-th newest is
+/// in slot `(head + j) % HISTORY`, so a new solution moves no matrix.
+///
+/// The solutions are symmetric (every refinement step symmetrises exactly), so each is kept as
+/// its lower triangle, two to a matrix: slot `2p` is the lower triangle of `pairs[p]` with its
+/// diagonal; slot `2p + 1` keeps its diagonal in `diagonals[p]` and the strict lower part of
+/// its column `c` (rows `c+1..n`) in rows `0..n-1-c` of column `n-1-c` of `pairs[p]` (the
+/// strict upper triangle), contiguously. Half the memory of full matrices, the same numbers.
 pub(super) struct History<D: Dim>
 where
-    DefaultAllocator: Allocator<D, D>,
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
-    k: [OMatrix<f64, D, D>; HISTORY],
-    slot: [usize; HISTORY],
+    pairs: [OMatrix<f64, D, D>; PAIRS],
+    diagonals: [OVector<f64, D>; PAIRS],
+    head: usize,
     age: [usize; HISTORY],
     len: usize,
     of: Branch,
 }
 
+/// Matrices of the packed history (two solutions each).
+const PAIRS: usize = HISTORY.div_ceil(2);
+
+impl<const N: usize> History<Const<N>> {
+    /// [`History::new`] of a fixed size, at compile time.
+    pub(super) const ZEROED: Self = History {
+        pairs: [filled(0.0); PAIRS],
+        diagonals: [filled(0.0); PAIRS],
+        head: 0,
+        age: [0; HISTORY],
+        len: 0,
+        of: Branch::Stabilizing,
+    };
+}
+
 impl<D: Dim> History<D>
 where
-    DefaultAllocator: Allocator<D, D>,
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
     pub(super) fn new(n: D) -> Self {
         History {
-            k: core::array::from_fn(|_| OMatrix::zeros_generic(n, n)),
-            slot: core::array::from_fn(|j| j),
+            pairs: core::array::from_fn(|_| OMatrix::zeros_generic(n, n)),
+            diagonals: core::array::from_fn(|_| OVector::zeros_generic(n, Const::<1>)),
+            head: 0,
             age: [0; HISTORY],
             len: 0,
-            of: Branch::Antistabilizing,
+            of: Branch::Stabilizing,
         }
     }
 
@@ -68,6 +91,24 @@ where
         }
     }
 
+    /// The slot of the j-th newest node.
+    fn slot(&self, j: usize) -> usize {
+        (self.head + j) % HISTORY
+    }
+
+    /// Column `c` of the solution in `slot` below the diagonal: its diagonal entry and rows
+    /// `c+1..n`.
+    fn column(&self, slot: usize, c: usize) -> (f64, &[f64]) {
+        let (pair, diagonal) = (self.pairs[slot / 2].as_slice(), &self.diagonals[slot / 2]);
+        let n = diagonal.nrows();
+        if slot % 2 == 0 {
+            (pair[c * n + c], &pair[c * n + c + 1..(c + 1) * n])
+        } else {
+            let j = n - 1 - c;
+            (diagonal[c], &pair[j * n..j * n + j])
+        }
+    }
+
     /// `k` <- the polynomial of degree `order` (at most) through the newest nodes, at this
     /// call; `k` is left as it is with fewer than two nodes.
     fn extrapolate_into(&self, k: &mut OMatrix<f64, D, D>, order: usize) {
@@ -86,23 +127,42 @@ where
                 .filter(|&(i, _)| i != j)
                 .fold(1.0, |w, (_, &ai)| w * ai as f64 / (ai as f64 - aj));
         }
-        // Two nodes per pass over the solution (the first pass assigns).
-        let mut j = 0;
-        while j < nodes {
-            let h0 = self.k[self.slot[j]].as_slice();
-            let ks = k.as_mut_slice();
-            if j + 1 < nodes {
-                let h1 = self.k[self.slot[j + 1]].as_slice();
-                let (w0, w1) = (w[j], w[j + 1]);
-                for ((v, x0), x1) in ks.iter_mut().zip(h0).zip(h1) {
-                    *v = if j == 0 { 0.0 } else { *v } + w0 * x0 + w1 * x1;
+        let n = k.nrows();
+        let ks = k.as_mut_slice();
+        for c in 0..n {
+            // The lower triangle, two nodes per pass over it (the first pass assigns).
+            let (diag, below) = ks[c * n + c..(c + 1) * n].split_at_mut(1);
+            let mut j = 0;
+            while j < nodes {
+                let (d0, h0) = self.column(self.slot(j), c);
+                if j + 1 < nodes {
+                    let (d1, h1) = self.column(self.slot(j + 1), c);
+                    let (w0, w1) = (w[j], w[j + 1]);
+                    if j == 0 {
+                        diag[0] = 0.0 + w0 * d0 + w1 * d1;
+                        for ((v, x0), x1) in below.iter_mut().zip(h0).zip(h1) {
+                            *v = 0.0 + w0 * x0 + w1 * x1;
+                        }
+                    } else {
+                        diag[0] = diag[0] + w0 * d0 + w1 * d1;
+                        for ((v, x0), x1) in below.iter_mut().zip(h0).zip(h1) {
+                            *v = *v + w0 * x0 + w1 * x1;
+                        }
+                    }
+                } else {
+                    diag[0] += w[j] * d0;
+                    for (v, x0) in below.iter_mut().zip(h0) {
+                        *v += w[j] * x0;
+                    }
                 }
-            } else {
-                for (v, x0) in ks.iter_mut().zip(h0) {
-                    *v += w[j] * x0;
-                }
+                j += 2;
             }
-            j += 2;
+        }
+        // The upper triangle: the same numbers (the nodes are exactly symmetric).
+        for c in 0..n {
+            for r in c + 1..n {
+                ks[r * n + c] = ks[c * n + r];
+            }
         }
     }
 
@@ -112,11 +172,32 @@ where
         usize::from(self.len == 0 || self.age[0] >= REFRESH_AGE)
     }
 
-    /// `k`, refined in this call, becomes the newest node.
+    /// `k`, refined in this call, becomes the newest node (its lower triangle: `k` is
+    /// symmetric).
     fn push(&mut self, k: &OMatrix<f64, D, D>, branch: Branch) {
-        self.slot.rotate_right(1);
+        self.head = (self.head + HISTORY - 1) % HISTORY;
         self.age.rotate_right(1);
-        self.k[self.slot[0]].copy_from(k);
+        let slot = self.head;
+        let n = k.nrows();
+        let ks = k.as_slice();
+        let (pair, diagonal) = (
+            self.pairs[slot / 2].as_mut_slice(),
+            &mut self.diagonals[slot / 2],
+        );
+        for c in 0..n {
+            let below = &ks[c * n + c + 1..(c + 1) * n];
+            let to = if slot % 2 == 0 {
+                pair[c * n + c] = ks[c * n + c];
+                &mut pair[c * n + c + 1..(c + 1) * n]
+            } else {
+                let j = n - 1 - c;
+                diagonal[c] = ks[c * n + c];
+                &mut pair[j * n..j * n + j]
+            };
+            for (d, s) in to.iter_mut().zip(below) {
+                *d = *s;
+            }
+        }
         self.age[0] = 0;
         self.len = (self.len + 1).min(HISTORY);
         self.of = branch;
