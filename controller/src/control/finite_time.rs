@@ -15,7 +15,7 @@ use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
-    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace,
+    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace, SchurForm,
 };
 use crate::linalg::{filled, symmetrize};
 use nalgebra::{Const, SMatrix, SVector};
@@ -161,7 +161,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     #[allow(clippy::too_many_arguments)]
     pub fn gain_factored<const NU: usize>(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         g: &SMatrix<f64, NX, NU>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
@@ -184,7 +184,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// `kappa_schur` and `phi`; errors when F - K- or kappa(t) is not positive definite.
     pub fn kappa_factored<const NU: usize>(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         g: &SMatrix<f64, NX, NU>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
@@ -301,7 +301,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// one symmetric product; no inverse).
     fn terminal_kappa_minus_e(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
     ) -> Result<(), LinalgError> {

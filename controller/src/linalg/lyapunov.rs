@@ -37,8 +37,10 @@ pub struct LyapunovReport {
     pub min_real_eig: f64,
 }
 
-/// Buffers and the stored Schur factorisation of one `n x n` Lyapunov problem.
-pub struct LyapunovWorkspace<D: Dim>
+/// The stored real Schur factorisation `A = U T U'` of one `n x n` matrix, with the copies the
+/// triangular solves read (`U'`, `T'`, `J T' J`, `J T J`): what persists between the solves
+/// (the warm-started Riccati solver keeps one per closed loop, without scratch of its own).
+pub struct SchurForm<D: Dim>
 where
     DefaultAllocator: Allocator<D, D>,
 {
@@ -52,12 +54,21 @@ where
     /// `J T' J` (upper quasi-triangular; `J` reverses the index order) and its transpose.
     t2: OMatrix<f64, D, D>,
     t2t: OMatrix<f64, D, D>,
-    w: OMatrix<f64, D, D>,
-    tmp: OMatrix<f64, D, D>,
-    tmp2: OMatrix<f64, D, D>,
     /// What the stored Schur factorisation found; `None` until one succeeds (and after one
     /// fails): the factorisation is a value the workspace holds, not a flag beside stale data.
     schur: Option<SchurSpectrum>,
+}
+
+/// A [`SchurForm`] with the scratch of its solves: the buffers of one `n x n` Lyapunov
+/// problem. Derefs to its [`SchurForm`] (the factorisation's queries).
+pub struct LyapunovWorkspace<D: Dim>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    form: SchurForm<D>,
+    w: OMatrix<f64, D, D>,
+    tmp: OMatrix<f64, D, D>,
+    tmp2: OMatrix<f64, D, D>,
 }
 
 /// The spectrum-side figures of a stored real Schur form `A = U T U'`.
@@ -72,9 +83,9 @@ struct SchurSpectrum {
     min_real: f64,
 }
 
-impl<const N: usize> LyapunovWorkspace<Const<N>> {
-    /// [`Self::new`] of a fixed size, at compile time.
-    pub const ZEROED: Self = LyapunovWorkspace {
+impl<const N: usize> SchurForm<Const<N>> {
+    /// [`SchurForm::new`] of a fixed size, at compile time.
+    pub const ZEROED: Self = SchurForm {
         a: filled(0.0),
         u: filled(0.0),
         ut: filled(0.0),
@@ -82,20 +93,27 @@ impl<const N: usize> LyapunovWorkspace<Const<N>> {
         tt: filled(0.0),
         t2: filled(0.0),
         t2t: filled(0.0),
-        w: filled(0.0),
-        tmp: filled(0.0),
-        tmp2: filled(0.0),
         schur: None,
     };
 }
 
-impl<D: Dim> LyapunovWorkspace<D>
+impl<const N: usize> LyapunovWorkspace<Const<N>> {
+    /// [`LyapunovWorkspace::new`] of a fixed size, at compile time.
+    pub const ZEROED: Self = LyapunovWorkspace {
+        form: SchurForm::ZEROED,
+        w: filled(0.0),
+        tmp: filled(0.0),
+        tmp2: filled(0.0),
+    };
+}
+
+impl<D: Dim> SchurForm<D>
 where
     DefaultAllocator: Allocator<D, D>,
 {
     pub fn new(n: D) -> Self {
         let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
-        LyapunovWorkspace {
+        SchurForm {
             a: z(),
             u: z(),
             ut: z(),
@@ -103,9 +121,6 @@ where
             tt: z(),
             t2: z(),
             t2t: z(),
-            w: z(),
-            tmp: z(),
-            tmp2: z(),
             schur: None,
         }
     }
@@ -136,7 +151,7 @@ where
     }
 
     /// The stored factorisation's figures, or [`LinalgError::NotReady`] (a solve before
-    /// [`Self::factor`]).
+    /// [`LyapunovWorkspace::factor`]).
     fn spectrum(&self) -> Result<SchurSpectrum, LinalgError> {
         self.schur.ok_or(LinalgError::NotReady {
             what: "Lyapunov: no stored Schur factorisation (factor first)",
@@ -148,19 +163,9 @@ where
         (&self.u, &self.t)
     }
 
-    /// Compute and store the real Schur form of `a` (Hessenberg + Francis double-shift QR,
-    /// at most `30 n` sweeps; see `schur.rs`).
-    pub fn factor(&mut self, a: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
-        let n = self.dim();
-        self.schur = None;
-        check_shape(a, n, n, "Lyapunov matrix A")?;
-        check_finite(a, "Lyapunov matrix A")?;
-        self.a.copy_from(a);
-        self.refactor_stored()
-    }
-
-    /// Factor the matrix already stored in `self.a`.
-    pub(crate) fn refactor_stored(&mut self) -> Result<(), LinalgError> {
+    /// Factor the matrix already stored in `self.a`; `work` (`n x n`) is the QR sweeps'
+    /// scratch.
+    pub(crate) fn refactor_stored(&mut self, work: &mut [f64]) -> Result<(), LinalgError> {
         let n = self.dim();
         self.schur = None;
         if n == 0 {
@@ -179,7 +184,7 @@ where
             self.u.as_mut_slice(),
             n,
             30 * n.max(10),
-            self.tmp2.as_mut_slice(),
+            work,
         )
         .map_err(|_| LinalgError::SchurFailed {
             what: "Lyapunov matrix A",
@@ -207,56 +212,21 @@ where
         Ok(())
     }
 
-    /// Solve the Lyapunov equation of the factored matrix for a symmetric `c` into `x`,
-    /// with its residual.
-    pub fn solve_factored(
-        &mut self,
-        form: LyapunovForm,
-        c: &OMatrix<f64, D, D>,
-        x: &mut OMatrix<f64, D, D>,
-    ) -> Result<LyapunovReport, LinalgError> {
-        let n = self.dim();
-        check_shape(c, n, n, "Lyapunov right-hand side C")?;
-        check_shape(x, n, n, "Lyapunov solution X")?;
-        check_finite(c, "Lyapunov right-hand side C")?;
-        check_symmetric(c, 1e-10, "Lyapunov right-hand side C")?;
-        self.solve_raw(form, c, x)?;
-        let residual = self.residual(form, c, x);
-        let spectrum = self.spectrum()?;
-        Ok(LyapunovReport {
-            residual,
-            iterations: 1,
-            schur_sweeps: spectrum.sweeps,
-            max_real_eig: spectrum.max_real,
-            min_real_eig: spectrum.min_real,
-        })
-    }
-
-    /// The solve without checks or residual (the caller guarantees shapes and finiteness).
+    /// The solve without checks or residual (the caller guarantees shapes and finiteness):
+    /// `c`, `x` and the scratch `w`, `tmp` are `n x n` column-major.
     pub(crate) fn solve_raw(
-        &mut self,
+        &self,
         form: LyapunovForm,
-        c: &OMatrix<f64, D, D>,
-        x: &mut OMatrix<f64, D, D>,
+        c: &[f64],
+        x: &mut [f64],
+        w: &mut [f64],
+        tmp: &mut [f64],
     ) -> Result<(), LinalgError> {
         let tmax = self.spectrum()?.tmax;
         // W = U' C U.
         let n = self.dim();
-        dense::mul(
-            c.as_slice(),
-            n,
-            n,
-            self.u.as_slice(),
-            n,
-            self.tmp.as_mut_slice(),
-        );
-        dense::mul_sym(
-            self.ut.as_slice(),
-            n,
-            n,
-            self.tmp.as_slice(),
-            self.w.as_mut_slice(),
-        );
+        dense::mul(c, n, n, self.u.as_slice(), n, tmp);
+        dense::mul_sym(self.ut.as_slice(), n, n, tmp, w);
         Self::tri_solve_into(
             form,
             self.t.as_slice(),
@@ -265,25 +235,12 @@ where
             self.t2t.as_slice(),
             tmax,
             self.dim(),
-            self.w.as_mut_slice(),
+            w,
         )?;
         // X = U Y U' = U (U Y)'.
-        dense::mul(
-            self.u.as_slice(),
-            n,
-            n,
-            self.w.as_slice(),
-            n,
-            self.tmp.as_mut_slice(),
-        );
-        dense::mul_sym(
-            self.tmp.as_slice(),
-            n,
-            n,
-            self.ut.as_slice(),
-            x.as_mut_slice(),
-        );
-        if !x.as_slice().iter().all(|v| v.is_finite()) {
+        dense::mul(self.u.as_slice(), n, n, w, n, tmp);
+        dense::mul_sym(tmp, n, n, self.ut.as_slice(), x);
+        if !x.iter().all(|v| v.is_finite()) {
             return Err(LinalgError::NonFinite {
                 what: "Lyapunov solution X",
             });
@@ -342,6 +299,73 @@ where
             what: "Lyapunov matrix A",
         })
     }
+}
+
+impl<D: Dim> core::ops::Deref for LyapunovWorkspace<D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    type Target = SchurForm<D>;
+    fn deref(&self) -> &SchurForm<D> {
+        &self.form
+    }
+}
+
+impl<D: Dim> LyapunovWorkspace<D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    pub fn new(n: D) -> Self {
+        let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
+        LyapunovWorkspace {
+            form: SchurForm::new(n),
+            w: z(),
+            tmp: z(),
+            tmp2: z(),
+        }
+    }
+
+    /// Compute and store the real Schur form of `a` (Hessenberg + Francis double-shift QR,
+    /// at most `30 n` sweeps; see `schur.rs`).
+    pub fn factor(&mut self, a: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
+        let n = self.dim();
+        self.form.schur = None;
+        check_shape(a, n, n, "Lyapunov matrix A")?;
+        check_finite(a, "Lyapunov matrix A")?;
+        self.form.a.copy_from(a);
+        self.form.refactor_stored(self.tmp2.as_mut_slice())
+    }
+
+    /// Solve the Lyapunov equation of the factored matrix for a symmetric `c` into `x`,
+    /// with its residual.
+    pub fn solve_factored(
+        &mut self,
+        form: LyapunovForm,
+        c: &OMatrix<f64, D, D>,
+        x: &mut OMatrix<f64, D, D>,
+    ) -> Result<LyapunovReport, LinalgError> {
+        let n = self.dim();
+        check_shape(c, n, n, "Lyapunov right-hand side C")?;
+        check_shape(x, n, n, "Lyapunov solution X")?;
+        check_finite(c, "Lyapunov right-hand side C")?;
+        check_symmetric(c, 1e-10, "Lyapunov right-hand side C")?;
+        self.form.solve_raw(
+            form,
+            c.as_slice(),
+            x.as_mut_slice(),
+            self.w.as_mut_slice(),
+            self.tmp.as_mut_slice(),
+        )?;
+        let residual = self.residual(form, c, x);
+        let spectrum = self.spectrum()?;
+        Ok(LyapunovReport {
+            residual,
+            iterations: 1,
+            schur_sweeps: spectrum.sweeps,
+            max_real_eig: spectrum.max_real,
+            min_real_eig: spectrum.min_real,
+        })
+    }
 
     /// Relative residual of `x` for the stored matrix (uses `tmp`).
     pub(crate) fn residual(
@@ -351,9 +375,10 @@ where
         x: &OMatrix<f64, D, D>,
     ) -> f64 {
         let n = self.dim();
+        let a = &self.form.a;
         match form {
-            LyapunovForm::Standard => self.a.mul_to(x, &mut self.tmp), // A X
-            LyapunovForm::Transposed => x.mul_to(&self.a, &mut self.tmp), // X A
+            LyapunovForm::Standard => a.mul_to(x, &mut self.tmp), // A X
+            LyapunovForm::Transposed => x.mul_to(a, &mut self.tmp), // X A
         }
         let p = self.tmp.as_slice();
         let cs = c.as_slice();
@@ -364,7 +389,7 @@ where
             }
         }
         let num = fro_slice(r);
-        let den = 2.0 * fro_slice(self.a.as_slice()) * fro_slice(x.as_slice()) + fro_slice(cs);
+        let den = 2.0 * fro_slice(a.as_slice()) * fro_slice(x.as_slice()) + fro_slice(cs);
         if den > 0.0 {
             num / den
         } else {

@@ -24,7 +24,7 @@ pub use care::{Accuracy, CareOptions, CarePath, CareReport, CareWorkspace, Solut
 pub use cholesky::{CholeskyWorkspace, PivotRange};
 pub use expm::{expm, expm_quasi_triangular, expm_scaled, ExpmReport, ExpmWorkspace};
 pub use lu::{LuReport, LuWorkspace, SolveReport};
-pub use lyapunov::{lyapunov, LyapunovForm, LyapunovReport, LyapunovWorkspace};
+pub use lyapunov::{lyapunov, LyapunovForm, LyapunovReport, LyapunovWorkspace, SchurForm};
 
 use core::fmt;
 use nalgebra::{allocator::Allocator, ArrayStorage, DefaultAllocator, Dim, OMatrix, SMatrix};

@@ -486,7 +486,9 @@ fn buffers() -> Result<bool, String> {
     use controller::control::gain::Gain;
     use controller::dynamics::sdc::Sdc;
     use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
-    use controller::linalg::{CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace};
+    use controller::linalg::{
+        CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace, SchurForm,
+    };
     use controller::multibody::data::Data;
     use controller::multibody::model::Model;
     use controller::regulator::Config;
@@ -498,6 +500,7 @@ fn buffers() -> Result<bool, String> {
     let m40x20 = size_of::<SMatrix<f64, 40, 20>>();
     let m20 = size_of::<SMatrix<f64, 20, 20>>();
     let lyap = size_of::<LyapunovWorkspace<Const<40>>>();
+    let schur = size_of::<SchurForm<Const<40>>>();
     let expm = size_of::<ExpmWorkspace<Const<40>>>();
     let chol = size_of::<CholeskyWorkspace<Const<40>>>();
     let total = size_of::<Sms20Controller>();
@@ -522,10 +525,10 @@ fn buffers() -> Result<bool, String> {
     println!("| **Sms20Controller** | | **{total}** |");
     let usz = size_of::<usize>();
     let groups: [(&str, &str, usize, usize); 4] = [
-        ("CareWorkspace<40, 20, 80>", "s, weights.q (the checked Q), branches K+ and K-, res, delta, t1, t2, t3 (9 x 40x40); g, gt, kg, kgt (4 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor)", 9 * m40 + 4 * m40x20 + 2 * m20, 0),
-        ("CareWorkspace<40, 20, 80>", "the closed loops of K+ and K- (2 LyapunovWorkspace<40>: the warm Schur forms)", 2 * lyap, 0),
-        ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80, the cold path's sign function); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
-        ("CareWorkspace<40, 20, 80>", "history (6 x 40x40, the warm start's extrapolation)", 6 * m40, size_of::<Care>()),
+        ("CareWorkspace<40, 20, 80>", "weights.q (the checked Q), branches K+ and K- (3 x 40x40); g, gt, kg, kgt (4 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor)", 3 * m40 + 4 * m40x20 + 2 * m20, 0),
+        ("CareWorkspace<40, 20, 80>", "the closed loops of K+ and K- (2 SchurForm<40>: the warm Schur forms, no scratch of their own)", 2 * schur, 0),
+        ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80: the cold path's sign function, and outside it the call's 40x40 scratch: S, T3, Res, Delta, T1, T2, the closed loops' Schur work, W and product); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
+        ("CareWorkspace<40, 20, 80>", "history (6 symmetric 40x40 as lower triangles: 3 x 40x40 + 3 x 40)", 3 * m40 + 3 * 40 * 8, size_of::<Care>()),
     ];
     let mut care_sum = 0;
     for (part, what, b, whole) in groups {
@@ -546,10 +549,12 @@ fn buffers() -> Result<bool, String> {
     println!("| FactoredFiniteTime<40> | flags | {} |", ft - ft_listed);
     let dense = size_of::<FiniteTimeWorkspace<40>>();
     println!("| FiniteTimeWorkspace<40> (the dense reference path, not in the controller) | FactoredFiniteTime<40>; lyap (LyapunovWorkspace<40>); acl, kappa (2 x 40x40) | {dense} |");
-    println!("| LyapunovWorkspace<40> | a, u, ut, t, tt, t2, t2t, w, tmp, tmp2 (10 x 40x40); scalars | {lyap} |");
+    println!("| SchurForm<40> | a, u, ut, t, tt, t2, t2t (7 x 40x40); scalars | {schur} |");
+    println!("| LyapunovWorkspace<40> (not in the controller) | SchurForm<40>; w, tmp, tmp2 (3 x 40x40) | {lyap} |");
     println!("| ExpmWorkspace<40> | a, a2, a4, a6, u, v, tmp, b1, b2 (9 x 40x40); ipiv, x1, x2, ext | {expm} |");
     println!("| CholeskyWorkspace<40> | l (40x40); v, w | {chol} |");
     let lyap_listed = 10 * m40;
+    let schur_listed = 7 * m40;
     let expm_listed = 9 * m40 + 40 * (2 * usz + 2 * 8);
     let ok = care_sum <= size_of::<Care>()
         && size_of::<Care>() - care_sum < 256
@@ -558,6 +563,9 @@ fn buffers() -> Result<bool, String> {
         && dense == ft + lyap + 2 * m40
         && lyap_listed <= lyap
         && lyap - lyap_listed < 64
+        && lyap == schur + 3 * m40
+        && schur_listed <= schur
+        && schur - schur_listed < 64
         && expm_listed <= expm
         && expm - expm_listed < 64;
     println!(

@@ -27,7 +27,7 @@ pub use residual::care_residual_norm1;
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
-use super::lyapunov::LyapunovWorkspace;
+use super::lyapunov::SchurForm;
 use super::{check_finite, check_shape, check_symmetric, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
@@ -209,7 +209,7 @@ impl Branch {
 
     /// The extreme real part of a factored closed loop that decides this branch: the largest
     /// for `K+`, the smallest for `K-` (`None`: nothing factored).
-    fn extreme_real_part<D: Dim>(self, closed_loop: &LyapunovWorkspace<D>) -> Option<f64>
+    fn extreme_real_part<D: Dim>(self, closed_loop: &SchurForm<D>) -> Option<f64>
     where
         DefaultAllocator: Allocator<D, D>,
     {
@@ -245,7 +245,7 @@ where
     k: OMatrix<f64, D, D>,
     /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
     /// solves: the chord steps, the finite-time equations).
-    closed_loop: LyapunovWorkspace<D>,
+    closed_loop: SchurForm<D>,
     /// `closed_loop` is that of `k` and the current call's data (not of an earlier iterate or
     /// call).
     exact: bool,
@@ -303,7 +303,7 @@ where
 impl<const N: usize> Solution<Const<N>> {
     const ZEROED: Self = Solution {
         k: filled(0.0),
-        closed_loop: LyapunovWorkspace::ZEROED,
+        closed_loop: SchurForm::ZEROED,
         exact: false,
     };
 }
@@ -338,6 +338,52 @@ where
     }
 }
 
+/// The `n x n` scratch matrices of a call outside the sign function and the extraction, in
+/// the `h x h` buffers those two use (`h = 2n`: four `n x n` matrices in each), which are free
+/// then: `S = G G'` (only to build the Hamiltonian, so it must not share `z`) and `T3` in
+/// `zlu`; the refinement's `Res(K)`, `Delta`, `T1` (`K A`) and `T2` (the gap's factor) in
+/// `zinv`. Slices, column-major.
+pub(super) struct Scratch<'a> {
+    pub(super) s: &'a mut [f64],
+    /// The closed loops' Lyapunov scratch (in `z`): the Schur factorisation's work array and
+    /// the solves' `W` and product.
+    pub(super) work: &'a mut [f64],
+    pub(super) w: &'a mut [f64],
+    pub(super) tmp: &'a mut [f64],
+    pub(super) t3: &'a mut [f64],
+    pub(super) res: &'a mut [f64],
+    pub(super) delta: &'a mut [f64],
+    pub(super) t1: &'a mut [f64],
+    pub(super) t2: &'a mut [f64],
+}
+
+impl<'a> Scratch<'a> {
+    /// The matrices in `z`, `zlu` and `zinv` (each `4 n^2` long).
+    pub(super) fn of(z: &'a mut [f64], zlu: &'a mut [f64], zinv: &'a mut [f64], n: usize) -> Self {
+        let nn = n * n;
+        let (work, rest) = z.split_at_mut(nn);
+        let (w, rest) = rest.split_at_mut(nn);
+        let (tmp, _) = rest.split_at_mut(nn);
+        let (s, rest) = zlu.split_at_mut(nn);
+        let (t3, _) = rest.split_at_mut(nn);
+        let (res, rest) = zinv.split_at_mut(nn);
+        let (delta, rest) = rest.split_at_mut(nn);
+        let (t1, rest) = rest.split_at_mut(nn);
+        let (t2, _) = rest.split_at_mut(nn);
+        Scratch {
+            s,
+            work,
+            w,
+            tmp,
+            t3,
+            res,
+            delta,
+            t1,
+            t2,
+        }
+    }
+}
+
 /// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
 /// plus the last solutions and their closed-loop Schur forms (the warm start).
 pub struct CareWorkspace<D: Dim, M: Dim, H: Dim>
@@ -350,7 +396,6 @@ where
         + Allocator<H, H>
         + Allocator<H>,
 {
-    s: OMatrix<f64, D, D>,
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
     /// The weights of the last call that passed their checks: a call with the same weights
@@ -360,13 +405,13 @@ where
     branches: [Solution<D>; 2],
     kg: OMatrix<f64, D, M>,
     kgt: OMatrix<f64, M, D>,
-    res: OMatrix<f64, D, D>,
-    delta: OMatrix<f64, D, D>,
-    t1: OMatrix<f64, D, D>,
-    t2: OMatrix<f64, D, D>,
-    t3: OMatrix<f64, D, D>,
+    /// The sign function's iterate, and after it `sign(H)` for the extraction.
     z: OMatrix<f64, H, H>,
+    /// The sign function's LU factors and the extraction's `M`; outside them the `n x n`
+    /// scratch `S` and `T3` ([`Scratch`]).
     zlu: OMatrix<f64, H, H>,
+    /// The sign function's inverse and the extraction's `N`; outside them the `n x n` scratch
+    /// of the refinement `Res(K)`, `Delta`, `T1`, `T2` ([`Scratch`]).
     zinv: OMatrix<f64, H, H>,
     hpiv: OVector<usize, H>,
     /// The branches hold solutions a warm start can use.
@@ -383,18 +428,12 @@ impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Con
     /// [`CareWorkspace::new`] of a fixed size, at compile time (`H = 2 N` is the owner's to
     /// guarantee, as for [`CareWorkspace::zeroed`]).
     pub(crate) const ZEROED: Self = CareWorkspace {
-        s: filled(0.0),
         g: filled(0.0),
         gt: filled(0.0),
         weights: InPlace::empty(CheckedWeights::ZEROED),
         branches: [Solution::ZEROED, Solution::ZEROED],
         kg: filled(0.0),
         kgt: filled(0.0),
-        res: filled(0.0),
-        delta: filled(0.0),
-        t1: filled(0.0),
-        t2: filled(0.0),
-        t3: filled(0.0),
         z: filled(0.0),
         zlu: filled(0.0),
         zinv: filled(0.0),
@@ -438,22 +477,16 @@ where
         let zh = || OMatrix::<f64, H, H>::zeros_generic(h, h);
         let solution = || Solution {
             k: z(),
-            closed_loop: LyapunovWorkspace::new(n),
+            closed_loop: SchurForm::new(n),
             exact: false,
         };
         CareWorkspace {
-            s: z(),
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
             weights: InPlace::empty(CheckedWeights::zeros(n, m)),
             branches: [solution(), solution()],
             kg: OMatrix::zeros_generic(n, m),
             kgt: OMatrix::zeros_generic(m, n),
-            res: z(),
-            delta: z(),
-            t1: z(),
-            t2: z(),
-            t3: z(),
             z: zh(),
             zlu: zh(),
             zinv: zh(),
@@ -462,6 +495,11 @@ where
             half: 0,
             history: History::new(n),
         }
+    }
+
+    /// States `n`.
+    pub(super) fn n(&self) -> usize {
+        self.g.nrows()
     }
 
     fn branch(&self, branch: Branch) -> &Solution<D> {
@@ -482,7 +520,7 @@ where
     /// `S = B R^-1 B' = G G'` of the last call, formed on demand (the warm path works with
     /// `G`; not for the control loop: a 40 x 40 product and a matrix on the stack).
     pub fn s_matrix(&self) -> OMatrix<f64, D, D> {
-        let mut s = self.s.clone();
+        let mut s = self.branch(Branch::Stabilizing).k.clone();
         let (n, m) = (self.g.nrows(), self.g.ncols());
         dense::mul_sym(
             self.g.as_slice(),
@@ -511,24 +549,18 @@ where
     }
 
     /// Stored Schur form of the last factored `A - S K+` (reusable for Lyapunov solves).
-    pub fn closed_loop_plus(&self) -> &LyapunovWorkspace<D> {
+    pub fn closed_loop_plus(&self) -> &SchurForm<D> {
         &self.branch(Branch::Stabilizing).closed_loop
     }
 
     /// Stored Schur form of the last factored `A - S K-` (the finite-time `Acl`).
-    pub fn closed_loop_minus(&self) -> &LyapunovWorkspace<D> {
+    pub fn closed_loop_minus(&self) -> &SchurForm<D> {
         &self.branch(Branch::Antistabilizing).closed_loop
-    }
-
-    /// Mutable access to the stored Schur form of `A - S K-`, e.g. to solve the finite-time
-    /// Lyapunov equation with it ([`LyapunovWorkspace::solve_factored`]).
-    pub fn closed_loop_minus_mut(&mut self) -> &mut LyapunovWorkspace<D> {
-        &mut self.branches[Branch::Antistabilizing.index()].closed_loop
     }
 
     /// The stored Schur form of a branch's closed loop when it is exactly that of the returned
     /// solution and the last call's `A`.
-    fn current_closed_loop(&self, branch: Branch) -> Option<&LyapunovWorkspace<D>> {
+    fn current_closed_loop(&self, branch: Branch) -> Option<&SchurForm<D>> {
         let b = self.branch(branch);
         (self.valid && b.exact).then_some(&b.closed_loop)
     }
@@ -536,13 +568,13 @@ where
     /// The stored Schur form of `A - S K-` when it is exactly that of the returned `K-` and
     /// the last call's `A` (always so after [`Self::solve_warm_antistabilizing`]); `None`
     /// when it belongs to an earlier iterate.
-    pub fn current_closed_loop_minus(&self) -> Option<&LyapunovWorkspace<D>> {
+    pub fn current_closed_loop_minus(&self) -> Option<&SchurForm<D>> {
         self.current_closed_loop(Branch::Antistabilizing)
     }
 
     /// The stored Schur form of `A - S K+` when it is exactly that of the returned `K+` and the
     /// last call's `A` (always so after [`Self::solve_warm_stabilizing`]).
-    pub fn current_closed_loop_plus(&self) -> Option<&LyapunovWorkspace<D>> {
+    pub fn current_closed_loop_plus(&self) -> Option<&SchurForm<D>> {
         self.current_closed_loop(Branch::Stabilizing)
     }
 
@@ -550,7 +582,7 @@ where
     /// `K- + E^-1` from the finite-time identity `E = (K+ - K-)^-1`. Symmetrised; errors on
     /// a shape mismatch or non-finite entries (the stored solution is then unchanged).
     pub fn seed_stabilizing(&mut self, kp: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         check_shape(kp, n, n, "CARE K+ seed")?;
         check_finite(kp, "CARE K+ seed")?;
         let plus = &mut self.branches[Branch::Stabilizing.index()];
@@ -568,7 +600,7 @@ where
         q: &OMatrix<f64, D, D>,
         r: &OMatrix<f64, M, M>,
     ) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         let m = self.g.ncols();
         check_shape(a, n, n, "CARE A")?;
         check_shape(b, n, m, "CARE B")?;
@@ -594,14 +626,23 @@ where
     /// definite (for controllable `(A, B)`, `E = (K+ - K-)^-1` solves
     /// `(A - S K+) E + E (A - S K+)' = -S`, so `E > 0` makes `A - S K+` Hurwitz).
     fn check_gap(&mut self) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
-        self.t2
-            .copy_from(&self.branches[Branch::Stabilizing.index()].k);
-        self.t2 -= &self.branches[Branch::Antistabilizing.index()].k;
-        chol_factor_slice(self.t2.as_mut_slice(), n).map_err(|_| {
-            LinalgError::NoAntiStabilizingSolution {
-                what: "K+ - K- is not positive definite",
-            }
+        let n = self.n();
+        let t2 = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .t2;
+        let (plus, minus) = (
+            self.branches[Branch::Stabilizing.index()].k.as_slice(),
+            self.branches[Branch::Antistabilizing.index()].k.as_slice(),
+        );
+        for ((d, p), m) in t2.iter_mut().zip(plus).zip(minus) {
+            *d = p - m;
+        }
+        chol_factor_slice(t2, n).map_err(|_| LinalgError::NoAntiStabilizingSolution {
+            what: "K+ - K- is not positive definite",
         })
     }
 
@@ -632,15 +673,20 @@ where
         self.valid = false;
         self.history.clear();
         // S = G G' only for the Hamiltonian (the warm path works with G).
-        let (n, m) = (self.s.nrows(), self.g.ncols());
-        dense::mul_sym(
-            self.g.as_slice(),
+        let (n, m) = (self.n(), self.g.ncols());
+        let s = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
             n,
-            m,
-            self.gt.as_slice(),
-            self.s.as_mut_slice(),
-        );
-        check_finite(&self.s, "CARE S = B R^-1 B'")?;
+        )
+        .s;
+        dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);
+        if !s.iter().all(|v| v.is_finite()) {
+            return Err(LinalgError::NonFinite {
+                what: "CARE S = B R^-1 B'",
+            });
+        }
         let sign_iterations = self.sign_function(a, q, opts)?;
         self.extract(Branch::Stabilizing)?;
         // K+ is delivered whenever it exists; a missing K- is reported, not fatal.

@@ -4,7 +4,7 @@
 //! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
 //! only when the contraction is poor.
 
-use super::{Accuracy, Branch, CareOptions, CareWorkspace, SolutionReport};
+use super::{Accuracy, Branch, CareOptions, CareWorkspace, Scratch, SolutionReport};
 use crate::linalg::dense;
 use crate::linalg::lyapunov::LyapunovForm;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
@@ -65,7 +65,14 @@ where
             );
         }
         check_finite(&lyap.a, "CARE closed loop A - S K")?;
-        lyap.refactor_stored()?;
+        let work = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .work;
+        lyap.refactor_stored(work)?;
         sol.exact = true;
         let x = branch
             .extreme_real_part(&sol.closed_loop)
@@ -78,12 +85,25 @@ where
     /// One step `K += Delta` with `F' Delta + Delta F = -Res(K)`, `F` the stored closed loop
     /// (after `residual_of`, which left `Res(K)` in `res`).
     fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
-        self.res.neg_mut();
+        let n = self.n();
+        let Scratch {
+            res, delta, w, tmp, ..
+        } = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        );
+        for v in res.iter_mut() {
+            *v = -*v;
+        }
         let sol = &mut self.branches[branch.index()];
         sol.exact = false;
         sol.closed_loop
-            .solve_raw(LyapunovForm::Transposed, &self.res, &mut self.delta)?;
-        sol.k += &self.delta;
+            .solve_raw(LyapunovForm::Transposed, res, delta, w, tmp)?;
+        for (k, d) in sol.k.as_mut_slice().iter_mut().zip(delta.iter()) {
+            *k += *d;
+        }
         symmetrize(&mut sol.k);
         Ok(())
     }

@@ -3,7 +3,7 @@
 //! ||KA||_F` for symmetric `K`), with `S = G G'`, on the nonzero blocks only when the data has
 //! the SDC structure of a mechanical system (`A = [[0, I], [0, A22]]`, `G = [0; G2]`).
 
-use super::{Branch, CareWorkspace};
+use super::{Branch, CareWorkspace, Scratch};
 use crate::linalg::dense;
 use crate::linalg::{check_finite, check_shape, fro_slice, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
@@ -29,14 +29,20 @@ where
         a: &OMatrix<f64, D, D>,
         q: &OMatrix<f64, D, D>,
     ) -> f64 {
-        let n = self.s.nrows();
+        let n = self.n();
         let k = &self.branches[branch.index()].k;
+        let Scratch { res, t1, .. } = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        );
         let m = self.g.ncols();
         let p = self.half;
         if p > 0 && 2 * p == n {
             // A = [[0, I], [0, A22]]: K A = [0, K[:, ..p] + K[:, p..] A22]; G = [0; G2]:
             // K G = K[:, p..] G2.
-            let (ks, t1) = (k.as_slice(), self.t1.as_mut_slice());
+            let ks = k.as_slice();
             t1[..p * n].fill(0.0);
             t1[p * n..].copy_from_slice(&ks[..p * n]);
             dense::gemm_strided(
@@ -68,7 +74,7 @@ where
                 n,
             );
         } else {
-            dense::mul(k.as_slice(), n, n, a.as_slice(), n, self.t1.as_mut_slice()); // K A
+            dense::mul(k.as_slice(), n, n, a.as_slice(), n, t1); // K A
             dense::mul(
                 k.as_slice(),
                 n,
@@ -79,28 +85,23 @@ where
             ); // K G
         }
         self.kg.transpose_to(&mut self.kgt);
-        dense::mul_sym(
-            self.kg.as_slice(),
-            n,
-            m,
-            self.kgt.as_slice(),
-            self.res.as_mut_slice(),
-        ); // K S K
-        self.res.neg_mut();
-        let ksk = fro_slice(self.res.as_slice());
-        let ka = fro_slice(self.t1.as_slice());
+        dense::mul_sym(self.kg.as_slice(), n, m, self.kgt.as_slice(), res); // K S K
+        for v in res.iter_mut() {
+            *v = -*v;
+        }
+        let ksk = fro_slice(res);
+        let ka = fro_slice(t1);
         let qn = fro_slice(q.as_slice());
         {
-            let r = self.res.as_mut_slice();
-            let p = self.t1.as_slice();
+            let p = &*t1;
             let qs = q.as_slice();
             for j in 0..n {
                 for i in 0..n {
-                    r[j * n + i] += p[j * n + i] + p[i * n + j] + qs[j * n + i];
+                    res[j * n + i] += p[j * n + i] + p[i * n + j] + qs[j * n + i];
                 }
             }
         }
-        let num = fro_slice(self.res.as_slice());
+        let num = fro_slice(res);
         let den = 2.0 * ka + ksk + qn;
         if !num.is_finite() {
             f64::INFINITY
@@ -118,21 +119,35 @@ where
         q: &OMatrix<f64, D, D>,
         k: &OMatrix<f64, D, D>,
     ) -> Result<f64, LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         check_shape(a, n, n, "CARE A")?;
         check_shape(q, n, n, "CARE Q")?;
         check_shape(k, n, n, "CARE K")?;
         check_finite(k, "CARE K")?;
         // `k` goes into the K+ slot for `residual_of`; the stored K+ waits in `t3`.
         let plus = Branch::Stabilizing.index();
-        core::mem::swap(&mut self.t3, &mut self.branches[plus].k);
+        Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .t3
+        .copy_from_slice(self.branches[plus].k.as_slice());
         self.branches[plus].k.copy_from(k);
         // `a` need not be the last call's A: check its structure.
         let half = self.half;
         self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, self.g.ncols());
         let r = self.residual_of(Branch::Stabilizing, a, q);
         self.half = half;
-        core::mem::swap(&mut self.t3, &mut self.branches[plus].k);
+        let t3 = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .t3;
+        self.branches[plus].k.as_mut_slice().copy_from_slice(t3);
         Ok(r)
     }
 }

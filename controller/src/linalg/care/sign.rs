@@ -31,11 +31,13 @@ where
         q: &OMatrix<f64, D, D>,
         opts: &CareOptions,
     ) -> Result<usize, LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         let h = 2 * n;
         {
+            // S is in `zlu` (the Scratch), overwritten by the first factorisation below.
             let z = self.z.as_mut_slice();
-            let (asl, ssl, qsl) = (a.as_slice(), self.s.as_slice(), q.as_slice());
+            let ssl = &self.zlu.as_slice()[..n * n];
+            let (asl, qsl) = (a.as_slice(), q.as_slice());
             for j in 0..n {
                 for i in 0..n {
                     z[j * h + i] = asl[j * n + i];
@@ -119,7 +121,7 @@ where
 
     /// Project `Z` onto the Hamiltonian matrices: `Z12`, `Z21` symmetric, `Z22 = -Z11'`.
     fn hamiltonian_symmetrize(&mut self) {
-        let n = self.s.nrows();
+        let n = self.n();
         let h = 2 * n;
         let z = self.z.as_mut_slice();
         for j in 0..n {
@@ -155,7 +157,7 @@ where
     /// least squares sense by Householder QR (Gardiner & Laub 1986). `M` and `N` live in the
     /// first `n` columns of the (now free) `zlu` and `zinv` buffers.
     pub(super) fn extract(&mut self, branch: Branch) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         let h = 2 * n;
         let sgn = branch.pick(1.0, -1.0);
         {
