@@ -15,6 +15,6 @@ SECTIONS
   .bss (NOLOAD) : ALIGN(16) { __sbss = .; *(.bss .bss.*) *(COMMON) . = ALIGN(16); __ebss = .; } > RAM
   . = ALIGN(16);
   __stack_bottom = .;
-  __stack_top = __stack_bottom + 16M; /* sms20_init's temporaries: see cortex-m7.ld */
+  __stack_top = __stack_bottom + 16M; /* ample: the painting measures the use (cortex-m7.ld) */
   /DISCARD/ : { *(.eh_frame .eh_frame_hdr) }
 }

@@ -1,9 +1,8 @@
 /* Cortex-M7 on QEMU's mps2-an500 (ARM AN500): ZBT SSRAM1 4 MiB at 0x00000000 (code, where the
- * vector table must be at reset: VTOR = 0), ZBT SSRAM2/3 4 MiB at 0x20000000 (data: the 1.1 MB
+ * vector table must be at reset: VTOR = 0), ZBT SSRAM2/3 4 MiB at 0x20000000 (data: the 0.81 MB
  * controller) and PSRAM 16 MiB at 0x60000000 (the stack). QEMU loads the ELF's segments. The
- * stack is this large for sms20_init alone: Controller::new returns the controller by value and
- * its frames hold about 4.7 MB of temporaries before the move into the static slot (the steps
- * need a few KB; see flight-image/README.md). */
+ * steps need about 5 KB of stack and sms20_init 13 KB (it arms in place); the whole PSRAM is the
+ * stack so that the painting measures any use (see flight-image/README.md). */
 MEMORY
 {
   CODE  (rx)  : ORIGIN = 0x00000000, LENGTH = 1M

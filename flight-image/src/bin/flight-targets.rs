@@ -443,8 +443,8 @@ fn static_ram(path: &Path) -> Result<(u64, Value), String> {
 
 /// The README table of one or more reports.
 fn table(paths: &[String]) -> Result<bool, String> {
-    println!("| target | cpu | steps | max rel. diff. u | instructions/step p50 | max | cold start | static RAM (B) | stack (B) | est. us/step p50 (clock, assumed IPC) |");
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| target | cpu | steps | max rel. diff. u | instructions/step p50 | max | cold start | static RAM (B) | stack/step (B) | stack of sms20_init (B) | est. us/step p50 (clock, assumed IPC) |");
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for p in paths {
         let text = std::fs::read_to_string(p).map_err(|e| format!("{p}: {e}"))?;
         let r: Value = serde_json::from_str(&text).map_err(|e| format!("{p}: {e}"))?;
@@ -462,7 +462,7 @@ fn table(paths: &[String]) -> Result<bool, String> {
             )
         });
         println!(
-            "| {} | {} | {} | {diff} | {} | {} | {} | {} | {} | {est} |",
+            "| {} | {} | {} | {diff} | {} | {} | {} | {} | {} | {} | {est} |",
             r["target"].as_str().unwrap_or("?"),
             r["cpu"].as_str().unwrap_or("?"),
             r["steps"],
@@ -471,6 +471,7 @@ fn table(paths: &[String]) -> Result<bool, String> {
             num(&i["cold_start"]),
             num(&r["static_bytes"]),
             num(&r["stack_bytes"]),
+            num(&r["init_stack_bytes"]),
         );
     }
     Ok(true)
