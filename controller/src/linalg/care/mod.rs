@@ -16,23 +16,29 @@
 //! its queries, the cold and warm drivers); `sign.rs` the sign-function cold start and the
 //! extraction of both solutions; `newton.rs` the Newton-Kleinman / chord refinement on the
 //! stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
-//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual.
+//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual;
+//! `weights.rs` the checked weights and the factor of R; `scratch.rs` the call's scratch in the
+//! cold start's buffers.
 
 mod newton;
 mod residual;
+mod scratch;
 mod sign;
 mod warm_start;
+mod weights;
 
 pub use residual::care_residual_norm1;
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
 use super::lyapunov::SchurForm;
-use super::{check_finite, check_shape, check_symmetric, filled, symmetrize, LinalgError};
+use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
+use scratch::Scratch;
 use warm_start::History;
+use weights::{checked_factor, CheckedWeights};
 
 /// Highest order of the warm start's polynomial extrapolation.
 pub const MAX_EXTRAPOLATION_ORDER: usize = 5;
@@ -251,137 +257,12 @@ where
     exact: bool,
 }
 
-/// The weights of the last call that passed their checks (finite, symmetric, R positive
-/// definite), bit for bit, and the factor `L` of `R = L L'`.
-struct CheckedWeights<D: Dim, M: Dim>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    q: OMatrix<f64, D, D>,
-    r: OMatrix<f64, M, M>,
-    l: OMatrix<f64, M, M>,
-}
-
-impl<D: Dim, M: Dim> CheckedWeights<D, M>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    fn zeros(n: D, m: M) -> Self {
-        CheckedWeights {
-            q: OMatrix::zeros_generic(n, n),
-            r: OMatrix::zeros_generic(m, m),
-            l: OMatrix::zeros_generic(m, m),
-        }
-    }
-
-    /// Bit for bit the same weights (a NaN never passed the checks, so it never matches).
-    fn matches(&self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> bool {
-        let same = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
-        same(q.as_slice(), self.q.as_slice()) && same(r.as_slice(), self.r.as_slice())
-    }
-
-    /// Check `q` and `r` and factor `R = L L'`, in the buffers of `self`.
-    fn check(&mut self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> Result<(), LinalgError> {
-        let m = r.nrows();
-        check_finite(q, "CARE Q")?;
-        check_finite(r, "CARE R")?;
-        check_symmetric(q, 1e-10, "CARE Q")?;
-        check_symmetric(r, 1e-10, "CARE R")?;
-        self.l.copy_from(r);
-        chol_factor_slice(self.l.as_mut_slice(), m).map_err(|index| {
-            LinalgError::NotPositiveDefinite {
-                what: "CARE R",
-                index,
-            }
-        })?;
-        self.q.copy_from(q);
-        self.r.copy_from(r);
-        Ok(())
-    }
-}
-
 impl<const N: usize> Solution<Const<N>> {
     const ZEROED: Self = Solution {
         k: filled(0.0),
         closed_loop: SchurForm::ZEROED,
         exact: false,
     };
-}
-
-impl<const N: usize, const M: usize> CheckedWeights<Const<N>, Const<M>> {
-    const ZEROED: Self = CheckedWeights {
-        q: filled(0.0),
-        r: filled(0.0),
-        l: filled(0.0),
-    };
-}
-
-/// The factor `L` of `R = L L'` for `q`, `r`: the stored one when they are the weights last
-/// checked (the usual case: the same every call), else checked and factored anew in place.
-fn checked_factor<'a, D: Dim, M: Dim>(
-    slot: &'a mut InPlace<CheckedWeights<D, M>>,
-    q: &OMatrix<f64, D, D>,
-    r: &OMatrix<f64, M, M>,
-) -> Result<&'a OMatrix<f64, M, M>, LinalgError>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    if !slot.get().is_some_and(|w| w.matches(q, r)) {
-        // Checked in the slot's own buffers (no copy of the weights on the stack).
-        return slot.fill_with(|w| w.check(q, r)).map(|w| &w.l);
-    }
-    match slot.get() {
-        Some(w) => Ok(&w.l),
-        None => Err(LinalgError::NotReady {
-            what: "CARE weights not checked",
-        }),
-    }
-}
-
-/// The `n x n` scratch matrices of a call outside the sign function and the extraction, in
-/// the `h x h` buffers those two use (`h = 2n`: four `n x n` matrices in each), which are free
-/// then: `S = G G'` (only to build the Hamiltonian, so it must not share `z`) and `T3` in
-/// `zlu`; the refinement's `Res(K)`, `Delta`, `T1` (`K A`) and `T2` (the gap's factor) in
-/// `zinv`. Slices, column-major.
-pub(super) struct Scratch<'a> {
-    pub(super) s: &'a mut [f64],
-    /// The closed loops' Lyapunov scratch (in `z`): the Schur factorisation's work array and
-    /// the solves' `W` and product.
-    pub(super) work: &'a mut [f64],
-    pub(super) w: &'a mut [f64],
-    pub(super) tmp: &'a mut [f64],
-    pub(super) t3: &'a mut [f64],
-    pub(super) res: &'a mut [f64],
-    pub(super) delta: &'a mut [f64],
-    pub(super) t1: &'a mut [f64],
-    pub(super) t2: &'a mut [f64],
-}
-
-impl<'a> Scratch<'a> {
-    /// The matrices in `z`, `zlu` and `zinv` (each `4 n^2` long).
-    pub(super) fn of(z: &'a mut [f64], zlu: &'a mut [f64], zinv: &'a mut [f64], n: usize) -> Self {
-        let nn = n * n;
-        let (work, rest) = z.split_at_mut(nn);
-        let (w, rest) = rest.split_at_mut(nn);
-        let (tmp, _) = rest.split_at_mut(nn);
-        let (s, rest) = zlu.split_at_mut(nn);
-        let (t3, _) = rest.split_at_mut(nn);
-        let (res, rest) = zinv.split_at_mut(nn);
-        let (delta, rest) = rest.split_at_mut(nn);
-        let (t1, rest) = rest.split_at_mut(nn);
-        let (t2, _) = rest.split_at_mut(nn);
-        Scratch {
-            s,
-            work,
-            w,
-            tmp,
-            t3,
-            res,
-            delta,
-            t1,
-            t2,
-        }
-    }
 }
 
 /// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
