@@ -10,14 +10,15 @@
 //! kappa = U [E~ + e^{T tau} (U' kappa_f U - E~) e^{T' tau}] U', so only a few dense products
 //! remain. [`FiniteTimeWorkspace::gain`] is the dense reference (own Schur, dense expm).
 
+use crate::control::health::Margins;
 use crate::linalg::cholesky::chol_forward_slice;
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
-use crate::linalg::symmetrize;
 use crate::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
-    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace,
+    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace, SchurForm,
 };
+use crate::linalg::{filled, symmetrize};
 use nalgebra::{Const, SMatrix, SVector};
 
 /// Buffers of the finite-time gain for `NX` states on the flight path (the Schur basis of the
@@ -116,25 +117,34 @@ pub struct FiniteTimeReport {
 
 impl<const NX: usize> FactoredFiniteTime<NX> {
     pub fn new() -> Self {
-        let n = Const::<NX>;
-        let mut ws = FactoredFiniteTime {
-            expm: ExpmWorkspace::new(n),
-            chol: CholeskyWorkspace::new(n),
-            chol_kappa: CholeskyWorkspace::new(n),
-            kappa_state: Kappa::NotFactored,
-            e: SMatrix::zeros(),
-            kappa_schur: SMatrix::zeros(),
-            e_schur: SMatrix::zeros(),
-            phi: SMatrix::zeros(),
-            ut: SMatrix::zeros(),
-            e_form: EForm::SchurBasis,
-            tmp: SMatrix::zeros(),
-            tmp2: SMatrix::zeros(),
-            ext: [0; NX],
-        };
-        // The step needs the exponential only (the report's expm_denominator_cond1 is NaN).
-        ws.expm.estimate_condition = false;
+        let mut ws = Self::ZEROED;
+        ws.set_expm_options();
         ws
+    }
+
+    /// Every buffer zero, at compile time (an unconfigured controller's; its owner calls
+    /// [`Self::set_expm_options`] before the first gain).
+    pub const ZEROED: Self = FactoredFiniteTime {
+        expm: ExpmWorkspace::ZEROED,
+        chol: CholeskyWorkspace::ZEROED,
+        chol_kappa: CholeskyWorkspace::ZEROED,
+        kappa_state: Kappa::NotFactored,
+        e: filled(0.0),
+        kappa_schur: filled(0.0),
+        e_schur: filled(0.0),
+        phi: filled(0.0),
+        ut: filled(0.0),
+        e_form: EForm::SchurBasis,
+        tmp: filled(0.0),
+        tmp2: filled(0.0),
+        ext: [0; NX],
+    };
+
+    /// The exponential's options of the step: the block Parlett split on, no condition
+    /// estimate (the report's `expm_denominator_cond1` is NaN).
+    pub fn set_expm_options(&mut self) {
+        self.expm.estimate_condition = false;
+        self.expm.allow_split = true;
     }
 
     /// Inverse of the symmetric positive definite `src` into `dst` by Cholesky.
@@ -152,7 +162,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     #[allow(clippy::too_many_arguments)]
     pub fn gain_factored<const NU: usize>(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         g: &SMatrix<f64, NX, NU>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
@@ -175,7 +185,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// `kappa_schur` and `phi`; errors when F - K- or kappa(t) is not positive definite.
     pub fn kappa_factored<const NU: usize>(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         g: &SMatrix<f64, NX, NU>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
@@ -292,7 +302,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// one symmetric product; no inverse).
     fn terminal_kappa_minus_e(
         &mut self,
-        cl: &LyapunovWorkspace<Const<NX>>,
+        cl: &SchurForm<Const<NX>>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
     ) -> Result<(), LinalgError> {
@@ -429,6 +439,13 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
 }
 
 impl<const NX: usize> FactoredFiniteTime<NX> {
+    /// The controllability and observability margins of the last [`Self::gain_factored`]
+    /// (from its E~; the factor of E~ takes `chol`, whose F - K- factor is dead by then, as
+    /// [`Self::stabilizing_from_identity`] does).
+    pub fn margins(&mut self, q: &SVector<f64, NX>) -> Margins {
+        Margins::of_finite_time(&mut self.chol, &self.e_schur, q)
+    }
+
     /// E = U E~ U' of the last [`Self::gain_factored`] (two dense products, formed once).
     pub fn e_matrix(&mut self) -> &SMatrix<f64, NX, NX> {
         if self.e_form == EForm::SchurBasis {

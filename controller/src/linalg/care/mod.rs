@@ -16,23 +16,29 @@
 //! its queries, the cold and warm drivers); `sign.rs` the sign-function cold start and the
 //! extraction of both solutions; `newton.rs` the Newton-Kleinman / chord refinement on the
 //! stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
-//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual.
+//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual;
+//! `weights.rs` the checked weights and the factor of R; `scratch.rs` the call's scratch in the
+//! cold start's buffers.
 
 mod newton;
 mod residual;
+mod scratch;
 mod sign;
 mod warm_start;
+mod weights;
 
 pub use residual::care_residual_norm1;
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
-use super::lyapunov::LyapunovWorkspace;
-use super::{check_finite, check_shape, check_symmetric, symmetrize, LinalgError};
+use super::lyapunov::SchurForm;
+use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
+use scratch::Scratch;
 use warm_start::History;
+use weights::{checked_factor, CheckedWeights};
 
 /// Highest order of the warm start's polynomial extrapolation.
 pub const MAX_EXTRAPOLATION_ORDER: usize = 5;
@@ -209,7 +215,7 @@ impl Branch {
 
     /// The extreme real part of a factored closed loop that decides this branch: the largest
     /// for `K+`, the smallest for `K-` (`None`: nothing factored).
-    fn extreme_real_part<D: Dim>(self, closed_loop: &LyapunovWorkspace<D>) -> Option<f64>
+    fn extreme_real_part<D: Dim>(self, closed_loop: &SchurForm<D>) -> Option<f64>
     where
         DefaultAllocator: Allocator<D, D>,
     {
@@ -245,81 +251,18 @@ where
     k: OMatrix<f64, D, D>,
     /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
     /// solves: the chord steps, the finite-time equations).
-    closed_loop: LyapunovWorkspace<D>,
+    closed_loop: SchurForm<D>,
     /// `closed_loop` is that of `k` and the current call's data (not of an earlier iterate or
     /// call).
     exact: bool,
 }
 
-/// The weights of the last call that passed their checks (finite, symmetric, R positive
-/// definite), bit for bit, and the factor `L` of `R = L L'`.
-struct CheckedWeights<D: Dim, M: Dim>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    q: OMatrix<f64, D, D>,
-    r: OMatrix<f64, M, M>,
-    l: OMatrix<f64, M, M>,
-}
-
-impl<D: Dim, M: Dim> CheckedWeights<D, M>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    fn zeros(n: D, m: M) -> Self {
-        CheckedWeights {
-            q: OMatrix::zeros_generic(n, n),
-            r: OMatrix::zeros_generic(m, m),
-            l: OMatrix::zeros_generic(m, m),
-        }
-    }
-
-    /// Bit for bit the same weights (a NaN never passed the checks, so it never matches).
-    fn matches(&self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> bool {
-        let same = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
-        same(q.as_slice(), self.q.as_slice()) && same(r.as_slice(), self.r.as_slice())
-    }
-
-    /// Check `q` and `r` and factor `R = L L'`, in the buffers of `self`.
-    fn check(&mut self, q: &OMatrix<f64, D, D>, r: &OMatrix<f64, M, M>) -> Result<(), LinalgError> {
-        let m = r.nrows();
-        check_finite(q, "CARE Q")?;
-        check_finite(r, "CARE R")?;
-        check_symmetric(q, 1e-10, "CARE Q")?;
-        check_symmetric(r, 1e-10, "CARE R")?;
-        self.l.copy_from(r);
-        chol_factor_slice(self.l.as_mut_slice(), m).map_err(|index| {
-            LinalgError::NotPositiveDefinite {
-                what: "CARE R",
-                index,
-            }
-        })?;
-        self.q.copy_from(q);
-        self.r.copy_from(r);
-        Ok(())
-    }
-}
-
-/// The factor `L` of `R = L L'` for `q`, `r`: the stored one when they are the weights last
-/// checked (the usual case: the same every call), else checked and factored anew in place.
-fn checked_factor<'a, D: Dim, M: Dim>(
-    slot: &'a mut InPlace<CheckedWeights<D, M>>,
-    q: &OMatrix<f64, D, D>,
-    r: &OMatrix<f64, M, M>,
-) -> Result<&'a OMatrix<f64, M, M>, LinalgError>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<M, M>,
-{
-    if !slot.get().is_some_and(|w| w.matches(q, r)) {
-        // Checked in the slot's own buffers (no copy of the weights on the stack).
-        return slot.fill_with(|w| w.check(q, r)).map(|w| &w.l);
-    }
-    match slot.get() {
-        Some(w) => Ok(&w.l),
-        None => Err(LinalgError::NotReady {
-            what: "CARE weights not checked",
-        }),
-    }
+impl<const N: usize> Solution<Const<N>> {
+    const ZEROED: Self = Solution {
+        k: filled(0.0),
+        closed_loop: SchurForm::ZEROED,
+        exact: false,
+    };
 }
 
 /// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
@@ -334,7 +277,6 @@ where
         + Allocator<H, H>
         + Allocator<H>,
 {
-    s: OMatrix<f64, D, D>,
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
     /// The weights of the last call that passed their checks: a call with the same weights
@@ -344,13 +286,13 @@ where
     branches: [Solution<D>; 2],
     kg: OMatrix<f64, D, M>,
     kgt: OMatrix<f64, M, D>,
-    res: OMatrix<f64, D, D>,
-    delta: OMatrix<f64, D, D>,
-    t1: OMatrix<f64, D, D>,
-    t2: OMatrix<f64, D, D>,
-    t3: OMatrix<f64, D, D>,
+    /// The sign function's iterate, and after it `sign(H)` for the extraction.
     z: OMatrix<f64, H, H>,
+    /// The sign function's LU factors and the extraction's `M`; outside them the `n x n`
+    /// scratch `S` and `T3` ([`Scratch`]).
     zlu: OMatrix<f64, H, H>,
+    /// The sign function's inverse and the extraction's `N`; outside them the `n x n` scratch
+    /// of the refinement `Res(K)`, `Delta`, `T1`, `T2` ([`Scratch`]).
     zinv: OMatrix<f64, H, H>,
     hpiv: OVector<usize, H>,
     /// The branches hold solutions a warm start can use.
@@ -361,6 +303,26 @@ where
     half: usize,
     /// Refined solutions of the single-solution warm path (the extrapolated warm start).
     history: History<D>,
+}
+
+impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Const<M>, Const<H>> {
+    /// [`CareWorkspace::new`] of a fixed size, at compile time (`H = 2 N` is the owner's to
+    /// guarantee, as for [`CareWorkspace::zeroed`]).
+    pub(crate) const ZEROED: Self = CareWorkspace {
+        g: filled(0.0),
+        gt: filled(0.0),
+        weights: InPlace::empty(CheckedWeights::ZEROED),
+        branches: [Solution::ZEROED, Solution::ZEROED],
+        kg: filled(0.0),
+        kgt: filled(0.0),
+        z: filled(0.0),
+        zlu: filled(0.0),
+        zinv: filled(0.0),
+        hpiv: filled(0),
+        valid: false,
+        half: 0,
+        history: History::ZEROED,
+    };
 }
 
 impl<D, M, H> CareWorkspace<D, M, H>
@@ -385,26 +347,27 @@ where
                 got: (h.value(), h.value()),
             });
         }
+        Ok(Self::zeroed(n, m, h))
+    }
+
+    /// Buffers for `n` states, `m` inputs and `h` (the caller guarantees `h = 2 n`, e.g. by a
+    /// compile-time assertion on fixed sizes), all zero; infallible, so that the value is
+    /// built in the caller's place.
+    pub(crate) fn zeroed(n: D, m: M, h: H) -> Self {
         let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
         let zh = || OMatrix::<f64, H, H>::zeros_generic(h, h);
         let solution = || Solution {
             k: z(),
-            closed_loop: LyapunovWorkspace::new(n),
+            closed_loop: SchurForm::new(n),
             exact: false,
         };
-        Ok(CareWorkspace {
-            s: z(),
+        CareWorkspace {
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
             weights: InPlace::empty(CheckedWeights::zeros(n, m)),
             branches: [solution(), solution()],
             kg: OMatrix::zeros_generic(n, m),
             kgt: OMatrix::zeros_generic(m, n),
-            res: z(),
-            delta: z(),
-            t1: z(),
-            t2: z(),
-            t3: z(),
             z: zh(),
             zlu: zh(),
             zinv: zh(),
@@ -412,7 +375,12 @@ where
             valid: false,
             half: 0,
             history: History::new(n),
-        })
+        }
+    }
+
+    /// States `n`.
+    pub(super) fn n(&self) -> usize {
+        self.g.nrows()
     }
 
     fn branch(&self, branch: Branch) -> &Solution<D> {
@@ -433,7 +401,7 @@ where
     /// `S = B R^-1 B' = G G'` of the last call, formed on demand (the warm path works with
     /// `G`; not for the control loop: a 40 x 40 product and a matrix on the stack).
     pub fn s_matrix(&self) -> OMatrix<f64, D, D> {
-        let mut s = self.s.clone();
+        let mut s = self.branch(Branch::Stabilizing).k.clone();
         let (n, m) = (self.g.nrows(), self.g.ncols());
         dense::mul_sym(
             self.g.as_slice(),
@@ -462,24 +430,18 @@ where
     }
 
     /// Stored Schur form of the last factored `A - S K+` (reusable for Lyapunov solves).
-    pub fn closed_loop_plus(&self) -> &LyapunovWorkspace<D> {
+    pub fn closed_loop_plus(&self) -> &SchurForm<D> {
         &self.branch(Branch::Stabilizing).closed_loop
     }
 
     /// Stored Schur form of the last factored `A - S K-` (the finite-time `Acl`).
-    pub fn closed_loop_minus(&self) -> &LyapunovWorkspace<D> {
+    pub fn closed_loop_minus(&self) -> &SchurForm<D> {
         &self.branch(Branch::Antistabilizing).closed_loop
-    }
-
-    /// Mutable access to the stored Schur form of `A - S K-`, e.g. to solve the finite-time
-    /// Lyapunov equation with it ([`LyapunovWorkspace::solve_factored`]).
-    pub fn closed_loop_minus_mut(&mut self) -> &mut LyapunovWorkspace<D> {
-        &mut self.branches[Branch::Antistabilizing.index()].closed_loop
     }
 
     /// The stored Schur form of a branch's closed loop when it is exactly that of the returned
     /// solution and the last call's `A`.
-    fn current_closed_loop(&self, branch: Branch) -> Option<&LyapunovWorkspace<D>> {
+    fn current_closed_loop(&self, branch: Branch) -> Option<&SchurForm<D>> {
         let b = self.branch(branch);
         (self.valid && b.exact).then_some(&b.closed_loop)
     }
@@ -487,13 +449,13 @@ where
     /// The stored Schur form of `A - S K-` when it is exactly that of the returned `K-` and
     /// the last call's `A` (always so after [`Self::solve_warm_antistabilizing`]); `None`
     /// when it belongs to an earlier iterate.
-    pub fn current_closed_loop_minus(&self) -> Option<&LyapunovWorkspace<D>> {
+    pub fn current_closed_loop_minus(&self) -> Option<&SchurForm<D>> {
         self.current_closed_loop(Branch::Antistabilizing)
     }
 
     /// The stored Schur form of `A - S K+` when it is exactly that of the returned `K+` and the
     /// last call's `A` (always so after [`Self::solve_warm_stabilizing`]).
-    pub fn current_closed_loop_plus(&self) -> Option<&LyapunovWorkspace<D>> {
+    pub fn current_closed_loop_plus(&self) -> Option<&SchurForm<D>> {
         self.current_closed_loop(Branch::Stabilizing)
     }
 
@@ -501,7 +463,7 @@ where
     /// `K- + E^-1` from the finite-time identity `E = (K+ - K-)^-1`. Symmetrised; errors on
     /// a shape mismatch or non-finite entries (the stored solution is then unchanged).
     pub fn seed_stabilizing(&mut self, kp: &OMatrix<f64, D, D>) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         check_shape(kp, n, n, "CARE K+ seed")?;
         check_finite(kp, "CARE K+ seed")?;
         let plus = &mut self.branches[Branch::Stabilizing.index()];
@@ -519,7 +481,7 @@ where
         q: &OMatrix<f64, D, D>,
         r: &OMatrix<f64, M, M>,
     ) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
+        let n = self.n();
         let m = self.g.ncols();
         check_shape(a, n, n, "CARE A")?;
         check_shape(b, n, m, "CARE B")?;
@@ -545,14 +507,23 @@ where
     /// definite (for controllable `(A, B)`, `E = (K+ - K-)^-1` solves
     /// `(A - S K+) E + E (A - S K+)' = -S`, so `E > 0` makes `A - S K+` Hurwitz).
     fn check_gap(&mut self) -> Result<(), LinalgError> {
-        let n = self.s.nrows();
-        self.t2
-            .copy_from(&self.branches[Branch::Stabilizing.index()].k);
-        self.t2 -= &self.branches[Branch::Antistabilizing.index()].k;
-        chol_factor_slice(self.t2.as_mut_slice(), n).map_err(|_| {
-            LinalgError::NoAntiStabilizingSolution {
-                what: "K+ - K- is not positive definite",
-            }
+        let n = self.n();
+        let t2 = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .t2;
+        let (plus, minus) = (
+            self.branches[Branch::Stabilizing.index()].k.as_slice(),
+            self.branches[Branch::Antistabilizing.index()].k.as_slice(),
+        );
+        for ((d, p), m) in t2.iter_mut().zip(plus).zip(minus) {
+            *d = p - m;
+        }
+        chol_factor_slice(t2, n).map_err(|_| LinalgError::NoAntiStabilizingSolution {
+            what: "K+ - K- is not positive definite",
         })
     }
 
@@ -583,15 +554,20 @@ where
         self.valid = false;
         self.history.clear();
         // S = G G' only for the Hamiltonian (the warm path works with G).
-        let (n, m) = (self.s.nrows(), self.g.ncols());
-        dense::mul_sym(
-            self.g.as_slice(),
+        let (n, m) = (self.n(), self.g.ncols());
+        let s = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
             n,
-            m,
-            self.gt.as_slice(),
-            self.s.as_mut_slice(),
-        );
-        check_finite(&self.s, "CARE S = B R^-1 B'")?;
+        )
+        .s;
+        dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);
+        if !s.iter().all(|v| v.is_finite()) {
+            return Err(LinalgError::NonFinite {
+                what: "CARE S = B R^-1 B'",
+            });
+        }
         let sign_iterations = self.sign_function(a, q, opts)?;
         self.extract(Branch::Stabilizing)?;
         // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
