@@ -192,39 +192,16 @@ pub fn gramian_reciprocal_condition<const NX: usize>(
         return 0.0;
     }
     let trace: f64 = (0..NX).map(|i| e[(i, i)]).sum();
-    let mut column = [0.0f64; NX];
-    let product = trace * inverse_trace(chol.factor_l().as_slice(), NX, &mut column);
+    let product = match chol.inverse_trace() {
+        Ok(inverse_trace) => trace * inverse_trace,
+        Err(_) => return 0.0,
+    };
     // trace(E) trace(E^-1) >= lambda_max / lambda_min >= 1.
     if product.is_finite() && product > 0.0 {
         (1.0 / product).min(1.0)
     } else {
         0.0
     }
-}
-
-/// `trace(A^-1) = ||L^-1||_F^2` for `A = L L'` (`l` column-major, lower, n x n): column i of
-/// L^-1 by forward substitution from row i (the rows above are zero), column-oriented so the
-/// update runs down contiguous columns of L; n^3 / 6 multiply-adds, `y` (length n) as scratch.
-fn inverse_trace(l: &[f64], n: usize, y: &mut [f64]) -> f64 {
-    if l.len() < n * n || y.len() < n {
-        return f64::NAN;
-    }
-    let mut sum = 0.0;
-    for i in 0..n {
-        let y = &mut y[i..n];
-        y.fill(0.0);
-        y[0] = 1.0;
-        for k in 0..y.len() {
-            let col = &l[(i + k) * n + i + k..(i + k + 1) * n];
-            let yk = y[k] / col[0];
-            y[k] = yk;
-            sum += yk * yk;
-            for (v, lrk) in y[k + 1..].iter_mut().zip(&col[1..]) {
-                *v -= lrk * yk;
-            }
-        }
-    }
-    sum
 }
 
 /// `sqrt(min q / max q)`: the reciprocal 2-norm condition of `diag(q)^1/2` (0 for a zero or

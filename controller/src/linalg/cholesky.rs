@@ -351,6 +351,31 @@ where
         check_finite(out, "Cholesky inverse")
     }
 
+    /// `trace(A^-1) = ||L^-1||_F^2` of the factored matrix: column i of L^-1 by forward
+    /// substitution from row i (the rows above are zero), column-oriented so the update runs
+    /// down contiguous columns of L; n^3 / 6 multiply-adds, the workspace's vector as scratch.
+    pub fn inverse_trace(&mut self) -> Result<f64, LinalgError> {
+        self.require_factor()?;
+        let n = self.l.nrows();
+        let l = self.l.as_slice();
+        let mut sum = 0.0;
+        for i in 0..n {
+            let y = &mut self.v.as_mut_slice()[i..n];
+            y.fill(0.0);
+            y[0] = 1.0;
+            for k in 0..y.len() {
+                let col = &l[(i + k) * n + i + k..(i + k + 1) * n];
+                let yk = y[k] / col[0];
+                y[k] = yk;
+                sum += yk * yk;
+                for (v, lrk) in y[k + 1..].iter_mut().zip(&col[1..]) {
+                    *v -= lrk * yk;
+                }
+            }
+        }
+        Ok(sum)
+    }
+
     /// Solve `A X = B` in place.
     pub fn solve_in_place<C: Dim>(&self, b: &mut OMatrix<f64, D, C>) -> Result<(), LinalgError>
     where
