@@ -14,10 +14,12 @@
 //!
 //! The files of this folder: this one is the public face (options, reports, the workspace and
 //! its queries, the cold and warm drivers); `sign.rs` the sign-function cold start and the
-//! extraction of both solutions; `newton.rs` the Newton-Kleinman / chord refinement on the
-//! stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
+//! extraction of both solutions; `balance.rs` the symplectic balancing of the Hamiltonian that
+//! the cold start falls back to when the plain one finds no stabilising solution; `newton.rs`
+//! the Newton-Kleinman / chord refinement on the stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
 //! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual.
 
+mod balance;
 mod newton;
 mod residual;
 mod sign;
@@ -30,6 +32,7 @@ use super::dense;
 use super::lyapunov::LyapunovWorkspace;
 use super::{check_finite, check_shape, check_symmetric, symmetrize, LinalgError};
 use crate::in_place::InPlace;
+use balance::Scaling;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use warm_start::History;
@@ -592,11 +595,15 @@ where
             self.s.as_mut_slice(),
         );
         check_finite(&self.s, "CARE S = B R^-1 B'")?;
-        let sign_iterations = self.sign_function(a, q, opts)?;
-        self.extract(Branch::Stabilizing)?;
-        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
-        let minus = self.extract(Branch::Antistabilizing);
-        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        // Badly scaled data defeat the plain Hamiltonian: then once more on the balanced one
+        // (the first error is the one reported when both fail).
+        let (sign_iterations, stabilizing, minus) = match self.cold_plus(a, q, opts, Scaling::None)
+        {
+            Ok(found) => found,
+            Err(e) => self
+                .cold_plus(a, q, opts, Scaling::Balanced)
+                .map_err(|_| e)?,
+        };
         let minus = minus
             .and_then(|()| self.newton_refine(Branch::Antistabilizing, a, q, opts))
             .and_then(|k| self.check_gap().map(|()| k));
@@ -614,6 +621,23 @@ where
             antistabilizing,
             antistabilizing_error,
         })
+    }
+
+    /// The sign function with `scaling`, both solutions extracted from it and `K+` refined:
+    /// (sign iterations, `K+`'s report, whether `K-` was extracted).
+    fn cold_plus(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        scaling: Scaling,
+    ) -> Result<(usize, SolutionReport, Result<(), LinalgError>), LinalgError> {
+        let sign_iterations = self.sign_function(a, q, opts, scaling)?;
+        self.extract(Branch::Stabilizing, scaling)?;
+        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
+        let minus = self.extract(Branch::Antistabilizing, scaling);
+        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        Ok((sign_iterations, stabilizing, minus))
     }
 
     /// Warm start from the stored solutions (the previous call's), falling back to

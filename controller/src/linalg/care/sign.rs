@@ -4,6 +4,7 @@
 //! from its null spaces, `(Z +- I)[I; K] = 0`, by least squares (Gardiner & Laub, Int. J.
 //! Control 44, 1986).
 
+use super::balance::Scaling;
 use super::{Branch, CareOptions, CareWorkspace};
 use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
 use crate::linalg::qr::qr_lstsq_slice;
@@ -23,13 +24,15 @@ where
         + Allocator<H, H>
         + Allocator<H>,
 {
-    /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]`, by the scaled Newton iteration
-    /// `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`, keeping `J Z` symmetric.
+    /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]` (balanced first for `Scaling::Balanced`),
+    /// by the scaled Newton iteration `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`,
+    /// keeping `J Z` symmetric.
     pub(super) fn sign_function(
         &mut self,
         a: &OMatrix<f64, D, D>,
         q: &OMatrix<f64, D, D>,
         opts: &CareOptions,
+        scaling: Scaling,
     ) -> Result<usize, LinalgError> {
         let n = self.s.nrows();
         let h = 2 * n;
@@ -45,7 +48,11 @@ where
                 }
             }
         }
-        let mut scaling = true;
+        if scaling == Scaling::Balanced {
+            self.balance_hamiltonian();
+        }
+        let mut det_scaling = true;
+        let mut prev_change = f64::INFINITY;
         for it in 1..=opts.max_sign_iterations {
             self.zlu.copy_from(&self.z);
             if lu_factor_slice(self.zlu.as_mut_slice(), h, self.hpiv.as_mut_slice()).is_err() {
@@ -53,7 +60,7 @@ where
                     what: "Hamiltonian iterate singular (eigenvalue on the imaginary axis)",
                 });
             }
-            let c = if scaling {
+            let c = if det_scaling {
                 let (_, logdet) = lu_logdet_slice(self.zlu.as_slice(), h, self.hpiv.as_slice());
                 let c = libm::exp(logdet / h as f64);
                 if c.is_finite() && c > 0.0 {
@@ -99,9 +106,18 @@ where
             if change <= opts.sign_tol * znorm {
                 return Ok(it);
             }
-            if change <= 1e-2 * znorm {
-                scaling = false;
+            // Rounding-level stagnation in the quadratic (unscaled) phase: with eigenvalues of
+            // H near the imaginary axis sign(H) is ill conditioned, and the iterates stall at
+            // about eps cond(Z) above `sign_tol` (CAREX 2.5, eps = 1e-4: 8e-8), where the
+            // change stops halving. The iterate is as good as it gets; Newton-Kleinman refines
+            // the solutions extracted from it.
+            if !det_scaling && change > 0.5 * prev_change && change <= 1e-2 * znorm {
+                return Ok(it);
             }
+            if change <= 1e-2 * znorm {
+                det_scaling = false;
+            }
+            prev_change = change;
             if it == opts.max_sign_iterations {
                 return Err(LinalgError::NoConvergence {
                     what: "Hamiltonian sign function (eigenvalues near the imaginary axis?)",
@@ -154,7 +170,7 @@ where
     /// overdetermined `M K = N`, `M = [Z12; Z22 +- I]`, `N = -[Z11 +- I; Z21]`, solved in the
     /// least squares sense by Householder QR (Gardiner & Laub 1986). `M` and `N` live in the
     /// first `n` columns of the (now free) `zlu` and `zinv` buffers.
-    pub(super) fn extract(&mut self, branch: Branch) -> Result<(), LinalgError> {
+    pub(super) fn extract(&mut self, branch: Branch, scaling: Scaling) -> Result<(), LinalgError> {
         let n = self.s.nrows();
         let h = 2 * n;
         let sgn = branch.pick(1.0, -1.0);
@@ -191,14 +207,17 @@ where
                 "unstable invariant subspace of the Hamiltonian is not a graph",
             ));
         }
-        let k = &mut self.branches[branch.index()].k;
         {
-            let ks = k.as_mut_slice();
+            let ks = self.branches[branch.index()].k.as_mut_slice();
             let nn = self.zinv.as_slice();
             for j in 0..n {
                 ks[j * n..j * n + n].copy_from_slice(&nn[j * h..j * h + n]);
             }
         }
+        if scaling == Scaling::Balanced {
+            self.unbalance_solution(branch);
+        }
+        let k = &mut self.branches[branch.index()].k;
         symmetrize(k);
         check_finite(k, "CARE sign-function solution")
     }
