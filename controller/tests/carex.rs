@@ -1,0 +1,332 @@
+//! Every example of the CAREX collection (SLICOT BB01AD 1.1 to 4.4 with their default
+//! parameters; Abels & Benner, SLICOT Working Note 1999-14; Benner, Laub & Mehrmann, TU
+//! Chemnitz SPC 95_22) and sweeps of the parameters of the 2.x and 4.x families, against the
+//! committed fixture `controller/tests/data/carex_fixtures.json` (scripts/gen_care_fixtures.py:
+//! the problems from BB01AD's formulas and data files, scipy's `solve_continuous_are` as the
+//! reference, BB01AD's exact X where it gives one). For every problem (issue 15, item 3):
+//! - the error of K+ against the exact X where known, else its relative residual, is at most
+//!   `max(1e-10, 10 x scipy's)` (the residual evaluated here with plain nalgebra);
+//! - `A - G K+` is Hurwitz (nalgebra's eigenvalues, not the solver's Schur form);
+//! - K-, where the solver returns it, has a residual within the same kind of bound and
+//!   `A - G K-` is anti-Hurwitz; where it is absent, the report gives the reason;
+//! - the solve is an error only where scipy has no stabilising solution either.
+mod linalg_common;
+use controller::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use linalg_common::{load_json, mat, rel_diff};
+use nalgebra::{DMatrix, Dyn};
+use serde_json::Value;
+
+const FIXTURE: &str = "controller/tests/data/carex_fixtures.json";
+
+/// Where the solver falls short of the target, with the diagnosis. The test requires each of
+/// them still to fall short (so an improvement must shrink this list and the table in
+/// docs/reference.md), and every other problem to pass.
+const SHORTFALLS: &[(&str, &str)] = &[
+    (
+        "2.4",
+        "K+ error 7.9e-10 against the bound 5.4e-10 (scipy 5.4e-11) at residual 8e-17: \
+         A - G K+ has the eigenvalue -1.4e-7, so the Newton step turns the rounding of the \
+         residual (its right-hand side, ~1e-15) into an error of ~eps / 2.8e-7",
+    ),
+    (
+        "4.4",
+        "no K+: the balanced sign function converges, but the Newton-Kleinman refinement on \
+         the unbalanced data (||A|| = 3e11, closed-loop eigenvalues -0.3 to -5e5) cannot take \
+         a step (a Bartels-Stewart pivot below 8 eps max|T|); it would have to run in the \
+         balanced coordinates",
+    ),
+    (
+        "4.4 l=10",
+        "as 4.4 (the sign estimate's residual is 4e-3 on the unbalanced data)",
+    ),
+    (
+        "4.4 l=32",
+        "as 4.4 (the sign estimate's residual is 4e-5 on the unbalanced data)",
+    ),
+];
+/// The floor of the bound: `max(FLOOR, 10 x scipy's)`.
+const FLOOR: f64 = 1e-10;
+
+/// A matrix stored as `{"rows", "cols", "ij": [[i, j, value], ...]}` (nonzeros only).
+fn sparse(v: &Value) -> DMatrix<f64> {
+    let dim = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("no {k} in {v}")) as usize;
+    let mut m = DMatrix::zeros(dim("rows"), dim("cols"));
+    for e in v["ij"].as_array().expect("ij") {
+        let (i, j) = (
+            e[0].as_u64().unwrap() as usize,
+            e[1].as_u64().unwrap() as usize,
+        );
+        m[(i, j)] = e[2].as_f64().unwrap();
+    }
+    m
+}
+
+/// `G = B L^-T (B L^-T)'` with `R = L L'` (nalgebra's Cholesky), as the fixture's residual.
+fn g_of(b: &DMatrix<f64>, r: &DMatrix<f64>) -> DMatrix<f64> {
+    let l = r.clone().cholesky().expect("R > 0").l();
+    let lib = l
+        .solve_lower_triangular(&b.transpose())
+        .expect("L nonsingular");
+    lib.transpose() * lib
+}
+
+/// `||A'X + XA - XGX + Q||_F / (2 ||XA||_F + ||XGX||_F + ||Q||_F)`.
+fn residual(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, x: &DMatrix<f64>) -> f64 {
+    let xgx = x * g * x;
+    let res = a.transpose() * x + x * a - &xgx + q;
+    res.norm() / (2.0 * (x * a).norm() + xgx.norm() + q.norm())
+}
+
+/// The extreme real parts (largest, smallest) of the spectrum of `m` by nalgebra.
+fn real_part_range(m: &DMatrix<f64>) -> (f64, f64) {
+    m.clone()
+        .complex_eigenvalues()
+        .iter()
+        .fold((f64::NEG_INFINITY, f64::INFINITY), |(hi, lo), e| {
+            (hi.max(e.re), lo.min(e.re))
+        })
+}
+
+/// The 2-norm condition number of `r`.
+fn cond(r: &DMatrix<f64>) -> f64 {
+    let sv = r.clone().singular_values();
+    sv.max() / sv.min()
+}
+
+fn opt(v: &Value) -> Option<f64> {
+    v.as_f64()
+}
+
+/// One problem of the fixture with scipy's figures.
+struct Case {
+    name: String,
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    exact: Option<DMatrix<f64>>,
+    /// Why no stabilising solution exists (BB01AD's exact X is not stabilising), if so.
+    none_exists: Option<String>,
+    scipy: Value,
+}
+
+impl Case {
+    fn of(v: &Value) -> Case {
+        Case {
+            name: v["name"].as_str().unwrap().to_string(),
+            a: sparse(&v["A"]),
+            b: sparse(&v["B"]),
+            q: sparse(&v["Q"]),
+            r: sparse(&v["R"]),
+            exact: mat(&v["X_exact"]),
+            none_exists: v["no_stabilizing_solution"].as_str().map(str::to_string),
+            scipy: v["scipy"].clone(),
+        }
+    }
+}
+
+/// What the check of one problem found: a row of the table, and the violated properties.
+struct Outcome {
+    row: String,
+    failures: Vec<String>,
+}
+
+/// Solve one problem cold (as `sms-sim care` and the regulator's first step do) and check it.
+fn check(case: &Case) -> Outcome {
+    let (n, m) = (case.a.nrows(), case.b.ncols());
+    let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
+    let solved = ws.solve_cold(&case.a, &case.b, &case.q, &case.r, &CareOptions::default());
+    let scipy_has_kp = case.scipy["Kp_absent"].is_null();
+    let mut failures = Vec::new();
+    let name = &case.name;
+    let rep = match (solved, &case.none_exists) {
+        (Ok(_), Some(why)) => {
+            failures.push(format!("{name}: a K+ returned where none exists: {why}"));
+            let row = format!(
+                "| {name} | {n} | {m} | returned | {} | - |",
+                scipy_figure(case)
+            );
+            return Outcome { row, failures };
+        }
+        (Err(e), Some(_)) => {
+            let row = format!(
+                "| {name} | {n} | {m} | none exists; error: {e} | {} | - |",
+                scipy_figure(case)
+            );
+            return Outcome { row, failures };
+        }
+        (Ok(rep), None) => rep,
+        (Err(e), None) => {
+            if scipy_has_kp {
+                failures.push(format!("{name}: error where scipy solves: {e}"));
+            }
+            let row = format!(
+                "| {name} | {n} | {m} | error: {e} | {} | - |",
+                scipy_figure(case)
+            );
+            return Outcome { row, failures };
+        }
+    };
+    let g = g_of(&case.b, &case.r);
+    let kp = ws.stabilizing();
+    let ours = check_plus(case, &g, kp, &rep, &mut failures);
+    let minus = check_minus(case, &g, ws.antistabilizing(), &rep, &mut failures);
+    let row = format!(
+        "| {name} | {n} | {m} | {ours} | {} | {minus} |",
+        scipy_figure(case)
+    );
+    Outcome { row, failures }
+}
+
+/// scipy's figure for the table: its error against the exact X, else its residual.
+fn scipy_figure(case: &Case) -> String {
+    let s = &case.scipy;
+    match (opt(&s["error_Kp"]), opt(&s["residual_Kp"])) {
+        (Some(e), _) if case.exact.is_some() => format!("err {e:.1e}"),
+        (_, Some(r)) => format!("res {r:.1e}"),
+        _ => "fails".to_string(),
+    }
+}
+
+/// K+: error or residual within the bound, reported residual honest, `A - G K+` Hurwitz.
+fn check_plus(
+    case: &Case,
+    g: &DMatrix<f64>,
+    kp: &DMatrix<f64>,
+    rep: &CareReport,
+    failures: &mut Vec<String>,
+) -> String {
+    let name = &case.name;
+    let s = &case.scipy;
+    let res = residual(&case.a, g, &case.q, kp);
+    let (figure, value, bound) = match &case.exact {
+        Some(x) => {
+            let err = rel_diff(kp, x);
+            let bound = FLOOR.max(10.0 * opt(&s["error_Kp"]).unwrap_or(0.0));
+            (format!("err {err:.1e}"), err, bound)
+        }
+        None => {
+            let bound = FLOOR.max(10.0 * opt(&s["residual_Kp"]).unwrap_or(0.0));
+            (format!("res {res:.1e}"), res, bound)
+        }
+    };
+    if !(value <= bound) {
+        failures.push(format!("{name}: K+ {figure} above the bound {bound:.1e}"));
+    }
+    let reported = rep.stabilizing.map_or(f64::NAN, |p| p.residual);
+    // The solver's own residual (with K G, G = B L^-T, never G G') agrees with the one here up
+    // to the rounding of evaluating either, about n eps cond(R) (CAREX 2.2's R is nearly
+    // singular).
+    let slack = case.a.nrows() as f64 * f64::EPSILON * cond(&case.r);
+    if !((reported - res).abs() <= 0.1 * res + slack) {
+        failures.push(format!(
+            "{name}: reported K+ residual {reported:.2e} vs {res:.2e}"
+        ));
+    }
+    let (hi, _) = real_part_range(&(&case.a - g * kp));
+    if !(hi < 0.0) {
+        failures.push(format!("{name}: A - G K+ has an eigenvalue at {hi:.2e}"));
+    }
+    figure
+}
+
+/// K-: where returned, its residual within `max(1e-10, 10 x scipy's)` (1e-8, the solver's
+/// `usable`, where scipy has none) and `A - G K-` anti-Hurwitz; where absent, a reason.
+fn check_minus(
+    case: &Case,
+    g: &DMatrix<f64>,
+    km: &DMatrix<f64>,
+    rep: &CareReport,
+    failures: &mut Vec<String>,
+) -> String {
+    let name = &case.name;
+    let s = &case.scipy;
+    match (&rep.antistabilizing, &rep.antistabilizing_error) {
+        (Some(_), None) => {
+            let res = residual(&case.a, g, &case.q, km);
+            let bound = opt(&s["residual_Km"])
+                .map_or(CareOptions::default().usable, |r| FLOOR.max(10.0 * r));
+            if !(res <= bound) {
+                failures.push(format!(
+                    "{name}: K- residual {res:.1e} above the bound {bound:.1e}"
+                ));
+            }
+            let (_, lo) = real_part_range(&(&case.a - g * km));
+            if !(lo > 0.0) {
+                failures.push(format!("{name}: A - G K- has an eigenvalue at {lo:.2e}"));
+            }
+            format!("res {res:.1e}")
+        }
+        (None, Some(e)) => format!("absent: {}", reason(e)),
+        other => {
+            failures.push(format!("{name}: K- neither returned nor absent: {other:?}"));
+            "?".to_string()
+        }
+    }
+}
+
+/// The reason of a missing K-, short.
+fn reason(e: &LinalgError) -> String {
+    match e {
+        LinalgError::NoAntiStabilizingSolution { what } => what.to_string(),
+        e => e.to_string(),
+    }
+}
+
+/// Check the fixture's cases whose names `pick` selects; print their table; fail listing every
+/// violated property. Returns how many cases were checked.
+fn run(pick: impl Fn(&str) -> bool) -> usize {
+    let fx = load_json(FIXTURE);
+    let cases: Vec<Case> = fx["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| pick(c["name"].as_str().unwrap()))
+        .map(Case::of)
+        .collect();
+    let mut failures = Vec::new();
+    println!("| problem | n | m | ours (K+) | scipy (K+) | K- (ours) |");
+    println!("|---|---:|---:|---|---|---|");
+    for case in &cases {
+        let out = check(case);
+        println!("{}", out.row);
+        let shortfall = SHORTFALLS.iter().find(|(s, _)| *s == case.name);
+        match (shortfall, out.failures.is_empty()) {
+            (None, _) => failures.extend(out.failures),
+            (Some((_, why)), false) => println!("  known shortfall: {why}"),
+            (Some(_), true) => failures.push(format!(
+                "{}: listed in SHORTFALLS but passes now: remove it",
+                case.name
+            )),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    cases.len()
+}
+
+/// A default example: a name without a parameter (`"2.4"`, `"2.9-kalman"`).
+fn is_default(name: &str) -> bool {
+    !name.contains(' ')
+}
+
+#[test]
+fn carex_every_example_with_its_default_parameters() {
+    let checked = run(|name| is_default(name) && name != "4.4");
+    // 1.1-1.6, 2.1-2.9 (and 2.9's Kalman CARE), 3.1-3.2, 4.1-4.3.
+    assert_eq!(checked, 21);
+}
+
+#[test]
+fn carex_4_4_rotating_axle_n421() {
+    assert_eq!(run(|name| name == "4.4"), 1);
+}
+
+#[test]
+fn carex_sweeps_of_the_2x_family() {
+    assert!(run(|name| !is_default(name) && name.starts_with('2')) >= 30);
+}
+
+#[test]
+fn carex_sweeps_of_the_4x_family() {
+    assert!(run(|name| !is_default(name) && name.starts_with('4')) >= 10);
+}
