@@ -133,3 +133,78 @@ fn carex_1_2_gives_k_plus_and_reports_k_minus_absent() {
         "{v}"
     );
 }
+
+/// The CAREX problems of `controller/tests/data/carex_fixtures.json` (every BB01AD example and
+/// sweep point) that fit the command (n <= 64), each as a JSON problem on stdin.
+fn carex_problems() -> Vec<(String, String, serde_json::Value)> {
+    let fx = test_support::fixtures::load_json("controller/tests/data/carex_fixtures.json");
+    let dense = |v: &Value| {
+        let (r, c) = (v["rows"].as_u64().unwrap(), v["cols"].as_u64().unwrap());
+        let mut m = vec![vec![0.0f64; c as usize]; r as usize];
+        for e in v["ij"].as_array().unwrap() {
+            m[e[0].as_u64().unwrap() as usize][e[1].as_u64().unwrap() as usize] =
+                e[2].as_f64().unwrap();
+        }
+        m
+    };
+    fx["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["n"].as_u64().unwrap() <= plant_sim::commands::care::MAX_N as u64)
+        .map(|c| {
+            let input = serde_json::json!({
+                "A": dense(&c["A"]), "B": dense(&c["B"]), "Q": dense(&c["Q"]), "R": dense(&c["R"]),
+            });
+            (
+                c["name"].as_str().unwrap().to_string(),
+                input.to_string(),
+                c.clone(),
+            )
+        })
+        .collect()
+}
+
+/// `sms-sim care` exits 0 with K+ wherever scipy solves, K- either a matrix or null with its
+/// reason; exit 1 with an error where no stabilising solution exists (2.5, eps = 0) and for
+/// the rotating axle's shortfalls (SHORTFALLS in controller/tests/carex.rs).
+#[test]
+fn carex_problems_exit_0_wherever_scipy_solves() {
+    const SHORTFALLS: [&str; 2] = ["4.4 l=10", "4.4 l=32"];
+    let problems = carex_problems();
+    assert!(problems.len() >= 60, "{} problems", problems.len());
+    let mut wrong = Vec::new();
+    for (name, input, case) in &problems {
+        let (v, code) = care(input);
+        let none_exists = !case["no_stabilizing_solution"].is_null();
+        let scipy_solves = case["scipy"]["Kp_absent"].is_null();
+        let expect_ok = scipy_solves && !none_exists && !SHORTFALLS.contains(&name.as_str());
+        if !expect_ok {
+            if (none_exists || SHORTFALLS.contains(&name.as_str()))
+                && !(code == Some(1) && v["error"].is_string())
+            {
+                wrong.push(format!(
+                    "{name}: expected exit 1 with an error, got {code:?}"
+                ));
+            }
+            continue;
+        }
+        let n = case["n"].as_u64().unwrap() as usize;
+        let km_consistent = match (&v["antistabilizing"], &v["antistabilizing_error"]) {
+            (Value::Array(rows), Value::Null) => rows.len() == n,
+            (Value::Null, Value::String(_)) => true,
+            _ => false,
+        };
+        if code != Some(0)
+            || v["stabilizing"].as_array().map(Vec::len) != Some(n)
+            || !(v["residual_stabilizing"].as_f64().unwrap_or(1.0) <= 1e-8)
+            || !km_consistent
+        {
+            wrong.push(format!(
+                "{name}: exit {code:?}: {}",
+                v.to_string().chars().take(300).collect::<String>()
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
