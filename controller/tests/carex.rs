@@ -257,7 +257,15 @@ fn check_minus(
             }
             format!("res {res:.1e}")
         }
-        (None, Some(e)) => format!("absent: {}", reason(e)),
+        (None, Some(e)) => {
+            // Absent where scipy finds an accurate one would be a miss.
+            if let Some(r) = opt(&s["residual_Km"]).filter(|&r| r <= FLOOR) {
+                failures.push(format!(
+                    "{name}: K- absent ({e}) where scipy's has residual {r:.1e}"
+                ));
+            }
+            format!("absent: {}", reason(e))
+        }
         other => {
             failures.push(format!("{name}: K- neither returned nor absent: {other:?}"));
             "?".to_string()
