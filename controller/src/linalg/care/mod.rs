@@ -623,23 +623,6 @@ where
         })
     }
 
-    /// The sign function with `scaling`, both solutions extracted from it and `K+` refined:
-    /// (sign iterations, `K+`'s report, whether `K-` was extracted).
-    fn cold_plus(
-        &mut self,
-        a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
-        opts: &CareOptions,
-        scaling: Scaling,
-    ) -> Result<(usize, SolutionReport, Result<(), LinalgError>), LinalgError> {
-        let sign_iterations = self.sign_function(a, q, opts, scaling)?;
-        self.extract(Branch::Stabilizing, scaling)?;
-        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
-        let minus = self.extract(Branch::Antistabilizing, scaling);
-        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
-        Ok((sign_iterations, stabilizing, minus))
-    }
-
     /// Warm start from the stored solutions (the previous call's), falling back to
     /// [`Self::solve_cold`] when they are missing, the iteration does not reach `tol` within
     /// `max_warm_iterations`, or the certificate `K+ - K- > 0` fails.

@@ -2,10 +2,13 @@
 //! the Newton iteration with determinantal scaling (Byers, "Solving the algebraic Riccati
 //! equation with the matrix sign function", Linear Algebra Appl. 85, 1987), and both solutions
 //! from its null spaces, `(Z +- I)[I; K] = 0`, by least squares (Gardiner & Laub, Int. J.
-//! Control 44, 1986).
+//! Control 44, 1986). The iteration stops at `sign_tol` or, in its quadratic phase, when the
+//! change stops halving (rounding-level stagnation; Higham, "Functions of Matrices", SIAM 2008,
+//! ch. 5 on terminating the sign iterations). `cold_plus` is one attempt of the cold start (on
+//! `H` or on the balanced `H`, see `balance.rs`): sign function, both extractions, `K+` refined.
 
 use super::balance::Scaling;
-use super::{Branch, CareOptions, CareWorkspace};
+use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
 use crate::linalg::qr::qr_lstsq_slice;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
@@ -24,6 +27,23 @@ where
         + Allocator<H, H>
         + Allocator<H>,
 {
+    /// The sign function with `scaling`, both solutions extracted from it and `K+` refined:
+    /// (sign iterations, `K+`'s report, whether `K-` was extracted).
+    pub(super) fn cold_plus(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        scaling: Scaling,
+    ) -> Result<(usize, SolutionReport, Result<(), LinalgError>), LinalgError> {
+        let sign_iterations = self.sign_function(a, q, opts, scaling)?;
+        self.extract(Branch::Stabilizing, scaling)?;
+        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
+        let minus = self.extract(Branch::Antistabilizing, scaling);
+        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        Ok((sign_iterations, stabilizing, minus))
+    }
+
     /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]` (balanced first for `Scaling::Balanced`),
     /// by the scaled Newton iteration `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`,
     /// keeping `J Z` symmetric.
@@ -34,20 +54,8 @@ where
         opts: &CareOptions,
         scaling: Scaling,
     ) -> Result<usize, LinalgError> {
-        let n = self.s.nrows();
-        let h = 2 * n;
-        {
-            let z = self.z.as_mut_slice();
-            let (asl, ssl, qsl) = (a.as_slice(), self.s.as_slice(), q.as_slice());
-            for j in 0..n {
-                for i in 0..n {
-                    z[j * h + i] = asl[j * n + i];
-                    z[(j + n) * h + i] = -ssl[j * n + i];
-                    z[j * h + i + n] = -qsl[j * n + i];
-                    z[(j + n) * h + i + n] = -asl[i * n + j];
-                }
-            }
-        }
+        let h = 2 * self.s.nrows();
+        self.hamiltonian_into_z(a, q);
         if scaling == Scaling::Balanced {
             self.balance_hamiltonian();
         }
@@ -131,6 +139,22 @@ where
             iterations: opts.max_sign_iterations,
             residual: f64::INFINITY,
         })
+    }
+
+    /// `Z <- H = [[A, -S], [-Q, -A']]`.
+    fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: &OMatrix<f64, D, D>) {
+        let n = self.s.nrows();
+        let h = 2 * n;
+        let z = self.z.as_mut_slice();
+        let (asl, ssl, qsl) = (a.as_slice(), self.s.as_slice(), q.as_slice());
+        for j in 0..n {
+            for i in 0..n {
+                z[j * h + i] = asl[j * n + i];
+                z[(j + n) * h + i] = -ssl[j * n + i];
+                z[j * h + i + n] = -qsl[j * n + i];
+                z[(j + n) * h + i + n] = -asl[i * n + j];
+            }
+        }
     }
 
     /// Project `Z` onto the Hamiltonian matrices: `Z12`, `Z21` symmetric, `Z22 = -Z11'`.
