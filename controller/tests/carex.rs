@@ -33,7 +33,8 @@ const SHORTFALLS: &[(&str, &str)] = &[
         "no K+: the balanced sign function converges, but the Newton-Kleinman refinement on \
          the unbalanced data (||A|| = 3e11, closed-loop eigenvalues -0.3 to -5e5) cannot take \
          a step (a Bartels-Stewart pivot below 8 eps max|T|); it would have to run in the \
-         balanced coordinates",
+         balanced coordinates (the solver on the balanced data of l = 10, 32 by hand: residual \
+         6e-14, 9e-14 against scipy's 9e-8, 2e-6)",
     ),
     (
         "4.4 l=10",
