@@ -20,7 +20,9 @@ pub(crate) mod qr;
 pub(crate) mod quasi_triangular;
 mod schur;
 
-pub use care::{Accuracy, CareOptions, CarePath, CareReport, CareWorkspace, SolutionReport};
+pub use care::{
+    Accuracy, BalancedScratch, CareOptions, CarePath, CareReport, CareWorkspace, SolutionReport,
+};
 pub use cholesky::{CholeskyWorkspace, PivotRange};
 pub use expm::{expm, expm_quasi_triangular, expm_scaled, ExpmReport, ExpmWorkspace};
 pub use lu::{LuReport, LuWorkspace, SolveReport};

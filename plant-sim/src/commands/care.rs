@@ -2,9 +2,11 @@
 //! on stdout, by the same generic solver that flies (`controller::linalg::CareWorkspace`), here
 //! on heap-backed `Dyn` matrices. Only K+ is required: without K-, `"antistabilizing": null`
 //! and `"antistabilizing_error"` says why (exit 0); `"accuracy_*"` is `"converged"` or
-//! `"accepted"` (see `CareOptions::usable`).
+//! `"accepted"` (see `CareOptions::usable`). Where the plain cold solve fails, the cold solve in
+//! balanced coordinates (`CareWorkspace::solve_cold_balanced`) runs, and `"coordinates"` says
+//! which one answered (`"original"` or `"balanced"`).
 
-use controller::linalg::{Accuracy, CareOptions, CareWorkspace, SolutionReport};
+use controller::linalg::{Accuracy, BalancedScratch, CareOptions, CareWorkspace, SolutionReport};
 use nalgebra::{DMatrix, Dyn};
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -69,9 +71,20 @@ pub fn solve(input: &str) -> Result<Value, String> {
     let q = matrix("Q", &p.Q, n, n)?;
     let r = matrix("R", &p.R, m, m)?;
     let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).map_err(|e| e.to_string())?;
-    let rep = ws
-        .solve_cold(&a, &b, &q, &r, &CareOptions::default())
-        .map_err(|e| e.to_string())?;
+    let opts = CareOptions::default();
+    // The flown solver first, so that its answer is the one reported wherever it has one; the
+    // balanced coordinates only where it fails (badly scaled data, CAREX 4.4), reporting the
+    // first error when both fail.
+    let (rep, coordinates) = match ws.solve_cold(&a, &b, &q, &r, &opts) {
+        Ok(rep) => (rep, "original"),
+        Err(e) => {
+            let mut scratch = BalancedScratch::new(Dyn(n), Dyn(m));
+            let rep = ws
+                .solve_cold_balanced(&a, &b, &q, &r, &opts, &mut scratch)
+                .map_err(|_| e.to_string())?;
+            (rep, "balanced")
+        }
+    };
     let accuracy = |s: Option<SolutionReport>| {
         s.map(|s| match s.accuracy {
             Accuracy::Converged => "converged",
@@ -86,6 +99,7 @@ pub fn solve(input: &str) -> Result<Value, String> {
         "residual_antistabilizing": rep.antistabilizing.map(|s| s.residual),
         "accuracy_stabilizing": accuracy(rep.stabilizing),
         "accuracy_antistabilizing": accuracy(rep.antistabilizing),
+        "coordinates": coordinates,
         "iterations": {"sign": rep.sign_iterations, "newton_stabilizing": rep.stabilizing.map(|s| s.iterations), "newton_antistabilizing": rep.antistabilizing.map(|s| s.iterations)},
     }))
 }

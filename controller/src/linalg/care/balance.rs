@@ -10,9 +10,67 @@
 //! of row `i` (`Q`, `S` symmetric), so the iteration's factor for `n + i` is the reciprocal of
 //! that for `i`: balancing the pairs is balancing `H` under the symplectic constraint.
 //! During the cold start `t3`'s diagonal holds `D` (`t3` is free until the refinement).
+//!
+//! The fallback above refines `K` on the original data, which fails when the data themselves
+//! are badly scaled (CAREX 4.4: ||A|| = 3e11, the Bartels-Stewart solve of the Newton step meets
+//! a pivot below 8 eps max|T|). [`CareWorkspace::solve_cold_balanced`] instead scales the data,
+//! `(D^-1 A D, D^-1 B, D Q D)`, runs the whole cold solve (sign function and Newton-Kleinman) on
+//! them and unscales `K = D^-1 K_s D^-1`, checking residual and closed loop on the original
+//! data. Its buffers are the caller's [`BalancedScratch`], so that `CareWorkspace` (and the
+//! flight image, whose controller never calls it) does not grow.
 
-use super::{Branch, CareWorkspace};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim};
+use super::{Accuracy, Branch, CareOptions, CareReport, CareWorkspace, SolutionReport};
+use crate::linalg::{check_shape, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+
+/// The caller's buffers for [`CareWorkspace::solve_cold_balanced`]: the balanced data and the
+/// scaling `D` (powers of two).
+pub struct BalancedScratch<D: Dim, M: Dim>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D, M> + Allocator<D>,
+{
+    a: OMatrix<f64, D, D>,
+    b: OMatrix<f64, D, M>,
+    q: OMatrix<f64, D, D>,
+    d: OVector<f64, D>,
+}
+
+impl<D: Dim, M: Dim> BalancedScratch<D, M>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D, M> + Allocator<D>,
+{
+    /// Buffers for `n` states and `m` inputs.
+    pub fn new(n: D, m: M) -> Self {
+        BalancedScratch {
+            a: OMatrix::zeros_generic(n, n),
+            b: OMatrix::zeros_generic(n, m),
+            q: OMatrix::zeros_generic(n, n),
+            d: OVector::from_element_generic(n, nalgebra::Const::<1>, 1.0),
+        }
+    }
+
+    /// The scaling `D` of the last balanced solve (powers of two).
+    pub fn scaling(&self) -> &OVector<f64, D> {
+        &self.d
+    }
+
+    /// `(D^-1 A D, D^-1 B, D Q D)` into the buffers (exact: `D` holds powers of two).
+    fn scale(&mut self, a: &OMatrix<f64, D, D>, b: &OMatrix<f64, D, M>, q: &OMatrix<f64, D, D>) {
+        let d = &self.d;
+        let (n, m) = (b.nrows(), b.ncols());
+        for j in 0..n {
+            for i in 0..n {
+                self.a[(i, j)] = a[(i, j)] * d[j] / d[i];
+                self.q[(i, j)] = q[(i, j)] * d[i] * d[j];
+            }
+        }
+        for j in 0..m {
+            for i in 0..n {
+                self.b[(i, j)] = b[(i, j)] / d[i];
+            }
+        }
+    }
+}
 
 /// Whether the cold start works on `H` or on the balanced `T^-1 H T`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -76,6 +134,112 @@ where
                 return;
             }
         }
+    }
+
+    /// Cold solve in balanced coordinates, for badly scaled data (CAREX 4.4): `D` from the
+    /// symplectic balancing of the Hamiltonian (as the fallback of [`Self::solve_cold`]), then
+    /// [`Self::solve_cold`] on `(D^-1 A D, D^-1 B, D Q D)`, whose Newton-Kleinman refinement
+    /// thus runs on the balanced data, and `K = D^-1 K_s D^-1` (exact). The reported residuals,
+    /// accuracies and closed-loop real parts are those of the unscaled solutions on the original
+    /// data (a fresh residual and closed-loop factorisation there); `start_residual`,
+    /// `iterations` are the balanced solve's. `K+` failing that check is an error; `K-` failing
+    /// it is reported absent. Not for the control loop (the caller's `scratch` holds three
+    /// `n x n`-sized buffers more).
+    pub fn solve_cold_balanced(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        b: &OMatrix<f64, D, M>,
+        q: &OMatrix<f64, D, D>,
+        r: &OMatrix<f64, M, M>,
+        opts: &CareOptions,
+        scratch: &mut BalancedScratch<D, M>,
+    ) -> Result<CareReport, LinalgError> {
+        let n = self.s.nrows();
+        check_shape(&scratch.a, n, n, "CARE balanced scratch")?;
+        check_shape(&scratch.b, n, self.g.ncols(), "CARE balanced scratch")?;
+        self.valid = false;
+        self.history.clear();
+        self.check_inputs(a, b, q, r)?;
+        self.form_s()?;
+        self.hamiltonian_into_z(a, q);
+        self.balance_hamiltonian();
+        for i in 0..n {
+            scratch.d[i] = self.t3[(i, i)];
+        }
+        scratch.scale(a, b, q);
+        let balanced = self.solve_cold(&scratch.a, &scratch.b, &scratch.q, r, opts)?;
+        // Back to the original data: G, S and the SDC structure of this call.
+        self.check_inputs(a, b, q, r)?;
+        let d = &scratch.d;
+        let stabilizing = balanced
+            .stabilizing
+            .ok_or(LinalgError::NotReady {
+                what: "CARE balanced solve without K+",
+            })
+            .and_then(|rep| self.unscaled(Branch::Stabilizing, rep, d, a, q, opts))?;
+        let minus = match (balanced.antistabilizing, balanced.antistabilizing_error) {
+            (_, Some(e)) => Err(e),
+            (None, None) => Err(LinalgError::NotReady {
+                what: "CARE balanced solve without K-",
+            }),
+            (Some(rep), None) => self
+                .unscaled(Branch::Antistabilizing, rep, d, a, q, opts)
+                .and_then(|rep| self.check_gap().map(|()| rep)),
+        };
+        let (antistabilizing, antistabilizing_error) = match minus {
+            Ok(k) => (Some(k), None),
+            Err(e) => (None, Some(e)),
+        };
+        self.valid = antistabilizing_error.is_none();
+        Ok(CareReport {
+            stabilizing: Some(stabilizing),
+            antistabilizing,
+            antistabilizing_error,
+            ..balanced
+        })
+    }
+
+    /// `K <- D^-1 K_s D^-1` for a branch solved on the balanced data, then its residual and
+    /// closed loop on the original `a`, `q` (G of the original data in place): `rep` with those
+    /// figures, or the error when the residual exceeds `opts.usable` or the closed loop is in
+    /// the wrong half plane.
+    fn unscaled(
+        &mut self,
+        branch: Branch,
+        mut rep: SolutionReport,
+        d: &OVector<f64, D>,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+    ) -> Result<SolutionReport, LinalgError> {
+        let n = self.s.nrows();
+        let k = &mut self.branches[branch.index()].k;
+        for j in 0..n {
+            for i in 0..n {
+                k[(i, j)] /= d[i] * d[j];
+            }
+        }
+        rep.residual = self.residual_of(branch, a, q);
+        rep.accuracy = if rep.residual <= opts.accept {
+            Accuracy::Converged
+        } else if rep.residual <= opts.usable {
+            Accuracy::Accepted
+        } else {
+            return Err(LinalgError::NoConvergence {
+                what: "CARE balanced solve: residual on the original data",
+                iterations: rep.iterations,
+                residual: rep.residual,
+            });
+        };
+        rep.closed_loop_real_part = self.factor_closed_loop(branch, a).map_err(|e| match e {
+            LinalgError::NotStable { .. } => branch.no_solution(
+                "balanced solution's closed loop is not Hurwitz on the original data",
+                "balanced solution's closed loop is not anti-Hurwitz on the original data",
+            ),
+            e => e,
+        })?;
+        rep.schur_factorizations += 1;
+        Ok(rep)
     }
 
     /// `K <- D^-1 K D^-1` for the `K_s` just extracted from the balanced sign function.

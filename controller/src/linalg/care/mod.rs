@@ -25,6 +25,7 @@ mod residual;
 mod sign;
 mod warm_start;
 
+pub use balance::BalancedScratch;
 pub use residual::care_residual_norm1;
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
@@ -559,6 +560,19 @@ where
         })
     }
 
+    /// `S = G G'` of the current call, only for the Hamiltonian (the warm path works with `G`).
+    fn form_s(&mut self) -> Result<(), LinalgError> {
+        let (n, m) = (self.s.nrows(), self.g.ncols());
+        dense::mul_sym(
+            self.g.as_slice(),
+            n,
+            m,
+            self.gt.as_slice(),
+            self.s.as_mut_slice(),
+        );
+        check_finite(&self.s, "CARE S = B R^-1 B'")
+    }
+
     /// Solve from scratch: matrix sign function of the Hamiltonian, both solutions from its
     /// null spaces, Newton-Kleinman refinement of each.
     pub fn solve_cold(
@@ -585,16 +599,7 @@ where
     ) -> Result<CareReport, LinalgError> {
         self.valid = false;
         self.history.clear();
-        // S = G G' only for the Hamiltonian (the warm path works with G).
-        let (n, m) = (self.s.nrows(), self.g.ncols());
-        dense::mul_sym(
-            self.g.as_slice(),
-            n,
-            m,
-            self.gt.as_slice(),
-            self.s.as_mut_slice(),
-        );
-        check_finite(&self.s, "CARE S = B R^-1 B'")?;
+        self.form_s()?;
         // Badly scaled data defeat the plain Hamiltonian: then once more on the balanced one
         // (the first error is the one reported when both fail).
         let (sign_iterations, stabilizing, minus) = match self.cold_plus(a, q, opts, Scaling::None)

@@ -142,7 +142,7 @@ where
     }
 
     /// `Z <- H = [[A, -S], [-Q, -A']]`.
-    fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: &OMatrix<f64, D, D>) {
+    pub(super) fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: &OMatrix<f64, D, D>) {
         let n = self.s.nrows();
         let h = 2 * n;
         let z = self.z.as_mut_slice();
