@@ -11,7 +11,7 @@
 //!   `A - G K-` is anti-Hurwitz; where it is absent, the report gives the reason;
 //! - the solve is an error only where scipy has no stabilising solution either.
 mod linalg_common;
-use controller::linalg::{CareOptions, CareReport, CareWorkspace, LinalgError};
+use controller::linalg::{BalancedScratch, CareOptions, CareReport, CareWorkspace, LinalgError};
 use linalg_common::{load_json, mat, rel_diff};
 use nalgebra::{DMatrix, Dyn};
 use serde_json::Value;
@@ -21,30 +21,12 @@ const FIXTURE: &str = "controller/tests/data/carex_fixtures.json";
 /// Where the solver falls short of the target, with the diagnosis. The test requires each of
 /// them still to fall short (so an improvement must shrink this list and the table in
 /// docs/reference.md), and every other problem to pass.
-const SHORTFALLS: &[(&str, &str)] = &[
-    (
-        "2.4",
-        "K+ error 7.9e-10 against the bound 5.4e-10 (scipy 5.4e-11) at residual 8e-17: \
+const SHORTFALLS: &[(&str, &str)] = &[(
+    "2.4",
+    "K+ error 7.9e-10 against the bound 5.4e-10 (scipy 5.4e-11) at residual 8e-17: \
          A - G K+ has the eigenvalue -1.4e-7, so the Newton step turns the rounding of the \
          residual (its right-hand side, ~1e-15) into an error of ~eps / 2.8e-7",
-    ),
-    (
-        "4.4",
-        "no K+: the balanced sign function converges, but the Newton-Kleinman refinement on \
-         the unbalanced data (||A|| = 3e11, closed-loop eigenvalues -0.3 to -5e5) cannot take \
-         a step (a Bartels-Stewart pivot below 8 eps max|T|); it would have to run in the \
-         balanced coordinates (the solver on the balanced data of l = 10, 32 by hand: residual \
-         6e-14, 9e-14 against scipy's 9e-8, 2e-6)",
-    ),
-    (
-        "4.4 l=10",
-        "as 4.4 (the sign estimate's residual is 4e-3 on the unbalanced data)",
-    ),
-    (
-        "4.4 l=32",
-        "as 4.4 (the sign estimate's residual is 4e-5 on the unbalanced data)",
-    ),
-];
+)];
 /// The floor of the bound: `max(FLOOR, 10 x scipy's)`.
 const FLOOR: f64 = 1e-10;
 
@@ -132,11 +114,26 @@ struct Outcome {
     failures: Vec<String>,
 }
 
-/// Solve one problem cold (as `sms-sim care` and the regulator's first step do) and check it.
+/// As `sms-sim care`: the plain cold solve (the regulator's first step), and where it fails
+/// the cold solve in balanced coordinates (`solve_cold_balanced`).
+fn solve_as_sms_sim_care(
+    ws: &mut CareWorkspace<Dyn, Dyn, Dyn>,
+    case: &Case,
+) -> Result<CareReport, LinalgError> {
+    let opts = CareOptions::default();
+    let (a, b, q, r) = (&case.a, &case.b, &case.q, &case.r);
+    ws.solve_cold(a, b, q, r, &opts).or_else(|e| {
+        let mut scratch = BalancedScratch::new(Dyn(a.nrows()), Dyn(b.ncols()));
+        ws.solve_cold_balanced(a, b, q, r, &opts, &mut scratch)
+            .map_err(|_| e)
+    })
+}
+
+/// Solve one problem cold as `sms-sim care` does and check it.
 fn check(case: &Case) -> Outcome {
     let (n, m) = (case.a.nrows(), case.b.ncols());
     let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
-    let solved = ws.solve_cold(&case.a, &case.b, &case.q, &case.r, &CareOptions::default());
+    let solved = solve_as_sms_sim_care(&mut ws, case);
     let scipy_has_kp = case.scipy["Kp_absent"].is_null();
     let mut failures = Vec::new();
     let name = &case.name;

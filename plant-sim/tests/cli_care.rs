@@ -165,12 +165,12 @@ fn carex_problems() -> Vec<(String, String, serde_json::Value)> {
         .collect()
 }
 
-/// `sms-sim care` exits 0 with K+ wherever scipy solves, K- either a matrix or null with its
-/// reason; exit 1 with an error where no stabilising solution exists (2.5, eps = 0) and for
-/// the rotating axle's shortfalls (SHORTFALLS in controller/tests/carex.rs).
+/// `sms-sim care` exits 0 with K+ wherever scipy solves (the rotating axle 4.4 through the
+/// balanced fallback), its reported residual within max(1e-10, 10 x scipy's) where the fixture
+/// has scipy's residual, K- either a matrix or null with its reason; exit 1 with an error where
+/// no stabilising solution exists (2.5, eps = 0).
 #[test]
 fn carex_problems_exit_0_wherever_scipy_solves() {
-    const SHORTFALLS: [&str; 2] = ["4.4 l=10", "4.4 l=32"];
     let problems = carex_problems();
     assert!(problems.len() >= 60, "{} problems", problems.len());
     let mut wrong = Vec::new();
@@ -178,16 +178,22 @@ fn carex_problems_exit_0_wherever_scipy_solves() {
         let (v, code) = care(input);
         let none_exists = !case["no_stabilizing_solution"].is_null();
         let scipy_solves = case["scipy"]["Kp_absent"].is_null();
-        let expect_ok = scipy_solves && !none_exists && !SHORTFALLS.contains(&name.as_str());
-        if !expect_ok {
-            if (none_exists || SHORTFALLS.contains(&name.as_str()))
-                && !(code == Some(1) && v["error"].is_string())
-            {
-                wrong.push(format!(
-                    "{name}: expected exit 1 with an error, got {code:?}"
-                ));
-            }
+        if none_exists && !(code == Some(1) && v["error"].is_string()) {
+            wrong.push(format!(
+                "{name}: expected exit 1 with an error, got {code:?}"
+            ));
+        }
+        if none_exists || !scipy_solves {
             continue;
+        }
+        let bound = case["scipy"]["residual_Kp"]
+            .as_f64()
+            .map_or(1e-8, |s| (10.0 * s).max(1e-10));
+        if name.starts_with("4.4") && v["coordinates"] != "balanced" {
+            wrong.push(format!(
+                "{name}: expected the balanced fallback, got {}",
+                v["coordinates"]
+            ));
         }
         let n = case["n"].as_u64().unwrap() as usize;
         let km_consistent = match (&v["antistabilizing"], &v["antistabilizing_error"]) {
@@ -197,7 +203,7 @@ fn carex_problems_exit_0_wherever_scipy_solves() {
         };
         if code != Some(0)
             || v["stabilizing"].as_array().map(Vec::len) != Some(n)
-            || !(v["residual_stabilizing"].as_f64().unwrap_or(1.0) <= 1e-8)
+            || !(v["residual_stabilizing"].as_f64().unwrap_or(1.0) <= bound.min(1e-8))
             || !km_consistent
         {
             wrong.push(format!(
