@@ -14,12 +14,14 @@
 //!
 //! The files of this folder: this one is the public face (options, reports, the workspace and
 //! its queries, the cold and warm drivers); `sign.rs` the sign-function cold start and the
-//! extraction of both solutions; `newton.rs` the Newton-Kleinman / chord refinement on the
-//! stored closed-loop Schur forms; `warm_start.rs` the single-solution warm start from the
-//! polynomial extrapolation of the last refined solutions; `residual.rs` the Riccati residual;
-//! `weights.rs` the checked weights and the factor of R; `scratch.rs` the call's scratch in the
-//! cold start's buffers.
+//! extraction of both solutions; `balance.rs` the symplectic balancing of the Hamiltonian that
+//! the cold start falls back to when the plain one finds no stabilising solution; `newton.rs`
+//! the Newton-Kleinman / chord refinement on the stored closed-loop Schur forms;
+//! `warm_start.rs` the single-solution warm start from the polynomial extrapolation of the
+//! last refined solutions; `residual.rs` the Riccati residual; `weights.rs` the checked
+//! weights and the factor of R; `scratch.rs` the call's scratch in the cold start's buffers.
 
+mod balance;
 mod newton;
 mod residual;
 mod scratch;
@@ -27,6 +29,7 @@ mod sign;
 mod warm_start;
 mod weights;
 
+pub use balance::BalancedScratch;
 pub use residual::care_residual_norm1;
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
@@ -34,6 +37,7 @@ use super::dense;
 use super::lyapunov::SchurForm;
 use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
+use balance::Scaling;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use scratch::Scratch;
@@ -295,6 +299,9 @@ where
     /// of the refinement `Res(K)`, `Delta`, `T1`, `T2` ([`Scratch`]).
     zinv: OMatrix<f64, H, H>,
     hpiv: OVector<usize, H>,
+    /// The symplectic balancing's diagonal `D` (powers of two) of the last balanced cold start
+    /// ([`Scaling::Balanced`]); outside the scratch, which the sign iteration overwrites.
+    balance_d: OVector<f64, D>,
     /// The branches hold solutions a warm start can use.
     valid: bool,
     /// `p > 0` when the current call's data has the SDC structure of a mechanical system,
@@ -319,6 +326,7 @@ impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Con
         zlu: filled(0.0),
         zinv: filled(0.0),
         hpiv: filled(0),
+        balance_d: filled(1.0),
         valid: false,
         half: 0,
         history: History::ZEROED,
@@ -372,6 +380,7 @@ where
             zlu: zh(),
             zinv: zh(),
             hpiv: OVector::from_element_generic(h, nalgebra::Const::<1>, 0usize),
+            balance_d: OVector::from_element_generic(n, nalgebra::Const::<1>, 1.0),
             valid: false,
             half: 0,
             history: History::new(n),
@@ -527,6 +536,26 @@ where
         })
     }
 
+    /// `S = G G'` of the current call into the scratch (`zlu`, [`Scratch`]), only for the
+    /// Hamiltonian (the warm path works with `G`); the sign iteration overwrites it.
+    fn form_s(&mut self) -> Result<(), LinalgError> {
+        let (n, m) = (self.n(), self.g.ncols());
+        let s = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+        )
+        .s;
+        dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);
+        if !s.iter().all(|v| v.is_finite()) {
+            return Err(LinalgError::NonFinite {
+                what: "CARE S = B R^-1 B'",
+            });
+        }
+        Ok(())
+    }
+
     /// Solve from scratch: matrix sign function of the Hamiltonian, both solutions from its
     /// null spaces, Newton-Kleinman refinement of each.
     pub fn solve_cold(
@@ -553,26 +582,19 @@ where
     ) -> Result<CareReport, LinalgError> {
         self.valid = false;
         self.history.clear();
-        // S = G G' only for the Hamiltonian (the warm path works with G).
-        let (n, m) = (self.n(), self.g.ncols());
-        let s = Scratch::of(
-            self.z.as_mut_slice(),
-            self.zlu.as_mut_slice(),
-            self.zinv.as_mut_slice(),
-            n,
-        )
-        .s;
-        dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);
-        if !s.iter().all(|v| v.is_finite()) {
-            return Err(LinalgError::NonFinite {
-                what: "CARE S = B R^-1 B'",
-            });
-        }
-        let sign_iterations = self.sign_function(a, q, opts)?;
-        self.extract(Branch::Stabilizing)?;
-        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
-        let minus = self.extract(Branch::Antistabilizing);
-        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        self.form_s()?;
+        // Badly scaled data defeat the plain Hamiltonian: then once more on the balanced one
+        // (the first error is the one reported when both fail; S is formed again, the first
+        // attempt's sign iteration overwrote the scratch it lives in).
+        let (sign_iterations, stabilizing, minus) = match self.cold_plus(a, q, opts, Scaling::None)
+        {
+            Ok(found) => found,
+            Err(e) => {
+                self.form_s()?;
+                self.cold_plus(a, q, opts, Scaling::Balanced)
+                    .map_err(|_| e)?
+            }
+        };
         let minus = minus
             .and_then(|()| self.newton_refine(Branch::Antistabilizing, a, q, opts))
             .and_then(|k| self.check_gap().map(|()| k));

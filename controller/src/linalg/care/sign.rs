@@ -2,9 +2,13 @@
 //! the Newton iteration with determinantal scaling (Byers, "Solving the algebraic Riccati
 //! equation with the matrix sign function", Linear Algebra Appl. 85, 1987), and both solutions
 //! from its null spaces, `(Z +- I)[I; K] = 0`, by least squares (Gardiner & Laub, Int. J.
-//! Control 44, 1986).
+//! Control 44, 1986). The iteration stops at `sign_tol` or, in its quadratic phase, when the
+//! change stops halving (rounding-level stagnation; Higham, "Functions of Matrices", SIAM 2008,
+//! ch. 5 on terminating the sign iterations). `cold_plus` is one attempt of the cold start (on
+//! `H` or on the balanced `H`, see `balance.rs`): sign function, both extractions, `K+` refined.
 
-use super::{Branch, CareOptions, CareWorkspace};
+use super::balance::Scaling;
+use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
 use crate::linalg::qr::qr_lstsq_slice;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
@@ -23,31 +27,40 @@ where
         + Allocator<H, H>
         + Allocator<H>,
 {
-    /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]`, by the scaled Newton iteration
-    /// `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`, keeping `J Z` symmetric.
+    /// The sign function with `scaling`, both solutions extracted from it and `K+` refined:
+    /// (sign iterations, `K+`'s report, whether `K-` was extracted).
+    pub(super) fn cold_plus(
+        &mut self,
+        a: &OMatrix<f64, D, D>,
+        q: &OMatrix<f64, D, D>,
+        opts: &CareOptions,
+        scaling: Scaling,
+    ) -> Result<(usize, SolutionReport, Result<(), LinalgError>), LinalgError> {
+        let sign_iterations = self.sign_function(a, q, opts, scaling)?;
+        self.extract(Branch::Stabilizing, scaling)?;
+        // K+ is delivered whenever it exists; a missing K- is reported, not fatal.
+        let minus = self.extract(Branch::Antistabilizing, scaling);
+        let stabilizing = self.newton_refine(Branch::Stabilizing, a, q, opts)?;
+        Ok((sign_iterations, stabilizing, minus))
+    }
+
+    /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]` (balanced first for `Scaling::Balanced`),
+    /// by the scaled Newton iteration `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`,
+    /// keeping `J Z` symmetric.
     pub(super) fn sign_function(
         &mut self,
         a: &OMatrix<f64, D, D>,
         q: &OMatrix<f64, D, D>,
         opts: &CareOptions,
+        scaling: Scaling,
     ) -> Result<usize, LinalgError> {
-        let n = self.n();
-        let h = 2 * n;
-        {
-            // S is in `zlu` (the Scratch), overwritten by the first factorisation below.
-            let z = self.z.as_mut_slice();
-            let ssl = &self.zlu.as_slice()[..n * n];
-            let (asl, qsl) = (a.as_slice(), q.as_slice());
-            for j in 0..n {
-                for i in 0..n {
-                    z[j * h + i] = asl[j * n + i];
-                    z[(j + n) * h + i] = -ssl[j * n + i];
-                    z[j * h + i + n] = -qsl[j * n + i];
-                    z[(j + n) * h + i + n] = -asl[i * n + j];
-                }
-            }
+        let h = 2 * self.n();
+        self.hamiltonian_into_z(a, q);
+        if scaling == Scaling::Balanced {
+            self.balance_hamiltonian();
         }
-        let mut scaling = true;
+        let mut det_scaling = true;
+        let mut prev_change = f64::INFINITY;
         for it in 1..=opts.max_sign_iterations {
             self.zlu.copy_from(&self.z);
             if lu_factor_slice(self.zlu.as_mut_slice(), h, self.hpiv.as_mut_slice()).is_err() {
@@ -55,7 +68,7 @@ where
                     what: "Hamiltonian iterate singular (eigenvalue on the imaginary axis)",
                 });
             }
-            let c = if scaling {
+            let c = if det_scaling {
                 let (_, logdet) = lu_logdet_slice(self.zlu.as_slice(), h, self.hpiv.as_slice());
                 let c = libm::exp(logdet / h as f64);
                 if c.is_finite() && c > 0.0 {
@@ -101,9 +114,18 @@ where
             if change <= opts.sign_tol * znorm {
                 return Ok(it);
             }
-            if change <= 1e-2 * znorm {
-                scaling = false;
+            // Rounding-level stagnation in the quadratic (unscaled) phase: with eigenvalues of
+            // H near the imaginary axis sign(H) is ill conditioned, and the iterates stall at
+            // about eps cond(Z) above `sign_tol` (CAREX 2.5, eps = 1e-4: 8e-8), where the
+            // change stops halving. The iterate is as good as it gets; Newton-Kleinman refines
+            // the solutions extracted from it.
+            if !det_scaling && change > 0.5 * prev_change && change <= 1e-2 * znorm {
+                return Ok(it);
             }
+            if change <= 1e-2 * znorm {
+                det_scaling = false;
+            }
+            prev_change = change;
             if it == opts.max_sign_iterations {
                 return Err(LinalgError::NoConvergence {
                     what: "Hamiltonian sign function (eigenvalues near the imaginary axis?)",
@@ -117,6 +139,23 @@ where
             iterations: opts.max_sign_iterations,
             residual: f64::INFINITY,
         })
+    }
+
+    /// `Z <- H = [[A, -S], [-Q, -A']]`, with `S` from the scratch (`zlu`, [`Self::form_s`]).
+    pub(super) fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: &OMatrix<f64, D, D>) {
+        let n = self.n();
+        let h = 2 * n;
+        let z = self.z.as_mut_slice();
+        let ssl = &self.zlu.as_slice()[..n * n];
+        let (asl, qsl) = (a.as_slice(), q.as_slice());
+        for j in 0..n {
+            for i in 0..n {
+                z[j * h + i] = asl[j * n + i];
+                z[(j + n) * h + i] = -ssl[j * n + i];
+                z[j * h + i + n] = -qsl[j * n + i];
+                z[(j + n) * h + i + n] = -asl[i * n + j];
+            }
+        }
     }
 
     /// Project `Z` onto the Hamiltonian matrices: `Z12`, `Z21` symmetric, `Z22 = -Z11'`.
@@ -156,7 +195,7 @@ where
     /// overdetermined `M K = N`, `M = [Z12; Z22 +- I]`, `N = -[Z11 +- I; Z21]`, solved in the
     /// least squares sense by Householder QR (Gardiner & Laub 1986). `M` and `N` live in the
     /// first `n` columns of the (now free) `zlu` and `zinv` buffers.
-    pub(super) fn extract(&mut self, branch: Branch) -> Result<(), LinalgError> {
+    pub(super) fn extract(&mut self, branch: Branch, scaling: Scaling) -> Result<(), LinalgError> {
         let n = self.n();
         let h = 2 * n;
         let sgn = branch.pick(1.0, -1.0);
@@ -193,14 +232,17 @@ where
                 "unstable invariant subspace of the Hamiltonian is not a graph",
             ));
         }
-        let k = &mut self.branches[branch.index()].k;
         {
-            let ks = k.as_mut_slice();
+            let ks = self.branches[branch.index()].k.as_mut_slice();
             let nn = self.zinv.as_slice();
             for j in 0..n {
                 ks[j * n..j * n + n].copy_from_slice(&nn[j * h..j * h + n]);
             }
         }
+        if scaling == Scaling::Balanced {
+            self.unbalance_solution(branch);
+        }
+        let k = &mut self.branches[branch.index()].k;
         symmetrize(k);
         check_finite(k, "CARE sign-function solution")
     }
