@@ -608,9 +608,27 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
         .filter_map(|p| p.health.and_then(|h| h.margins))
         .map(|x| x.controllability)
         .collect();
+    // Up to the first missing command (a loaded host misses deadlines) the states, hence the
+    // margins, are the in-process ones; after it the plant's minimum, over every tick, is at
+    // most the smallest of those compared ticks'.
+    let compared_margins: Vec<f64> = sim
+        .samples
+        .iter()
+        .take(compared)
+        .filter_map(|p| p.health.and_then(|h| h.margins))
+        .map(|x| x.controllability)
+        .collect();
+    let compared_min = compared_margins
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     assert!(
-        in_process.contains(&m.controllability),
-        "{m:?} not among the in-process margins"
+        in_process.contains(&m.controllability)
+            || (m.controllability_tick as usize >= compared
+                && m.controllability > 0.0
+                && m.controllability <= compared_min),
+        "{m:?} neither among the in-process margins nor, after the first missing command \
+         (tick {compared}), at most their smallest {compared_min:e}"
     );
     cleanup(&out);
 }
