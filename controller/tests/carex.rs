@@ -21,12 +21,10 @@ const FIXTURE: &str = "controller/tests/data/carex_fixtures.json";
 /// Where the solver falls short of the target, with the diagnosis. The test requires each of
 /// them still to fall short (so an improvement must shrink this list and the table in
 /// docs/reference.md), and every other problem to pass.
-const SHORTFALLS: &[(&str, &str)] = &[(
-    "2.4",
-    "K+ error 7.9e-10 against the bound 5.4e-10 (scipy 5.4e-11) at residual 8e-17: \
-         A - G K+ has the eigenvalue -1.4e-7, so the Newton step turns the rounding of the \
-         residual (its right-hand side, ~1e-15) into an error of ~eps / 2.8e-7",
-)];
+/// None is left: CAREX 2.4 (K+ error 7.9e-10 against the bound 5.4e-10, the closed-loop
+/// eigenvalue -1.4e-7 turning the residual's rounding into error) is solved by the compensated
+/// Newton step `refine_stabilizing_precise` that `sms-sim care` runs.
+const SHORTFALLS: &[(&str, &str)] = &[];
 /// The floor of the bound: `max(FLOOR, 10 x scipy's)`.
 const FLOOR: f64 = 1e-10;
 
@@ -60,14 +58,26 @@ fn residual(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, x: &DMatrix<f6
     res.norm() / (2.0 * (x * a).norm() + xgx.norm() + q.norm())
 }
 
-/// The extreme real parts (largest, smallest) of the spectrum of `m` by nalgebra.
-fn real_part_range(m: &DMatrix<f64>) -> (f64, f64) {
-    m.clone()
-        .complex_eigenvalues()
-        .iter()
-        .fold((f64::NEG_INFINITY, f64::INFINITY), |(hi, lo), e| {
-            (hi.max(e.re), lo.min(e.re))
-        })
+/// The extreme real parts (largest, smallest) of the spectrum of `m` by nalgebra's Schur form,
+/// with a bounded number of QR sweeps (`complex_eigenvalues` iterates without bound and never
+/// returned on a matrix it cannot deflate); `None` where it does not converge.
+fn real_part_range(m: &DMatrix<f64>) -> Option<(f64, f64)> {
+    let sweeps = 100 * m.nrows().max(1);
+    // The transpose has the same spectrum and other rounding: CAREX 1.6's closed loop after
+    // the compensated Newton step is one nalgebra's QR does not deflate, its transpose one it
+    // does.
+    let schur = m
+        .clone()
+        .try_schur(f64::EPSILON, sweeps)
+        .or_else(|| m.transpose().try_schur(f64::EPSILON, sweeps))?;
+    Some(
+        schur
+            .complex_eigenvalues()
+            .iter()
+            .fold((f64::NEG_INFINITY, f64::INFINITY), |(hi, lo), e| {
+                (hi.max(e.re), lo.min(e.re))
+            }),
+    )
 }
 
 /// The 2-norm condition number of `r`.
@@ -122,11 +132,15 @@ fn solve_as_sms_sim_care(
 ) -> Result<CareReport, LinalgError> {
     let opts = CareOptions::default();
     let (a, b, q, r) = (&case.a, &case.b, &case.q, &case.r);
-    ws.solve_cold(a, b, q, r, &opts).or_else(|e| {
-        let mut scratch = BalancedScratch::new(Dyn(a.nrows()), Dyn(b.ncols()));
+    let mut scratch = BalancedScratch::new(Dyn(a.nrows()), Dyn(b.ncols()));
+    let mut rep = ws.solve_cold(a, b, q, r, &opts).or_else(|e| {
         ws.solve_cold_balanced(a, b, q, r, &opts, &mut scratch)
             .map_err(|_| e)
-    })
+    })?;
+    if let Some(plus) = rep.stabilizing {
+        rep.stabilizing = Some(ws.refine_stabilizing_precise(plus, a, q, &opts, &mut scratch)?);
+    }
+    Ok(rep)
 }
 
 /// Solve one problem cold as `sms-sim care` does and check it.
@@ -221,9 +235,12 @@ fn check_plus(
             "{name}: reported K+ residual {reported:.2e} vs {res:.2e}"
         ));
     }
-    let (hi, _) = real_part_range(&(&case.a - g * kp));
-    if !(hi < 0.0) {
-        failures.push(format!("{name}: A - G K+ has an eigenvalue at {hi:.2e}"));
+    match real_part_range(&(&case.a - g * kp)) {
+        Some((hi, _)) if hi < 0.0 => {}
+        Some((hi, _)) => failures.push(format!("{name}: A - G K+ has an eigenvalue at {hi:.2e}")),
+        None => failures.push(format!(
+            "{name}: nalgebra's Schur form of A - G K+ did not converge"
+        )),
     }
     figure
 }
@@ -249,9 +266,14 @@ fn check_minus(
                     "{name}: K- residual {res:.1e} above the bound {bound:.1e}"
                 ));
             }
-            let (_, lo) = real_part_range(&(&case.a - g * km));
-            if !(lo > 0.0) {
-                failures.push(format!("{name}: A - G K- has an eigenvalue at {lo:.2e}"));
+            match real_part_range(&(&case.a - g * km)) {
+                Some((_, lo)) if lo > 0.0 => {}
+                Some((_, lo)) => {
+                    failures.push(format!("{name}: A - G K- has an eigenvalue at {lo:.2e}"))
+                }
+                None => failures.push(format!(
+                    "{name}: nalgebra's Schur form of A - G K- did not converge"
+                )),
             }
             format!("res {res:.1e}")
         }

@@ -4,7 +4,8 @@
 //! and `"antistabilizing_error"` says why (exit 0); `"accuracy_*"` is `"converged"` or
 //! `"accepted"` (see `CareOptions::usable`). Where the plain cold solve fails, the cold solve in
 //! balanced coordinates (`CareWorkspace::solve_cold_balanced`) runs, and `"coordinates"` says
-//! which one answered (`"original"` or `"balanced"`).
+//! which one answered (`"original"` or `"balanced"`). K+ then gets one Newton step on the
+//! compensated residual (`CareWorkspace::refine_stabilizing_precise`), kept where it pays.
 
 use controller::linalg::{Accuracy, BalancedScratch, CareOptions, CareWorkspace, SolutionReport};
 use nalgebra::{DMatrix, Dyn};
@@ -75,16 +76,24 @@ pub fn solve(input: &str) -> Result<Value, String> {
     // The flown solver first, so that its answer is the one reported wherever it has one; the
     // balanced coordinates only where it fails (badly scaled data, CAREX 4.4), reporting the
     // first error when both fail.
-    let (rep, coordinates) = match ws.solve_cold(&a, &b, &q, &r, &opts) {
+    let mut scratch = BalancedScratch::new(Dyn(n), Dyn(m));
+    let (mut rep, coordinates) = match ws.solve_cold(&a, &b, &q, &r, &opts) {
         Ok(rep) => (rep, "original"),
         Err(e) => {
-            let mut scratch = BalancedScratch::new(Dyn(n), Dyn(m));
             let rep = ws
                 .solve_cold_balanced(&a, &b, &q, &r, &opts, &mut scratch)
                 .map_err(|_| e.to_string())?;
             (rep, "balanced")
         }
     };
+    // One more Newton step on the compensated residual, kept where it lowers the residual
+    // (CAREX 2.4: a closed-loop eigenvalue at -1.4e-7 turns the residual's rounding into error).
+    if let Some(plus) = rep.stabilizing {
+        rep.stabilizing = Some(
+            ws.refine_stabilizing_precise(plus, &a, &q, &opts, &mut scratch)
+                .map_err(|e| e.to_string())?,
+        );
+    }
     let accuracy = |s: Option<SolutionReport>| {
         s.map(|s| match s.accuracy {
             Accuracy::Converged => "converged",

@@ -29,9 +29,9 @@ pub struct BalancedScratch<D: Dim, M: Dim>
 where
     DefaultAllocator: Allocator<D, D> + Allocator<D, M> + Allocator<D>,
 {
-    a: OMatrix<f64, D, D>,
-    b: OMatrix<f64, D, M>,
-    q: OMatrix<f64, D, D>,
+    pub(super) a: OMatrix<f64, D, D>,
+    pub(super) b: OMatrix<f64, D, M>,
+    pub(super) q: OMatrix<f64, D, D>,
     d: OVector<f64, D>,
 }
 

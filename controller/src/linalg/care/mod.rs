@@ -21,6 +21,7 @@
 
 mod balance;
 mod newton;
+mod precise;
 mod residual;
 mod sign;
 mod warm_start;

@@ -77,7 +77,7 @@ where
 
     /// One step `K += Delta` with `F' Delta + Delta F = -Res(K)`, `F` the stored closed loop
     /// (after `residual_of`, which left `Res(K)` in `res`).
-    fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
+    pub(super) fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
         self.res.neg_mut();
         let sol = &mut self.branches[branch.index()];
         sol.exact = false;
