@@ -23,6 +23,7 @@
 
 mod balance;
 mod newton;
+mod precise;
 mod residual;
 mod scratch;
 mod sign;

@@ -84,7 +84,7 @@ where
 
     /// One step `K += Delta` with `F' Delta + Delta F = -Res(K)`, `F` the stored closed loop
     /// (after `residual_of`, which left `Res(K)` in `res`).
-    fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
+    pub(super) fn lyapunov_step(&mut self, branch: Branch) -> Result<(), LinalgError> {
         let n = self.n();
         let Scratch {
             res, delta, w, tmp, ..
