@@ -38,104 +38,17 @@ use controller::models::SMS20;
 use controller::regulator::Health;
 use controller::{CoriolisChoice, Data, Sdc};
 use nalgebra::{Const, SMatrix, SVector};
-use plant_sim::stats::percentile;
 use serde_json::{json, Value};
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod export;
+mod timing;
+
+use export::export_problems;
+use timing::{measure, measure_sequence, Stat};
 
 type M40 = SMatrix<f64, 40, 40>;
-
-/// Per-call time statistics of one stage, microseconds.
-struct Stat {
-    name: String,
-    median: f64,
-    min: f64,
-    p10: f64,
-    p90: f64,
-    batches: usize,
-    calls_per_batch: usize,
-}
-
-impl Stat {
-    /// The statistics of `samples` (per-call us of batches of `calls_per_batch` calls), printed
-    /// as they are taken. The measuring loops take at least 11 samples.
-    fn of(name: &str, mut samples: Vec<f64>, calls_per_batch: usize) -> Stat {
-        samples.sort_by(f64::total_cmp);
-        let at = |p| percentile(&samples, p).expect("the measuring loops take samples");
-        let s = Stat {
-            name: name.to_string(),
-            median: at(50.0),
-            min: at(0.0),
-            p10: at(10.0),
-            p90: at(90.0),
-            batches: samples.len(),
-            calls_per_batch,
-        };
-        eprintln!(
-            "{:<44} median {:>10.3} us  min {:>10.3}  p90 {:>10.3}  ({} x {})",
-            s.name, s.median, s.min, s.p90, s.batches, s.calls_per_batch
-        );
-        s
-    }
-}
-
-fn measure(name: &str, budget: Duration, mut f: impl FnMut()) -> Stat {
-    // Warm-up and a per-call estimate.
-    let warm = budget / 5;
-    let start = Instant::now();
-    let mut n = 0usize;
-    while n < 3 || start.elapsed() < warm {
-        f();
-        n += 1;
-    }
-    let per_call = start.elapsed().as_secs_f64() / n as f64;
-    let calls = ((50e-6 / per_call).ceil() as usize).max(1);
-    let mut samples = Vec::new();
-    let start = Instant::now();
-    while samples.len() < 11 || (start.elapsed() < budget && samples.len() < 20_000) {
-        let t0 = Instant::now();
-        for _ in 0..calls {
-            f();
-        }
-        samples.push(t0.elapsed().as_secs_f64() * 1e6 / calls as f64);
-    }
-    Stat::of(name, samples, calls)
-}
-
-/// Per-call times of `f(k)` for k = 1, 2, ... len - 1 in order, pass after pass, until the
-/// budget is spent; `f(0)` starts each pass and is not timed. Calls of a stage on this list take
-/// tens of microseconds or more, so each is timed on its own.
-fn measure_sequence(name: &str, budget: Duration, len: usize, f: &mut dyn FnMut(usize)) -> Stat {
-    let mut samples = Vec::new();
-    let start = Instant::now();
-    let mut k = len;
-    while samples.len() < 2 * len || start.elapsed() < budget {
-        if k >= len {
-            f(0);
-            k = 1;
-        }
-        let t0 = Instant::now();
-        f(k);
-        samples.push(t0.elapsed().as_secs_f64() * 1e6);
-        k += 1;
-        if samples.len() >= 200_000 {
-            break;
-        }
-    }
-    Stat::of(name, samples, 1)
-}
-
-fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Value {
-    Value::from(
-        (0..R)
-            .map(|i| (0..C).map(|j| m[(i, j)]).collect::<Vec<f64>>())
-            .collect::<Vec<_>>(),
-    )
-}
-
-fn vecv<const R: usize>(v: &SVector<f64, R>) -> Value {
-    Value::from(v.iter().copied().collect::<Vec<f64>>())
-}
 
 fn main() {
     let quick = rig::flag("--quick");
@@ -172,7 +85,7 @@ fn main() {
     let (step_counts, seq_warm, seq_step) = (steps.warm_counts, traj.seq_warm, traj.seq_step);
     let counts = |c: [usize; 3]| json!({"calls": c[0], "warm": c[1], "fallback": c[2]});
     let report = json!({
-        "tool": "bench/src/bin/stage_times.rs",
+        "tool": "bench/src/bin/stage_times/main.rs",
         "machine": rig::machine(),
         "pinned_cpu": pinned.as_ref().ok(),
         "pinning_error": pinned.as_ref().err(),
@@ -703,107 +616,4 @@ fn mid_state_stages(
     stats.push(measure("trajectory/expm_quasi_triangular", budget, || {
         black_box(expm_quasi_triangular(&mut ews, black_box(&tq_m), tau_m, &mut phi).unwrap());
     }));
-}
-
-/// `--export`: the benchmark problem at (t, x) and at the criterion bench's mid-trajectory
-/// state, for the Python peers.
-fn export_problems(b: &BenchState, traj: &TrajectoryFacts, p: &std::path::Path) {
-    let (scen, x, x2, t, dt, qdd) = (&b.scen, &b.x, &b.x2, b.t, b.dt, &b.qdd);
-    let (traj, traj_mid) = (&traj.points, traj.mid);
-    let mut problem = problem_at(scen, x, t, qdd, Some((t + dt, x2)));
-    problem["note"] = json!(
-        "Benchmark problem of bench/src/bin/stage_times.rs; matrices row-major. x = [q; qd] \
-         (bench::state), t, tf; SDC A, B (paper's C); diagonals of Q, R, F; x_ref; M, c, \
-         Christoffel C, rnea tau at (q, qd, qdd); ours: K- (cold CARE), K+, S, Acl = A - S K-, \
-         E (Acl E + E Acl' = S), tau = t - tf and Phi = expm(Acl tau), K and u of the step \
-         (cold) and u of the warm step (warm start one period away)."
-    );
-    rig::write_json(p, &problem);
-    eprintln!("wrote {}", p.display());
-    // The criterion bench's mid-trajectory state (warm start from the previous period).
-    let tp = p.with_file_name("problem_trajectory.json");
-    let (pm, pk) = (&traj[traj_mid], &traj[traj_mid - 1]);
-    let mut problem = problem_at(scen, &pm.x, pm.t, &SVector::zeros(), Some((pk.t, &pk.x)));
-    problem["note"] = json!(
-        "As problem.json at the state of the paper's regulation the criterion bench uses for its \
-         single-state stages (state 150 of the first 300, t = 0.15 s); qdd = 0 (tau_rnea = c); \
-         u_warm: the step warm-started from the previous period."
-    );
-    rig::write_json(&tp, &problem);
-    eprintln!("wrote {}", tp.display());
-}
-
-/// Everything the Python peers need at (t, x), computed with fresh workspaces: the SDC, both
-/// CARE solutions (cold), Acl, E, Phi, M, c, C, tau = rnea(q, qd, qdd), and the step's K and u
-/// (cold) and u warm-started from the step at `prev`.
-fn problem_at(
-    scen: &plant_sim::scenario::Scenario,
-    x: &SVector<f64, 40>,
-    t: f64,
-    qdd: &SVector<f64, 20>,
-    prev: Option<(f64, &SVector<f64, 40>)>,
-) -> Value {
-    let model = &SMS20;
-    let cfg = plant_sim::run::controller_config::<20, 40>(scen);
-    let q: SVector<f64, 20> = x.fixed_rows::<20>(0).into_owned();
-    let qd: SVector<f64, 20> = x.fixed_rows::<20>(20).into_owned();
-    let mut data = Box::new(Data::<20>::new());
-    let mut sd = Box::new(Sdc::<20, 40>::new());
-    crba(model, &mut data, &q).unwrap();
-    let mass = data.mass;
-    coriolis_matrix_christoffel(model, &mut data, &q, &qd).unwrap();
-    let c_christoffel = data.coriolis;
-    coriolis_vector(model, &mut data, &q, &qd).unwrap();
-    let cvec = data.coriolis_vector;
-    rnea(model, &mut data, &q, &qd, qdd, &[]).unwrap();
-    let tau_rnea = data.tau;
-    sdc(model, &mut data, &mut sd, &q, &qd, cfg.coriolis).unwrap();
-    let qm = Box::new(M40::from_diagonal(&cfg.q));
-    let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
-    let mut care = Box::new(CareWorkspace::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
-    care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care)
-        .expect("cold CARE");
-    let mut acl = Box::new(sd.a);
-    acl.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);
-    let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));
-    let mut e = Box::new(M40::zeros());
-    lyapunov(
-        &mut lws,
-        &acl,
-        &care.s_matrix(),
-        LyapunovForm::Standard,
-        &mut e,
-    )
-    .unwrap();
-    let tau = t - scen.tf;
-    let mut ews = Box::new(ExpmWorkspace::new(Const::<40>));
-    let mut phi = Box::new(M40::zeros());
-    expm_scaled(&mut ews, &acl, tau, &mut phi).unwrap();
-    let mut ctrl = rig::controller(scen);
-    let h = ctrl.step(t, x);
-    assert!(h.ok(), "{h:?}");
-    let u = ctrl.u;
-    let k_step = Box::new(*ctrl.riccati_matrix().expect("K of the step"));
-    let km_step = Box::new(*ctrl.riccati_solutions().0);
-    let u_warm = match prev {
-        Some((tp, xp)) => {
-            ctrl.reset();
-            ctrl.step(tp, xp);
-            let h = ctrl.step(t, x);
-            assert!(h.ok(), "{h:?}");
-            (ctrl.u, format!("{:?}", h.care))
-        }
-        None => (u, "no warm step".to_string()),
-    };
-    let (u_warm, warm_care) = u_warm;
-    json!({
-        "q": vecv(&q), "qd": vecv(&qd), "qdd": vecv(qdd), "x": vecv(x), "t": t, "tf": scen.tf,
-        "A": rows(&sd.a), "B": rows(&sd.b),
-        "Q_diag": vecv(&cfg.q), "R_diag": vecv(&cfg.r), "F_diag": vecv(&cfg.f), "x_ref": vecv(&cfg.x_ref),
-        "M": rows(&mass), "c": vecv(&cvec), "C_christoffel": rows(&c_christoffel), "tau_rnea": vecv(&tau_rnea),
-        "K_minus": rows(care.antistabilizing()), "K_plus": rows(care.stabilizing()), "S": rows(&care.s_matrix()),
-        "Acl": rows(&*acl), "E": rows(&*e), "tau": tau, "Phi": rows(&*phi),
-        "K_step": rows(&*k_step), "K_minus_step": rows(&*km_step),
-        "u": vecv(&u), "u_warm": vecv(&u_warm), "u_warm_care_report": warm_care,
-    })
 }
