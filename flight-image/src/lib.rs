@@ -258,16 +258,45 @@ pub unsafe extern "C" fn sms20_init(
     config: *const Sms20Config,
     error: *mut Sms20ConfigError,
 ) -> i32 {
-    // SAFETY: the caller's contract on `config`, `slot`.
-    let e = match unsafe { init_checked(slot as *mut MaybeUninit<Sms20Controller>, config) } {
-        Ok(()) => config_error(SMS20_OK, -1, 0.0),
-        Err(e) => e,
-    };
+    // SAFETY: the caller's contract on `config`, `slot`, `error`.
+    unsafe {
+        report_init(
+            init_checked(slot as *mut MaybeUninit<Sms20Controller>, config),
+            error,
+        )
+    }
+}
+
+/// The outcome of an init entry point to the caller: the code, and the error (or `SMS20_OK`)
+/// into `error` when it is not null.
+///
+/// # Safety
+/// `error` is null or points to a writable `Sms20ConfigError`.
+pub(crate) unsafe fn report_init(
+    outcome: Result<(), Sms20ConfigError>,
+    error: *mut Sms20ConfigError,
+) -> i32 {
+    let e = outcome.err().unwrap_or(config_error(SMS20_OK, -1, 0.0));
     if !error.is_null() {
         // SAFETY: non-null, and the caller provides room for one Sms20ConfigError.
         unsafe { error.write(e) };
     }
     e.code
+}
+
+/// The pointer checks of an init entry point: both non-null, the slot aligned to `align`.
+pub(crate) fn check_init_pointers<T>(
+    slot: *mut T,
+    align: usize,
+    config: *const Sms20Config,
+) -> Result<(), Sms20ConfigError> {
+    if slot.is_null() || config.is_null() {
+        return Err(config_error(SMS20_ERR_NULL, -1, 0.0));
+    }
+    if (slot as usize) % align != 0 {
+        return Err(config_error(SMS20_ERR_ALIGN, -1, 0.0));
+    }
+    Ok(())
 }
 
 /// One control step at time `t` (s from the start of the manoeuvre) and state `x` =
@@ -330,12 +359,7 @@ unsafe fn init_checked(
     slot: *mut MaybeUninit<Sms20Controller>,
     config: *const Sms20Config,
 ) -> Result<(), Sms20ConfigError> {
-    if slot.is_null() || config.is_null() {
-        return Err(config_error(SMS20_ERR_NULL, -1, 0.0));
-    }
-    if (slot as usize) % SMS20_CONTROLLER_ALIGN != 0 {
-        return Err(config_error(SMS20_ERR_ALIGN, -1, 0.0));
-    }
+    check_init_pointers(slot, SMS20_CONTROLLER_ALIGN, config)?;
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
     let (slot, config) = unsafe { (&mut *slot, &*config) };
     let (config, options) = controller_config(config)?;

@@ -13,10 +13,10 @@
 //! start.
 
 use crate::{
-    care_fields, command_record, config_error, controller_config, error_code, finite_or_zero,
-    margin_fields, mode_code, reject, Sms20Config, Sms20ConfigError, Sms20Health,
-    SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_ALIGN, SMS20_ERR_BUSY, SMS20_ERR_NULL,
-    SMS20_ERR_STEP, SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
+    care_fields, check_init_pointers, command_record, controller_config, error_code,
+    finite_or_zero, margin_fields, mode_code, reject, report_init, Sms20Config, Sms20ConfigError,
+    Sms20Health, SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_BUSY, SMS20_ERR_NULL, SMS20_ERR_STEP,
+    SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
 };
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
@@ -108,16 +108,13 @@ pub unsafe extern "C" fn sms20_two_task_init(
     config: *const Sms20Config,
     error: *mut Sms20ConfigError,
 ) -> i32 {
-    // SAFETY: the caller's contract on `slot`, `config`.
-    let e = match unsafe { init_checked(slot as *mut MaybeUninit<Sms20TwoTask>, config) } {
-        Ok(()) => config_error(SMS20_OK, -1, 0.0),
-        Err(e) => e,
-    };
-    if !error.is_null() {
-        // SAFETY: non-null, and the caller provides room for one Sms20ConfigError.
-        unsafe { error.write(e) };
+    // SAFETY: the caller's contract on `slot`, `config`, `error`.
+    unsafe {
+        report_init(
+            init_checked(slot as *mut MaybeUninit<Sms20TwoTask>, config),
+            error,
+        )
     }
-    e.code
 }
 
 /// Arm at the state `x` (`SMS20_STATES` doubles) of control tick `tick` at time `t`: the LQR
@@ -276,12 +273,7 @@ unsafe fn init_checked(
     slot: *mut MaybeUninit<Sms20TwoTask>,
     config: *const Sms20Config,
 ) -> Result<(), Sms20ConfigError> {
-    if slot.is_null() || config.is_null() {
-        return Err(config_error(SMS20_ERR_NULL, -1, 0.0));
-    }
-    if (slot as usize) % SMS20_TWO_TASK_ALIGN != 0 {
-        return Err(config_error(SMS20_ERR_ALIGN, -1, 0.0));
-    }
+    check_init_pointers(slot, SMS20_TWO_TASK_ALIGN, config)?;
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
     let (slot, config) = unsafe { (&mut *slot, &*config) };
     let (config, options) = controller_config(config)?;
