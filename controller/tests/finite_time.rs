@@ -180,6 +180,6 @@ fn schur_basis_path_equals_dense_reference() {
             .unwrap();
         let d = rel(&k1, &k2);
         assert!(d < 1e-10, "time to go {ttg}: {d:e} ({r1:?} / {r2:?})");
-        assert!(rel(ft.e_matrix(), &dense.e) < 1e-10);
+        assert!(rel(ft.e_matrix().unwrap(), &dense.e) < 1e-10);
     }
 }

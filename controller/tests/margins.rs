@@ -7,7 +7,7 @@
 mod regulator_common;
 
 use controller::control::health::{gramian_reciprocal_condition, Margins};
-use controller::finite_time::FactoredFiniteTime;
+use controller::finite_time::FiniteTimeWorkspace;
 use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
 use controller::regulator::{Law, Mode};
 use nalgebra::{Const, SMatrix, SVector};
@@ -35,7 +35,7 @@ fn finite_time_e<const NX: usize, const NU: usize, const NH: usize>(
     let k_plus = *care.stabilizing();
     care.solve_warm_antistabilizing(a, b, &qm, &rm, &opts)
         .unwrap();
-    let mut ft = FactoredFiniteTime::<NX>::new();
+    let mut ft = FiniteTimeWorkspace::<NX>::new();
     let cl = care.current_closed_loop_minus().unwrap();
     ft.kappa_factored(
         cl,

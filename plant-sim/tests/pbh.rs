@@ -7,7 +7,7 @@
 
 use controller::control::health::gramian_reciprocal_condition;
 use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
-use controller::finite_time::FactoredFiniteTime;
+use controller::finite_time::FiniteTimeWorkspace;
 use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
 use controller::models::SMS20;
 use controller::Data;
@@ -182,7 +182,7 @@ fn controller_gramian_margin(a: &SMatrix<f64, 2, 2>, b: &SMatrix<f64, 2, 2>) -> 
     care.solve_cold(a, b, &q, &r, &opts).unwrap();
     care.solve_warm_antistabilizing(a, b, &q, &r, &opts)
         .unwrap();
-    let mut ft = FactoredFiniteTime::<2>::new();
+    let mut ft = FiniteTimeWorkspace::<2>::new();
     ft.kappa_factored(
         care.current_closed_loop_minus().unwrap(),
         care.g_matrix(),

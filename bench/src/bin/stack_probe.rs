@@ -25,7 +25,7 @@
 use bench::rig;
 
 use controller::dynamics::sdc::Sdc;
-use controller::finite_time::FactoredFiniteTime;
+use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
@@ -330,7 +330,7 @@ fn stage_probes(
     let mut data = Box::new(Data::<20>::new());
     let mut sd = Box::new(Sdc::<20, 40>::new());
     let mut care = Box::new(Care::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
-    let mut fin = Box::new(FactoredFiniteTime::<40>::new());
+    let mut fin = Box::new(FiniteTimeWorkspace::<40>::new());
     let mut k = Box::new(SMatrix::<f64, 40, 40>::zeros());
     let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
     let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));

@@ -15,47 +15,55 @@ use crate::linalg::cholesky::chol_forward_slice;
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
 use crate::linalg::{
-    expm_quasi_triangular, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
-    ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace, SchurForm,
+    expm_quasi_triangular_in, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
+    ExpmVectors, ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace, SchurForm,
 };
-use crate::linalg::{filled, symmetrize};
-use nalgebra::{Const, SMatrix, SVector};
+use crate::linalg::{filled, fro_slice, symmetrize};
+use nalgebra::{Const, SMatrix, SMatrixViewMut, SVector};
 
-/// Buffers of the finite-time gain for `NX` states on the flight path (the Schur basis of the
-/// Riccati solver's closed loop: [`Self::gain_factored`]); what the gain solver holds.
+/// `NX x NX` blocks of scratch the finite-time gain borrows from its caller for one call
+/// (the gain solver lends the Riccati solver's, free after its call:
+/// [`crate::linalg::CareWorkspace::lend`]), column-major slices of at least `NX^2`. Their
+/// roles: the exponential's nine (0 to 8; outside it, 0 is a product's scratch and 1 is
+/// kappa~), 9 P = exp(T (t - Tf)), 10 the Lyapunov right-hand side W and then kappa_f~ - E~.
+pub const FINITE_TIME_SCRATCH: usize = 12;
+const _: () = assert!(FINITE_TIME_SCRATCH == crate::linalg::LENT_BLOCKS);
+
+/// A caller's scratch ([`FINITE_TIME_SCRATCH`] blocks).
+pub type Scratch<'a, 'b> = &'a mut [&'b mut [f64]; FINITE_TIME_SCRATCH];
+
+/// What the finite-time gain for `NX` states keeps on the flight path (the Schur basis of the
+/// Riccati solver's closed loop: [`Self::gain_factored`]); what the gain solver holds. Its
+/// scratch is the caller's ([`FINITE_TIME_SCRATCH`]).
 pub struct FactoredFiniteTime<const NX: usize> {
-    expm: ExpmWorkspace<Const<NX>>,
+    expm: ExpmVectors<Const<NX>>,
     chol: CholeskyWorkspace<Const<NX>>,
-    /// Cholesky factor of `kappa_schur` (valid when `kappa_state` is `Factored`).
+    /// Cholesky factor of kappa~ = U' kappa(t) U (valid when `kappa_state` is `Factored`).
     chol_kappa: CholeskyWorkspace<Const<NX>>,
     kappa_state: Kappa,
-    /// E of the algebraic Lyapunov equation (dense path [`FiniteTimeWorkspace::gain`]; after [`Self::gain_factored`] call
-    /// [`Self::e_matrix`], which forms it from `e_schur`).
-    pub e: SMatrix<f64, NX, NX>,
-    /// U' kappa(t) U, kappa in the Schur basis of Acl ([`Self::gain_factored`]).
-    pub kappa_schur: SMatrix<f64, NX, NX>,
-    /// U' E U ([`Self::gain_factored`]).
+    /// U' E U ([`Self::gain_factored`]; E itself: [`Self::e_into`]).
     pub e_schur: SMatrix<f64, NX, NX>,
-    /// exp(Acl (t - Tf)) (dense path) or exp(T (t - Tf)) (Schur basis, factored path).
-    pub phi: SMatrix<f64, NX, NX>,
+    /// U' of the last gain's closed loop (the command's K(t) v reads it).
     ut: SMatrix<f64, NX, NX>,
-    /// Whether `e` holds the E of the last gain (it is formed from `e_schur` on demand).
-    e_form: EForm,
-    tmp: SMatrix<f64, NX, NX>,
-    tmp2: SMatrix<f64, NX, NX>,
     ext: [usize; NX],
 }
 
-/// The flight path's buffers plus the dense reference path's own ([`Self::gain`]: its own
-/// Schur factorisation of Acl and the dense exponential). Derefs to [`FactoredFiniteTime`], so
-/// every flight-path method and field is reached through it too.
+/// The flight path plus the dense reference path's own buffers ([`Self::gain`]: its own
+/// Schur factorisation of Acl and the dense exponential) and a scratch of its own, so that
+/// its flight-path methods take no scratch argument. Derefs to [`FactoredFiniteTime`].
 pub struct FiniteTimeWorkspace<const NX: usize> {
     factored: FactoredFiniteTime<NX>,
+    scratch: [SMatrix<f64, NX, NX>; FINITE_TIME_SCRATCH],
+    expm: ExpmWorkspace<Const<NX>>,
     lyap: LyapunovWorkspace<Const<NX>>,
     /// Acl = A - S K- (dense reference path [`Self::gain`]).
     pub acl: SMatrix<f64, NX, NX>,
     /// kappa(t) (dense reference path [`Self::gain`] only).
     pub kappa: SMatrix<f64, NX, NX>,
+    /// E: of the dense path's [`Self::gain`], or formed by [`Self::e_matrix`].
+    pub e: SMatrix<f64, NX, NX>,
+    /// exp(Acl (t - Tf)) of the dense path.
+    pub phi: SMatrix<f64, NX, NX>,
 }
 
 /// Whether kappa(t) is factored in `chol_kappa` (what [`FactoredFiniteTime::riccati`] and
@@ -69,13 +77,28 @@ enum Kappa {
     },
 }
 
-/// Where the workspace's E lives.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum EForm {
-    /// Only `e_schur` = U' E U is current (the factored path); `e` is formed on demand.
-    SchurBasis,
-    /// `e` holds E (the dense path, or formed from `e_schur`).
-    Formed,
+/// The caller's blocks cut to `NX^2` (an error names a short one).
+fn blocks<'s, const NX: usize>(
+    scratch: &'s mut [&mut [f64]; FINITE_TIME_SCRATCH],
+) -> Result<[&'s mut [f64]; FINITE_TIME_SCRATCH], LinalgError> {
+    let nn = NX * NX;
+    if let Some(short) = scratch.iter().find(|b| b.len() < nn) {
+        return Err(LinalgError::DimensionMismatch {
+            what: "finite-time scratch: a block shorter than NX x NX",
+            expected: (nn, 1),
+            got: (short.len(), 1),
+        });
+    }
+    Ok(scratch.each_mut().map(|b| &mut b[..nn]))
+}
+
+/// `dst = src'` for `NX x NX` column-major slices.
+fn transpose_into<const NX: usize>(src: &[f64], dst: &mut [f64]) {
+    for j in 0..NX {
+        for i in 0..NX {
+            dst[i * NX + j] = src[j * NX + i];
+        }
+    }
 }
 
 /// Sum of squares of the symmetric residual P + P' - W (P = T E~, both NX x NX column-major)
@@ -125,18 +148,12 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// Every buffer zero, at compile time (an unconfigured controller's; its owner calls
     /// [`Self::set_expm_options`] before the first gain).
     pub const ZEROED: Self = FactoredFiniteTime {
-        expm: ExpmWorkspace::ZEROED,
+        expm: ExpmVectors::ZEROED,
         chol: CholeskyWorkspace::ZEROED,
         chol_kappa: CholeskyWorkspace::ZEROED,
         kappa_state: Kappa::NotFactored,
-        e: filled(0.0),
-        kappa_schur: filled(0.0),
         e_schur: filled(0.0),
-        phi: filled(0.0),
         ut: filled(0.0),
-        e_form: EForm::SchurBasis,
-        tmp: filled(0.0),
-        tmp2: filled(0.0),
         ext: [0; NX],
     };
 
@@ -145,16 +162,6 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     pub fn set_expm_options(&mut self) {
         self.expm.estimate_condition = false;
         self.expm.allow_split = true;
-    }
-
-    /// Inverse of the symmetric positive definite `src` into `dst` by Cholesky.
-    fn spd_inverse(
-        chol: &mut CholeskyWorkspace<Const<NX>>,
-        src: &SMatrix<f64, NX, NX>,
-        dst: &mut SMatrix<f64, NX, NX>,
-    ) -> Result<(), LinalgError> {
-        chol.factor(src)?;
-        chol.inverse_to(dst)
     }
 
     /// The finite-time Riccati solution K(t) into `k`: [`Self::kappa_factored`] followed by
@@ -169,20 +176,22 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         t: f64,
         tf: f64,
         k: &mut SMatrix<f64, NX, NX>,
+        scratch: Scratch,
     ) -> Result<FiniteTimeReport, LinalgError> {
-        let rep = self.kappa_factored(cl, g, k_minus, f, t, tf)?;
-        self.riccati(k_minus, k)?;
+        let rep = self.kappa_factored(cl, g, k_minus, f, t, tf, scratch)?;
+        self.riccati(k_minus, k, scratch)?;
         Ok(rep)
     }
 
     /// kappa(t) in the Schur basis of the factored closed loop `cl` (Acl = A - S K- = U T U',
     /// e.g. [`crate::linalg::CareWorkspace::current_closed_loop_minus`]) and its Cholesky
     /// factor, from `g` with S = G G' ([`crate::linalg::CareWorkspace::g_matrix`]), K-, the
-    /// diagonal `f` of the terminal weight F, at `t` with horizon `tf`. One triangular Lyapunov
-    /// solve, one quasi-triangular exponential, two Cholesky factorisations and a few dense
-    /// products; K(t) then follows from [`Self::riccati`] (the matrix) or
-    /// [`Self::riccati_times`] (K(t) v, all a command needs). Also fills `e_schur`,
-    /// `kappa_schur` and `phi`; errors when F - K- or kappa(t) is not positive definite.
+    /// diagonal `f` of the terminal weight F, at `t` with horizon `tf`, in the caller's
+    /// `scratch`. One triangular Lyapunov solve, one quasi-triangular exponential, two
+    /// Cholesky factorisations and a few dense products; K(t) then follows from
+    /// [`Self::riccati`] (the matrix) or [`Self::riccati_times`] (K(t) v, all a command
+    /// needs). Also fills `e_schur`; errors when F - K- or kappa(t) is not positive definite.
+    #[allow(clippy::too_many_arguments)]
     pub fn kappa_factored<const NU: usize>(
         &mut self,
         cl: &SchurForm<Const<NX>>,
@@ -191,6 +200,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         f: &SVector<f64, NX>,
         t: f64,
         tf: f64,
+        scratch: Scratch,
     ) -> Result<FiniteTimeReport, LinalgError> {
         self.kappa_state = Kappa::NotFactored;
         if !cl.is_factored() {
@@ -203,14 +213,15 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
                 what: "finite-time gain: t or Tf",
             });
         }
+        let mut s = blocks::<NX>(scratch)?;
         let (_, tm) = cl.schur();
         self.ut.copy_from(&cl.ut);
-        self.weight_in_schur_basis(g);
+        let [tmp, kappa, .., phi, rhs, _] = &mut s;
+        self.weight_in_schur_basis(g, tmp, phi, rhs);
         // E~: T E~ + E~ T' = W.
-        self.e_schur.copy_from(&self.tmp2);
+        self.e_schur.as_mut_slice().copy_from_slice(rhs);
         cl.solve_schur_basis(LyapunovForm::Standard, &mut self.e_schur)?;
-        self.e_form = EForm::SchurBasis;
-        let lyapunov_residual = self.schur_lyapunov_residual(tm);
+        let lyapunov_residual = self.schur_lyapunov_residual(tm, tmp, rhs);
         if !lyapunov_residual.is_finite() {
             return Err(LinalgError::NonFinite {
                 what: "finite-time E",
@@ -219,9 +230,9 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         // E > 0 needs no factorisation here: Acl is certified anti-Hurwitz and S >= 0, so
         // E = int_0^inf exp(-Acl s) S exp(-Acl' s) ds; kappa(t) (factored below) is checked,
         // and the hand-over's K- + E^-1 factors E.
-        self.terminal_kappa_minus_e(cl, k_minus, f)?;
+        self.terminal_kappa_minus_e(cl, k_minus, f, tmp, rhs, kappa)?;
         let time_to_go = tf - t;
-        let ex = self.propagate_kappa(tm, time_to_go)?;
+        let ex = self.propagate_kappa(tm, time_to_go, &mut s)?;
         self.kappa_state = Kappa::Factored { time_to_go };
         Ok(FiniteTimeReport {
             lyapunov_residual,
@@ -233,13 +244,19 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         })
     }
 
-    /// W = U' S U = H H' into `tmp2`, with H = U' G (n x m); the leading zero rows of G (the
-    /// SDC's B = [0; M^-1]) drop out of H. Uses `tmp` and `phi` as scratch.
-    fn weight_in_schur_basis<const NU: usize>(&mut self, g: &SMatrix<f64, NX, NU>) {
+    /// W = U' S U = H H' into `w`, with H = U' G (n x m); the leading zero rows of G (the
+    /// SDC's B = [0; M^-1]) drop out of H. `h` and `ht` are scratch.
+    fn weight_in_schur_basis<const NU: usize>(
+        &self,
+        g: &SMatrix<f64, NX, NU>,
+        h: &mut [f64],
+        ht: &mut [f64],
+        w: &mut [f64],
+    ) {
         let zero_rows = (0..NX)
             .take_while(|&i| (0..NU).all(|j| g[(i, j)] == 0.0))
             .count();
-        let h = &mut self.tmp.as_mut_slice()[..NX * NU];
+        let h = &mut h[..NX * NU];
         dense::gemm_strided(
             1.0,
             &self.ut.as_slice()[zero_rows * NX..],
@@ -254,40 +271,38 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
             h,
             NX,
         );
-        let ht = &mut self.phi.as_mut_slice()[..NX * NU];
+        let ht = &mut ht[..NX * NU];
         for j in 0..NU {
             for i in 0..NX {
                 ht[i * NU + j] = h[j * NX + i];
             }
         }
-        dense::mul_sym(h, NX, NU, ht, self.tmp2.as_mut_slice());
+        dense::mul_sym(h, NX, NU, ht, w);
     }
 
-    /// Relative residual of T E~ + E~ T' = W (`e_schur`, W in `tmp2`; `tmp` and, when the
-    /// squares leave the range of f64, `tmp2` are overwritten). Frobenius norms are those of
-    /// the original basis; the real Schur form itself is backward stable.
-    fn schur_lyapunov_residual(&mut self, tm: &SMatrix<f64, NX, NX>) -> f64 {
+    /// Relative residual of T E~ + E~ T' = W (`e_schur`, W in `w`; `tmp` and, when the
+    /// squares leave the range of f64, `w` are overwritten). Frobenius norms are those of the
+    /// original basis; the real Schur form itself is backward stable.
+    fn schur_lyapunov_residual(
+        &mut self,
+        tm: &SMatrix<f64, NX, NX>,
+        tmp: &mut [f64],
+        w: &mut [f64],
+    ) -> f64 {
         qt::extents(tm.as_slice(), NX, &mut self.ext);
-        qt::mul_full(
-            tm.as_slice(),
-            self.e_schur.as_slice(),
-            self.tmp.as_mut_slice(),
-            NX,
-            &self.ext,
-        );
-        let w_norm = norm_fro(&self.tmp2);
-        let sum = symmetric_residual_squares::<NX>(self.tmp.as_slice(), self.tmp2.as_slice());
+        qt::mul_full(tm.as_slice(), self.e_schur.as_slice(), tmp, NX, &self.ext);
+        let w_norm = fro_slice(w);
+        let sum = symmetric_residual_squares::<NX>(tmp, w);
         let num = if sum.is_finite() && sum > 1e-280 {
             crate::linalg::sqrt(sum)
         } else {
             // Squares out of range: the residual matrix itself and its scaled norm.
-            let (p, w) = (self.tmp.as_slice(), self.tmp2.as_mut_slice());
             for j in 0..NX {
                 for i in 0..NX {
-                    w[j * NX + i] = p[j * NX + i] + p[i * NX + j] - w[j * NX + i];
+                    w[j * NX + i] = tmp[j * NX + i] + tmp[i * NX + j] - w[j * NX + i];
                 }
             }
-            norm_fro(&self.tmp2)
+            fro_slice(w)
         };
         let den = 2.0 * norm_fro(tm) * norm_fro(&self.e_schur) + w_norm;
         if den > 0.0 {
@@ -297,81 +312,66 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         }
     }
 
-    /// U' kappa_f U into `kappa_schur` and kappa_f~ - E~ into `tmp2`: U' (F - K-)^-1 U = Z' Z
-    /// with F - K- = L L' and Z = L^-1 U (one Cholesky factorisation, one triangular solve and
-    /// one symmetric product; no inverse).
+    /// U' kappa_f U into `kappa` and kappa_f~ - E~ into `d`: U' (F - K-)^-1 U = Z' Z with
+    /// F - K- = L L' and Z = L^-1 U (one Cholesky factorisation, one triangular solve and one
+    /// symmetric product; no inverse). `tmp` is scratch.
+    #[allow(clippy::too_many_arguments)]
     fn terminal_kappa_minus_e(
         &mut self,
         cl: &SchurForm<Const<NX>>,
         k_minus: &SMatrix<f64, NX, NX>,
         f: &SVector<f64, NX>,
+        tmp: &mut [f64],
+        d: &mut [f64],
+        kappa: &mut [f64],
     ) -> Result<(), LinalgError> {
-        self.tmp.copy_from(k_minus);
-        self.tmp.neg_mut();
+        for (t, k) in tmp.iter_mut().zip(k_minus.as_slice()) {
+            *t = -*k;
+        }
         for i in 0..NX {
-            self.tmp[(i, i)] += f[i];
+            tmp[i * NX + i] += f[i];
         }
         self.chol
-            .factor(&self.tmp)
+            .factor_slice(tmp)
             .map_err(|_| LinalgError::NotPositiveDefinite {
                 what: "finite-time F - K- (F >= 0 and K- < 0 required)",
                 index: 0,
             })?;
-        self.tmp2.copy_from(&cl.u);
-        chol_forward_slice(
-            self.chol.factor_l().as_slice(),
-            NX,
-            self.tmp2.as_mut_slice(),
-        );
-        self.tmp2.transpose_to(&mut self.tmp);
-        dense::mul_sym(
-            self.tmp.as_slice(),
-            NX,
-            NX,
-            self.tmp2.as_slice(),
-            self.kappa_schur.as_mut_slice(),
-        );
-        for ((d, k), e) in self
-            .tmp2
-            .iter_mut()
-            .zip(self.kappa_schur.iter())
-            .zip(self.e_schur.iter())
-        {
+        d.copy_from_slice(cl.u.as_slice());
+        chol_forward_slice(self.chol.factor_l().as_slice(), NX, d);
+        transpose_into::<NX>(d, tmp);
+        dense::mul_sym(tmp, NX, NX, d, kappa);
+        for ((d, k), e) in d.iter_mut().zip(kappa.iter()).zip(self.e_schur.iter()) {
             *d = k - e;
         }
         Ok(())
     }
 
-    /// P = exp(T (t - Tf)) into `phi`; kappa~ = E~ + P (kappa_f~ - E~) P' (from `tmp2`) into
-    /// `kappa_schur`, factored in `chol_kappa`.
+    /// P = exp(T (t - Tf)) into block 9 (the exponential in blocks 0 to 8); kappa~ = E~ +
+    /// P (kappa_f~ - E~) P' (from block 10) into block 1, factored in `chol_kappa`.
     fn propagate_kappa(
         &mut self,
         tm: &SMatrix<f64, NX, NX>,
         time_to_go: f64,
+        s: &mut [&mut [f64]; FINITE_TIME_SCRATCH],
     ) -> Result<ExpmReport, LinalgError> {
-        let ex = expm_quasi_triangular(&mut self.expm, tm, -time_to_go, &mut self.phi)?;
-        qt::mul_full(
-            self.phi.as_slice(),
-            self.tmp2.as_slice(),
-            self.tmp.as_mut_slice(),
-            NX,
-            &self.ext,
-        );
+        let [m0, m1, m2, m3, m4, m5, m6, m7, m8, phi, d, _] = s;
+        let mut mats = [m0, m1, m2, m3, m4, m5, m6, m7, m8].map(|m| &mut **m);
+        let ex =
+            expm_quasi_triangular_in(&mut self.expm, &mut mats, tm.as_slice(), -time_to_go, phi)?;
+        let [tmp, kappa, ..] = mats;
+        qt::mul_full(phi, d, tmp, NX, &self.ext);
         // P (kappa_f~ - E~) P' is symmetric: its lower half, mirrored.
-        qt::full_mul_transpose(
-            self.tmp.as_slice(),
-            self.phi.as_slice(),
-            self.kappa_schur.as_mut_slice(),
-            NX,
-            true,
-        );
-        self.kappa_schur += &self.e_schur;
-        self.chol_kappa.factor(&self.kappa_schur).map_err(|_| {
-            LinalgError::NotPositiveDefinite {
+        qt::full_mul_transpose(tmp, phi, kappa, NX, true);
+        for (k, e) in kappa.iter_mut().zip(self.e_schur.iter()) {
+            *k += e;
+        }
+        self.chol_kappa
+            .factor_slice(kappa)
+            .map_err(|_| LinalgError::NotPositiveDefinite {
                 what: "finite-time kappa(t)",
                 index: 0,
-            }
-        })?;
+            })?;
         Ok(ex)
     }
 
@@ -404,9 +404,11 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         &mut self,
         k_minus: &SMatrix<f64, NX, NX>,
         k: &mut SMatrix<f64, NX, NX>,
+        scratch: Scratch,
     ) -> Result<(), LinalgError> {
         self.require_kappa()?;
-        self.k_minus_plus_inverse(true, k_minus, k);
+        let [tmp, tmp2, ..] = blocks::<NX>(scratch)?;
+        self.k_minus_plus_inverse(true, k_minus, k, tmp, tmp2);
         if !k.iter().all(|v| v.is_finite()) {
             return Err(LinalgError::NonFinite {
                 what: "finite-time K(t)",
@@ -436,9 +438,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         }
         Ok(())
     }
-}
 
-impl<const NX: usize> FactoredFiniteTime<NX> {
     /// The controllability and observability margins of the last [`Self::gain_factored`]
     /// (from its E~; the factor of E~ takes `chol`, whose F - K- factor is dead by then, as
     /// [`Self::stabilizing_from_identity`] does).
@@ -446,15 +446,18 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         Margins::of_finite_time(&mut self.chol, &self.e_schur, q)
     }
 
-    /// E = U E~ U' of the last [`Self::gain_factored`] (two dense products, formed once).
-    pub fn e_matrix(&mut self) -> &SMatrix<f64, NX, NX> {
-        if self.e_form == EForm::SchurBasis {
-            self.ut.tr_mul_to(&self.e_schur, &mut self.tmp);
-            self.tmp.mul_to(&self.ut, &mut self.e);
-            symmetrize(&mut self.e);
-            self.e_form = EForm::Formed;
-        }
-        &self.e
+    /// E = U E~ U' of the last [`Self::gain_factored`] into `out` (two dense products).
+    pub fn e_into(
+        &self,
+        out: &mut SMatrix<f64, NX, NX>,
+        scratch: Scratch,
+    ) -> Result<(), LinalgError> {
+        let [tmp, ..] = blocks::<NX>(scratch)?;
+        let mut tmp = SMatrixViewMut::<f64, NX, NX>::from_slice(tmp);
+        self.ut.tr_mul_to(&self.e_schur, &mut tmp);
+        tmp.mul_to(&self.ut, out);
+        symmetrize(out);
+        Ok(())
     }
 
     /// `out = K- + E^-1` from the E of the last [`Self::gain_factored`]: the stabilising
@@ -464,31 +467,29 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         &mut self,
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
+        scratch: Scratch,
     ) -> Result<(), LinalgError> {
+        let [tmp, tmp2, ..] = blocks::<NX>(scratch)?;
         self.chol.factor(&self.e_schur)?;
-        self.k_minus_plus_inverse(false, k_minus, out);
+        self.k_minus_plus_inverse(false, k_minus, out, tmp, tmp2);
         Ok(())
     }
 
-    /// `out = K- + U M^-1 U'` for `M` = kappa~ (`kappa`, factored in `chol_kappa`) or E~
-    /// (factored in `chol`): with `M = L L'` and `X = L^-1 U'`, `K- + X' X`, exactly symmetric.
+    /// `out = K- + U M^-1 U'` for `M` = kappa~ (factored in `chol_kappa`) or E~ (factored in
+    /// `chol`): with `M = L L'` and `X = L^-1 U'`, `K- + X' X`, exactly symmetric.
     fn k_minus_plus_inverse(
-        &mut self,
+        &self,
         kappa: bool,
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
+        x: &mut [f64],
+        xt: &mut [f64],
     ) {
         let l = if kappa { &self.chol_kappa } else { &self.chol }.factor_l();
-        self.tmp.copy_from(&self.ut);
-        chol_forward_slice(l.as_slice(), NX, self.tmp.as_mut_slice());
-        self.tmp.transpose_to(&mut self.tmp2);
-        dense::mul_sym(
-            self.tmp2.as_slice(),
-            NX,
-            NX,
-            self.tmp.as_slice(),
-            out.as_mut_slice(),
-        );
+        x.copy_from_slice(self.ut.as_slice());
+        chol_forward_slice(l.as_slice(), NX, x);
+        transpose_into::<NX>(x, xt);
+        dense::mul_sym(xt, NX, NX, x, out.as_mut_slice());
         *out += k_minus;
         symmetrize(out);
     }
@@ -502,12 +503,86 @@ impl<const NX: usize> Default for FactoredFiniteTime<NX> {
 
 impl<const NX: usize> FiniteTimeWorkspace<NX> {
     pub fn new() -> Self {
+        let mut expm = ExpmWorkspace::new(Const::<NX>);
+        expm.estimate_condition = false;
         FiniteTimeWorkspace {
             factored: FactoredFiniteTime::new(),
+            scratch: [SMatrix::zeros(); FINITE_TIME_SCRATCH],
+            expm,
             lyap: LyapunovWorkspace::new(Const::<NX>),
             acl: SMatrix::zeros(),
             kappa: SMatrix::zeros(),
+            e: SMatrix::zeros(),
+            phi: SMatrix::zeros(),
         }
+    }
+
+    /// The flight path's parts and this workspace's scratch as the flight path takes it.
+    fn split(
+        &mut self,
+    ) -> (
+        &mut FactoredFiniteTime<NX>,
+        [&mut [f64]; FINITE_TIME_SCRATCH],
+    ) {
+        let scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
+        (&mut self.factored, scratch)
+    }
+
+    /// [`FactoredFiniteTime::gain_factored`] in this workspace's scratch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn gain_factored<const NU: usize>(
+        &mut self,
+        cl: &SchurForm<Const<NX>>,
+        g: &SMatrix<f64, NX, NU>,
+        k_minus: &SMatrix<f64, NX, NX>,
+        f: &SVector<f64, NX>,
+        t: f64,
+        tf: f64,
+        k: &mut SMatrix<f64, NX, NX>,
+    ) -> Result<FiniteTimeReport, LinalgError> {
+        let (ft, mut scratch) = self.split();
+        ft.gain_factored(cl, g, k_minus, f, t, tf, k, &mut scratch)
+    }
+
+    /// [`FactoredFiniteTime::kappa_factored`] in this workspace's scratch.
+    pub fn kappa_factored<const NU: usize>(
+        &mut self,
+        cl: &SchurForm<Const<NX>>,
+        g: &SMatrix<f64, NX, NU>,
+        k_minus: &SMatrix<f64, NX, NX>,
+        f: &SVector<f64, NX>,
+        t: f64,
+        tf: f64,
+    ) -> Result<FiniteTimeReport, LinalgError> {
+        let (ft, mut scratch) = self.split();
+        ft.kappa_factored(cl, g, k_minus, f, t, tf, &mut scratch)
+    }
+
+    /// [`FactoredFiniteTime::riccati`] in this workspace's scratch.
+    pub fn riccati(
+        &mut self,
+        k_minus: &SMatrix<f64, NX, NX>,
+        k: &mut SMatrix<f64, NX, NX>,
+    ) -> Result<(), LinalgError> {
+        let (ft, mut scratch) = self.split();
+        ft.riccati(k_minus, k, &mut scratch)
+    }
+
+    /// [`FactoredFiniteTime::stabilizing_from_identity`] in this workspace's scratch.
+    pub fn stabilizing_from_identity(
+        &mut self,
+        k_minus: &SMatrix<f64, NX, NX>,
+        out: &mut SMatrix<f64, NX, NX>,
+    ) -> Result<(), LinalgError> {
+        let (ft, mut scratch) = self.split();
+        ft.stabilizing_from_identity(k_minus, out, &mut scratch)
+    }
+
+    /// E of the last [`Self::gain_factored`], formed into `e`.
+    pub fn e_matrix(&mut self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
+        let scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
+        self.factored.e_into(&mut self.e, &mut { scratch })?;
+        Ok(&self.e)
     }
 
     /// The finite-time Riccati solution K(t) into `k`, from A, S = B R^-1 B', the
@@ -529,34 +604,25 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
             &self.acl,
             s,
             LyapunovForm::Standard,
-            &mut self.factored.e,
+            &mut self.e,
         )?;
-        self.factored.e_form = EForm::Formed;
+        let [tmp, tmp2, ..] = &mut self.scratch;
+        let chol = &mut self.factored.chol;
         // kappa(Tf) = (F - K-)^-1 (positive definite: F >= 0 and K- < 0).
-        self.factored.tmp.copy_from(f);
-        self.factored.tmp -= k_minus;
-        FactoredFiniteTime::spd_inverse(
-            &mut self.factored.chol,
-            &self.factored.tmp,
-            &mut self.factored.tmp2,
-        )?;
-        self.factored.tmp2 -= &self.factored.e;
+        tmp.copy_from(f);
+        *tmp -= k_minus;
+        chol.factor(tmp)?;
+        chol.inverse_to(tmp2)?;
+        *tmp2 -= &self.e;
         let time_to_go = tf - t;
-        let ex = expm_scaled(
-            &mut self.factored.expm,
-            &self.acl,
-            -time_to_go,
-            &mut self.factored.phi,
-        )?;
+        let ex = expm_scaled(&mut self.expm, &self.acl, -time_to_go, &mut self.phi)?;
         // kappa = E + Phi (kappa_f - E) Phi'.
-        self.factored
-            .tmp
-            .gemm(1.0, &self.factored.phi, &self.factored.tmp2, 0.0);
-        self.kappa.copy_from(&self.factored.e);
-        self.kappa
-            .gemm(1.0, &self.factored.tmp, &self.factored.phi.transpose(), 1.0);
+        tmp.gemm(1.0, &self.phi, tmp2, 0.0);
+        self.kappa.copy_from(&self.e);
+        self.kappa.gemm(1.0, tmp, &self.phi.transpose(), 1.0);
         symmetrize(&mut self.kappa);
-        FactoredFiniteTime::spd_inverse(&mut self.factored.chol, &self.kappa, k)?;
+        chol.factor(&self.kappa)?;
+        chol.inverse_to(k)?;
         *k += k_minus;
         Ok(FiniteTimeReport {
             lyapunov_residual: rep.residual,

@@ -261,8 +261,9 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
         let ft = self.factor_kappa(at.t).map_err(StepError::Solver)?;
+        let mut lent = self.care.lend();
         self.finite
-            .riccati(self.care.antistabilizing(), &mut self.k)
+            .riccati(lent.k_minus, &mut self.k, &mut lent.scratch)
             .map_err(StepError::Solver)?;
         self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
@@ -275,21 +276,21 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         ))
     }
 
-    /// kappa(t) of this solve's K- and its closed-loop Schur form.
+    /// kappa(t) of this solve's K- and its closed-loop Schur form, in the Riccati solver's
+    /// scratch (free after its call).
     fn factor_kappa(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
-        let cl = self
-            .care
-            .current_closed_loop_minus()
-            .ok_or(LinalgError::NotReady {
-                what: "finite-time step: no current Schur form of A - S K-",
-            })?;
+        let mut lent = self.care.lend();
+        let cl = lent.closed_loop_minus.ok_or(LinalgError::NotReady {
+            what: "finite-time step: no current Schur form of A - S K-",
+        })?;
         self.finite.kappa_factored(
             cl,
-            self.care.g_matrix(),
-            self.care.antistabilizing(),
+            lent.g,
+            lent.k_minus,
             &self.config.f,
             t,
             self.config.tf,
+            &mut lent.scratch,
         )
     }
 
@@ -312,9 +313,10 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// of the stabilising solution (ignored when E does not factor: the solve then starts from
     /// its own warm start).
     fn seed_from_finite_time(&mut self) {
+        let mut lent = self.care.lend();
         if self
             .finite
-            .stabilizing_from_identity(self.care.antistabilizing(), &mut self.k)
+            .stabilizing_from_identity(lent.k_minus, &mut self.k, &mut lent.scratch)
             .is_ok()
         {
             let _ = self.care.seed_stabilizing(&self.k);

@@ -302,8 +302,26 @@ where
         let n = self.l.nrows();
         self.pivots = None;
         check_shape(a, n, n, "Cholesky input")?;
-        check_finite(a, "Cholesky input")?;
-        self.l.copy_from(a);
+        self.factor_slice(a.as_slice())
+    }
+
+    /// [`Self::factor`] of the column-major `n x n` matrix in `a` (at least `n^2` long).
+    pub fn factor_slice(&mut self, a: &[f64]) -> Result<(), LinalgError> {
+        let n = self.l.nrows();
+        self.pivots = None;
+        let Some(a) = a.get(..n * n) else {
+            return Err(LinalgError::DimensionMismatch {
+                what: "Cholesky input (slice shorter than n x n)",
+                expected: (n * n, 1),
+                got: (a.len(), 1),
+            });
+        };
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(LinalgError::NonFinite {
+                what: "Cholesky input",
+            });
+        }
+        self.l.as_mut_slice().copy_from_slice(a);
         chol_factor_slice(self.l.as_mut_slice(), n).map_err(|index| {
             LinalgError::NotPositiveDefinite {
                 what: "Cholesky input",

@@ -3,6 +3,7 @@
 //! exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Algorithm 2.3).
 
 mod parlett;
+mod workspace;
 
 use super::bartels_stewart::tri_sylvester_split;
 use super::condition::norm1_estimate;
@@ -10,9 +11,10 @@ use super::dense;
 use super::lu::inv_norm1_estimate;
 use super::lu::{lu_factor_slice, lu_solve_slice};
 use super::quasi_triangular as qt;
-use super::{check_finite, check_shape, filled, norm1_slice, LinalgError};
-use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
+use super::{check_finite, check_shape, norm1_slice, LinalgError};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 use parlett::parlett_split;
+pub use workspace::{ExpmVectors, ExpmWorkspace, EXPM_MATRICES};
 
 /// Higham 2005, Table 2.3: largest `||A||_1` for which the degree-`m` Pade approximant has
 /// backward error below the unit roundoff of IEEE double.
@@ -78,114 +80,6 @@ pub struct ExpmReport {
     pub split: usize,
 }
 
-/// Buffers of one `n x n` exponential.
-pub struct ExpmWorkspace<D: Dim>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<D>,
-{
-    a: OMatrix<f64, D, D>,
-    a2: OMatrix<f64, D, D>,
-    a4: OMatrix<f64, D, D>,
-    a6: OMatrix<f64, D, D>,
-    u: OMatrix<f64, D, D>,
-    v: OMatrix<f64, D, D>,
-    tmp: OMatrix<f64, D, D>,
-    ipiv: OVector<usize, D>,
-    x1: OVector<f64, D>,
-    x2: OVector<f64, D>,
-    /// Column extents of the quasi-triangular input (see `quasi_triangular.rs`).
-    ext: OVector<usize, D>,
-    /// Estimate the condition of the Pade denominator (default `true`). Off, the report's
-    /// `denominator_cond1` is NaN: the degree choice bounds it anyway (Higham 2005, 2.5), so a
-    /// caller that only needs the exponential saves the estimate's triangular solves.
-    pub estimate_condition: bool,
-    /// Allow the block Parlett split of [`expm_quasi_triangular`] (default `true`; off, one
-    /// scaling and squaring for the whole matrix).
-    pub allow_split: bool,
-    /// Blocks of the split.
-    b1: OMatrix<f64, D, D>,
-    b2: OMatrix<f64, D, D>,
-}
-
-impl<D: Dim> ExpmWorkspace<D>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<D>,
-{
-    pub fn new(n: D) -> Self {
-        let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
-        ExpmWorkspace {
-            a: z(),
-            a2: z(),
-            a4: z(),
-            a6: z(),
-            u: z(),
-            v: z(),
-            tmp: z(),
-            ipiv: OVector::from_element_generic(n, nalgebra::Const::<1>, 0usize),
-            x1: OVector::zeros_generic(n, nalgebra::Const::<1>),
-            x2: OVector::zeros_generic(n, nalgebra::Const::<1>),
-            ext: OVector::from_element_generic(n, nalgebra::Const::<1>, 0usize),
-            estimate_condition: true,
-            allow_split: true,
-            b1: z(),
-            b2: z(),
-        }
-    }
-}
-
-impl<const N: usize> ExpmWorkspace<Const<N>> {
-    /// Every buffer zero and both options off, at compile time (the all-zero value an
-    /// unconfigured controller's slot takes by a copy of constant memory); the owner sets the
-    /// options it wants ([`Self::new`]'s defaults are both on).
-    pub const ZEROED: Self = ExpmWorkspace {
-        a: filled(0.0),
-        a2: filled(0.0),
-        a4: filled(0.0),
-        a6: filled(0.0),
-        u: filled(0.0),
-        v: filled(0.0),
-        tmp: filled(0.0),
-        ipiv: filled(0),
-        x1: filled(0.0),
-        x2: filled(0.0),
-        ext: filled(0),
-        estimate_condition: false,
-        allow_split: false,
-        b1: filled(0.0),
-        b2: filled(0.0),
-    };
-}
-
-impl<D: Dim> ExpmWorkspace<D>
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<D>,
-{
-    fn buffers(&mut self) -> Buffers<'_> {
-        self.buffers_and_blocks().0
-    }
-
-    /// The buffers of one scaling and squaring, and the two blocks of a split.
-    fn buffers_and_blocks(&mut self) -> (Buffers<'_>, &mut [f64], &mut [f64]) {
-        (
-            Buffers {
-                a: self.a.as_mut_slice(),
-                a2: self.a2.as_mut_slice(),
-                a4: self.a4.as_mut_slice(),
-                a6: self.a6.as_mut_slice(),
-                u: self.u.as_mut_slice(),
-                v: self.v.as_mut_slice(),
-                tmp: self.tmp.as_mut_slice(),
-                x1: self.x1.as_mut_slice(),
-                x2: self.x2.as_mut_slice(),
-                ext: self.ext.as_mut_slice(),
-                ipiv: self.ipiv.as_mut_slice(),
-            },
-            self.b1.as_mut_slice(),
-            self.b2.as_mut_slice(),
-        )
-    }
-}
-
 /// `out = exp(a)`.
 pub fn expm<D: Dim>(
     ws: &mut ExpmWorkspace<D>,
@@ -208,11 +102,12 @@ pub fn expm_scaled<D: Dim>(
 where
     DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
-    let n = ws.a.nrows();
+    let n = ws.dim();
     check_input(n, a, t, out)?;
     let estimate = ws.estimate_condition;
+    let (vectors, [m0, m1, m2, m3, m4, m5, m6, _, _]) = ws.parts();
     scaling_squaring(
-        &mut ws.buffers(),
+        &mut vectors.buffers([m0, m1, m2, m3, m4, m5, m6]),
         a.as_slice(),
         n,
         t,
@@ -287,9 +182,61 @@ pub fn expm_quasi_triangular<D: Dim>(
 where
     DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
-    let n = ws.a.nrows();
-    check_input(n, t, tau, out)?;
-    let ts = t.as_slice();
+    check_input(ws.dim(), t, tau, out)?;
+    let (vectors, mats) = ws.parts();
+    quasi_triangular(vectors, mats, t.as_slice(), tau, out.as_mut_slice())
+}
+
+/// [`expm_quasi_triangular`] on column-major `n x n` slices (`t`, `out`, `n` that of
+/// `vectors`), with its [`EXPM_MATRICES`] matrices in `mats`: memory of the caller's that is
+/// free for the call, e.g. a solver's scratch. The same arithmetic.
+pub fn expm_quasi_triangular_in<D: Dim>(
+    vectors: &mut ExpmVectors<D>,
+    mats: &mut [&mut [f64]; EXPM_MATRICES],
+    t: &[f64],
+    tau: f64,
+    out: &mut [f64],
+) -> Result<ExpmReport, LinalgError>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let nn = vectors.dim() * vectors.dim();
+    let short = mats
+        .iter()
+        .map(|m| m.len())
+        .chain([t.len(), out.len()])
+        .min();
+    if short.is_some_and(|len| len < nn) {
+        return Err(LinalgError::DimensionMismatch {
+            what: "expm_quasi_triangular_in: a slice shorter than n x n",
+            expected: (nn, 1),
+            got: (short.unwrap_or(0), 1),
+        });
+    }
+    if !t[..nn].iter().all(|v| v.is_finite()) {
+        return Err(LinalgError::NonFinite { what: "expm input" });
+    }
+    let mats = mats.each_mut().map(|m| &mut m[..nn]);
+    quasi_triangular(vectors, mats, &t[..nn], tau, &mut out[..nn])
+}
+
+/// The body of both quasi-triangular entry points (shapes and finiteness of `t` checked).
+fn quasi_triangular<D: Dim>(
+    ws: &mut ExpmVectors<D>,
+    [m0, m1, m2, m3, m4, m5, m6, b1, b2]: [&mut [f64]; EXPM_MATRICES],
+    ts: &[f64],
+    tau: f64,
+    o: &mut [f64],
+) -> Result<ExpmReport, LinalgError>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let n = ws.dim();
+    if !tau.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "expm time scale t",
+        });
+    }
     for j in 0..n {
         for i in (j + 2)..n {
             if ts[j * n + i] != 0.0 {
@@ -314,14 +261,14 @@ where
         None
     };
     let estimate = ws.estimate_condition;
-    let (mut bufs, b1, b2) = ws.buffers_and_blocks();
+    let mut bufs = ws.buffers([m0, m1, m2, m3, m4, m5, m6]);
     let Some(m) = split else {
         return scaling_squaring(
             &mut bufs,
             ts,
             n,
             tau,
-            out.as_mut_slice(),
+            o,
             estimate,
             Structure::QuasiTriangular,
         );
@@ -339,7 +286,6 @@ where
     }
     let f22 = &mut rest[..p * p];
     let r22 = scaling_squaring(&mut bufs, &b1[..p * p], p, tau, f22, estimate, qt)?;
-    let o = out.as_mut_slice();
     o.fill(0.0);
     for j in 0..m {
         o[j * n..j * n + m].copy_from_slice(&f11[j * m..j * m + m]);
@@ -355,7 +301,11 @@ where
     tri_sylvester_split(ts, n, m, o).map_err(|_| LinalgError::SingularLyapunovOperator {
         what: "expm Parlett split: T11 and T22 share an eigenvalue",
     })?;
-    check_finite(out, "expm result (overflow)")?;
+    if !o.iter().all(|v| v.is_finite()) {
+        return Err(LinalgError::NonFinite {
+            what: "expm result (overflow)",
+        });
+    }
     Ok(ExpmReport {
         degree: r11.degree.max(r22.degree),
         squarings: r11.squarings.max(r22.squarings),

@@ -21,10 +21,14 @@ pub(crate) mod quasi_triangular;
 mod schur;
 
 pub use care::{
-    Accuracy, BalancedScratch, CareOptions, CarePath, CareReport, CareWorkspace, SolutionReport,
+    Accuracy, BalancedScratch, CareOptions, CarePath, CareReport, CareWorkspace, Lent,
+    SolutionReport, LENT_BLOCKS,
 };
 pub use cholesky::{CholeskyWorkspace, PivotRange};
-pub use expm::{expm, expm_quasi_triangular, expm_scaled, ExpmReport, ExpmWorkspace};
+pub use expm::{
+    expm, expm_quasi_triangular, expm_quasi_triangular_in, expm_scaled, ExpmReport, ExpmVectors,
+    ExpmWorkspace, EXPM_MATRICES,
+};
 pub use lu::{LuReport, LuWorkspace, SolveReport};
 pub use lyapunov::{lyapunov, LyapunovForm, LyapunovReport, LyapunovWorkspace, SchurForm};
 

@@ -32,6 +32,7 @@ mod weights;
 
 pub use balance::BalancedScratch;
 pub use residual::care_residual_norm1;
+pub use scratch::{Lent, LENT_BLOCKS};
 
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;

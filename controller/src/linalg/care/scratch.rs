@@ -1,6 +1,11 @@
 //! The call's `n x n` scratch of the Riccati solver, carved out of the cold start's `h x h`
 //! buffers when they are free (outside the sign iteration and the extraction of K+ and K-),
-//! so that the workspace holds no scratch of its own beside them.
+//! so that the workspace holds no scratch of its own beside them; between calls it lends them
+//! ([`Lent`]).
+
+use super::{Branch, CareWorkspace};
+use crate::linalg::lyapunov::SchurForm;
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 
 /// The `n x n` scratch matrices of a call outside the sign function and the extraction, in
 /// the `h x h` buffers those two use (`h = 2n`: four `n x n` matrices in each), which are free
@@ -44,6 +49,59 @@ impl<'a> Scratch<'a> {
             delta,
             t1,
             t2,
+        }
+    }
+}
+
+/// `n x n` blocks of the scratch a [`CareWorkspace`] lends between its calls ([`Lent`]).
+pub const LENT_BLOCKS: usize = 12;
+
+/// What a successful call leaves for the caller's next computation (the finite-time gain):
+/// read-only views of the solution, beside the workspace's scratch, free until its next call
+/// (which overwrites it): the `h x h` buffers `z`, `zlu`, `zinv` as [`LENT_BLOCKS`] column-major
+/// `n x n` slices.
+pub struct Lent<'a, D: Dim, M: Dim>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D, M>,
+{
+    /// The closed loop `A - S K-` of the last call's `K-`, factored (`None` when the last call
+    /// did not leave it: see [`CareWorkspace::current_closed_loop_minus`]).
+    pub closed_loop_minus: Option<&'a SchurForm<D>>,
+    /// `G` with `S = G G'` of the last call.
+    pub g: &'a OMatrix<f64, D, M>,
+    /// `K-` of the last call.
+    pub k_minus: &'a OMatrix<f64, D, D>,
+    pub scratch: [&'a mut [f64]; LENT_BLOCKS],
+}
+
+impl<D, M, H> CareWorkspace<D, M, H>
+where
+    D: Dim,
+    M: Dim,
+    H: Dim,
+    DefaultAllocator: Allocator<D, D>
+        + Allocator<D>
+        + Allocator<D, M>
+        + Allocator<M, D>
+        + Allocator<M, M>
+        + Allocator<H, H>
+        + Allocator<H>,
+{
+    /// The last call's `K-`, its closed loop and `G`, and the scratch ([`Lent`]).
+    pub fn lend(&mut self) -> Lent<'_, D, M> {
+        let nn = self.n() * self.n();
+        let minus = &self.branches[Branch::Antistabilizing.index()];
+        let mut blocks = self
+            .z
+            .as_mut_slice()
+            .chunks_exact_mut(nn)
+            .chain(self.zlu.as_mut_slice().chunks_exact_mut(nn))
+            .chain(self.zinv.as_mut_slice().chunks_exact_mut(nn));
+        Lent {
+            closed_loop_minus: (self.valid && minus.exact).then_some(&minus.closed_loop),
+            g: &self.g,
+            k_minus: &minus.k,
+            scratch: core::array::from_fn(|_| blocks.next().unwrap_or_default()),
         }
     }
 }
