@@ -248,27 +248,41 @@ impl Branch {
     }
 }
 
-/// One of the two solutions with its stored closed-loop Schur form.
+/// One of the two solutions.
 struct Solution<D: Dim>
 where
     DefaultAllocator: Allocator<D, D>,
 {
     /// `K+` or `K-`.
     k: OMatrix<f64, D, D>,
-    /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
-    /// solves: the chord steps, the finite-time equations).
-    closed_loop: SchurForm<D>,
-    /// `closed_loop` is that of `k` and the current call's data (not of an earlier iterate or
-    /// call).
-    exact: bool,
 }
 
 impl<const N: usize> Solution<Const<N>> {
-    const ZEROED: Self = Solution {
-        k: filled(0.0),
-        closed_loop: SchurForm::ZEROED,
-        exact: false,
-    };
+    const ZEROED: Self = Solution { k: filled(0.0) };
+}
+
+/// Whose closed loop the one stored Schur form is (the flight path solves one branch per call,
+/// so one form serves both: a branch that finds the other's starts with a fresh factorisation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LoopOf {
+    Nothing,
+    /// Of an earlier iterate or call of the branch (the chord steps' operator).
+    Stale(Branch),
+    /// Of the branch's stored solution and the current call's data.
+    Current(Branch),
+}
+
+impl LoopOf {
+    fn branch(self) -> Option<Branch> {
+        match self {
+            LoopOf::Nothing => None,
+            LoopOf::Stale(b) | LoopOf::Current(b) => Some(b),
+        }
+    }
+
+    fn stale(self) -> Self {
+        self.branch().map_or(LoopOf::Nothing, LoopOf::Stale)
+    }
 }
 
 /// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
@@ -288,8 +302,12 @@ where
     /// The weights of the last call that passed their checks: a call with the same weights
     /// skips those checks and the factorisation of R.
     weights: InPlace<CheckedWeights<D, M>>,
-    /// `K+` and `K-` with their closed loops, indexed by [`Branch`].
+    /// `K+` and `K-`, indexed by [`Branch`].
     branches: [Solution<D>; 2],
+    /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
+    /// solves: the chord steps, the finite-time equations), and whose it is.
+    closed_loop: SchurForm<D>,
+    closed_loop_of: LoopOf,
     kg: OMatrix<f64, D, M>,
     kgt: OMatrix<f64, M, D>,
     /// The sign function's iterate, and after it `sign(H)` for the extraction.
@@ -322,6 +340,8 @@ impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Con
         gt: filled(0.0),
         weights: InPlace::empty(CheckedWeights::ZEROED),
         branches: [Solution::ZEROED, Solution::ZEROED],
+        closed_loop: SchurForm::ZEROED,
+        closed_loop_of: LoopOf::Nothing,
         kg: filled(0.0),
         kgt: filled(0.0),
         z: filled(0.0),
@@ -366,16 +386,14 @@ where
     pub(crate) fn zeroed(n: D, m: M, h: H) -> Self {
         let z = || OMatrix::<f64, D, D>::zeros_generic(n, n);
         let zh = || OMatrix::<f64, H, H>::zeros_generic(h, h);
-        let solution = || Solution {
-            k: z(),
-            closed_loop: SchurForm::new(n),
-            exact: false,
-        };
+        let solution = || Solution { k: z() };
         CareWorkspace {
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
             weights: InPlace::empty(CheckedWeights::zeros(n, m)),
             branches: [solution(), solution()],
+            closed_loop: SchurForm::new(n),
+            closed_loop_of: LoopOf::Nothing,
             kg: OMatrix::zeros_generic(n, m),
             kgt: OMatrix::zeros_generic(m, n),
             z: zh(),
@@ -440,21 +458,15 @@ where
         self.history.clear();
     }
 
-    /// Stored Schur form of the last factored `A - S K+` (reusable for Lyapunov solves).
-    pub fn closed_loop_plus(&self) -> &SchurForm<D> {
-        &self.branch(Branch::Stabilizing).closed_loop
-    }
-
-    /// Stored Schur form of the last factored `A - S K-` (the finite-time `Acl`).
-    pub fn closed_loop_minus(&self) -> &SchurForm<D> {
-        &self.branch(Branch::Antistabilizing).closed_loop
-    }
-
     /// The stored Schur form of a branch's closed loop when it is exactly that of the returned
     /// solution and the last call's `A`.
     fn current_closed_loop(&self, branch: Branch) -> Option<&SchurForm<D>> {
-        let b = self.branch(branch);
-        (self.valid && b.exact).then_some(&b.closed_loop)
+        (self.valid && self.closed_loop_of == LoopOf::Current(branch)).then_some(&self.closed_loop)
+    }
+
+    /// The stored Schur form is that of `branch`'s solution and this call's data.
+    pub(super) fn loop_is_current(&self, branch: Branch) -> bool {
+        self.closed_loop_of == LoopOf::Current(branch)
     }
 
     /// The stored Schur form of `A - S K-` when it is exactly that of the returned `K-` and
@@ -480,7 +492,9 @@ where
         let plus = &mut self.branches[Branch::Stabilizing.index()];
         plus.k.copy_from(kp);
         symmetrize(&mut plus.k);
-        plus.exact = false;
+        if self.closed_loop_of.branch() == Some(Branch::Stabilizing) {
+            self.closed_loop_of = self.closed_loop_of.stale();
+        }
         self.history.clear_if_of(Branch::Stabilizing);
         Ok(())
     }
@@ -508,9 +522,7 @@ where
         check_finite(&self.g, "CARE G = B L^-T (R = L L')")?;
         self.half = sdc_half(a.as_slice(), self.g.as_slice(), n, m);
         // New data: no stored Schur form is that of this call's closed loop yet.
-        for b in &mut self.branches {
-            b.exact = false;
-        }
+        self.closed_loop_of = self.closed_loop_of.stale();
         Ok(())
     }
 

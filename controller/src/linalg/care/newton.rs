@@ -4,7 +4,7 @@
 //! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
 //! only when the contraction is poor.
 
-use super::{Accuracy, Branch, CareOptions, CareWorkspace, Scratch, SolutionReport};
+use super::{Accuracy, Branch, CareOptions, CareWorkspace, LoopOf, Scratch, SolutionReport};
 use crate::linalg::dense;
 use crate::linalg::lyapunov::LyapunovForm;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
@@ -30,9 +30,8 @@ where
         branch: Branch,
         a: &OMatrix<f64, D, D>,
     ) -> Result<f64, LinalgError> {
-        let sol = &mut self.branches[branch.index()];
-        sol.exact = false;
-        let lyap = &mut sol.closed_loop;
+        self.closed_loop_of = LoopOf::Nothing;
+        let lyap = &mut self.closed_loop;
         lyap.a.copy_from(a);
         let (n, m) = (self.g.nrows(), self.g.ncols());
         let p = self.half;
@@ -73,9 +72,9 @@ where
         )
         .work;
         lyap.refactor_stored(work)?;
-        sol.exact = true;
+        self.closed_loop_of = LoopOf::Current(branch);
         let x = branch
-            .extreme_real_part(&sol.closed_loop)
+            .extreme_real_part(&self.closed_loop)
             .ok_or(LinalgError::NotReady {
                 what: "CARE closed loop: no Schur form after its factorisation",
             })?;
@@ -97,9 +96,9 @@ where
         for v in res.iter_mut() {
             *v = -*v;
         }
+        self.closed_loop_of = LoopOf::Stale(branch);
         let sol = &mut self.branches[branch.index()];
-        sol.exact = false;
-        sol.closed_loop
+        self.closed_loop
             .solve_raw(LyapunovForm::Transposed, res, delta, w, tmp)?;
         for (k, d) in sol.k.as_mut_slice().iter_mut().zip(delta.iter()) {
             *k += *d;
@@ -189,11 +188,18 @@ where
         opts: &CareOptions,
         min_iterations: usize,
     ) -> Result<SolutionReport, LinalgError> {
-        let closed_loop_real_part = branch
-            .extreme_real_part(&self.branches[branch.index()].closed_loop)
-            .ok_or(LinalgError::NotReady {
-                what: "CARE warm start without a stored Schur form",
-            })?;
+        // The stored form is the other branch's (or none): the first step is a Newton step,
+        // whose factorisation sets the real part (0 until then).
+        let foreign = self.closed_loop_of.branch() != Some(branch);
+        let closed_loop_real_part = if foreign {
+            0.0
+        } else {
+            branch
+                .extreme_real_part(&self.closed_loop)
+                .ok_or(LinalgError::NotReady {
+                    what: "CARE warm start without a stored Schur form",
+                })?
+        };
         let mut rep = SolutionReport {
             accuracy: Accuracy::Converged,
             residual: f64::INFINITY,
@@ -243,10 +249,10 @@ where
                 let projected = rel * libm::pow(ratio, left as f64);
                 ratio > opts.refresh_ratio || projected > opts.accept
             };
-            if poor {
-                if rel <= opts.accept && rel > 0.5 * prev {
-                    return Ok(rep); // rounding-level stagnation
-                }
+            if poor && rel <= opts.accept && rel > 0.5 * prev {
+                return Ok(rep); // rounding-level stagnation
+            }
+            if poor || self.closed_loop_of.branch() != Some(branch) {
                 rep.closed_loop_real_part = self.factor_closed_loop(branch, a)?;
                 rep.schur_factorizations += 1;
             }

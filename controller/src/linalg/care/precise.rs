@@ -74,6 +74,11 @@ where
         check_shape(&scratch.a, n, n, "CARE precise refinement scratch")?;
         check_shape(&scratch.b, n, m, "CARE precise refinement scratch")?;
         let before = self.residual_of(branch, a, q);
+        // The step's operator is K+'s closed loop; the one stored form may be K-'s (the cold
+        // method refines K- last).
+        if !self.loop_is_current(branch) {
+            self.factor_closed_loop(branch, a)?;
+        }
         // KG = hi + lo: hi in scratch.b, lo in the first n m entries of scratch.a.
         let k = &self.branches[branch.index()].k;
         for l in 0..m {

@@ -90,6 +90,7 @@ where
     /// The last call's `K-`, its closed loop and `G`, and the scratch ([`Lent`]).
     pub fn lend(&mut self) -> Lent<'_, D, M> {
         let nn = self.n() * self.n();
+        let current = self.valid && self.loop_is_current(Branch::Antistabilizing);
         let minus = &self.branches[Branch::Antistabilizing.index()];
         let mut blocks = self
             .z
@@ -98,7 +99,7 @@ where
             .chain(self.zlu.as_mut_slice().chunks_exact_mut(nn))
             .chain(self.zinv.as_mut_slice().chunks_exact_mut(nn));
         Lent {
-            closed_loop_minus: (self.valid && minus.exact).then_some(&minus.closed_loop),
+            closed_loop_minus: current.then_some(&self.closed_loop),
             g: &self.g,
             k_minus: &minus.k,
             scratch: core::array::from_fn(|_| blocks.next().unwrap_or_default()),

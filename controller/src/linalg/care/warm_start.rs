@@ -264,7 +264,7 @@ where
                 .warm_one(branch, a, q, opts, min_iterations)
                 .and_then(|mut one| {
                     // `warm_one` returned right after `residual_of` of the final iterate.
-                    if !self.branches[branch.index()].exact {
+                    if !self.loop_is_current(branch) {
                         one.closed_loop_real_part = self.factor_closed_loop(branch, a)?;
                         one.schur_factorizations += 1;
                     }
@@ -295,7 +295,7 @@ where
         let valid = self.valid;
         // The cold method may end on a rounding-level stagnation with the Schur form of the
         // previous iterate: factor the final closed loop so the caller can reuse it.
-        if !self.branches[branch.index()].exact {
+        if !self.loop_is_current(branch) {
             self.valid = false;
             let _ = self.residual_of(branch, a, q);
             let x = self.factor_closed_loop(branch, a)?;
