@@ -333,6 +333,12 @@ fn reflect_lines(m: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: us
 /// `P = P_0 ... P_{n-3}` is accumulated backwards (`P_k` applied to `P_{k+1} ... P_{n-3}`, which
 /// is the identity outside rows and columns `k + 2..`), two thirds of the work of accumulating
 /// forwards.
+///
+/// Out of line: inlined into `real_schur_slice`, its spills (1.7 kB on the A53) stayed on the
+/// stack under the QR sweeps and their callees, the deepest point of a cold control step
+/// (flight-image/README.md, "Memory budget"). `francis_qr` stays inlined: out of line it cost
+/// the x86-64 build 3.6 % more instructions per step.
+#[inline(never)]
 fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
     let kmax = n.saturating_sub(2);
     let (refl, scratch) = work.split_at_mut(kmax * n);

@@ -47,6 +47,11 @@ where
     /// `Z <- sign(H)`, `H = [[A, -S], [-Q, -A']]` (balanced first for `Scaling::Balanced`),
     /// by the scaled Newton iteration `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`,
     /// keeping `J Z` symmetric.
+    ///
+    /// Out of line: inlined into `cold_plus`, its spills (1.7 kB on the A53) stayed on the
+    /// stack under the refinement's Schur factorisations and Lyapunov solves, the deepest
+    /// path of a control step (flight-image/README.md, "Memory budget").
+    #[inline(never)]
     pub(super) fn sign_function(
         &mut self,
         a: &OMatrix<f64, D, D>,
