@@ -18,7 +18,7 @@ use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
 use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
 use crate::multibody::data::Data;
-use crate::multibody::model::Model;
+use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use nalgebra::{Const, SMatrix, SVector};
 
 /// What the Riccati buffers of the [`GainSolver`] hold.
@@ -41,6 +41,43 @@ enum Solution {
 enum Robot<const N: usize> {
     Unset,
     Set(Model<N>),
+}
+
+impl<const N: usize> Robot<N> {
+    /// A `Set` robot of placeholder joints: a first [`Self::set`] switches to it and copies
+    /// the model over it at once (LLVM keeps only the tag of this store).
+    const PLACEHOLDER: Self = {
+        const JOINT: Joint = Joint {
+            name: "",
+            link: "",
+            kind: JointKind::Revolute,
+            parent: None,
+            placement: Pose::IDENTITY,
+            axis: [0.0; 3],
+            screw_home: [0.0; 6],
+            home: Pose::IDENTITY,
+            inertia: Inertia::ZERO,
+        };
+        Robot::Set(Model {
+            name: "",
+            joints: [JOINT; N],
+            tools: [ToolFrame::UNUSED; MAX_TOOL_FRAMES],
+            n_tools: 0,
+        })
+    };
+
+    /// `*self = Robot::Set(*model)`, written where it lies: that expression built the whole
+    /// enum (9.5 kB for 20 joints) on the stack and copied it, the deepest frame of arming in
+    /// place (`sms20_init`, flight-image/README.md "Memory budget"). Here the model is copied
+    /// straight into the `Set` payload.
+    fn set(&mut self, model: &Model<N>) {
+        if let Robot::Unset = self {
+            *self = Self::PLACEHOLDER;
+        }
+        if let Robot::Set(m) = self {
+            *m = *model;
+        }
+    }
 }
 
 /// Which CARE solve a step runs (the inputs are always this step's SDC A, B and the weights).
@@ -135,7 +172,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     ) -> Result<(), ConfigError> {
         model.validate().map_err(ConfigError::Model)?;
         config.check()?;
-        self.model = Robot::Set(*model);
+        self.model.set(model);
         self.config = *config;
         self.data.reset();
         self.sdc.set_constant_blocks();
@@ -235,6 +272,10 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     }
 
     /// LQR: the arming design (armed here at the first state if not yet armed), restamped.
+    /// Out of line, as are the other laws' solves: inlined, the moves of their reports made
+    /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
+    /// "Memory budget").
+    #[inline(never)]
     fn lqr_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
         let mut care = None;
         if self.lqr.is_none() {
@@ -256,7 +297,9 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     }
 
     /// Finite-time SDRE before Tf: only K- is needed (Acl = A - S K-, E and Phi from its Schur
-    /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~.
+    /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~. Out of
+    /// line (see [`Self::lqr_solve`]).
+    #[inline(never)]
     fn finite_time_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
@@ -293,7 +336,9 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         )
     }
 
-    /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X.
+    /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
+    /// (see [`Self::lqr_solve`]).
+    #[inline(never)]
     fn infinite_horizon_solve(&mut self, at: Stamp, x: &SVector<f64, NX>, mode: Mode) -> Solved {
         self.update_sdc(x)?;
         if self.solution == Solution::FiniteTime && self.care.has_solution() {

@@ -125,10 +125,10 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             })),
             Err(e) => Err(e),
         };
-        let (report, error) = match solved {
-            Ok(r) => (Some(r), None),
-            Err(e) => (None, Some(e)),
-        };
+        // By reference: moved out into an `Option`, the report (280 B) had a second copy in
+        // this frame, on the stack under the whole gain solve.
+        let report = solved.as_ref().ok();
+        let error = solved.as_ref().err().copied();
         let Self { solver, law, u, .. } = self;
         let fresh = report.is_some();
         let ch = law.command_by(now, x, u, |g, source, x, u| {
