@@ -311,7 +311,8 @@ int32_t sms20_init(Sms20Controller *slot,
 //
 // # Safety
 // `ctrl` is null or a slot `sms20_init` succeeded on; `x`, `u` are null or point to arrays of
-// the sizes above; `health` is null or points to a writable `Sms20Health`.
+// the sizes above (`x` is read in place during the call and must not change until it
+// returns); `health` is null or points to a writable `Sms20Health`.
 int32_t sms20_step(Sms20Controller *ctrl,
                    double t,
                    const double *x,

@@ -307,7 +307,8 @@ pub(crate) fn check_init_pointers<T>(
 ///
 /// # Safety
 /// `ctrl` is null or a slot `sms20_init` succeeded on; `x`, `u` are null or point to arrays of
-/// the sizes above; `health` is null or points to a writable `Sms20Health`.
+/// the sizes above (`x` is read in place during the call and must not change until it
+/// returns); `health` is null or points to a writable `Sms20Health`.
 #[no_mangle]
 pub unsafe extern "C" fn sms20_step(
     ctrl: *mut Sms20Controller,
@@ -323,11 +324,11 @@ pub unsafe extern "C" fn sms20_step(
     let (ctrl, x, u) = unsafe {
         (
             &mut *ctrl,
-            &*(x as *const [f64; SMS20_STATES]),
+            state_in_place(x),
             &mut *(u as *mut [f64; SMS20_DOF]),
         )
     };
-    let h = ctrl.step(t, &SVector::from(*x));
+    let h = ctrl.step(t, x);
     u.copy_from_slice(ctrl.u.as_slice());
     if !health.is_null() {
         // SAFETY: non-null, and the caller provides room for one Sms20Health.
@@ -338,6 +339,24 @@ pub unsafe extern "C" fn sms20_step(
     } else {
         SMS20_ERR_STEP
     }
+}
+
+/// The caller's state array read in place as the controller's state vector: a copy
+/// (`SVector::from(*x)`, 320 B) would sit in the entry point's frame under the whole step. An
+/// `SVector<f64, N>` has the layout of `[f64; N]` (nalgebra's `Matrix` is `repr(C)` around its
+/// storage, `ArrayStorage` `repr(transparent)` around `[[f64; N]; 1]`), checked below.
+///
+/// # Safety
+/// `x` is non-null and points to `SMS20_STATES` doubles that stay unchanged while the
+/// reference lives.
+pub(crate) unsafe fn state_in_place<'a>(x: *const f64) -> &'a SVector<f64, SMS20_STATES> {
+    const {
+        assert!(size_of::<SVector<f64, SMS20_STATES>>() == size_of::<[f64; SMS20_STATES]>());
+        assert!(align_of::<SVector<f64, SMS20_STATES>>() == align_of::<f64>());
+    }
+    // SAFETY: the caller's contract, and the same size and alignment (above) of a type that
+    // holds only the array.
+    unsafe { &*(x as *const SVector<f64, SMS20_STATES>) }
 }
 
 /// Forget the warm start and the frozen LQR design (a new manoeuvre from the same slot).
