@@ -43,8 +43,6 @@ pub struct FactoredFiniteTime<const NX: usize> {
     kappa_state: Kappa,
     /// U' E U ([`Self::gain_factored`]; E itself: [`Self::e_into`]).
     pub e_schur: SMatrix<f64, NX, NX>,
-    /// U' of the last gain's closed loop (the command's K(t) v reads it).
-    ut: SMatrix<f64, NX, NX>,
     ext: [usize; NX],
 }
 
@@ -54,6 +52,9 @@ pub struct FactoredFiniteTime<const NX: usize> {
 pub struct FiniteTimeWorkspace<const NX: usize> {
     factored: FactoredFiniteTime<NX>,
     scratch: [SMatrix<f64, NX, NX>; FINITE_TIME_SCRATCH],
+    /// U' of the closed loop of the last [`Self::kappa_factored`] (the flight path reads the
+    /// Riccati solver's).
+    ut: SMatrix<f64, NX, NX>,
     expm: ExpmWorkspace<Const<NX>>,
     lyap: LyapunovWorkspace<Const<NX>>,
     /// Acl = A - S K- (dense reference path [`Self::gain`]).
@@ -153,7 +154,6 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         chol_kappa: CholeskyWorkspace::ZEROED,
         kappa_state: Kappa::NotFactored,
         e_schur: filled(0.0),
-        ut: filled(0.0),
         ext: [0; NX],
     };
 
@@ -179,7 +179,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         scratch: Scratch,
     ) -> Result<FiniteTimeReport, LinalgError> {
         let rep = self.kappa_factored(cl, g, k_minus, f, t, tf, scratch)?;
-        self.riccati(k_minus, k, scratch)?;
+        self.riccati(&cl.ut, k_minus, k, scratch)?;
         Ok(rep)
     }
 
@@ -215,9 +215,8 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         }
         let mut s = blocks::<NX>(scratch)?;
         let (_, tm) = cl.schur();
-        self.ut.copy_from(&cl.ut);
         let [tmp, kappa, .., phi, rhs, _] = &mut s;
-        self.weight_in_schur_basis(g, tmp, phi, rhs);
+        self.weight_in_schur_basis(&cl.ut, g, tmp, phi, rhs);
         // E~: T E~ + E~ T' = W.
         self.e_schur.as_mut_slice().copy_from_slice(rhs);
         cl.solve_schur_basis(LyapunovForm::Standard, &mut self.e_schur)?;
@@ -248,6 +247,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// SDC's B = [0; M^-1]) drop out of H. `h` and `ht` are scratch.
     fn weight_in_schur_basis<const NU: usize>(
         &self,
+        ut: &SMatrix<f64, NX, NX>,
         g: &SMatrix<f64, NX, NU>,
         h: &mut [f64],
         ht: &mut [f64],
@@ -259,7 +259,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         let h = &mut h[..NX * NU];
         dense::gemm_strided(
             1.0,
-            &self.ut.as_slice()[zero_rows * NX..],
+            &ut.as_slice()[zero_rows * NX..],
             0,
             NX,
             NX,
@@ -402,13 +402,14 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// K-): with kappa~ = L L' and X = L^-1 U', K(t) = K- + X' X, exactly symmetric.
     pub fn riccati(
         &mut self,
+        ut: &SMatrix<f64, NX, NX>,
         k_minus: &SMatrix<f64, NX, NX>,
         k: &mut SMatrix<f64, NX, NX>,
         scratch: Scratch,
     ) -> Result<(), LinalgError> {
         self.require_kappa()?;
         let [tmp, tmp2, ..] = blocks::<NX>(scratch)?;
-        self.k_minus_plus_inverse(true, k_minus, k, tmp, tmp2);
+        self.k_minus_plus_inverse(true, ut, k_minus, k, tmp, tmp2);
         if !k.iter().all(|v| v.is_finite()) {
             return Err(LinalgError::NonFinite {
                 what: "finite-time K(t)",
@@ -421,15 +422,16 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// same K-): two matrix-vector products and two triangular solves, without forming K(t).
     pub fn riccati_times(
         &mut self,
+        ut: &SMatrix<f64, NX, NX>,
         k_minus: &SMatrix<f64, NX, NX>,
         v: &SVector<f64, NX>,
         out: &mut SVector<f64, NX>,
     ) -> Result<(), LinalgError> {
         self.require_kappa()?;
         let mut y = SVector::<f64, NX>::zeros();
-        gemv(&mut y, &self.ut, v, 0.0);
+        gemv(&mut y, ut, v, 0.0);
         self.chol_kappa.solve_in_place(&mut y)?;
-        gemv_tr(out, &self.ut, &y);
+        gemv_tr(out, ut, &y);
         gemv(out, k_minus, v, 1.0);
         if !out.iter().all(|x| x.is_finite()) {
             return Err(LinalgError::NonFinite {
@@ -449,13 +451,14 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// E = U E~ U' of the last [`Self::gain_factored`] into `out` (two dense products).
     pub fn e_into(
         &self,
+        ut: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
         scratch: Scratch,
     ) -> Result<(), LinalgError> {
         let [tmp, ..] = blocks::<NX>(scratch)?;
         let mut tmp = SMatrixViewMut::<f64, NX, NX>::from_slice(tmp);
-        self.ut.tr_mul_to(&self.e_schur, &mut tmp);
-        tmp.mul_to(&self.ut, out);
+        ut.tr_mul_to(&self.e_schur, &mut tmp);
+        tmp.mul_to(ut, out);
         symmetrize(out);
         Ok(())
     }
@@ -465,13 +468,14 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     /// hand-over).
     pub fn stabilizing_from_identity(
         &mut self,
+        ut: &SMatrix<f64, NX, NX>,
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
         scratch: Scratch,
     ) -> Result<(), LinalgError> {
         let [tmp, tmp2, ..] = blocks::<NX>(scratch)?;
         self.chol.factor(&self.e_schur)?;
-        self.k_minus_plus_inverse(false, k_minus, out, tmp, tmp2);
+        self.k_minus_plus_inverse(false, ut, k_minus, out, tmp, tmp2);
         Ok(())
     }
 
@@ -480,13 +484,14 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     fn k_minus_plus_inverse(
         &self,
         kappa: bool,
+        ut: &SMatrix<f64, NX, NX>,
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
         x: &mut [f64],
         xt: &mut [f64],
     ) {
         let l = if kappa { &self.chol_kappa } else { &self.chol }.factor_l();
-        x.copy_from_slice(self.ut.as_slice());
+        x.copy_from_slice(ut.as_slice());
         chol_forward_slice(l.as_slice(), NX, x);
         transpose_into::<NX>(x, xt);
         dense::mul_sym(xt, NX, NX, x, out.as_mut_slice());
@@ -508,6 +513,7 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         FiniteTimeWorkspace {
             factored: FactoredFiniteTime::new(),
             scratch: [SMatrix::zeros(); FINITE_TIME_SCRATCH],
+            ut: SMatrix::zeros(),
             expm,
             lyap: LyapunovWorkspace::new(Const::<NX>),
             acl: SMatrix::zeros(),
@@ -518,14 +524,16 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
     }
 
     /// The flight path's parts and this workspace's scratch as the flight path takes it.
+    #[allow(clippy::type_complexity)]
     fn split(
         &mut self,
     ) -> (
         &mut FactoredFiniteTime<NX>,
+        &SMatrix<f64, NX, NX>,
         [&mut [f64]; FINITE_TIME_SCRATCH],
     ) {
         let scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
-        (&mut self.factored, scratch)
+        (&mut self.factored, &self.ut, scratch)
     }
 
     /// [`FactoredFiniteTime::gain_factored`] in this workspace's scratch.
@@ -540,7 +548,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         tf: f64,
         k: &mut SMatrix<f64, NX, NX>,
     ) -> Result<FiniteTimeReport, LinalgError> {
-        let (ft, mut scratch) = self.split();
+        self.ut.copy_from(&cl.ut);
+        let (ft, _, mut scratch) = self.split();
         ft.gain_factored(cl, g, k_minus, f, t, tf, k, &mut scratch)
     }
 
@@ -554,7 +563,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         t: f64,
         tf: f64,
     ) -> Result<FiniteTimeReport, LinalgError> {
-        let (ft, mut scratch) = self.split();
+        self.ut.copy_from(&cl.ut);
+        let (ft, _, mut scratch) = self.split();
         ft.kappa_factored(cl, g, k_minus, f, t, tf, &mut scratch)
     }
 
@@ -564,8 +574,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         k_minus: &SMatrix<f64, NX, NX>,
         k: &mut SMatrix<f64, NX, NX>,
     ) -> Result<(), LinalgError> {
-        let (ft, mut scratch) = self.split();
-        ft.riccati(k_minus, k, &mut scratch)
+        let (ft, ut, mut scratch) = self.split();
+        ft.riccati(ut, k_minus, k, &mut scratch)
     }
 
     /// [`FactoredFiniteTime::stabilizing_from_identity`] in this workspace's scratch.
@@ -574,14 +584,15 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
         k_minus: &SMatrix<f64, NX, NX>,
         out: &mut SMatrix<f64, NX, NX>,
     ) -> Result<(), LinalgError> {
-        let (ft, mut scratch) = self.split();
-        ft.stabilizing_from_identity(k_minus, out, &mut scratch)
+        let (ft, ut, mut scratch) = self.split();
+        ft.stabilizing_from_identity(ut, k_minus, out, &mut scratch)
     }
 
     /// E of the last [`Self::gain_factored`], formed into `e`.
     pub fn e_matrix(&mut self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
         let scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
-        self.factored.e_into(&mut self.e, &mut { scratch })?;
+        self.factored
+            .e_into(&self.ut, &mut self.e, &mut { scratch })?;
         Ok(&self.e)
     }
 

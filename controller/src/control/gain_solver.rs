@@ -305,8 +305,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
         let ft = self.factor_kappa(at.t).map_err(StepError::Solver)?;
         let mut lent = self.care.lend();
+        let cl = lent
+            .closed_loop_minus
+            .ok_or(StepError::Solver(NO_CLOSED_LOOP))?;
         self.finite
-            .riccati(lent.k_minus, &mut self.k, &mut lent.scratch)
+            .riccati(&cl.ut, lent.k_minus, &mut self.k, &mut lent.scratch)
             .map_err(StepError::Solver)?;
         self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
@@ -323,9 +326,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// scratch (free after its call).
     fn factor_kappa(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
         let mut lent = self.care.lend();
-        let cl = lent.closed_loop_minus.ok_or(LinalgError::NotReady {
-            what: "finite-time step: no current Schur form of A - S K-",
-        })?;
+        let cl = lent.closed_loop_minus.ok_or(NO_CLOSED_LOOP)?;
         self.finite.kappa_factored(
             cl,
             lent.g,
@@ -359,9 +360,12 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// its own warm start).
     fn seed_from_finite_time(&mut self) {
         let mut lent = self.care.lend();
+        let Some(cl) = lent.closed_loop_minus else {
+            return;
+        };
         if self
             .finite
-            .stabilizing_from_identity(lent.k_minus, &mut self.k, &mut lent.scratch)
+            .stabilizing_from_identity(&cl.ut, lent.k_minus, &mut self.k, &mut lent.scratch)
             .is_ok()
         {
             let _ = self.care.seed_stabilizing(&self.k);
@@ -464,9 +468,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             }
             (Solution::Infinite, Some(i)) => gemv(u, &self.gains[i].x, &dx, 0.0),
             (Solution::FiniteTime, Some(_)) => {
+                // kappa(t) pairs with the Riccati solver's K- and closed loop, untouched since
+                // the finite-time solve (`Solution::FiniteTime`).
+                let cl = self
+                    .care
+                    .current_closed_loop_minus()
+                    .ok_or(StepError::Solver(NO_CLOSED_LOOP))?;
                 let mut kdx = SVector::<f64, NX>::zeros();
                 self.finite
-                    .riccati_times(self.care.antistabilizing(), &dx, &mut kdx)
+                    .riccati_times(&cl.ut, self.care.antistabilizing(), &dx, &mut kdx)
                     .map_err(StepError::Solver)?;
                 gemv_tr(u, &self.sdc.b, &kdx);
                 for i in 0..N {
@@ -496,6 +506,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// Size of the solver's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
 }
+
+/// The finite-time law without the current Schur form of A - S K-.
+const NO_CLOSED_LOOP: LinalgError = LinalgError::NotReady {
+    what: "finite-time step: no current Schur form of A - S K-",
+};
 
 /// Mode, CARE figures, Lyapunov residual and margins of one successful solve of one law.
 type Solved = Result<(Mode, Option<CareReport>, Option<f64>, Option<Margins>), StepError>;

@@ -22,6 +22,7 @@
 //! weights and the factor of R; `scratch.rs` the call's scratch in the cold start's buffers.
 
 mod balance;
+mod closed_loop;
 mod newton;
 mod precise;
 mod residual;
@@ -40,6 +41,7 @@ use super::lyapunov::SchurForm;
 use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
 use balance::Scaling;
+use closed_loop::LoopOf;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use scratch::Scratch;
@@ -261,30 +263,6 @@ impl<const N: usize> Solution<Const<N>> {
     const ZEROED: Self = Solution { k: filled(0.0) };
 }
 
-/// Whose closed loop the one stored Schur form is (the flight path solves one branch per call,
-/// so one form serves both: a branch that finds the other's starts with a fresh factorisation).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum LoopOf {
-    Nothing,
-    /// Of an earlier iterate or call of the branch (the chord steps' operator).
-    Stale(Branch),
-    /// Of the branch's stored solution and the current call's data.
-    Current(Branch),
-}
-
-impl LoopOf {
-    fn branch(self) -> Option<Branch> {
-        match self {
-            LoopOf::Nothing => None,
-            LoopOf::Stale(b) | LoopOf::Current(b) => Some(b),
-        }
-    }
-
-    fn stale(self) -> Self {
-        self.branch().map_or(LoopOf::Nothing, LoopOf::Stale)
-    }
-}
-
 /// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
 /// plus the last solutions and their closed-loop Schur forms (the warm start).
 pub struct CareWorkspace<D: Dim, M: Dim, H: Dim>
@@ -308,8 +286,6 @@ where
     /// solves: the chord steps, the finite-time equations), and whose it is.
     closed_loop: SchurForm<D>,
     closed_loop_of: LoopOf,
-    kg: OMatrix<f64, D, M>,
-    kgt: OMatrix<f64, M, D>,
     /// The sign function's iterate, and after it `sign(H)` for the extraction.
     z: OMatrix<f64, H, H>,
     /// The sign function's LU factors and the extraction's `M`; outside them the `n x n`
@@ -335,15 +311,18 @@ where
 impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Const<M>, Const<H>> {
     /// [`CareWorkspace::new`] of a fixed size, at compile time (`H = 2 N` is the owner's to
     /// guarantee, as for [`CareWorkspace::zeroed`]).
-    pub(crate) const ZEROED: Self = CareWorkspace {
+    pub(crate) const ZEROED: Self = {
+        assert!(M <= N, "CARE workspace: at most as many inputs as states");
+        Self::ZEROED_BUFFERS
+    };
+
+    const ZEROED_BUFFERS: Self = CareWorkspace {
         g: filled(0.0),
         gt: filled(0.0),
         weights: InPlace::empty(CheckedWeights::ZEROED),
         branches: [Solution::ZEROED, Solution::ZEROED],
         closed_loop: SchurForm::ZEROED,
         closed_loop_of: LoopOf::Nothing,
-        kg: filled(0.0),
-        kgt: filled(0.0),
         z: filled(0.0),
         zlu: filled(0.0),
         zinv: filled(0.0),
@@ -377,6 +356,14 @@ where
                 got: (h.value(), h.value()),
             });
         }
+        if m.value() > n.value() {
+            // `K G` and its transpose live in the `n x n` scratch blocks ([`Scratch`]).
+            return Err(LinalgError::DimensionMismatch {
+                what: "CARE workspace: at most as many inputs as states (m <= n)",
+                expected: (n.value(), n.value()),
+                got: (n.value(), m.value()),
+            });
+        }
         Ok(Self::zeroed(n, m, h))
     }
 
@@ -394,8 +381,6 @@ where
             branches: [solution(), solution()],
             closed_loop: SchurForm::new(n),
             closed_loop_of: LoopOf::Nothing,
-            kg: OMatrix::zeros_generic(n, m),
-            kgt: OMatrix::zeros_generic(m, n),
             z: zh(),
             zlu: zh(),
             zinv: zh(),
@@ -536,6 +521,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         )
         .t2;
         let (plus, minus) = (
@@ -559,6 +545,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         )
         .s;
         dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);

@@ -34,6 +34,13 @@ where
         let lyap = &mut self.closed_loop;
         lyap.a.copy_from(a);
         let (n, m) = (self.g.nrows(), self.g.ncols());
+        let Scratch { work, kgt, .. } = Scratch::of(
+            self.z.as_mut_slice(),
+            self.zlu.as_mut_slice(),
+            self.zinv.as_mut_slice(),
+            n,
+            m,
+        );
         let p = self.half;
         if p > 0 && 2 * p == n {
             // G = [0; G2]: only the lower block rows change.
@@ -44,7 +51,7 @@ where
                 n,
                 p,
                 m,
-                self.kgt.as_slice(),
+                kgt,
                 m,
                 n,
                 1.0,
@@ -57,20 +64,13 @@ where
                 self.g.as_slice(),
                 n,
                 m,
-                self.kgt.as_slice(),
+                kgt,
                 n,
                 1.0,
                 lyap.a.as_mut_slice(),
             );
         }
         check_finite(&lyap.a, "CARE closed loop A - S K")?;
-        let work = Scratch::of(
-            self.z.as_mut_slice(),
-            self.zlu.as_mut_slice(),
-            self.zinv.as_mut_slice(),
-            n,
-        )
-        .work;
         lyap.refactor_stored(work)?;
         self.closed_loop_of = LoopOf::Current(branch);
         let x = branch
@@ -92,6 +92,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         );
         for v in res.iter_mut() {
             *v = -*v;

@@ -99,6 +99,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         )
         .res;
         for j in 0..n {

@@ -31,11 +31,14 @@ where
     ) -> f64 {
         let n = self.n();
         let k = &self.branches[branch.index()].k;
-        let Scratch { res, t1, .. } = Scratch::of(
+        let Scratch {
+            res, t1, kg, kgt, ..
+        } = Scratch::of(
             self.z.as_mut_slice(),
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         );
         let m = self.g.ncols();
         let p = self.half;
@@ -70,22 +73,19 @@ where
                 n,
                 m,
                 0.0,
-                self.kg.as_mut_slice(),
+                kg,
                 n,
             );
         } else {
             dense::mul(k.as_slice(), n, n, a.as_slice(), n, t1); // K A
-            dense::mul(
-                k.as_slice(),
-                n,
-                n,
-                self.g.as_slice(),
-                m,
-                self.kg.as_mut_slice(),
-            ); // K G
+            dense::mul(k.as_slice(), n, n, self.g.as_slice(), m, kg); // K G
         }
-        self.kg.transpose_to(&mut self.kgt);
-        dense::mul_sym(self.kg.as_slice(), n, m, self.kgt.as_slice(), res); // K S K
+        for l in 0..m {
+            for i in 0..n {
+                kgt[i * m + l] = kg[l * n + i];
+            }
+        }
+        dense::mul_sym(kg, n, m, kgt, res); // K S K
         for v in res.iter_mut() {
             *v = -*v;
         }
@@ -131,6 +131,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         )
         .t3
         .copy_from_slice(self.branches[plus].k.as_slice());
@@ -145,6 +146,7 @@ where
             self.zlu.as_mut_slice(),
             self.zinv.as_mut_slice(),
             n,
+            self.g.ncols(),
         )
         .t3;
         self.branches[plus].k.as_mut_slice().copy_from_slice(t3);

@@ -24,17 +24,29 @@ pub(super) struct Scratch<'a> {
     pub(super) delta: &'a mut [f64],
     pub(super) t1: &'a mut [f64],
     pub(super) t2: &'a mut [f64],
+    /// `K G` (`n x m`, in `zlu`) and its transpose (in `z`): `m <= n`, checked by
+    /// [`CareWorkspace::new`].
+    pub(super) kg: &'a mut [f64],
+    pub(super) kgt: &'a mut [f64],
 }
 
 impl<'a> Scratch<'a> {
-    /// The matrices in `z`, `zlu` and `zinv` (each `4 n^2` long).
-    pub(super) fn of(z: &'a mut [f64], zlu: &'a mut [f64], zinv: &'a mut [f64], n: usize) -> Self {
+    /// The matrices in `z`, `zlu` and `zinv` (each `4 n^2` long), for `m` inputs.
+    pub(super) fn of(
+        z: &'a mut [f64],
+        zlu: &'a mut [f64],
+        zinv: &'a mut [f64],
+        n: usize,
+        m: usize,
+    ) -> Self {
         let nn = n * n;
         let (work, rest) = z.split_at_mut(nn);
         let (w, rest) = rest.split_at_mut(nn);
-        let (tmp, _) = rest.split_at_mut(nn);
+        let (tmp, rest) = rest.split_at_mut(nn);
+        let kgt = &mut rest[..n * m];
         let (s, rest) = zlu.split_at_mut(nn);
-        let (t3, _) = rest.split_at_mut(nn);
+        let (t3, rest) = rest.split_at_mut(nn);
+        let kg = &mut rest[..n * m];
         let (res, rest) = zinv.split_at_mut(nn);
         let (delta, rest) = rest.split_at_mut(nn);
         let (t1, rest) = rest.split_at_mut(nn);
@@ -49,6 +61,8 @@ impl<'a> Scratch<'a> {
             delta,
             t1,
             t2,
+            kg,
+            kgt,
         }
     }
 }
