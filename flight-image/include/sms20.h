@@ -26,7 +26,7 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 812352
+#define SMS20_CONTROLLER_SIZE 517888
 #endif
 
 #if defined(SMS20_PTR32)
@@ -160,7 +160,7 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 825704
+#define SMS20_TWO_TASK_SIZE 531240
 #endif
 
 #if defined(SMS20_PTR32)

@@ -487,8 +487,10 @@ fn buffers() -> Result<bool, String> {
     use controller::control::gain::Gain;
     use controller::dynamics::sdc::Sdc;
     use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
+    use controller::finite_time::FINITE_TIME_SCRATCH;
     use controller::linalg::{
-        CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovWorkspace, SchurForm,
+        CareWorkspace, CholeskyWorkspace, ExpmVectors, ExpmWorkspace, LyapunovWorkspace,
+        SchurForm,
     };
     use controller::multibody::data::Data;
     use controller::multibody::model::Model;
@@ -503,6 +505,7 @@ fn buffers() -> Result<bool, String> {
     let lyap = size_of::<LyapunovWorkspace<Const<40>>>();
     let schur = size_of::<SchurForm<Const<40>>>();
     let expm = size_of::<ExpmWorkspace<Const<40>>>();
+    let expm_vectors = size_of::<ExpmVectors<Const<40>>>();
     let chol = size_of::<CholeskyWorkspace<Const<40>>>();
     let total = size_of::<Sms20Controller>();
     let parts = [
@@ -526,9 +529,9 @@ fn buffers() -> Result<bool, String> {
     println!("| **Sms20Controller** | | **{total}** |");
     let usz = size_of::<usize>();
     let groups: [(&str, &str, usize, usize); 4] = [
-        ("CareWorkspace<40, 20, 80>", "weights.q (the checked Q), branches K+ and K- (3 x 40x40); g, gt, kg, kgt (4 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor)", 3 * m40 + 4 * m40x20 + 2 * m20, 0),
-        ("CareWorkspace<40, 20, 80>", "the closed loops of K+ and K- (2 SchurForm<40>: the warm Schur forms, no scratch of their own)", 2 * schur, 0),
-        ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80: the cold path's sign function, and outside it the call's 40x40 scratch: S, T3, Res, Delta, T1, T2, the closed loops' Schur work, W and product); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
+        ("CareWorkspace<40, 20, 80>", "weights.q (the checked Q), branches K+ and K- (3 x 40x40); g, gt (2 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor)", 3 * m40 + 2 * m40x20 + 2 * m20, 0),
+        ("CareWorkspace<40, 20, 80>", "the closed loop of the last factored branch (1 SchurForm<40>: the warm Schur form, no scratch of its own)", schur, 0),
+        ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80: the cold path's sign function; outside it the call's 40x40 scratch: S, T3, Res, Delta, T1, T2, K G, (K G)', the closed loop's Schur work, W and product; between calls the finite-time gain's 12 blocks); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
         ("CareWorkspace<40, 20, 80>", "history (6 symmetric 40x40 as lower triangles: 3 x 40x40 + 3 x 40)", 3 * m40 + 3 * 40 * 8, size_of::<Care>()),
     ];
     let mut care_sum = 0;
@@ -540,16 +543,16 @@ fn buffers() -> Result<bool, String> {
         }
     }
     let ft = size_of::<FactoredFiniteTime<40>>();
-    let ft_listed = expm + 2 * chol + 7 * m40 + 40 * usz;
-    println!("| FactoredFiniteTime<40> | expm (ExpmWorkspace<40>) | {expm} |");
+    let ft_listed = expm_vectors + 2 * chol + m40 + 40 * usz;
+    println!("| FactoredFiniteTime<40> | expm (ExpmVectors<40>: ipiv, x1, x2, ext; its 9 matrices are blocks of the CARE's scratch) | {expm_vectors} |");
     println!(
         "| FactoredFiniteTime<40> | chol, chol_kappa (2 CholeskyWorkspace<40>) | {} |",
         2 * chol
     );
-    println!("| FactoredFiniteTime<40> | e, kappa_schur, e_schur, phi, ut, tmp, tmp2 (7 x 40x40); ext (40 usize) | {} |", 7 * m40 + 40 * usz);
+    println!("| FactoredFiniteTime<40> | e_schur (40x40); ext (40 usize); its {FINITE_TIME_SCRATCH} scratch blocks (the exponential's 9, P, W, kappa~) are the CARE's | {} |", m40 + 40 * usz);
     println!("| FactoredFiniteTime<40> | flags | {} |", ft - ft_listed);
     let dense = size_of::<FiniteTimeWorkspace<40>>();
-    println!("| FiniteTimeWorkspace<40> (the dense reference path, not in the controller) | FactoredFiniteTime<40>; lyap (LyapunovWorkspace<40>); acl, kappa (2 x 40x40) | {dense} |");
+    println!("| FiniteTimeWorkspace<40> (the dense reference path, not in the controller) | FactoredFiniteTime<40>; its own scratch ({FINITE_TIME_SCRATCH} x 40x40), ut; expm (ExpmWorkspace<40>); lyap (LyapunovWorkspace<40>); acl, kappa, e, phi (4 x 40x40) | {dense} |");
     println!("| SchurForm<40> | a, u, ut, t, tt, t2, t2t (7 x 40x40); scalars | {schur} |");
     println!("| LyapunovWorkspace<40> (not in the controller) | SchurForm<40>; w, tmp, tmp2 (3 x 40x40) | {lyap} |");
     println!("| ExpmWorkspace<40> | a, a2, a4, a6, u, v, tmp, b1, b2 (9 x 40x40); ipiv, x1, x2, ext | {expm} |");
@@ -561,7 +564,7 @@ fn buffers() -> Result<bool, String> {
         && size_of::<Care>() - care_sum < 256
         && ft_listed <= ft
         && ft - ft_listed < 64
-        && dense == ft + lyap + 2 * m40
+        && dense == ft + (FINITE_TIME_SCRATCH + 1 + 4) * m40 + expm + lyap
         && lyap_listed <= lyap
         && lyap - lyap_listed < 64
         && lyap == schur + 3 * m40
