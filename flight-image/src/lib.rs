@@ -35,7 +35,7 @@ pub const SMS20_STATES: usize = 40;
 pub const SMS20_CONTROLLER_SIZE: usize = 517888;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 810928;
+pub const SMS20_CONTROLLER_SIZE: usize = 516464;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 

@@ -52,7 +52,7 @@ struct CommandPart {
 pub const SMS20_TWO_TASK_SIZE: usize = 531240;
 /// ... and on a 32-bit one; checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_TWO_TASK_SIZE: usize = 824280;
+pub const SMS20_TWO_TASK_SIZE: usize = 529816;
 /// Alignment in bytes the two-task slot must have.
 pub const SMS20_TWO_TASK_ALIGN: usize = 8;
 
