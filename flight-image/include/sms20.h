@@ -31,7 +31,7 @@ typedef struct Sms20Controller Sms20Controller;
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 810928
+#define SMS20_CONTROLLER_SIZE 516464
 #endif
 
 // Alignment in bytes the slot must have.
@@ -165,7 +165,7 @@ typedef struct Sms20Controller Sms20Controller;
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one; checked against `size_of` at compile time.
-#define SMS20_TWO_TASK_SIZE 824280
+#define SMS20_TWO_TASK_SIZE 529816
 #endif
 
 // Alignment in bytes the two-task slot must have.

@@ -486,11 +486,10 @@ fn table(paths: &[String]) -> Result<bool, String> {
 fn buffers() -> Result<bool, String> {
     use controller::control::gain::Gain;
     use controller::dynamics::sdc::Sdc;
-    use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
     use controller::finite_time::FINITE_TIME_SCRATCH;
+    use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
     use controller::linalg::{
-        CareWorkspace, CholeskyWorkspace, ExpmVectors, ExpmWorkspace, LyapunovWorkspace,
-        SchurForm,
+        CareWorkspace, CholeskyWorkspace, ExpmVectors, ExpmWorkspace, LyapunovWorkspace, SchurForm,
     };
     use controller::multibody::data::Data;
     use controller::multibody::model::Model;

@@ -109,6 +109,10 @@ pub fn solve(input: &str) -> Result<Value, String> {
         "accuracy_stabilizing": accuracy(rep.stabilizing),
         "accuracy_antistabilizing": accuracy(rep.antistabilizing),
         "coordinates": coordinates,
-        "iterations": {"sign": rep.sign_iterations, "newton_stabilizing": rep.stabilizing.map(|s| s.iterations), "newton_antistabilizing": rep.antistabilizing.map(|s| s.iterations)},
+        "iterations": {
+            "sign": rep.sign_iterations,
+            "newton_stabilizing": rep.stabilizing.map(|s| s.iterations),
+            "newton_antistabilizing": rep.antistabilizing.map(|s| s.iterations),
+        },
     }))
 }
