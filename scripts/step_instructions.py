@@ -21,6 +21,8 @@ from collections import defaultdict
 # charged to the function it was inlined into).
 STEP = "control::regulator::Controller<_,_,_>::step"
 SOLVE = "gain_solver::GainSolver<_,_,_>::solve"
+# The finite-time law's solve, out of line under `solve` (its stages are its callees).
+FTS = "gain_solver::GainSolver<_,_,_>::finite_time_solve"
 WARM = "care::CareWorkspace<D,M,H>>::solve_warm_single"
 KAPPA = "finite_time::FactoredFiniteTime<_>::kappa_factored"
 
@@ -30,19 +32,19 @@ KAPPA = "finite_time::FactoredFiniteTime<_>::kappa_factored"
 STAGES = [
     ("whole control step", 0, [(None, STEP)]),
     ("gain solve", 1, [(STEP, SOLVE)]),
-    ("SDC A(x), B(x) (update_sdc)", 2, [(SOLVE, "GainSolver<_,_,_>::update_sdc")]),
-    ("CARE K- (solve_warm_single)", 2, [(SOLVE, WARM)]),
+    ("SDC A(x), B(x) (update_sdc)", 2, [(FTS, "GainSolver<_,_,_>::update_sdc")]),
+    ("CARE K- (solve_warm_single)", 2, [(FTS, WARM)]),
     ("closed-loop Schur factorisation (factor_closed_loop)", 3, [(WARM, "factor_closed_loop")]),
     ("chord/Newton Lyapunov steps (solve_raw, lyapunov_step)", 3,
      [(WARM, "LyapunovWorkspace<D>::solve_raw"), (WARM, "lyapunov_step")]),
     ("residuals (residual_of)", 3, [(WARM, "residual_of")]),
     ("cold solve (CareWorkspace::cold, first step)", 3, [(WARM, "CareWorkspace<D,M,H>::cold")]),
-    ("finite-time part", 2, [(SOLVE, KAPPA), (SOLVE, "FactoredFiniteTime<_>::riccati")]),
+    ("finite-time part", 2, [(FTS, KAPPA), (FTS, "FactoredFiniteTime<_>::riccati")]),
     ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "bartels_stewart::tri_lyap")]),
-    ("exponential (expm_quasi_triangular)", 3, [(KAPPA, "expm::expm_quasi_triangular")]),
+    ("exponential (expm_quasi_triangular_in)", 3, [(KAPPA, "expm::expm_quasi_triangular_in")]),
     ("K(t) = K- + kappa^-1 (FactoredFiniteTime::riccati)", 3,
-     [(SOLVE, "FactoredFiniteTime<_>::riccati")]),
-    ("gain forming (form_gain)", 2, [(SOLVE, "GainSolver<_,_,_>::form_gain")]),
+     [(FTS, "FactoredFiniteTime<_>::riccati")]),
+    ("gain forming (form_gain)", 2, [(FTS, "GainSolver<_,_,_>::form_gain")]),
 ]
 OTHER = {
     "whole control step": "command u = R^-1 B' K(t) (x_ref - x), checks (rest of step)",

@@ -399,7 +399,9 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
     }
 
     /// K(t) = K- + U kappa~^-1 U' into `k` after [`Self::kappa_factored`] (`k_minus` the same
-    /// K-): with kappa~ = L L' and X = L^-1 U', K(t) = K- + X' X, exactly symmetric.
+    /// K-): with kappa~ = L L' and X = L^-1 U', K(t) = K- + X' X, exactly symmetric. Out of
+    /// line, as a stage of its own in the instruction counts.
+    #[inline(never)]
     pub fn riccati(
         &mut self,
         ut: &SMatrix<f64, NX, NX>,

@@ -189,7 +189,9 @@ where
 
 /// [`expm_quasi_triangular`] on column-major `n x n` slices (`t`, `out`, `n` that of
 /// `vectors`), with its [`EXPM_MATRICES`] matrices in `mats`: memory of the caller's that is
-/// free for the call, e.g. a solver's scratch. The same arithmetic.
+/// free for the call, e.g. a solver's scratch. The same arithmetic. Out of line: its frame is
+/// not stacked on its caller's (and the instruction counts' stages find it by name).
+#[inline(never)]
 pub fn expm_quasi_triangular_in<D: Dim>(
     vectors: &mut ExpmVectors<D>,
     mats: &mut [&mut [f64]; EXPM_MATRICES],
