@@ -8,6 +8,7 @@ use crate::pbh::{pbh_margins, PbhError, PbhMargins};
 use crate::plant::{IntegratorChoice, Plant};
 use crate::scenario::{GainSchedule, Integrator, LawChoice, Scenario};
 use crate::two_rate::{Schedule, TwoRateLaw};
+use controller::control::command::CommandOptions;
 use controller::dynamics::coriolis::coriolis_vector;
 use controller::dynamics::crba::crba;
 use controller::dynamics::sdc::{sdc, Sdc};
@@ -321,6 +322,13 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
     })
 }
 
+/// The command law's options of the scenario (its gain-age limit).
+pub fn command_options(s: &Scenario) -> CommandOptions {
+    CommandOptions {
+        max_gain_age_s: s.max_gain_age_s,
+    }
+}
+
 /// x = [q; qd].
 fn stack<const N: usize, const NX: usize>(x: &State<N>) -> SVector<f64, NX> {
     let mut xs = SVector::<f64, NX>::zeros();
@@ -336,8 +344,12 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     x0: &State<N>,
 ) -> Result<ControlLaw<N>, String> {
     let mut c = Box::new(
-        Controller::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s))
-            .map_err(|e| format!("controller: {e:?}"))?,
+        Controller::<N, NX, NH>::with_options(
+            ctrl_model,
+            controller_config::<N, NX>(s),
+            command_options(s),
+        )
+        .map_err(|e| format!("controller: {e:?}"))?,
     );
     // Arming, as the flight process does before its clock starts: the cold start on the
     // initial state, so that every control period (the first included) runs warm.
@@ -356,7 +368,12 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     x0: &State<N>,
     schedule: Schedule,
 ) -> Result<ControlLaw<N>, String> {
-    let mut c = TwoRateLaw::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s), schedule)?;
+    let mut c = TwoRateLaw::<N, NX, NH>::new(
+        ctrl_model,
+        controller_config::<N, NX>(s),
+        command_options(s),
+        schedule,
+    )?;
     c.arm(0.0, &stack(x0))
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let mut u = SVector::<f64, N>::zeros();

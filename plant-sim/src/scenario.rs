@@ -7,7 +7,8 @@
 //!
 //! `[controller] gain_period_ticks = P`, `gain_latency_ticks = L` (whole ticks, P in 1..=1000,
 //! L in 0..=1000) select the two-rate law of issue 13 (`crate::two_rate`); without them the
-//! per-tick law flies.
+//! per-tick law flies. `[controller] max_gain_age_s = A` (s, > 0; default that of
+//! `CommandOptions`, 0.1 s) is the age past which the command law flies its arming LQR gain.
 
 use serde::Deserialize;
 use std::path::Path;
@@ -87,6 +88,8 @@ struct ControllerFile {
     /// Two-rate law: the gain renewed at tick k is solved from the state of tick k - this (a
     /// whole number >= 0).
     gain_latency_ticks: Option<toml::Value>,
+    /// The command law's gain-age limit, s: an older gain gives way to the arming LQR gain.
+    max_gain_age_s: Option<f64>,
     #[serde(default)]
     model: ModelOverrides,
 }
@@ -223,6 +226,8 @@ pub struct Scenario {
     pub christoffel: bool,
     /// `controller.gain_period_ticks` and `controller.gain_latency_ticks`.
     pub gain_schedule: GainSchedule,
+    /// `controller.max_gain_age_s` (`CommandOptions::max_gain_age_s`).
+    pub max_gain_age_s: f64,
     pub controller_model: ModelOverrides,
     pub plant_model: ModelOverrides,
     pub integrator: Integrator,
@@ -538,6 +543,20 @@ impl Scenario {
         };
         let (open_loop_horizon, open_loop_recompute) = open_loop(&file.open_loop, c.law)?;
         let gain_schedule = gain_schedule(c)?;
+        let max_gain_age_s = match (c.max_gain_age_s, c.law) {
+            (Some(_), LawChoice::OpenLoopFl) => {
+                return Err(
+                    "controller.max_gain_age_s: law = \"open_loop_fl\" holds no gain \
+                            (remove the field)"
+                        .into(),
+                )
+            }
+            (Some(a), _) => {
+                positive("controller.max_gain_age_s", a)?;
+                a
+            }
+            (None, _) => controller::control::command::CommandOptions::default().max_gain_age_s,
+        };
         Ok(Scenario {
             name: file.name,
             paper_table: file.paper_table,
@@ -554,6 +573,7 @@ impl Scenario {
             f,
             christoffel: c.coriolis == CoriolisFile::Christoffel,
             gain_schedule,
+            max_gain_age_s,
             controller_model: c.model.clone(),
             plant_model: file.plant.model.clone(),
             integrator,

@@ -43,9 +43,14 @@ pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
-    /// A two-rate law for `model` with `config`, the default command options and `schedule`
+    /// A two-rate law for `model` with `config`, the command law's `options` and `schedule`
     /// (a period of 0 ticks is refused: no gain would ever be solved).
-    pub fn new(model: Model<N>, config: Config<N, NX>, schedule: Schedule) -> Result<Self, String> {
+    pub fn new(
+        model: Model<N>,
+        config: Config<N, NX>,
+        options: CommandOptions,
+        schedule: Schedule,
+    ) -> Result<Self, String> {
         if schedule.period_ticks == 0 {
             return Err("gain period: 0 ticks (must be at least 1)".into());
         }
@@ -53,8 +58,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         let capacity = (schedule.latency_ticks / schedule.period_ticks) as usize + 1;
         Ok(TwoRateLaw {
             solver: Box::new(GainSolver::new(model, config).map_err(err)?),
-            law: CommandLaw::new(CommandOptions::default())
-                .map_err(|e| err(ConfigError::Command(e)))?,
+            law: CommandLaw::new(options).map_err(|e| err(ConfigError::Command(e)))?,
             schedule,
             pending: VecDeque::with_capacity(capacity),
             tick: 0,

@@ -8,7 +8,7 @@ use controller::models::SMS20;
 use controller::regulator::{GainSource, Sms20Controller};
 use controller::JointKind;
 use nalgebra::SVector;
-use plant_sim::run::{build_models, controller_config, run, RunResult};
+use plant_sim::run::{build_models, command_options, controller_config, run, RunResult};
 use plant_sim::scenario::{GainSchedule, Scenario};
 use plant_sim::two_rate::{Schedule, TwoRateLaw};
 use serde_json::Value;
@@ -54,7 +54,13 @@ fn two_rate(s: &Scenario, period_ticks: u64, latency_ticks: u64) -> TwoRateLaw<2
         period_ticks,
         latency_ticks,
     };
-    TwoRateLaw::new(ctrl, controller_config::<20, 40>(s), schedule).unwrap()
+    TwoRateLaw::new(
+        ctrl,
+        controller_config::<20, 40>(s),
+        command_options(s),
+        schedule,
+    )
+    .unwrap()
 }
 
 /// P = 1, L = 0 is the per-tick law: fed the same states, the two-rate law's command agrees
@@ -244,6 +250,42 @@ fn a_1_s_run_with_period_20_reports_its_schedule_and_gain_ages() {
     }
 }
 
+/// `controller.max_gain_age_s` reaches the command law: with P = 20, L = 20 the gain ages run
+/// 20 .. 39 ticks, so a 30 ms limit flies the arming LQR gain on the older ticks of every
+/// period and the newest gain on the younger ones (the summary counts the same rows).
+#[test]
+fn the_gain_age_limit_of_the_scenario_sends_old_gains_to_the_fallback() {
+    let (out, o) = run_variant(
+        "p20_l20_age30",
+        "gain_period_ticks = 20\ngain_latency_ticks = 20\nmax_gain_age_s = 0.03",
+        "0.5",
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (age, source) = (col("gain_age_ticks"), col("gain_source"));
+    let mut fallback = 0;
+    for (k, line) in lines.enumerate() {
+        let r: Vec<&str> = line.split(',').collect();
+        let a: u64 = r[age].parse().unwrap();
+        // 30 ticks is the limit itself: either side, by the rounding of the times.
+        match a {
+            0..=29 => assert_eq!(r[source], "fresh", "row {k}: age {a}"),
+            31.. => assert_eq!(r[source], "fallback", "row {k}: age {a}"),
+            30 => {}
+        }
+        fallback += usize::from(r[source] == "fallback");
+    }
+    assert!(fallback > 0);
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["gain"]["fallback_steps"].as_u64(), Some(fallback as u64));
+    assert_eq!(s["completed"], true);
+}
+
 /// A bad period through the command line: one line naming the field and its value, status 2.
 #[test]
 fn a_bad_gain_period_fails_naming_the_field() {
@@ -253,6 +295,8 @@ fn a_bad_gain_period_fails_naming_the_field() {
             "gain_latency_ticks = 2.5",
             "controller.gain_latency_ticks = 2.5",
         ),
+        ("max_gain_age_s = 0.0", "controller.max_gain_age_s = 0"),
+        ("max_gain_age_s = -0.1", "controller.max_gain_age_s = -0.1"),
     ] {
         let (out, o) = run_variant("bad_gain", edit, "1.0");
         let err = String::from_utf8_lossy(&o.stderr);

@@ -14,7 +14,7 @@ use controller::JointKind;
 use nalgebra::SVector;
 use plant_sim::integrate::State;
 use plant_sim::plant::Plant;
-use plant_sim::run::{build_models, build_plant, controller_config};
+use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
 use std::path::Path;
 
@@ -145,20 +145,21 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
         a
     });
     let config = controller_config::<DOF, 40>(&s);
+    let options = command_options(&s);
     let law: Box<dyn FlightLaw + Send> = match plan {
         LawPlan::OneTask => Box::new(RobotLaw {
-            ctrl: one_task_controller(path, ctrl_model, config)?,
+            ctrl: one_task_controller(path, ctrl_model, config, options)?,
             max_abs_u,
         }),
         LawPlan::TwoTasks { gain_min_ms } => Box::new(TwoTaskLaw::new(
             gain_solver(path, ctrl_model, config)?,
-            command_law(path)?,
+            command_law(path, options)?,
             gain_min_ms,
             max_abs_u,
         )),
         LawPlan::TwoRate { period, latency } => Box::new(TwoRateLaw::new(
             gain_solver(path, ctrl_model, config)?,
-            command_law(path)?,
+            command_law(path, options)?,
             period,
             latency,
             max_abs_u,
@@ -175,10 +176,9 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
     })
 }
 
-/// The command law with its default options (the gain-age limit of `CommandOptions`).
-fn command_law(path: &Path) -> Result<CommandLaw<DOF, 40>, String> {
-    CommandLaw::new(CommandOptions::default())
-        .map_err(|e| format!("{}: command law: {e:?}", path.display()))
+/// The command law with the scenario's options (its gain-age limit).
+fn command_law(path: &Path, options: CommandOptions) -> Result<CommandLaw<DOF, 40>, String> {
+    CommandLaw::new(options).map_err(|e| format!("{}: command law: {e:?}", path.display()))
 }
 
 /// The single-task controller, boxed. Apart from [`gain_solver`] (and not inlined) so that the
@@ -188,8 +188,9 @@ fn one_task_controller(
     path: &Path,
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
+    options: CommandOptions,
 ) -> Result<Box<Sms20Controller>, String> {
-    Sms20Controller::new(model, config)
+    Sms20Controller::with_options(model, config, options)
         .map(Box::new)
         .map_err(|e| format!("{}: controller: {e:?}", path.display()))
 }
