@@ -39,11 +39,11 @@ STAGES = [
      [(WARM, "LyapunovWorkspace<D>::solve_raw"), (WARM, "lyapunov_step")]),
     ("residuals (residual_of)", 3, [(WARM, "residual_of")]),
     ("cold solve (CareWorkspace::cold, first step)", 3, [(WARM, "CareWorkspace<D,M,H>::cold")]),
-    ("finite-time part", 2, [(FTS, KAPPA), (FTS, "FactoredFiniteTime<_>::riccati")]),
+    ("finite-time part", 2, [(None, KAPPA), (None, "FactoredFiniteTime<_>::riccati")]),
     ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "bartels_stewart::tri_lyap")]),
     ("exponential (expm_quasi_triangular_in)", 3, [(KAPPA, "expm::expm_quasi_triangular_in")]),
     ("K(t) = K- + kappa^-1 (FactoredFiniteTime::riccati)", 3,
-     [(FTS, "FactoredFiniteTime<_>::riccati")]),
+     [(None, "FactoredFiniteTime<_>::riccati")]),
     ("gain forming (form_gain)", 2, [(FTS, "GainSolver<_,_,_>::form_gain")]),
 ]
 OTHER = {

@@ -592,9 +592,8 @@ impl<const NX: usize> FiniteTimeWorkspace<NX> {
 
     /// E of the last [`Self::gain_factored`], formed into `e`.
     pub fn e_matrix(&mut self) -> Result<&SMatrix<f64, NX, NX>, LinalgError> {
-        let scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
-        self.factored
-            .e_into(&self.ut, &mut self.e, &mut { scratch })?;
+        let mut scratch = self.scratch.each_mut().map(|m| m.as_mut_slice());
+        self.factored.e_into(&self.ut, &mut self.e, &mut scratch)?;
         Ok(&self.e)
     }
 

@@ -303,14 +303,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn finite_time_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
-        let ft = self.factor_kappa(at.t).map_err(StepError::Solver)?;
-        let mut lent = self.care.lend();
-        let cl = lent
-            .closed_loop_minus
-            .ok_or(StepError::Solver(NO_CLOSED_LOOP))?;
-        self.finite
-            .riccati(&cl.ut, lent.k_minus, &mut self.k, &mut lent.scratch)
-            .map_err(StepError::Solver)?;
+        let ft = self.finite_time_gain(at.t).map_err(StepError::Solver)?;
         self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
         let margins = self.finite.margins(&self.config.q);
@@ -322,18 +315,19 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         ))
     }
 
-    /// kappa(t) of this solve's K- and its closed-loop Schur form, in the Riccati solver's
-    /// scratch (free after its call).
-    fn factor_kappa(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
+    /// kappa(t) and K(t) into `k` from this solve's K- and its closed-loop Schur form, in the
+    /// Riccati solver's scratch (free after its call).
+    fn finite_time_gain(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
         let mut lent = self.care.lend();
         let cl = lent.closed_loop_minus.ok_or(NO_CLOSED_LOOP)?;
-        self.finite.kappa_factored(
+        self.finite.gain_factored(
             cl,
             lent.g,
             lent.k_minus,
             &self.config.f,
             t,
             self.config.tf,
+            &mut self.k,
             &mut lent.scratch,
         )
     }

@@ -218,11 +218,17 @@ where
     if !t[..nn].iter().all(|v| v.is_finite()) {
         return Err(LinalgError::NonFinite { what: "expm input" });
     }
+    if !tau.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "expm time scale t",
+        });
+    }
     let mats = mats.each_mut().map(|m| &mut m[..nn]);
     quasi_triangular(vectors, mats, &t[..nn], tau, &mut out[..nn])
 }
 
-/// The body of both quasi-triangular entry points (shapes and finiteness of `t` checked).
+/// The body of both quasi-triangular entry points (shapes, finiteness of `t` and `tau`
+/// checked by them).
 fn quasi_triangular<D: Dim>(
     ws: &mut ExpmVectors<D>,
     [m0, m1, m2, m3, m4, m5, m6, b1, b2]: [&mut [f64]; EXPM_MATRICES],
@@ -234,11 +240,6 @@ where
     DefaultAllocator: Allocator<D>,
 {
     let n = ws.dim();
-    if !tau.is_finite() {
-        return Err(LinalgError::NonFinite {
-            what: "expm time scale t",
-        });
-    }
     for j in 0..n {
         for i in (j + 2)..n {
             if ts[j * n + i] != 0.0 {

@@ -446,7 +446,12 @@ where
     /// The stored Schur form of a branch's closed loop when it is exactly that of the returned
     /// solution and the last call's `A`.
     fn current_closed_loop(&self, branch: Branch) -> Option<&SchurForm<D>> {
-        (self.valid && self.closed_loop_of == LoopOf::Current(branch)).then_some(&self.closed_loop)
+        self.offers_closed_loop(branch).then_some(&self.closed_loop)
+    }
+
+    /// The workspace holds solutions and its stored form is current for `branch`.
+    fn offers_closed_loop(&self, branch: Branch) -> bool {
+        self.valid && self.loop_is_current(branch)
     }
 
     /// The stored Schur form is that of `branch`'s solution and this call's data.

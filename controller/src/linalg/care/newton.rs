@@ -94,6 +94,12 @@ where
             n,
             self.g.ncols(),
         );
+        // The step's operator is the branch's own closed loop (not the other branch's form).
+        if self.closed_loop_of.branch() != Some(branch) {
+            return Err(LinalgError::NotReady {
+                what: "CARE Lyapunov step: the stored Schur form is not this branch's",
+            });
+        }
         for v in res.iter_mut() {
             *v = -*v;
         }

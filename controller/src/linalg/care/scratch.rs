@@ -104,7 +104,7 @@ where
     /// The last call's `K-`, its closed loop and `G`, and the scratch ([`Lent`]).
     pub fn lend(&mut self) -> Lent<'_, D, M> {
         let nn = self.n() * self.n();
-        let current = self.valid && self.loop_is_current(Branch::Antistabilizing);
+        let current = self.offers_closed_loop(Branch::Antistabilizing);
         let minus = &self.branches[Branch::Antistabilizing.index()];
         let mut blocks = self
             .z
