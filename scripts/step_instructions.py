@@ -24,7 +24,8 @@ SOLVE = "gain_solver::GainSolver<_,_,_>::solve"
 # The finite-time law's solve, out of line under `solve` (its stages are its callees).
 FTS = "gain_solver::GainSolver<_,_,_>::finite_time_solve"
 WARM = "care::CareWorkspace<D,M,H>>::solve_warm_single"
-KAPPA = "finite_time::FactoredFiniteTime<_>::kappa_factored"
+# kappa(t) and K(t): kappa_factored is inlined into it.
+KAPPA = "finite_time::FactoredFiniteTime<_>::gain_factored"
 
 # Stages: (name, depth, edges); a stage's cost is the inclusive cost of the calls caller -> callee
 # listed (caller None: every call of callee), so a stage and its parts are exact parts of the
@@ -39,18 +40,18 @@ STAGES = [
      [(WARM, "LyapunovWorkspace<D>::solve_raw"), (WARM, "lyapunov_step")]),
     ("residuals (residual_of)", 3, [(WARM, "residual_of")]),
     ("cold solve (CareWorkspace::cold, first step)", 3, [(WARM, "CareWorkspace<D,M,H>::cold")]),
-    ("finite-time part", 2, [(None, KAPPA), (None, "FactoredFiniteTime<_>::riccati")]),
+    ("finite-time part", 2, [(None, KAPPA)]),
     ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "bartels_stewart::tri_lyap")]),
     ("exponential (expm_quasi_triangular_in)", 3, [(KAPPA, "expm::expm_quasi_triangular_in")]),
     ("K(t) = K- + kappa^-1 (FactoredFiniteTime::riccati)", 3,
-     [(None, "FactoredFiniteTime<_>::riccati")]),
+     [(KAPPA, "FactoredFiniteTime<_>::riccati")]),
     ("gain forming (form_gain)", 2, [(FTS, "GainSolver<_,_,_>::form_gain")]),
 ]
 OTHER = {
     "whole control step": "command u = R^-1 B' K(t) (x_ref - x), checks (rest of step)",
     "gain solve": "rest of the gain solve",
     "CARE K- (solve_warm_single)": "warm start extrapolation, checks (rest of solve_warm_single)",
-    "finite-time part": "W in the Schur basis, terminal kappa, kappa(t) Cholesky (rest of kappa_factored)",
+    "finite-time part": "W in the Schur basis, terminal kappa, kappa(t) Cholesky (rest of gain_factored)",
 }
 
 
