@@ -376,20 +376,17 @@ where
         self.require_factor()?;
         let n = self.l.nrows();
         let l = self.l.as_slice();
+        // One reciprocal per pivot, then each column e_i of L^-1 by the blocked substitution
+        // from row i (its entries above i are zero).
+        let mut buf = [0.0; RECIPROCALS];
+        let inv = reciprocal_diagonal(l, n, &mut buf);
+        let y = self.v.as_mut_slice();
         let mut sum = 0.0;
         for i in 0..n {
-            let y = &mut self.v.as_mut_slice()[i..n];
-            y.fill(0.0);
-            y[0] = 1.0;
-            for k in 0..y.len() {
-                let col = &l[(i + k) * n + i + k..(i + k + 1) * n];
-                let yk = y[k] / col[0];
-                y[k] = yk;
-                sum += yk * yk;
-                for (v, lrk) in y[k + 1..].iter_mut().zip(&col[1..]) {
-                    *v -= lrk * yk;
-                }
-            }
+            y[i..].fill(0.0);
+            y[i] = 1.0;
+            forward_from(l, n, y, i, inv);
+            sum += y[i..].iter().map(|v| v * v).sum::<f64>();
         }
         Ok(sum)
     }
@@ -499,6 +496,30 @@ mod tests {
                 }
                 assert_eq!(&y[n * m..], &b0[n * m..]);
             }
+        }
+    }
+
+    /// trace(A^-1) from the factor against the trace of nalgebra's LU inverse of A, for orders
+    /// on and off the substitution's block size.
+    #[test]
+    fn inverse_trace_matches_the_trace_of_the_inverse() {
+        use nalgebra::DMatrix;
+        let mut rnd = crate::linalg::test_uniform(0x9e37_79b9_7f4a_7c15u64);
+        for &n in &[1usize, 3, 8, 13, 40] {
+            let l = DMatrix::from_fn(n, n, |i, j| match i.cmp(&j) {
+                core::cmp::Ordering::Less => 0.0,
+                core::cmp::Ordering::Equal => 0.5 + rnd().abs(),
+                core::cmp::Ordering::Greater => rnd(),
+            });
+            let a = &l * l.transpose();
+            let mut chol = CholeskyWorkspace::new(nalgebra::Dyn(n));
+            chol.factor(&a).unwrap();
+            let got = chol.inverse_trace().unwrap();
+            let want = a.clone().try_inverse().unwrap().trace();
+            assert!(
+                (got - want).abs() <= 1e-11 * want.abs(),
+                "n {n}: inverse trace {got}, LU inverse {want}"
+            );
         }
     }
 }

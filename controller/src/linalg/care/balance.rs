@@ -19,7 +19,7 @@
 //! data. Its buffers are the caller's [`BalancedScratch`], so that `CareWorkspace` (and the
 //! flight image, whose controller never calls it) does not grow.
 
-use super::{Accuracy, Branch, CareOptions, CareReport, CareWorkspace, SolutionReport};
+use super::{Accuracy, Branch, CareOptions, CareReport, CareWorkspace, SolutionReport, Stored};
 use crate::linalg::{check_shape, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -156,7 +156,7 @@ where
         let n = self.n();
         check_shape(&scratch.a, n, n, "CARE balanced scratch")?;
         check_shape(&scratch.b, n, self.g.ncols(), "CARE balanced scratch")?;
-        self.valid = false;
+        self.stored = Stored::Nothing;
         self.history.clear();
         self.check_inputs(a, b, q, r)?;
         self.form_s()?;
@@ -187,7 +187,7 @@ where
             Ok(k) => (Some(k), None),
             Err(e) => (None, Some(e)),
         };
-        self.valid = antistabilizing_error.is_none();
+        self.stored = Stored::when(antistabilizing_error.is_none());
         Ok(CareReport {
             stabilizing: Some(stabilizing),
             antistabilizing,

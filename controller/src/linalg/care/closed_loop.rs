@@ -1,4 +1,5 @@
-//! Whose closed loop the Riccati solver's one stored Schur form is.
+//! Whose closed loop the Riccati solver's one stored Schur form is, and whether its stored
+//! solutions can start a warm call.
 
 use super::Branch;
 
@@ -23,5 +24,29 @@ impl LoopOf {
 
     pub(super) fn stale(self) -> Self {
         self.branch().map_or(LoopOf::Nothing, LoopOf::Stale)
+    }
+}
+
+/// Whether the branches hold solutions a warm start can use (both, from a successful cold
+/// solve or the warm calls after it), or none (before the first solve, after a failed or
+/// invalidated one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Stored {
+    Nothing,
+    Solutions,
+}
+
+impl Stored {
+    /// `Solutions` when `usable`.
+    pub(super) fn when(usable: bool) -> Self {
+        if usable {
+            Stored::Solutions
+        } else {
+            Stored::Nothing
+        }
+    }
+
+    pub(super) fn usable(self) -> bool {
+        self == Stored::Solutions
     }
 }

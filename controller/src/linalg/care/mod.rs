@@ -41,7 +41,7 @@ use super::lyapunov::SchurForm;
 use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
 use balance::Scaling;
-use closed_loop::LoopOf;
+use closed_loop::{LoopOf, Stored};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 use residual::sdc_half;
 use scratch::Scratch;
@@ -298,8 +298,8 @@ where
     /// The symplectic balancing's diagonal `D` (powers of two) of the last balanced cold start
     /// ([`Scaling::Balanced`]); outside the scratch, which the sign iteration overwrites.
     balance_d: OVector<f64, D>,
-    /// The branches hold solutions a warm start can use.
-    valid: bool,
+    /// Whether the branches hold solutions a warm start can use.
+    stored: Stored,
     /// `p > 0` when the current call's data has the SDC structure of a mechanical system,
     /// `n = 2p`, `A = [[0, I], [0, A22]]` and `G = [0; G2]` (exact zeros and identity, checked
     /// per call): the Riccati residual and the closed loop then use only the nonzero blocks.
@@ -328,7 +328,7 @@ impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Con
         zinv: filled(0.0),
         hpiv: filled(0),
         balance_d: filled(1.0),
-        valid: false,
+        stored: Stored::Nothing,
         half: 0,
         history: History::ZEROED,
     };
@@ -386,7 +386,7 @@ where
             zinv: zh(),
             hpiv: OVector::from_element_generic(h, nalgebra::Const::<1>, 0usize),
             balance_d: OVector::from_element_generic(n, nalgebra::Const::<1>, 1.0),
-            valid: false,
+            stored: Stored::Nothing,
             half: 0,
             history: History::new(n),
         }
@@ -434,12 +434,12 @@ where
 
     /// Whether the workspace holds solutions a warm start can use.
     pub fn has_solution(&self) -> bool {
-        self.valid
+        self.stored.usable()
     }
 
     /// Forget the stored solutions: the next warm call runs the cold method.
     pub fn invalidate(&mut self) {
-        self.valid = false;
+        self.stored = Stored::Nothing;
         self.history.clear();
     }
 
@@ -451,7 +451,7 @@ where
 
     /// The workspace holds solutions and its stored form is current for `branch`.
     fn offers_closed_loop(&self, branch: Branch) -> bool {
-        self.valid && self.loop_is_current(branch)
+        self.stored.usable() && self.loop_is_current(branch)
     }
 
     /// The stored Schur form is that of `branch`'s solution and this call's data.
@@ -572,7 +572,7 @@ where
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
-        self.valid = false;
+        self.stored = Stored::Nothing;
         self.check_inputs(a, b, q, r)?;
         self.cold(a, q, opts, None)
     }
@@ -586,7 +586,7 @@ where
         opts: &CareOptions,
         fallback: Option<LinalgError>,
     ) -> Result<CareReport, LinalgError> {
-        self.valid = false;
+        self.stored = Stored::Nothing;
         self.history.clear();
         self.form_s()?;
         // Badly scaled data defeat the plain Hamiltonian: then once more on the balanced one
@@ -609,7 +609,7 @@ where
             Err(e) => (None, Some(e)),
         };
         // The warm start needs both solutions.
-        self.valid = antistabilizing_error.is_none();
+        self.stored = Stored::when(antistabilizing_error.is_none());
         Ok(CareReport {
             path: CarePath::Cold,
             fallback,
@@ -633,7 +633,7 @@ where
     ) -> Result<CareReport, LinalgError> {
         self.check_inputs(a, b, q, r)?;
         self.history.clear();
-        if !self.valid {
+        if !self.stored.usable() {
             return self.cold(a, q, opts, None);
         }
         let both = self

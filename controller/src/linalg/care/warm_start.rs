@@ -4,7 +4,9 @@
 //! steps of `newton.rs`, then one real Schur factorisation of the final closed loop that
 //! certifies its half plane and is left for the caller.
 
-use super::{Branch, CareOptions, CarePath, CareReport, CareWorkspace, MAX_EXTRAPOLATION_ORDER};
+use super::{
+    Branch, CareOptions, CarePath, CareReport, CareWorkspace, Stored, MAX_EXTRAPOLATION_ORDER,
+};
 use crate::linalg::{filled, LinalgError};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -79,8 +81,8 @@ where
 
     /// One call later: every node ages by one, nodes too old drop out, and a history of the
     /// other branch (or of solutions no longer valid) is forgotten.
-    fn advance(&mut self, branch: Branch, valid: bool) {
-        if self.of != branch || !valid {
+    fn advance(&mut self, branch: Branch, stored: Stored) {
+        if self.of != branch || !stored.usable() {
             self.len = 0;
         }
         for age in self.age[..self.len].iter_mut() {
@@ -229,7 +231,7 @@ where
         self.check_inputs(a, b, q, r)?;
         // The start: the polynomial through the last refined solutions, evaluated at this
         // call, into the solution slot.
-        self.history.advance(branch, self.valid);
+        self.history.advance(branch, self.stored);
         self.history.extrapolate_into(
             &mut self.branches[branch.index()].k,
             opts.extrapolation_order,
@@ -259,7 +261,7 @@ where
         opts: &CareOptions,
         min_iterations: usize,
     ) -> Result<CareReport, LinalgError> {
-        let mut rep = if self.valid {
+        let mut rep = if self.stored.usable() {
             let warm = self
                 .warm_one(branch, a, q, opts, min_iterations)
                 .and_then(|mut one| {
@@ -292,18 +294,18 @@ where
         if let (Branch::Antistabilizing, Some(e)) = (branch, rep.antistabilizing_error) {
             return Err(e);
         }
-        let valid = self.valid;
+        let stored = self.stored;
         // The cold method may end on a rounding-level stagnation with the Schur form of the
         // previous iterate: factor the final closed loop so the caller can reuse it.
         if !self.loop_is_current(branch) {
-            self.valid = false;
+            self.stored = Stored::Nothing;
             let _ = self.residual_of(branch, a, q);
             let x = self.factor_closed_loop(branch, a)?;
             if let Some(one) = rep.solution_mut(branch) {
                 one.closed_loop_real_part = x;
                 one.schur_factorizations += 1;
             }
-            self.valid = valid;
+            self.stored = stored;
         }
         Ok(rep)
     }
