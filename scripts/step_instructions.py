@@ -32,7 +32,9 @@ KAPPA = "finite_time::FactoredFiniteTime<_>::gain_factored"
 # step. A parent's cost not in its listed parts gets a row of its own, named in OTHER.
 STAGES = [
     ("whole control step", 0, [(None, STEP)]),
-    ("gain solve", 1, [(STEP, SOLVE)]),
+    # `solve` may be inlined into `step` (a codegen choice): the finite-time solve is then called
+    # by `step` itself, and what `solve` adds around it counts in the rest of the step.
+    ("gain solve", 1, [(STEP, SOLVE), (STEP, FTS)]),
     ("SDC A(x), B(x) (update_sdc)", 2, [(FTS, "GainSolver<_,_,_>::update_sdc")]),
     ("CARE K- (solve_warm_single)", 2, [(FTS, WARM)]),
     ("closed-loop Schur factorisation (factor_closed_loop)", 3, [(WARM, "factor_closed_loop")]),
