@@ -388,8 +388,8 @@ fn errors_not_panics() {
         ws.solve_cold(&a, &b, &qu, &r, &opts),
         Err(LinalgError::NotSymmetric { .. })
     ));
-    // The workspace keeps the checks of the last accepted weights (bit for bit): good weights
-    // solve again after the rejected ones, and a bad R right after them is still rejected.
+    // The workspace keeps the checks of the last accepted R (bit for bit): good weights solve
+    // again after the rejected ones, and a bad R right after them is still rejected.
     assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
     assert!(ws.solve_warm(&a, &b, &q, &r, &opts).is_ok());
     assert!(matches!(
@@ -402,6 +402,13 @@ fn errors_not_panics() {
     assert!(matches!(
         ws.solve_warm(&a, &b, &q_nan, &r, &opts),
         Err(LinalgError::NonFinite { .. })
+    ));
+    // Q is checked on every call (the workspace keeps only R's checks): an asymmetric Q with
+    // the R already checked is refused.
+    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
+    assert!(matches!(
+        ws.solve_warm(&a, &b, &qu, &r, &opts),
+        Err(LinalgError::NotSymmetric { .. })
     ));
     // Wrong shapes.
     assert!(matches!(

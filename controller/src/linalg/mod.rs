@@ -197,14 +197,18 @@ where
 {
     let n = m.nrows();
     let s = m.as_slice();
+    // Each pair (i, j), i > j, once: it adds 2 (a - b)^2 to ||M - M'||_F^2 and a^2 + b^2 to
+    // ||M||_F^2 (half the strided reads of the full double loop; the CARE checks Q every call).
     let mut num = 0.0;
     let mut den = 0.0;
     for j in 0..n {
-        for i in 0..n {
+        let d = s[j * n + j];
+        den += d * d;
+        for i in j + 1..n {
             let a = s[j * n + i];
             let b = s[i * n + j];
-            num += (a - b) * (a - b);
-            den += a * a;
+            num += 2.0 * ((a - b) * (a - b));
+            den += a * a + b * b;
         }
     }
     if num <= tol * tol * den {

@@ -277,9 +277,9 @@ where
 {
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
-    /// The weights of the last call that passed their checks: a call with the same weights
-    /// skips those checks and the factorisation of R.
-    weights: InPlace<CheckedWeights<D, M>>,
+    /// The input weight R of the last call that passed its checks, with its factor: a call
+    /// with the same R skips those checks and the factorisation (Q is checked every call).
+    weights: InPlace<CheckedWeights<M>>,
     /// `K+` and `K-`, indexed by [`Branch`].
     branches: [Solution<D>; 2],
     /// Real Schur form of the last factored closed loop `A - S K` (reusable for Lyapunov
@@ -377,7 +377,7 @@ where
         CareWorkspace {
             g: OMatrix::zeros_generic(n, m),
             gt: OMatrix::zeros_generic(m, n),
-            weights: InPlace::empty(CheckedWeights::zeros(n, m)),
+            weights: InPlace::empty(CheckedWeights::zeros(m)),
             branches: [solution(), solution()],
             closed_loop: SchurForm::new(n),
             closed_loop_of: LoopOf::Nothing,
