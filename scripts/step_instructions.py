@@ -21,6 +21,8 @@ from collections import defaultdict
 # charged to the function it was inlined into).
 STEP = "control::regulator::Controller<_,_,_>::step"
 SOLVE = "gain_solver::GainSolver<_,_,_>::solve"
+# The harness function collected (bench/src/bin/step_instructions.rs): the N steps and their loop.
+COUNTED = "step_instructions::counted_steps"
 # The finite-time law's solve, out of line under `solve` (its stages are its callees).
 FTS = "gain_solver::GainSolver<_,_,_>::finite_time_solve"
 WARM = "care::CareWorkspace<D,M,H>>::solve_warm_single"
@@ -29,12 +31,16 @@ KAPPA = "finite_time::FactoredFiniteTime<_>::gain_factored"
 
 # Stages: (name, depth, edges); a stage's cost is the inclusive cost of the calls caller -> callee
 # listed (caller None: every call of callee), so a stage and its parts are exact parts of the
-# step. A parent's cost not in its listed parts gets a row of its own, named in OTHER.
+# step. A parent's cost not in its listed parts gets a row of its own, named in OTHER. Where the
+# compiler may inline a stage's function into its caller (a codegen choice that moves with
+# unrelated changes), `edges` is a list of alternatives, tried in order: the first one that
+# was called counts.
 STAGES = [
-    ("whole control step", 0, [(None, STEP)]),
-    # `solve` may be inlined into `step` (a codegen choice): the finite-time solve is then called
-    # by `step` itself, and what `solve` adds around it counts in the rest of the step.
-    ("gain solve", 1, [(STEP, SOLVE), (STEP, FTS)]),
+    # `step` inlined into the harness: everything collected is the steps.
+    ("whole control step", 0, [[(None, STEP)], [(None, COUNTED)]]),
+    # `solve` inlined into `step`: the finite-time solve (out of line) is the gain solve, and
+    # what `solve` adds around it counts in the rest of the step.
+    ("gain solve", 1, [[(None, SOLVE)], [(None, FTS)]]),
     ("SDC A(x), B(x) (update_sdc)", 2, [(FTS, "GainSolver<_,_,_>::update_sdc")]),
     ("CARE K- (solve_warm_single)", 2, [(FTS, WARM)]),
     ("closed-loop Schur factorisation (factor_closed_loop)", 3, [(WARM, "factor_closed_loop")]),
@@ -138,7 +144,7 @@ def stage_costs(path):
     dm = demangle(sorted(set(incl) | {g for e in calls for g in e}))
     d = lambda f: dm.get(f, f)
     costs = {}
-    for name, _, edges in STAGES:
+    def cost(edges):
         total = 0
         for caller, callee in edges:
             if caller is None:
@@ -146,7 +152,11 @@ def stage_costs(path):
             else:
                 total += sum(c for (f, g), c in calls.items()
                              if d(f).endswith(caller) and d(g).endswith(callee))
-        costs[name] = total
+        return total
+
+    for name, _, edges in STAGES:
+        alternatives = edges if isinstance(edges[0], list) else [edges]
+        costs[name] = next((c for c in map(cost, alternatives) if c > 0), 0)
     return with_other_rows(costs), summary
 
 

@@ -14,11 +14,11 @@ use crate::control::health::Margins;
 use crate::linalg::cholesky::chol_forward_slice;
 use crate::linalg::dense;
 use crate::linalg::quasi_triangular as qt;
+use crate::linalg::{check_finite, filled, fro_slice, symmetrize};
 use crate::linalg::{
     expm_quasi_triangular_in, expm_scaled, lyapunov, norm_fro, CholeskyWorkspace, ExpmReport,
     ExpmVectors, ExpmWorkspace, LinalgError, LyapunovForm, LyapunovWorkspace, SchurForm,
 };
-use crate::linalg::{filled, fro_slice, symmetrize};
 use nalgebra::{Const, SMatrix, SMatrixViewMut, SVector};
 
 /// `NX x NX` blocks of scratch the finite-time gain borrows from its caller for one call
@@ -91,15 +91,6 @@ fn blocks<'s, const NX: usize>(
         });
     }
     Ok(scratch.each_mut().map(|b| &mut b[..nn]))
-}
-
-/// `dst = src'` for `NX x NX` column-major slices.
-fn transpose_into<const NX: usize>(src: &[f64], dst: &mut [f64]) {
-    for j in 0..NX {
-        for i in 0..NX {
-            dst[i * NX + j] = src[j * NX + i];
-        }
-    }
 }
 
 /// Sum of squares of the symmetric residual P + P' - W (P = T E~, both NX x NX column-major)
@@ -272,11 +263,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
             NX,
         );
         let ht = &mut ht[..NX * NU];
-        for j in 0..NU {
-            for i in 0..NX {
-                ht[i * NU + j] = h[j * NX + i];
-            }
-        }
+        dense::transpose(h, NX, NU, ht);
         dense::mul_sym(h, NX, NU, ht, w);
     }
 
@@ -339,7 +326,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
             })?;
         d.copy_from_slice(cl.u.as_slice());
         chol_forward_slice(self.chol.factor_l().as_slice(), NX, d);
-        transpose_into::<NX>(d, tmp);
+        dense::transpose(d, NX, NX, tmp);
         dense::mul_sym(tmp, NX, NX, d, kappa);
         for ((d, k), e) in d.iter_mut().zip(kappa.iter()).zip(self.e_schur.iter()) {
             *d = k - e;
@@ -412,12 +399,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         self.require_kappa()?;
         let [tmp, tmp2, ..] = blocks::<NX>(scratch)?;
         self.k_minus_plus_inverse(true, ut, k_minus, k, tmp, tmp2);
-        if !k.iter().all(|v| v.is_finite()) {
-            return Err(LinalgError::NonFinite {
-                what: "finite-time K(t)",
-            });
-        }
-        Ok(())
+        check_finite(k, "finite-time K(t)")
     }
 
     /// `out = K(t) v = K- v + U kappa~^-1 U' v` after [`Self::kappa_factored`] (`k_minus` the
@@ -435,12 +417,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         self.chol_kappa.solve_in_place(&mut y)?;
         gemv_tr(out, ut, &y);
         gemv(out, k_minus, v, 1.0);
-        if !out.iter().all(|x| x.is_finite()) {
-            return Err(LinalgError::NonFinite {
-                what: "finite-time K(t) v",
-            });
-        }
-        Ok(())
+        check_finite(out, "finite-time K(t) v")
     }
 
     /// The controllability and observability margins of the last [`Self::gain_factored`]
@@ -495,7 +472,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         let l = if kappa { &self.chol_kappa } else { &self.chol }.factor_l();
         x.copy_from_slice(ut.as_slice());
         chol_forward_slice(l.as_slice(), NX, x);
-        transpose_into::<NX>(x, xt);
+        dense::transpose(x, NX, NX, xt);
         dense::mul_sym(xt, NX, NX, x, out.as_mut_slice());
         *out += k_minus;
         symmetrize(out);

@@ -7,7 +7,7 @@
 use super::condition::norm1_estimate;
 use super::dense::{add_columns, axpy, dot, poison};
 use super::lu::SolveReport;
-use super::{check_finite, check_shape, filled, norm1_slice, LinalgError};
+use super::{check_finite, check_finite_slice, check_shape, filled, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// In-place Cholesky `A = L L'` (lower triangle; the strict upper triangle is zeroed).
@@ -316,11 +316,7 @@ where
                 got: (a.len(), 1),
             });
         };
-        if !a.iter().all(|v| v.is_finite()) {
-            return Err(LinalgError::NonFinite {
-                what: "Cholesky input",
-            });
-        }
+        check_finite_slice(a, "Cholesky input")?;
         self.l.as_mut_slice().copy_from_slice(a);
         chol_factor_slice(self.l.as_mut_slice(), n).map_err(|index| {
             LinalgError::NotPositiveDefinite {

@@ -27,6 +27,16 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// `dst = src'` for the column-major `rows x cols` `src` (`dst` is `cols x rows`).
+#[inline]
+pub(crate) fn transpose(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+    for j in 0..cols {
+        for i in 0..rows {
+            dst[i * cols + j] = src[j * rows + i];
+        }
+    }
+}
+
 /// `y += alpha x` over the shorter length.
 #[inline(always)]
 pub(crate) fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {

@@ -11,7 +11,7 @@ use super::dense;
 use super::lu::inv_norm1_estimate;
 use super::lu::{lu_factor_slice, lu_solve_slice};
 use super::quasi_triangular as qt;
-use super::{check_finite, check_shape, norm1_slice, LinalgError};
+use super::{check_finite, check_finite_slice, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 use parlett::parlett_split;
 pub use workspace::{ExpmVectors, ExpmWorkspace, EXPM_MATRICES};
@@ -215,9 +215,7 @@ where
             got: (short.unwrap_or(0), 1),
         });
     }
-    if !t[..nn].iter().all(|v| v.is_finite()) {
-        return Err(LinalgError::NonFinite { what: "expm input" });
-    }
+    check_finite_slice(&t[..nn], "expm input")?;
     if !tau.is_finite() {
         return Err(LinalgError::NonFinite {
             what: "expm time scale t",
@@ -304,11 +302,7 @@ where
     tri_sylvester_split(ts, n, m, o).map_err(|_| LinalgError::SingularLyapunovOperator {
         what: "expm Parlett split: T11 and T22 share an eigenvalue",
     })?;
-    if !o.iter().all(|v| v.is_finite()) {
-        return Err(LinalgError::NonFinite {
-            what: "expm result (overflow)",
-        });
-    }
+    check_finite_slice(o, "expm result (overflow)")?;
     Ok(ExpmReport {
         degree: r11.degree.max(r22.degree),
         squarings: r11.squarings.max(r22.squarings),
@@ -412,11 +406,7 @@ fn scaling_squaring(
         structure,
     )?;
     square(out, a2, s, &mul);
-    if !out.iter().all(|x| x.is_finite()) {
-        return Err(LinalgError::NonFinite {
-            what: "expm result (overflow)",
-        });
-    }
+    check_finite_slice(out, "expm result (overflow)")?;
     Ok(ExpmReport {
         degree,
         squarings: s,

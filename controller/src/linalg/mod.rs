@@ -21,8 +21,8 @@ pub(crate) mod quasi_triangular;
 mod schur;
 
 pub use care::{
-    Accuracy, BalancedScratch, CareOptions, CarePath, CareReport, CareWorkspace, Lent,
-    SolutionReport, LENT_BLOCKS,
+    Accuracy, BalancedScratch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace,
+    Lent, SolutionReport, LENT_BLOCKS,
 };
 pub use cholesky::{CholeskyWorkspace, PivotRange};
 pub use expm::{
@@ -159,7 +159,13 @@ pub(crate) fn check_finite<R: Dim, C: Dim>(
 where
     DefaultAllocator: Allocator<R, C>,
 {
-    if all_finite(m) {
+    check_finite_slice(m.as_slice(), what)
+}
+
+/// [`check_finite`] of a slice (the column-major buffers of the slice kernels).
+#[inline]
+pub(crate) fn check_finite_slice(s: &[f64], what: &'static str) -> Result<(), LinalgError> {
+    if s.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
         Err(LinalgError::NonFinite { what })

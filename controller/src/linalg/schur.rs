@@ -33,11 +33,7 @@ pub(crate) fn real_schur_slice(
     hessenberg(t, u, n, work);
     // r = t in row-major order: r[i n + j] = T(i, j).
     let r = &mut work[..n * n];
-    for j in 0..n {
-        for i in 0..n {
-            r[i * n + j] = t[j * n + i];
-        }
-    }
+    super::dense::transpose(t, n, n, r);
     let result = francis_qr(r, u, n, max_sweeps);
     for j in 0..n {
         for i in 0..n {

@@ -19,7 +19,9 @@
 //! data. Its buffers are the caller's [`BalancedScratch`], so that `CareWorkspace` (and the
 //! flight image, whose controller never calls it) does not grow.
 
-use super::{Accuracy, Branch, CareOptions, CareReport, CareWorkspace, SolutionReport, Stored};
+use super::{
+    Accuracy, Branch, CareAllocator, CareOptions, CareReport, CareWorkspace, SolutionReport, Stored,
+};
 use crate::linalg::{check_shape, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
@@ -87,18 +89,9 @@ const MAX_SWEEPS: usize = 64;
 /// Radix of the scaling factors.
 const RADIX: f64 = 2.0;
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// Balance the Hamiltonian in `z` in place, `z <- T^-1 z T`, and leave `D` in `balance_d`.
     pub(super) fn balance_hamiltonian(&mut self) {

@@ -38,7 +38,7 @@ pub use scratch::{Lent, LENT_BLOCKS};
 use super::cholesky::{chol_factor_slice, chol_forward_slice};
 use super::dense;
 use super::lyapunov::SchurForm;
-use super::{check_finite, check_shape, filled, symmetrize, LinalgError};
+use super::{check_finite, check_finite_slice, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
 use balance::Scaling;
 use closed_loop::{LoopOf, Stored};
@@ -263,17 +263,36 @@ impl<const N: usize> Solution<Const<N>> {
     const ZEROED: Self = Solution { k: filled(0.0) };
 }
 
-/// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
-/// plus the last solutions and their closed-loop Schur forms (the warm start).
-pub struct CareWorkspace<D: Dim, M: Dim, H: Dim>
-where
-    DefaultAllocator: Allocator<D, D>
+/// The allocations a [`CareWorkspace`] of `D` states, `M` inputs and the `H = 2D` Hamiltonian
+/// needs (its matrices and vectors): one name for the bound list every impl block of the
+/// solver repeats. Implemented for every allocator that has them (`DefaultAllocator`).
+pub trait CareAllocator<D: Dim, M: Dim, H: Dim>:
+    Allocator<D, D>
+    + Allocator<D>
+    + Allocator<D, M>
+    + Allocator<M, D>
+    + Allocator<M, M>
+    + Allocator<H, H>
+    + Allocator<H>
+{
+}
+
+impl<T, D: Dim, M: Dim, H: Dim> CareAllocator<D, M, H> for T where
+    T: Allocator<D, D>
         + Allocator<D>
         + Allocator<D, M>
         + Allocator<M, D>
         + Allocator<M, M>
         + Allocator<H, H>
-        + Allocator<H>,
+        + Allocator<H>
+{
+}
+
+/// All buffers of the Riccati solver for `n` states, `m` inputs and the `h = 2n` Hamiltonian,
+/// plus the last solutions and their closed-loop Schur forms (the warm start).
+pub struct CareWorkspace<D: Dim, M: Dim, H: Dim>
+where
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
@@ -334,18 +353,9 @@ impl<const N: usize, const M: usize, const H: usize> CareWorkspace<Const<N>, Con
     };
 }
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// Buffers for `n` states and `m` inputs; `h` must be `2 n` (the Hamiltonian's size).
     pub fn new(n: D, m: M, h: H) -> Result<Self, LinalgError> {
@@ -554,12 +564,7 @@ where
         )
         .s;
         dense::mul_sym(self.g.as_slice(), n, m, self.gt.as_slice(), s);
-        if !s.iter().all(|v| v.is_finite()) {
-            return Err(LinalgError::NonFinite {
-                what: "CARE S = B R^-1 B'",
-            });
-        }
-        Ok(())
+        check_finite_slice(s, "CARE S = B R^-1 B'")
     }
 
     /// Solve from scratch: matrix sign function of the Hamiltonian, both solutions from its

@@ -4,24 +4,17 @@
 //! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
 //! only when the contraction is poor.
 
-use super::{Accuracy, Branch, CareOptions, CareWorkspace, LoopOf, Scratch, SolutionReport};
+use super::{
+    Accuracy, Branch, CareAllocator, CareOptions, CareWorkspace, LoopOf, Scratch, SolutionReport,
+};
 use crate::linalg::dense;
 use crate::linalg::lyapunov::LyapunovForm;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// Factor the closed loop `A - S K` (after `residual_of`, which left `(KG)'` in `kgt`) and
     /// check the half plane of its spectrum. Returns the relevant extreme real part.

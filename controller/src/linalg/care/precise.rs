@@ -9,9 +9,9 @@
 
 use super::balance::BalancedScratch;
 use super::scratch::Scratch;
-use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
+use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::{check_shape, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
 /// A sum `s + c` accumulated without losing the rounding errors of its terms (Dot2).
 #[derive(Clone, Copy, Default)]
@@ -42,18 +42,9 @@ impl Compensated {
     }
 }
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// After a successful solve of `a`, `q` (the same call's data): one Newton-Kleinman step
     /// on the compensated residual of `K+` with the stored closed-loop Schur form, kept when

@@ -3,23 +3,14 @@
 //! ||KA||_F` for symmetric `K`), with `S = G G'`, on the nonzero blocks only when the data has
 //! the SDC structure of a mechanical system (`A = [[0, I], [0, A22]]`, `G = [0; G2]`).
 
-use super::{Branch, CareWorkspace, Scratch};
+use super::{Branch, CareAllocator, CareWorkspace, Scratch};
 use crate::linalg::dense;
 use crate::linalg::{check_finite, check_shape, fro_slice, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// Relative residual of `k` for the data of the current call; leaves the residual matrix
     /// in `res` and `(K G)'` in `kgt`.
@@ -80,11 +71,7 @@ where
             dense::mul(k.as_slice(), n, n, a.as_slice(), n, t1); // K A
             dense::mul(k.as_slice(), n, n, self.g.as_slice(), m, kg); // K G
         }
-        for l in 0..m {
-            for i in 0..n {
-                kgt[i * m + l] = kg[l * n + i];
-            }
-        }
+        dense::transpose(kg, n, m, kgt);
         dense::mul_sym(kg, n, m, kgt, res); // K S K
         for v in res.iter_mut() {
             *v = -*v;

@@ -3,7 +3,7 @@
 //! so that the workspace holds no scratch of its own beside them; between calls it lends them
 //! ([`Lent`]).
 
-use super::{Branch, CareWorkspace};
+use super::{Branch, CareAllocator, CareWorkspace};
 use crate::linalg::lyapunov::SchurForm;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 
@@ -88,18 +88,9 @@ where
     pub scratch: [&'a mut [f64]; LENT_BLOCKS],
 }
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// The last call's `K-`, its closed loop and `G`, and the scratch ([`Lent`]).
     pub fn lend(&mut self) -> Lent<'_, D, M> {

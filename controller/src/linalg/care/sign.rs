@@ -8,24 +8,15 @@
 //! `H` or on the balanced `H`, see `balance.rs`): sign function, both extractions, `K+` refined.
 
 use super::balance::Scaling;
-use super::{Branch, CareOptions, CareWorkspace, SolutionReport};
+use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
 use crate::linalg::qr::qr_lstsq_slice;
 use crate::linalg::{check_finite, symmetrize, LinalgError};
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
+use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     /// The sign function with `scaling`, both solutions extracted from it and `K+` refined:
     /// (sign iterations, `K+`'s report, whether `K-` was extracted).

@@ -5,7 +5,8 @@
 //! certifies its half plane and is left for the caller.
 
 use super::{
-    Branch, CareOptions, CarePath, CareReport, CareWorkspace, Stored, MAX_EXTRAPOLATION_ORDER,
+    Branch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace, Stored,
+    MAX_EXTRAPOLATION_ORDER,
 };
 use crate::linalg::{filled, LinalgError};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
@@ -206,18 +207,9 @@ where
     }
 }
 
-impl<D, M, H> CareWorkspace<D, M, H>
+impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>
 where
-    D: Dim,
-    M: Dim,
-    H: Dim,
-    DefaultAllocator: Allocator<D, D>
-        + Allocator<D>
-        + Allocator<D, M>
-        + Allocator<M, D>
-        + Allocator<M, M>
-        + Allocator<H, H>
-        + Allocator<H>,
+    DefaultAllocator: CareAllocator<D, M, H>,
 {
     pub(super) fn solve_warm_single(
         &mut self,
