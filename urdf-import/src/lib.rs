@@ -1,7 +1,8 @@
 //! Reads a tree-structured URDF into the plain description the controller's `Model` is built
 //! from: joints in depth-first order (document order among siblings), link frames at their joints,
 //! fixed joints folded into tool frames and merged inertias, product-of-exponentials screws at home
-//! (paper Eq. 1). Everything unsupported is an error that names the element.
+//! (paper Eq. 1). Everything unsupported is an error that names the element. `<visual>` is not
+//! part of the description (the dynamics never see it); [`parse_visuals`] reads it for viewers.
 //!
 //! What a host tool and the flight build accept differs only by [`ImportOptions`]: which links on
 //! fixed joints stay tool frames and how many may, and whether a non-physical inertia is an error
@@ -11,6 +12,7 @@
 mod elements;
 mod math;
 mod rust_source;
+mod visual;
 
 use elements::{link_ref, parse_inertial, parse_origin, parse_vec3, required_attr};
 pub use math::Pose;
@@ -20,6 +22,7 @@ use std::collections::HashMap;
 use std::fmt;
 
 pub use rust_source::to_rust_source;
+pub use visual::{parse_visuals, Geometry, Visual};
 
 /// Most tool frames a flight model can carry: the controller's `model::MAX_TOOL_FRAMES` (the
 /// generated constant's `tools` array has this length, so the two cannot disagree and compile).
@@ -162,7 +165,34 @@ pub fn parse_urdf(text: &str) -> Result<Description, ImportError> {
 
 /// Parse `text` as a URDF.
 pub fn parse_urdf_with(text: &str, options: &ImportOptions) -> Result<Description, ImportError> {
-    let doc = Document::parse(text).map_err(|e| {
+    let doc = open_document(text)?;
+    let (robot, name) = robot_element(&doc)?;
+    let mut warnings = Vec::new();
+    let (links, link_index) = parse_links(robot, options.inertia, &mut warnings)?;
+    let joints = parse_joints(robot, &links, &link_index)?;
+    let root = find_root(&links, &joints)?;
+    let (out_joints, fixed, _) = walk_tree(root, &links, &joints)?;
+    let tools = select_tools(fixed, &options.tools, &options.max_tools)?;
+    if out_joints.is_empty() {
+        // A valid URDF of one rigid body (a quadrotor's frame): fixed to the world it has no
+        // coordinates, as in Pinocchio's fixed-base model.
+        warnings.push(
+            "<robot>: has no revolute or prismatic joint: the fixed-base model has no coordinates"
+                .to_string(),
+        );
+    }
+    check_every_joint_moves_inertia(&out_joints)?;
+    Ok(Description {
+        name,
+        joints: out_joints,
+        tools,
+        warnings,
+    })
+}
+
+/// The document of `text`, or why it is not one (unexpanded xacro named as such).
+fn open_document(text: &str) -> Result<Document<'_>, ImportError> {
+    Document::parse(text).map_err(|e| {
         if text.contains("<xacro:") {
             err(
                 "document",
@@ -172,7 +202,13 @@ pub fn parse_urdf_with(text: &str, options: &ImportOptions) -> Result<Descriptio
         } else {
             err("document", "", format!("not well-formed XML: {e}"))
         }
-    })?;
+    })
+}
+
+/// The document's `<robot>` element and its name; unexpanded xacro is an error.
+fn robot_element<'a, 'input>(
+    doc: &'a Document<'input>,
+) -> Result<(Node<'a, 'input>, String), ImportError> {
     let robot = doc.root_element();
     if robot.tag_name().name() != "robot" {
         return Err(err(
@@ -200,27 +236,28 @@ pub fn parse_urdf_with(text: &str, options: &ImportOptions) -> Result<Descriptio
             )
         })?
         .to_string();
-    let mut warnings = Vec::new();
-    let (links, link_index) = parse_links(robot, options.inertia, &mut warnings)?;
+    Ok((robot, name))
+}
+
+/// Every link of the document (in document order) with the moving joint that carries it
+/// (`None`: welded to the root link) and its pose in that joint's link frame: where a link's
+/// `<visual>` goes in the model's frames.
+pub(crate) fn link_carriers(
+    robot: Node,
+) -> Result<Vec<(String, Option<usize>, Pose)>, ImportError> {
+    // The inertia does not matter here; the model built from the same file checks it.
+    let (links, link_index) = parse_links(robot, InertiaCheck::Warn, &mut Vec::new())?;
     let joints = parse_joints(robot, &links, &link_index)?;
     let root = find_root(&links, &joints)?;
-    let (out_joints, fixed) = walk_tree(root, &links, &joints)?;
-    let tools = select_tools(fixed, &options.tools, &options.max_tools)?;
-    if out_joints.is_empty() {
-        // A valid URDF of one rigid body (a quadrotor's frame): fixed to the world it has no
-        // coordinates, as in Pinocchio's fixed-base model.
-        warnings.push(
-            "<robot>: has no revolute or prismatic joint: the fixed-base model has no coordinates"
-                .to_string(),
-        );
-    }
-    check_every_joint_moves_inertia(&out_joints)?;
-    Ok(Description {
-        name,
-        joints: out_joints,
-        tools,
-        warnings,
-    })
+    let (_, _, carrier) = walk_tree(root, &links, &joints)?;
+    Ok(links
+        .into_iter()
+        .zip(carrier)
+        .map(|(l, c)| {
+            let (joint, pose) = c.unwrap_or((None, Pose::IDENTITY));
+            (l.name, joint, pose)
+        })
+        .collect())
 }
 
 /// Parse the URDF file at `path` with the host tools' options; errors name the file.
@@ -408,13 +445,21 @@ struct FixedLink {
     tool: ToolDesc,
 }
 
+/// The moving joints, the links on fixed joints below one, and per link the moving joint that
+/// carries it with its pose in that joint's link frame.
+type WalkedTree = (
+    Vec<JointDesc>,
+    Vec<FixedLink>,
+    Vec<Option<(Option<usize>, Pose)>>,
+);
+
 /// Depth-first walk from the root, children in document order: the moving joints (with the
 /// inertia of the links welded to theirs merged in) and every link on a fixed joint below one.
 fn walk_tree(
     root: usize,
     links: &[LinkRaw],
     joints: &[JointRaw],
-) -> Result<(Vec<JointDesc>, Vec<FixedLink>), ImportError> {
+) -> Result<WalkedTree, ImportError> {
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
     for (j, joint) in joints.iter().enumerate() {
         children[joint.parent].push(j);
@@ -480,7 +525,7 @@ fn walk_tree(
             "some joints are not reachable from the root link (a closed loop)",
         ));
     }
-    Ok((out, fixed))
+    Ok((out, fixed, carrier))
 }
 
 fn moving_joint(

@@ -129,8 +129,8 @@ fn undefined_link_and_bad_axis_are_named() {
 fn fixed_joint_inertia_is_merged_into_the_carrier() {
     // Split r_link7's mass in two: half on the link, half on a welded child at the same CoM.
     let half = GOOD.replacen(r#"<mass value="0.71"/>"#, r#"<mass value="0.355"/>"#, 1).replacen(
-        r#"<link name="r_tool"/>"#,
-        r#"<link name="r_tool"><inertial><origin xyz="0 0 0.06"/><mass value="0.355"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>"#,
+        r#"<link name="r_tool">"#,
+        r#"<link name="r_tool"><inertial><origin xyz="0 0 0.06"/><mass value="0.355"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#,
         1,
     );
     let a = parse_urdf(GOOD).unwrap();

@@ -123,8 +123,8 @@ fn a_named_tool_that_is_not_a_fixed_link_is_an_error_listing_the_candidates() {
 #[test]
 fn unselected_fixed_link_inertia_is_still_merged() {
     let heavy = GOOD.replacen(
-        r#"<link name="r_tool"/>"#,
-        r#"<link name="r_tool"><inertial><mass value="2"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>"#,
+        r#"<link name="r_tool">"#,
+        r#"<link name="r_tool"><inertial><mass value="2"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>"#,
         1,
     );
     let all = parse_urdf(&heavy).unwrap();
