@@ -89,6 +89,38 @@ enum Command {
         #[arg(long)]
         labels: Option<String>,
     },
+    /// Write one self-contained HTML page of a finished run (DIR/index.html; opens offline from
+    /// the file): the robot in 3D animated from DIR/trajectory.csv at the poses of the
+    /// controller's forward kinematics, the target as a ghost, the tools' trails, the final
+    /// errors beside the paper's table, the modes, gain and margins over time. With --compare,
+    /// a second run overlaid (translucent robot, dashed series).
+    View {
+        dir: PathBuf,
+        /// A second run to overlay (e.g. the LQR run beside the SDRE one).
+        #[arg(long)]
+        compare: Option<PathBuf>,
+        /// Names of the two runs, "A,B" (default: the directory names).
+        #[arg(long)]
+        labels: Option<String>,
+        /// Output file (default: DIR/index.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// URDF of the robot the run flew (default: the built-in models/sms20.urdf).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Frames per second of simulated time in the 3D view (the trajectory is decimated to
+        /// this; every frame is an exact row of the run).
+        #[arg(long, default_value_t = plant_sim::commands::view::DEFAULT_FPS)]
+        fps: f64,
+    },
+}
+
+/// "A,B" as two names; "A" names the first run only (the second keeps its directory name).
+fn split_labels(l: &str) -> (String, String) {
+    match l.split_once(',') {
+        Some((a, b)) => (a.trim().to_string(), b.trim().to_string()),
+        None => (l.trim().to_string(), String::new()),
+    }
 }
 
 fn load(
@@ -202,6 +234,28 @@ fn main() -> ExitCode {
                 plant_sim::commands::compare::compare_command(dir1, dir2, out.as_deref(), labels)
                     .map(|_| 0),
             )
+        }
+        Command::View {
+            dir,
+            compare,
+            labels,
+            out,
+            model,
+            fps,
+        } => {
+            use plant_sim::commands::view::{view_command, ViewArgs};
+            let args = ViewArgs {
+                dir: dir.clone(),
+                compare: compare.clone(),
+                labels: labels.as_deref().map(split_labels),
+                out: out.clone(),
+                model: model.clone(),
+                fps: *fps,
+            };
+            command_status(view_command(&args).map(|(path, bytes)| {
+                println!("wrote {} ({:.2} MB)", path.display(), bytes as f64 / 1e6);
+                0
+            }))
         }
     }
 }

@@ -1,5 +1,6 @@
 //! The `sms-sim` subcommands, one per file: `run` and `compare` (scenario runs and their
-//! outputs), `gain-sweep` (one scenario under the per-tick and two-rate laws), `dynamics` and `care` (JSON filters on stdin). `main.rs` only parses the flags and
+//! outputs), `gain-sweep` (one scenario under the per-tick and two-rate laws), `dynamics` and `care` (JSON filters on stdin), `view` (one HTML page of a run, two runs or a
+//! rehearsal). `main.rs` only parses the flags and
 //! maps these results to exit statuses.
 
 pub mod care;
@@ -7,6 +8,7 @@ pub mod compare;
 pub mod dynamics;
 pub mod gain_sweep;
 pub mod run;
+pub mod view;
 
 /// Why a command did not finish: bad input (nothing written, exit status 2) or a failure after
 /// the run started (what was computed is written, exit status 1).

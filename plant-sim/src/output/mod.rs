@@ -1,6 +1,7 @@
 //! What a run leaves behind and what a person reads, one format per file: `trajectory.csv`
 //! ([`csv`]), `summary.json` ([`summary`]), the final-error tables beside the paper's ([`tables`],
-//! with the published values in [`paper_tables`]) and the PNG figures ([`figures`]). The
+//! with the published values in [`paper_tables`]), the PNG figures ([`figures`]) and the
+//! self-contained HTML pages of `sms-sim view` ([`page`]). The
 //! commands under `crate::commands` decide what to write; these modules only know the formats.
 
 pub mod csv;
@@ -8,6 +9,7 @@ pub mod figures;
 pub mod joints;
 pub mod margins;
 pub mod names;
+pub mod page;
 pub mod paper_tables;
 pub mod summary;
 pub mod tables;

@@ -146,6 +146,39 @@ impl ErrorTable {
         }
         out
     }
+
+    /// An HTML `<table>` (for `sms-sim view`'s pages): the joints by group, then the group
+    /// maxima in bold, then the notes; every cell escaped.
+    pub fn html(&self) -> String {
+        use super::page::escape_html as esc;
+        let (rows, group_rows) = self.rows();
+        let row = |cells: &[String], tag: &str, class: &str| {
+            let mut s = format!("<tr class=\"{class}\">");
+            for (k, c) in cells.iter().enumerate() {
+                let align = if k < 2 { "" } else { " class=\"num\"" };
+                let _ = write!(s, "<{tag}{align}>{}</{tag}>", esc(c));
+            }
+            s + "</tr>\n"
+        };
+        let mut out = format!(
+            "<table class=\"errors\"><caption>{}</caption>\n<thead>{}</thead><tbody>\n",
+            esc(&self.title),
+            row(&self.headers(), "th", "")
+        );
+        for g in groups(&self.joints) {
+            for &i in &g.indices {
+                out += &row(&rows[i], "td", g.key);
+            }
+        }
+        for r in &group_rows {
+            out += &row(r, "td", "group-max");
+        }
+        out += "</tbody></table>\n";
+        for n in &self.notes {
+            let _ = writeln!(out, "<p class=\"note\">{}</p>", esc(n));
+        }
+        out
+    }
 }
 
 /// The final-error table of one run, beside the paper's table when the scenario names one.
