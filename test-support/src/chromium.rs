@@ -26,6 +26,7 @@ pub struct Browser {
     /// Every event received so far (the protocol's `method` and `params`).
     pub events: Vec<Value>,
     profile: PathBuf,
+    size: (u32, u32),
 }
 
 /// A decoded screenshot, RGBA 8 bits per channel.
@@ -33,6 +34,8 @@ pub struct Screenshot {
     pub width: u32,
     pub height: u32,
     pub rgba: Vec<u8>,
+    /// The PNG as the browser sent it.
+    pub png: Vec<u8>,
 }
 
 impl Screenshot {
@@ -121,6 +124,7 @@ impl Browser {
             session: None,
             events: Vec::new(),
             profile,
+            size: (width, height),
         };
         b.attach().map_err(|e| format!("{e}\n{}", b.log_tail()))?;
         Ok(b)
@@ -141,6 +145,11 @@ impl Browser {
         for domain in ["Page.enable", "Network.enable", "Runtime.enable"] {
             self.call(domain, json!({}))?;
         }
+        // The viewport is the window size exactly (headless keeps room for a window frame).
+        self.call(
+            "Emulation.setDeviceMetricsOverride",
+            json!({"width": self.size.0, "height": self.size.1, "deviceScaleFactor": 1, "mobile": false}),
+        )?;
         Ok(())
     }
 
@@ -270,7 +279,7 @@ impl Browser {
         let r = self.call("Page.captureScreenshot", json!({"format": "png"}))?;
         let b64 = r["data"].as_str().ok_or("no screenshot data")?;
         let bytes = decode_base64(b64).ok_or("screenshot: bad base64")?;
-        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes.clone()));
         decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
         let mut reader = decoder
             .read_info()
@@ -291,6 +300,7 @@ impl Browser {
             width: info.width,
             height: info.height,
             rgba,
+            png: bytes,
         })
     }
 }

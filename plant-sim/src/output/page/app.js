@@ -9,7 +9,9 @@
   document.addEventListener('securitypolicyviolation', (e) =>
     api.errors.push('refused by the page policy: ' + e.violatedDirective + ' ' + e.blockedURI));
 
+  const parseStart = performance.now();
   const data = JSON.parse(document.getElementById('sms-data').textContent);
+  const parseMs = performance.now() - parseStart;
   const POSE = 7;
   const $ = (id) => document.getElementById(id);
   const PALETTE = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2',
@@ -156,6 +158,7 @@
     controls.enableDamping = false;
     three = { renderer, scene, camera, controls };
     api.webgl = true;
+    api.timings.renderer = Math.round(performance.now());
     tmpA.v = new THREE.Vector3();
     tmpA.q = new THREE.Quaternion();
 
@@ -182,6 +185,7 @@
       tracks.push(tr);
       state.tEnd = Math.max(state.tEnd, tr.t[tr.t.length - 1]);
     });
+    api.timings.robots = Math.round(performance.now());
     if (data.target) {
       const robot = buildRobot(model, { opacity: 0.22, tint: '#7fe3ff' });
       target = { label: data.target.label, t: [0], rows: [0], poses: decode(data.target.poses), robot, trails: [] };
@@ -478,6 +482,10 @@
 
   // ---- start --------------------------------------------------------------------------------
   function start() {
+    const mark = (name) => { api.timings[name] = Math.round(performance.now()); };
+    api.timings = {};
+    mark('script');
+    api.timings.parse_ms = Math.round(parseMs);
     $('title').textContent = data.title;
     $('subtitle').textContent = data.subtitle;
     if (data.scene && data.tracks.length) {
@@ -491,13 +499,17 @@
     } else {
       document.body.classList.add('no-scene');
     }
+    mark('scene');
     wireControls();
     buildPanel();
+    mark('panel');
     setTime(0);
     render();
+    mark('first_frame');
     api.ready = true;
     api.readyMs = performance.now();
     document.body.dataset.state = 'ready';
+    document.body.dataset.timings = JSON.stringify(api.timings);
     $('status').textContent = api.errors.length ? 'ready, with errors: ' + api.errors.join('; ') : 'ready';
     requestAnimationFrame(loop);
   }

@@ -380,7 +380,8 @@ mod tests {
     #[test]
     fn chart_strides_are_round() {
         assert_eq!(chart_buckets(10_001, CHART_POINTS).stride, 10);
-        assert_eq!(chart_buckets(60_001, CHART_POINTS).stride, 50);
+        assert_eq!(chart_buckets(60_000, CHART_POINTS).stride, 50);
+        assert_eq!(chart_buckets(60_001, CHART_POINTS).stride, 100);
         assert_eq!(chart_buckets(500, CHART_POINTS).stride, 1);
         assert_eq!(chart_buckets(0, CHART_POINTS).stride, 1);
     }

@@ -1,0 +1,271 @@
+//! `sms-sim view` in a real browser (issue 27): headless Chromium (`test_support::chromium`,
+//! SwiftShader WebGL) opens the page from its file and must ask the network for nothing but the
+//! file itself, reach "ready" without an error, place every link and tool at the controller's
+//! forward kinematics of the frame's row (1e-9 m, read back from three.js's `matrixWorld` at
+//! sampled frames), and draw the robot where a pinhole camera computed here says it is: the
+//! base's foil, the right arm orange, the left arm blue, the red and green tool points.
+//!
+//! Needs Chromium, so it is ignored by `cargo test --workspace`; `.ci/steps/40-view.sh`
+//! installs the browser and runs `cargo test --release -p plant-sim --test view_browser --
+//! --ignored`.
+
+mod view_common;
+
+use nalgebra::{Matrix3, Vector3};
+use plant_sim::commands::view::{view_command, ViewArgs, DEFAULT_FPS};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use test_support::chromium::{Browser, Screenshot};
+use view_common::{fk, run_scenario, RunDir};
+
+const WIDTH: u32 = 1280;
+const HEIGHT: u32 = 800;
+
+fn write_page(a: &RunDir, b: Option<&RunDir>, name: &str) -> PathBuf {
+    let out = a.dir.parent().unwrap().join(name);
+    let args = ViewArgs {
+        dir: a.dir.clone(),
+        compare: b.map(|b| b.dir.clone()),
+        labels: b.map(|_| ("SDRE".to_string(), "LQR".to_string())),
+        out: Some(out.clone()),
+        model: None,
+        fps: DEFAULT_FPS,
+    };
+    let (path, bytes) = view_command(&args).unwrap();
+    println!("{name}: {:.2} MB", bytes as f64 / 1e6);
+    path.canonicalize().unwrap()
+}
+
+/// Open `page`, wait for "ready"; check that it asked for nothing but itself and met no error.
+fn open(page: &Path) -> Browser {
+    let mut b = Browser::launch(WIDTH, HEIGHT).unwrap();
+    let url = format!("file://{}", page.display());
+    let start = Instant::now();
+    b.open(&url)
+        .unwrap_or_else(|e| panic!("{e}\n{}", b.log_tail()));
+    b.wait_until(
+        "window.smsView !== undefined && window.smsView.ready === true",
+        Duration::from_secs(90),
+    )
+    .unwrap_or_else(|e| panic!("{e}\n{}", b.log_tail()));
+    let ready_ms = b.eval("smsView.readyMs").unwrap();
+    println!(
+        "{}: ready {ready_ms} ms after navigation started (the page's performance.now(); stages {}); {:.0} ms from the test's navigate command",
+        page.file_name().unwrap().to_string_lossy(),
+        b.eval("smsView.timings").unwrap(),
+        start.elapsed().as_secs_f64() * 1e3
+    );
+    let urls = b.requested_urls();
+    assert!(!urls.is_empty(), "the page itself is a request");
+    for u in &urls {
+        assert!(
+            u == &url || u.starts_with("data:"),
+            "the page asked for {u}"
+        );
+    }
+    assert_eq!(
+        b.eval("smsView.errors").unwrap(),
+        Value::Array(vec![]),
+        "page errors"
+    );
+    assert!(b.page_errors().is_empty(), "{:?}", b.page_errors());
+    assert_eq!(b.eval("smsView.webgl").unwrap(), Value::Bool(true), "WebGL");
+    b
+}
+
+/// The frames to check: both ends, quarters, and a spread of others.
+fn sampled(n: usize) -> Vec<usize> {
+    let mut k: Vec<usize> = vec![0, 1, n / 4, n / 2, 3 * n / 4, n - 2, n - 1];
+    k.extend((0..12).map(|i| (i * 7919 + 13) % n));
+    k.sort();
+    k.dedup();
+    k
+}
+
+/// At sampled frames of track `i`, every body and tool as the page draws it (its
+/// `matrixWorld`, column-major) against the controller's FK of the frame's row.
+fn check_frames(b: &mut Browser, i: usize, run: &RunDir) -> usize {
+    let tracks = b.eval("smsView.tracks()").unwrap();
+    let rows: Vec<usize> = serde_json::from_value(tracks[i]["rows"].clone()).unwrap();
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    let frames = sampled(rows.len());
+    for &k in &frames {
+        let got = b
+            .eval(&format!("smsView.seekFrame({i}, {k}); smsView.poses({i})"))
+            .unwrap();
+        assert_eq!(got["frame"], k, "the page shows frame {k}");
+        let truth = fk(&run.result.samples[rows[k]].q);
+        let drawn: Vec<&Value> = got["bodies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .chain(got["tools"].as_array().unwrap())
+            .collect();
+        assert_eq!(drawn.len(), truth.len());
+        for (n, (m, x)) in drawn.iter().zip(&truth).enumerate() {
+            let e: Vec<f64> = serde_json::from_value((*m).clone()).unwrap();
+            let dp = (0..3)
+                .map(|r| (e[12 + r] - x.p[r]).abs())
+                .fold(0.0, f64::max);
+            let mut dr: f64 = 0.0;
+            for r in 0..3 {
+                for c in 0..3 {
+                    dr = dr.max((e[4 * c + r] - x.r[(r, c)]).abs());
+                }
+            }
+            assert!(
+                dp <= 1e-9 && dr <= 1e-12,
+                "track {i} frame {k} (row {}) body {n}: {dp:e} m, rotation {dr:e}",
+                rows[k]
+            );
+            worst = (worst.0.max(dp), worst.1.max(dr));
+        }
+    }
+    println!(
+        "track {i}: {} sampled frames of {}, largest position difference {:e} m, rotation {:e}",
+        frames.len(),
+        rows.len(),
+        worst.0,
+        worst.1
+    );
+    frames.len()
+}
+
+/// Pixel of world point `p` seen by a three.js PerspectiveCamera at `eye` looking at `at`
+/// (up = z, vertical field of view `fov_deg`), in a canvas at (`left`, `top`) of size `w` x `h`.
+struct Pinhole {
+    eye: Vector3<f64>,
+    axes: Matrix3<f64>,
+    tan_half: f64,
+    viewport: [f64; 4],
+}
+
+impl Pinhole {
+    fn new(eye: Vector3<f64>, at: Vector3<f64>, fov_deg: f64, viewport: [f64; 4]) -> Self {
+        let z = (eye - at).normalize();
+        let x = Vector3::z().cross(&z).normalize();
+        let y = z.cross(&x);
+        Pinhole {
+            eye,
+            axes: Matrix3::from_columns(&[x, y, z]),
+            tan_half: (fov_deg.to_radians() / 2.0).tan(),
+            viewport,
+        }
+    }
+    fn pixel(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let c = self.axes.transpose() * (p - self.eye);
+        let [left, top, w, h] = self.viewport;
+        let ndc_x = c.x / -c.z / (self.tan_half * w / h);
+        let ndc_y = c.y / -c.z / self.tan_half;
+        (
+            left + (ndc_x + 1.0) / 2.0 * w,
+            top + (1.0 - ndc_y) / 2.0 * h,
+        )
+    }
+}
+
+fn is_dark([r, g, b]: [u8; 3]) -> bool {
+    r.max(g).max(b) < 110
+}
+
+/// The robot at home (frame 0) from a known camera, the ghost hidden: each part's colour where
+/// the pinhole projection of its FK position falls.
+fn check_screenshot(b: &mut Browser, run: &RunDir, save: &Path) {
+    b.eval("document.getElementById('show-target').click(); smsView.seekFrame(0, 0)")
+        .unwrap();
+    let (eye, at, fov) = ([4.0, -3.0, -0.3], [0.4, 0.0, -0.1], 35.0);
+    let v = b
+        .eval(&format!("smsView.setCamera({eye:?}, {at:?}, {fov})"))
+        .unwrap();
+    let num = |k: &str| v[k].as_f64().unwrap();
+    assert_eq!(num("dpr"), 1.0);
+    let cam = Pinhole::new(
+        Vector3::from(eye),
+        Vector3::from(at),
+        fov,
+        [num("left"), num("top"), num("width"), num("height")],
+    );
+    // Let the page's animation loop draw a frame, then capture.
+    b.eval("new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        .unwrap();
+    let shot: Screenshot = b.screenshot().unwrap();
+    std::fs::write(save, &shot.png).unwrap();
+    assert_eq!((shot.width, shot.height), (WIDTH, HEIGHT));
+    let poses = fk(&run.result.samples[0].q);
+    let model = controller::models::SMS20;
+    let body = |link: &str| model.joints.iter().position(|j| j.link == link).unwrap();
+    let tool = |name: &str| 20 + model.tool_index(name).unwrap();
+    let mid = |a: usize, b: usize| (poses[a].p + poses[b].p) / 2.0;
+    let checks: [(&str, Vector3<f64>, fn([u8; 3]) -> bool); 5] = [
+        ("base (foil)", poses[body("base")].p, |[r, _, b]| {
+            r > 110 && r as i32 > b as i32 + 40
+        }),
+        (
+            "right upper arm (orange)",
+            mid(body("r_link3"), body("r_link4")),
+            |[r, _, b]| r as i32 > b as i32 + 40,
+        ),
+        (
+            "left upper arm (blue)",
+            mid(body("l_link3"), body("l_link4")),
+            |[r, _, b]| b as i32 > r as i32 + 40,
+        ),
+        ("right tool (red)", poses[tool("r_tool")].p, |[r, g, b]| {
+            r as i32 > g as i32 + 40 && r as i32 > b as i32 + 40
+        }),
+        ("left tool (green)", poses[tool("l_tool")].p, |[r, g, b]| {
+            g as i32 > r as i32 + 40 && g as i32 > b as i32 + 20
+        }),
+    ];
+    for (what, p, colour) in checks {
+        let (x, y) = cam.pixel(&p);
+        let px = shot
+            .pixel(x, y)
+            .unwrap_or_else(|| panic!("{what} projects off the image ({x}, {y})"));
+        assert!(
+            colour(px),
+            "{what} at pixel ({x:.0}, {y:.0}) is {px:?} ({})",
+            save.display()
+        );
+    }
+    // Not blank: the canvas corner is the dark background, and the robot covers a good part.
+    let [left, top, w, h] = cam.viewport;
+    let corner = shot.pixel(left + w - 4.0, top + h - 4.0).unwrap();
+    assert!(is_dark(corner), "canvas corner {corner:?}");
+    let mut lit = 0usize;
+    let mut all = 0usize;
+    for yy in (top as u32..(top + h) as u32).step_by(4) {
+        for xx in (left as u32..(left + w) as u32).step_by(4) {
+            all += 1;
+            lit += usize::from(!is_dark(shot.pixel(xx as f64, yy as f64).unwrap()));
+        }
+    }
+    let share = lit as f64 / all as f64;
+    println!("screenshot: {:.1} % of the 3D view is robot", 100.0 * share);
+    assert!(
+        share > 0.03,
+        "only {:.2} % of the view is drawn",
+        100.0 * share
+    );
+}
+
+#[test]
+#[ignore = "needs Chromium: .ci/steps/40-view.sh installs it and runs this with --ignored"]
+fn the_page_draws_the_controllers_kinematics_offline() {
+    let (sdre, lqr) = std::thread::scope(|s| {
+        let a = s.spawn(|| run_scenario("view_browser", "paper_regulation"));
+        let b = s.spawn(|| run_scenario("view_browser", "lqr_comparison"));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    let single = write_page(&sdre, None, "run.html");
+    let mut b = open(&single);
+    check_frames(&mut b, 0, &sdre);
+    check_screenshot(&mut b, &sdre, &single.with_extension("png"));
+    drop(b);
+
+    let compare = write_page(&sdre, Some(&lqr), "compare.html");
+    let mut b = open(&compare);
+    check_frames(&mut b, 0, &sdre);
+    check_frames(&mut b, 1, &lqr);
+}
