@@ -6,7 +6,7 @@
 //! base's foil, the right arm orange, the left arm blue, the red and green tool points.
 //!
 //! Needs Chromium, so it is ignored by `cargo test --workspace`; `.ci/steps/40-view.sh`
-//! installs the browser and runs `cargo test --release -p plant-sim --test view_browser --
+//! installs the browser and runs `cargo test --workspace --release --test view_browser --
 //! --ignored`.
 
 mod view_common;

@@ -156,6 +156,7 @@
     camera.up.set(0, 0, 1);
     const controls = new THREE.OrbitControls(camera, canvas);
     controls.enableDamping = false;
+    controls.addEventListener('change', () => requestFrame());
     three = { renderer, scene, camera, controls };
     api.webgl = true;
     api.timings.renderer = Math.round(performance.now());
@@ -252,7 +253,18 @@
   }
 
   // ---- time ---------------------------------------------------------------------------------
-  function setTime(t, redrawCharts) {
+  // Drawing is on demand (a new time, a camera move, a resize) and every animation frame
+  // while playing: a still page costs no CPU (SwiftShader draws on the CPU). Chart cursors
+  // follow at most ten times a second while playing.
+  let frameRequested = false, chartsDirty = false, lastWall = null, lastChartRedraw = 0;
+  function requestFrame() {
+    if (!frameRequested) {
+      frameRequested = true;
+      requestAnimationFrame(frame);
+    }
+  }
+
+  function setTime(t) {
     state.time = Math.min(Math.max(t, 0), state.tEnd);
     if (three) {
       placeAll(state.time);
@@ -260,30 +272,35 @@
     }
     $('time').value = String(state.time);
     $('clock').textContent = `t = ${state.time.toFixed(3)} s`;
-    if (redrawCharts !== false) for (const c of charts) if (c.time) c.u.redraw(false, false);
+    chartsDirty = true;
+    requestFrame();
   }
 
-  let lastWall = null, lastChartRedraw = 0;
-  function loop(now) {
-    if (state.playing && lastWall !== null) {
-      let t = state.time + ((now - lastWall) / 1000) * state.speed;
-      if (t >= state.tEnd) { t = state.tEnd; togglePlay(false); }
-      const charts10Hz = now - lastChartRedraw > 100;
-      if (charts10Hz) lastChartRedraw = now;
-      setTime(t, charts10Hz);
+  function frame(now) {
+    frameRequested = false;
+    if (state.playing) {
+      if (lastWall !== null) {
+        let t = state.time + ((now - lastWall) / 1000) * state.speed;
+        if (t >= state.tEnd) { t = state.tEnd; togglePlay(false); }
+        setTime(t);
+      }
+      lastWall = now;
+      requestFrame();
     }
-    lastWall = now;
-    if (three) {
-      three.controls.update();
-      render();
+    if (chartsDirty && (!state.playing || now - lastChartRedraw > 100)) {
+      for (const c of charts) if (c.time) c.u.redraw(false, false);
+      chartsDirty = false;
+      lastChartRedraw = now;
     }
-    requestAnimationFrame(loop);
+    render();
   }
 
   function togglePlay(on) {
     state.playing = on === undefined ? !state.playing : on;
     if (state.playing && state.time >= state.tEnd) setTime(0);
+    lastWall = null;
     $('play').innerHTML = state.playing ? '&#10074;&#10074;' : '&#9654;';
+    requestFrame();
   }
 
   function wireControls() {
@@ -333,6 +350,7 @@
     $('legend').innerHTML = legend.join('');
     window.addEventListener('resize', () => {
       if (three) resize();
+      requestFrame();
       for (const c of charts) c.u.setSize({ width: chartWidth(c.el), height: c.u.height });
     });
   }
@@ -511,7 +529,6 @@
     document.body.dataset.state = 'ready';
     document.body.dataset.timings = JSON.stringify(api.timings);
     $('status').textContent = api.errors.length ? 'ready, with errors: ' + api.errors.join('; ') : 'ready';
-    requestAnimationFrame(loop);
   }
   start();
 })();
