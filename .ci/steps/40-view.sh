@@ -3,7 +3,9 @@
 # their SHA-256 sums, installs Debian's chromium, then runs the browser tests, which the workspace
 # tests skip (#[ignore]: they need the browser): the run and comparison pages
 # (plant-sim/tests/view_browser.rs: no network request, "ready", every link and tool at the
-# controller's FK at sampled frames, a screenshot with the robot where a pinhole camera puts it).
+# controller's FK at sampled frames, a screenshot with the robot where a pinhole camera puts it)
+# and a rehearsal's page (shm-bridge/tests/view.rs: a 2 s rehearsal of the real pair, opened
+# offline, its poses read back at sampled frames).
 # The tests start Chromium themselves (test_support::chromium) and close it when they end; it
 # also exits by itself when its DevTools pipe closes, so a killed test leaves no browser behind
 # (checked: closing the pipe ends all of its processes), and this step starts nothing to stop.
@@ -21,4 +23,4 @@ chromium --version
 
 # --workspace, as .ci/run's test command: the same feature set, so nothing is rebuilt.
 ci_time "view: browser tests" \
-  cargo test --workspace --release --test view_browser -- --ignored --nocapture
+  cargo test --workspace --release --test view_browser --test view -- --ignored --nocapture

@@ -197,7 +197,8 @@ fn check_screenshot(b: &mut Browser, run: &RunDir, save: &Path) {
     let body = |link: &str| model.joints.iter().position(|j| j.link == link).unwrap();
     let tool = |name: &str| 20 + model.tool_index(name).unwrap();
     let mid = |a: usize, b: usize| (poses[a].p + poses[b].p) / 2.0;
-    let checks: [(&str, Vector3<f64>, fn([u8; 3]) -> bool); 5] = [
+    type Check = (&'static str, Vector3<f64>, fn([u8; 3]) -> bool);
+    let checks: [Check; 5] = [
         ("base (foil)", poses[body("base")].p, |[r, _, b]| {
             r > 110 && r as i32 > b as i32 + 40
         }),

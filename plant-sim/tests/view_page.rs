@@ -253,7 +253,7 @@ fn bad_input_is_named() {
     assert!(error_of(&args(&empty)).contains("no summary.json"));
     let hil = scratch("view_page", "hil");
     std::fs::write(hil.join("hil-report.json"), "{}").unwrap();
-    assert!(error_of(&args(&hil)).contains("sms-hil --view"));
+    assert!(error_of(&args(&hil)).contains("sms-hil --view-only"));
     let mut a = args(&run.dir);
     a.fps = 0.0;
     assert!(error_of(&a).contains("--fps"));

@@ -13,6 +13,8 @@
 //!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
 //! * [`report`], [`plot`]: from the records to `hil-report.json`, the verdict and the figure.
 //! * [`timing`], [`transport`]: clocks and real-time set-up; iceoryx2 plumbing and cleanup.
+//! * [`view`]: the rehearsal's self-contained HTML page (`sms-hil --view`), built with
+//!   `plant_sim::output::page` from the files above.
 
 pub mod faults;
 pub mod flight;
@@ -29,3 +31,4 @@ pub mod sim;
 pub mod timing;
 pub mod transport;
 pub mod two_task;
+pub mod view;

@@ -220,7 +220,7 @@ fn robot_element<'a, 'input>(
             ),
         ));
     }
-    reject_xacro(&doc)?;
+    reject_xacro(doc)?;
     let name = robot
         .attribute("name")
         .ok_or_else(|| {

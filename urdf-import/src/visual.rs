@@ -201,7 +201,7 @@ fn geometry(visual: Node, element: &str) -> Result<Geometry, ImportError> {
             let mut s = [0.0; 3];
             for (v, p) in s.iter_mut().zip(&parts) {
                 *v = parse_number(p, element, field)?;
-                if !(*v > 0.0) {
+                if *v <= 0.0 {
                     return Err(err(
                         element,
                         field,

@@ -49,7 +49,7 @@ fn dir_name(p: &Path) -> String {
 fn check_run_dir(dir: &Path) -> Result<(), CmdError> {
     if dir.join("hil-report.json").exists() {
         return Err(CmdError::Input(format!(
-            "{}: a HIL rehearsal (hil-report.json): its page is written by `sms-hil --view {}`",
+            "{}: a HIL rehearsal (hil-report.json): its page is written by `sms-hil --view-only --out {}`",
             dir.display(),
             dir.display()
         )));

@@ -80,12 +80,9 @@ pub fn pose_error(page_p: [f64; 3], page_r: [[f64; 3]; 3], truth: &Transform) ->
     let dp = (0..3)
         .map(|i| (page_p[i] - truth.p[i]).abs())
         .fold(0.0, f64::max);
-    let mut dr: f64 = 0.0;
-    for i in 0..3 {
-        for j in 0..3 {
-            dr = dr.max((page_r[i][j] - truth.r[(i, j)]).abs());
-        }
-    }
+    let dr = (0..9)
+        .map(|k| (page_r[k / 3][k % 3] - truth.r[(k / 3, k % 3)]).abs())
+        .fold(0.0, f64::max);
     (dp, dr)
 }
 

@@ -91,6 +91,13 @@ pub struct HilArgs {
     /// Skip the PNG figure.
     #[arg(long)]
     pub no_plot: bool,
+    /// After the rehearsal, also write OUT/index.html: one self-contained page (opens offline)
+    /// with the robot in 3D, the verdict, the deadline histograms, modes and gain sources.
+    #[arg(long)]
+    pub view: bool,
+    /// Run nothing: write OUT/index.html of the rehearsal already in OUT.
+    #[arg(long)]
+    pub view_only: bool,
     /// Plant and law selection (forwarded to both processes).
     #[command(flatten)]
     pub rig: RigArgs,
@@ -139,6 +146,9 @@ pub fn run(args: HilArgs) -> i32 {
 }
 
 fn run_inner(args: HilArgs) -> Result<i32, String> {
+    if args.view_only {
+        return write_page(&args.out).map(|_| 0);
+    }
     quiet_iceoryx_logs();
     let plan = plan(args)?;
     let a = &plan.args;
@@ -166,7 +176,17 @@ fn run_inner(args: HilArgs) -> Result<i32, String> {
     let data = collect(&plan, &mut procs, injected, cleanup, ending)?;
     let an = analyze(&data);
     summary::write_and_print(&plan.args, plan.ticks, plan.period_ns, plan.budget_ns, &an)?;
+    if plan.args.view {
+        write_page(&plan.args.out)?;
+    }
     Ok(if an.report.pass { 0 } else { 1 })
+}
+
+/// `--view`, `--view-only`: the rehearsal's page (`crate::view`).
+fn write_page(out: &Path) -> Result<(), String> {
+    let (path, bytes) = crate::view::write_hil_page(out)?;
+    println!("wrote {} ({:.2} MB)", path.display(), bytes as f64 / 1e6);
+    Ok(())
 }
 
 /// Checks the options, builds the rig once (a bad scenario fails here, before any process

@@ -173,7 +173,7 @@ pub fn histogram(values: &[f64], bins: usize, range: Option<(f64, f64)>) -> (Vec
                 (a.min(v), b.max(v))
             })
     });
-    if finite.is_empty() || bins == 0 || !(hi >= lo) {
+    if finite.is_empty() || bins == 0 || hi < lo || hi.is_nan() || lo.is_nan() {
         return (Vec::new(), Vec::new());
     }
     let width = if hi > lo {

@@ -35,7 +35,7 @@ pub fn f64_base64(values: &[f64]) -> String {
 /// length.
 pub fn decode_base64(text: &str) -> Option<Vec<u8>> {
     let t = text.as_bytes();
-    if t.len() % 4 != 0 {
+    if !t.len().is_multiple_of(4) {
         return None;
     }
     let value = |c: u8| ALPHABET.iter().position(|&a| a == c).map(|v| v as u32);

@@ -102,6 +102,31 @@ pub fn paragraphs(lines: &str) -> String {
         .collect()
 }
 
+/// A plain HTML table, every cell escaped; columns from `numeric_from` on are right-aligned.
+pub fn html_table(headers: &[&str], rows: &[Vec<String>], numeric_from: usize) -> String {
+    let cell = |tag: &str, k: usize, text: &str| {
+        let class = if k >= numeric_from {
+            " class=\"num\""
+        } else {
+            ""
+        };
+        format!("<{tag}{class}>{}</{tag}>", escape_html(text))
+    };
+    let mut out = String::from("<table class=\"plain\"><thead><tr>");
+    for (k, h) in headers.iter().enumerate() {
+        out += &cell("th", k, h);
+    }
+    out += "</tr></thead><tbody>\n";
+    for r in rows {
+        out += "<tr>";
+        for (k, c) in r.iter().enumerate() {
+            out += &cell("td", k, c);
+        }
+        out += "</tr>\n";
+    }
+    out + "</tbody></table>\n"
+}
+
 /// JSON safe inside `<script type="application/json">`: no `</` (so no `</script>`) and no
 /// `<!--`, both written with the JSON escape `\/` or `\u003c`.
 fn script_safe_json(json: &str) -> String {
