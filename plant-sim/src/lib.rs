@@ -4,9 +4,10 @@
 //!   articulated-body forward dynamics, `integrate`, `plant` zero-order-hold stepping),
 //!   scenario files (`scenario`), the closed-loop run (`run`, with the per-tick law or the two-rate law of `two_rate`) and
 //!   order statistics (`stats`);
-//! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`);
+//! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`, `gain-sweep`,
+//!   `view`);
 //! - `output`: the formats a run writes and a person reads (CSV, JSON summary, tables beside
-//!   the paper's, figures).
+//!   the paper's, figures, the self-contained HTML pages of `output::page`).
 
 pub mod aba;
 pub mod commands;
