@@ -238,6 +238,25 @@ fn shapes_lie_along_the_links() {
     }
 }
 
+/// The open-loop test's file reads back (its rows once had one field fewer than its header:
+/// the four gain columns were written as three) and has a page, with the open-loop mode.
+#[test]
+fn open_loop_run_has_a_page() {
+    let run = run_scenario("view_page", "open_loop_fl");
+    let text = std::fs::read_to_string(run.dir.join("trajectory.csv")).unwrap();
+    let header = text.lines().next().unwrap().split(',').count();
+    assert!(text.lines().all(|l| l.split(',').count() == header));
+    let data = page_data(&view_page(&args(&run.dir)).unwrap().html().unwrap());
+    let mode = data["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["title"] == "controller mode")
+        .unwrap();
+    assert_eq!(mode["categories"].as_array().unwrap().last().unwrap(), "open_loop");
+    check_track(&data, 0, &run);
+}
+
 fn error_of(a: &ViewArgs) -> String {
     match view_page(a) {
         Ok(_) => panic!("expected an error"),

@@ -281,7 +281,8 @@ fn health_fields(h: &Option<Health>, schedule: GainSchedule, out: &mut String) {
             Opt(h.gain_age.map(|a| a.ticks))
         );
     } else {
-        out.push_str(",,,");
+        // The four gain columns, empty (one comma each: they follow the regulator's fields).
+        out.push_str(",,,,");
     }
 }
 
