@@ -521,7 +521,13 @@
     wireControls();
     buildPanel();
     mark('panel');
-    setTime(0);
+    // A moment to open at: index.html#t=3.5 (and &camera=fixed).
+    const hash = new URLSearchParams(location.hash.slice(1));
+    if (hash.get('camera') === 'fixed') {
+      $('camera').value = 'fixed';
+      $('camera').dispatchEvent(new Event('change'));
+    }
+    setTime(parseFloat(hash.get('t')) || 0);
     render();
     mark('first_frame');
     api.ready = true;
