@@ -5,7 +5,7 @@
 //! sampled frames), and draw the robot where a pinhole camera computed here says it is: the
 //! base's foil, the right arm orange, the left arm blue, the red and green tool points.
 //!
-//! Needs Chromium, so it is ignored by `cargo test --workspace`; `.ci/steps/40-view.sh`
+//! Needs Chromium, so it is ignored by `cargo test --workspace`; `.ci/steps/50-view.sh`
 //! installs the browser and runs `cargo test --workspace --release --test view_browser --
 //! --ignored`.
 
@@ -252,7 +252,7 @@ fn check_screenshot(b: &mut Browser, run: &RunDir, save: &Path) {
 }
 
 #[test]
-#[ignore = "needs Chromium: .ci/steps/40-view.sh installs it and runs this with --ignored"]
+#[ignore = "needs Chromium: .ci/steps/50-view.sh installs it and runs this with --ignored"]
 fn the_page_draws_the_controllers_kinematics_offline() {
     let (sdre, lqr) = std::thread::scope(|s| {
         let a = s.spawn(|| run_scenario("view_browser", "paper_regulation"));

@@ -3,7 +3,7 @@
 //! the controller's FK of the plant's trajectory rows, the target ghost at the scenario's target
 //! (recovered from the report's final error), deadline histograms that count every tick, and
 //! the per-tick command source; the demonstration pair's page has no robot. The browser part
-//! (ignored without Chromium; `.ci/steps/40-view.sh`) opens the page offline and reads the poses
+//! (ignored without Chromium; `.ci/steps/50-view.sh`) opens the page offline and reads the poses
 //! back from three.js.
 
 use controller::dynamics::fk::forward_kinematics;
@@ -174,7 +174,7 @@ fn demonstration_pair_page_has_no_robot() {
 }
 
 #[test]
-#[ignore = "needs Chromium: .ci/steps/40-view.sh installs it and runs this with --ignored"]
+#[ignore = "needs Chromium: .ci/steps/50-view.sh installs it and runs this with --ignored"]
 fn rehearsal_page_opens_offline_and_draws_the_kinematics() {
     let dir = real_pair();
     let page = dir.join("index.html").canonicalize().unwrap();
