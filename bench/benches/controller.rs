@@ -17,9 +17,9 @@ use controller::linalg::{
 };
 use controller::models::SMS20;
 use controller::regulator::Law;
-use controller::Data;
+use controller::{Data, State};
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{SMatrix, SVector, U20, U40, U80};
+use nalgebra::{SMatrix, U20, U40, U80};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use test_support::regulation::{paper_config, paper_controller, paper_trajectory};
@@ -32,15 +32,13 @@ struct Problem {
     b: Box<SMatrix<f64, 40, 20>>,
 }
 
-fn problems(traj: &[(f64, SVector<f64, 40>)]) -> Vec<Problem> {
+fn problems(traj: &[(f64, State<20>)]) -> Vec<Problem> {
     let coriolis = paper_config(Law::FiniteTimeSdre).coriolis;
     let mut data = Box::new(Data::<20>::new());
     let mut out = Box::new(Sdc::<20, 40>::new());
     traj.iter()
         .map(|(_, x)| {
-            let q: SVector<f64, 20> = x.fixed_rows::<20>(0).into_owned();
-            let qd: SVector<f64, 20> = x.fixed_rows::<20>(20).into_owned();
-            sdc(&SMS20, &mut data, &mut out, &q, &qd, coriolis).unwrap();
+            sdc(&SMS20, &mut data, &mut out, &x.q, &x.qd, coriolis).unwrap();
             Problem {
                 a: Box::new(out.a),
                 b: Box::new(out.b),
@@ -199,7 +197,7 @@ fn closed_loop_benches(g: &mut Group, care: &mut Care, mid: &Problem, w: &Weight
 }
 
 /// The whole step along the recorded trajectory.
-fn step_bench(g: &mut Group, traj: &[(f64, SVector<f64, 40>)]) {
+fn step_bench(g: &mut Group, traj: &[(f64, State<20>)]) {
     let steps = traj.len();
     let mut ctrl = paper_controller(Law::FiniteTimeSdre);
     g.bench_function("sms20_step", |bch| {

@@ -6,7 +6,7 @@
 use controller::models::SMS20;
 use controller::regulator::Sms20Controller;
 use controller::JointKind;
-use nalgebra::SVector;
+use controller::State;
 use plant_sim::run::{controller_config, run};
 use plant_sim::scenario::Scenario;
 use std::path::PathBuf;
@@ -42,7 +42,7 @@ pub fn controller(s: &Scenario) -> Box<Sms20Controller> {
 /// One recorded control period: time and state x = [q; qd].
 pub struct TrajectoryPoint {
     pub t: f64,
-    pub x: SVector<f64, 40>,
+    pub x: State<20>,
 }
 
 /// Run the paper's regulation closed loop in process (ABA plant + controller) for at most
@@ -61,11 +61,9 @@ pub fn record_trajectory(max_states: usize) -> (Vec<TrajectoryPoint>, Vec<f64>) 
     let pts = r
         .samples
         .iter()
-        .map(|p| {
-            let mut x = SVector::<f64, 40>::zeros();
-            x.fixed_rows_mut::<20>(0).copy_from(&p.q);
-            x.fixed_rows_mut::<20>(20).copy_from(&p.qd);
-            TrajectoryPoint { t: p.t, x }
+        .map(|p| TrajectoryPoint {
+            t: p.t,
+            x: State::new(p.q, p.qd),
         })
         .collect();
     let us = r.samples.iter().map(|p| p.step_us).collect();

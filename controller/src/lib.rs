@@ -14,6 +14,7 @@ pub mod linalg;
 pub mod multibody;
 pub mod paper;
 
+pub use control::state::{CheckedState, Snapshot, State};
 pub use control::{finite_time, regulator};
 pub use dynamics::error::{DynamicsError, Input};
 pub use dynamics::rnea::ToolWrench;

@@ -5,6 +5,7 @@
 
 mod regulator_common;
 
+use controller::control::arming::ArmError;
 use controller::control::command::CommandOptions;
 use controller::linalg::LinalgError;
 use controller::models::SMS20;
@@ -28,7 +29,9 @@ fn an_unconfigured_controller_commands_the_safe_force() {
     assert!(safe(&c, &h), "{h:?}");
     assert!(matches!(
         c.arm(t, &x),
-        Err(StepError::Solver(LinalgError::NotReady { .. }))
+        Err(ArmError::Fallback(StepError::Solver(
+            LinalgError::NotReady { .. }
+        )))
     ));
 
     // A rejected configuration names the field and leaves the controller unconfigured.

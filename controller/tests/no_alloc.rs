@@ -113,7 +113,7 @@ fn whole_controller_step_does_not_allocate() {
     let mut c = regulator_common::paper_controller(Law::FiniteTimeSdre);
     let tf = c.config().tf;
     let mut bad = traj[3].1;
-    bad[5] = f64::NAN;
+    bad.q[5] = f64::NAN;
     let mut healths = Vec::with_capacity(16);
     let n = allocations(|| {
         for (t, x) in &traj[..5] {
@@ -132,15 +132,17 @@ fn whole_controller_step_does_not_allocate() {
     assert!(healths[7].error.is_some());
 }
 
-/// The two tasks' pieces allocate nothing, each on its own: the gain solve (cold, warm,
-/// station keeping, a failed solve, arming), the publication, and the command's refresh and
-/// command (fresh, held, fallback, safe).
+/// The two tasks' pieces allocate nothing, each on its own: arming, the gain solve (warm,
+/// station keeping, a state rejected at the entry), the state and gain hand-overs, and the
+/// command's refresh and command (fresh, held, fallback, safe).
 #[test]
 fn gain_solve_and_command_do_not_allocate_separately() {
+    use controller::control::arming;
     use controller::control::command::{CommandLaw, CommandOptions};
     use controller::control::gain::Stamp;
     use controller::control::gain_solver::GainSolver;
     use controller::control::handover::GainHandover;
+    use controller::control::state_handover::StateHandover;
     use controller::regulator::{GainSource, Law};
     let traj = regulator_common::paper_trajectory(6, 1e-3);
     let cfg = regulator_common::paper_config(Law::FiniteTimeSdre);
@@ -150,20 +152,25 @@ fn gain_solve_and_command_do_not_allocate_separately() {
     let handover = Box::new(GainHandover::<20, 40>::new());
     let mut law = Box::new(CommandLaw::<20, 40>::new(CommandOptions::default()).unwrap());
     let mut publisher = handover.publisher().unwrap();
+    let states = Box::new(StateHandover::<20>::new());
+    let mut writer = states.writer().unwrap();
     let at = |tick: u64, t: f64| Stamp { tick, t };
     let mut bad = traj[4].1;
-    bad[5] = f64::NAN;
+    bad.qd[5] = f64::NAN;
     let mut oks = 0;
     let n = allocations(|| {
-        if let Ok(lqr) = solver.arm(at(0, 0.0), &traj[0].1) {
-            law.set_fallback(lqr);
+        let first = traj[0].1.check(at(0, 0.0)).unwrap();
+        oks += usize::from(arming::arm(&mut solver, &mut law, first).is_ok());
+        for (k, (t, x)) in traj[1..4].iter().enumerate() {
+            writer.write(x.check(at(k as u64 + 1, *t)).unwrap());
+            let snapshot = states.read().unwrap();
+            oks += usize::from(solver.solve(snapshot.checked()).is_ok());
         }
-        for (k, (t, x)) in traj[..4].iter().enumerate() {
-            oks += usize::from(solver.solve(at(k as u64, *t), x).is_ok());
-        }
-        oks += usize::from(solver.solve(at(4, tf - 1e-3), &traj[4].1).is_ok());
-        oks += usize::from(solver.solve(at(5, tf + 1e-3), &traj[5].1).is_ok());
-        if solver.solve(at(6, tf + 2e-3), &bad).is_err() {
+        let x4 = traj[4].1.check(at(4, tf - 1e-3)).unwrap();
+        oks += usize::from(solver.solve(x4).is_ok());
+        let x5 = traj[5].1.check(at(5, tf + 1e-3)).unwrap();
+        oks += usize::from(solver.solve(x5).is_ok());
+        if bad.check(at(6, tf + 2e-3)).is_err() {
             publisher.report_failure();
         }
     });
@@ -172,15 +179,18 @@ fn gain_solve_and_command_do_not_allocate_separately() {
     let gain = *solver.gain().unwrap();
     let mut u = nalgebra::SVector::<f64, 20>::zeros();
     let mut healths = Vec::with_capacity(8);
+    let x = traj[5].1;
     let n = allocations(|| {
         publisher.publish(&gain);
         law.refresh(&handover);
-        healths.push(law.command(at(6, tf + 2e-3), &traj[5].1, &mut u));
+        healths.push(law.command(x.check(at(6, tf + 2e-3)).unwrap(), &mut u));
         publisher.report_failure();
         law.refresh(&handover);
-        healths.push(law.command(at(7, tf + 3e-3), &traj[5].1, &mut u));
-        healths.push(law.command(at(999, tf + 1.0), &traj[5].1, &mut u));
-        healths.push(law.command(at(8, tf + 4e-3), &bad, &mut u));
+        healths.push(law.command(x.check(at(7, tf + 3e-3)).unwrap(), &mut u));
+        healths.push(law.command(x.check(at(999, tf + 1.0)).unwrap(), &mut u));
+        let now = at(8, tf + 4e-3);
+        let e = bad.check(now).unwrap_err();
+        healths.push(law.safe_command(now, e, &mut u));
     });
     assert_eq!(n, 0, "the command allocated {n} times");
     let sources: Vec<_> = healths.iter().map(|h| h.source).collect();

@@ -5,7 +5,7 @@ mod regulator_common;
 
 use controller::linalg::CarePath;
 use controller::regulator::{Law, Mode, StepError};
-use nalgebra::SVector;
+use controller::State;
 use regulator_common::*;
 
 fn rel(a: &[f64], b: &[f64]) -> f64 {
@@ -50,7 +50,7 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
         // The step's command (from K(t) v, K(t) not formed) equals X (x_ref - x) with the
         // gain formed from K(t).
         let x_ref = warm.config().x_ref;
-        let u_from_gain = *warm.gain_matrix().unwrap() * (x_ref - x);
+        let u_from_gain = *warm.gain_matrix().unwrap() * x.offset_to(&x_ref);
         let dg = rel(u_from_gain.as_slice(), warm.u.as_slice());
         assert!(dg < 1e-12, "step {k}: u from K v vs X dx: {dg:e}");
         let kw = *warm.riccati_matrix().unwrap();
@@ -73,15 +73,23 @@ fn warm_path_equals_cold_path_along_a_trajectory() {
 #[test]
 fn non_finite_state_gives_the_safe_command_and_an_error() {
     let mut c = paper_controller(Law::FiniteTimeSdre);
-    let x = SVector::<f64, 40>::zeros();
+    let x = State::<20>::zeros();
     assert!(c.step(0.0, &x).ok());
     assert!(c.u.iter().any(|v| *v != 0.0));
-    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+    for (bad, (index, in_q)) in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY]
+        .into_iter()
+        .zip([(27, false), (3, true), (39, false)])
+    {
+        // x = [q; qd]: entry 27 is qd[7], 3 is q[3], 39 the last rate.
         let mut xb = x;
-        xb[27] = bad;
+        if in_q {
+            xb.q[index] = bad;
+        } else {
+            xb.qd[index - 20] = bad;
+        }
         let h = c.step(0.001, &xb);
         assert_eq!(h.mode, Mode::Safe);
-        assert_eq!(h.error, Some(StepError::NonFiniteState { index: 27 }));
+        assert_eq!(h.error, Some(StepError::NonFiniteState { index }));
         assert!(h.care.is_none());
         assert_eq!(h.source, None);
         assert!(c.u.iter().all(|v| *v == 0.0), "{:?}", c.u);

@@ -49,6 +49,7 @@ fn step_matches_scipy_along_the_regulation() {
     let (mut worst_u, mut worst_k) = (0.0f64, 0.0f64);
     for (k, (x, t)) in states.iter().zip(&times).enumerate() {
         let x = nalgebra::SVector::<f64, 40>::from_column_slice(&floats(x, "x"));
+        let x = controller::State::<20>::from_vector(&x);
         let h = ctrl.step(*t, &x);
         assert!(h.ok(), "step {k}: {h:?}");
         let Some(s) = samples.get(next) else { continue };
@@ -80,7 +81,7 @@ fn export_states() {
     let traj = paper_trajectory(STATES, DT);
     let v = json!({
         "t": traj.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
-        "x": traj.iter().map(|(_, x)| x.as_slice().to_vec()).collect::<Vec<_>>(),
+        "x": traj.iter().map(|(_, x)| x.iter().copied().collect()).collect::<Vec<Vec<f64>>>(),
         "Q_diag": cfg.q.as_slice(),
         "R_diag": cfg.r.as_slice(),
         "F_diag": cfg.f.as_slice(),

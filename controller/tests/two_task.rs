@@ -3,6 +3,7 @@
 
 mod regulator_common;
 
+use controller::control::arming::{self, ArmError};
 use controller::control::command::{CommandLaw, CommandOptions, CommandOptionsError};
 use controller::control::gain::{Gain, Stamp};
 use controller::control::gain_solver::GainSolver;
@@ -11,7 +12,7 @@ use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::{CareOptions, CarePath, CareWorkspace};
 use controller::models::SMS20;
 use controller::regulator::{GainSource, Law, Mode, StepError};
-use controller::Data;
+use controller::{CheckedState, Data, State};
 use nalgebra::{SMatrix, SVector};
 use regulator_common::*;
 
@@ -43,6 +44,11 @@ fn stamp(tick: u64) -> Stamp {
         tick,
         t: tick as f64 * 1e-3,
     }
+}
+
+/// `x` checked at `at` (a good state of the trajectory).
+fn checked(x: &State<20>, at: Stamp) -> CheckedState<'_, 20> {
+    x.check(at).expect("a finite state")
 }
 
 /// CARE options no solve can meet (nothing is accepted, no warm or Newton step): every CARE
@@ -77,15 +83,11 @@ fn command_from_a_published_gain_is_x_times_the_error() {
     let mut publisher = handover.publisher().expect("the one publisher");
     let mut law = Box::new(Law20::new(CommandOptions::default()).unwrap());
     for (k, (t, x)) in traj.iter().enumerate().take(3) {
-        let rep = s
-            .solve(
-                Stamp {
-                    tick: k as u64,
-                    t: *t,
-                },
-                x,
-            )
-            .expect("solve");
+        let at = Stamp {
+            tick: k as u64,
+            t: *t,
+        };
+        let rep = s.solve(checked(x, at)).expect("solve");
         assert_eq!(rep.mode, Mode::FiniteTime);
         let serial = publisher.publish(s.gain().unwrap());
         assert_eq!(serial, k as u64 + 1);
@@ -99,14 +101,14 @@ fn command_from_a_published_gain_is_x_times_the_error() {
     assert_eq!(law.refresh(&handover), Read::Unchanged);
     let (t5, x5) = traj[5];
     let mut u = SVector::<f64, 20>::zeros();
-    let h = law.command(Stamp { tick: 5, t: t5 }, &x5, &mut u);
+    let h = law.command(checked(&x5, Stamp { tick: 5, t: t5 }), &mut u);
     assert_eq!(h.error, None);
     assert_eq!(h.source, Some(GainSource::Fresh));
     assert_eq!(h.mode, Mode::FiniteTime);
     let age = h.gain_age.unwrap();
     assert_eq!(age.ticks, 3);
     assert!((age.seconds - 3e-3).abs() < 1e-15, "{age:?}");
-    let u_ind = x_ind * (paper_target() - x5);
+    let u_ind = x_ind * x5.offset_to(&paper_target());
     let du = rel(u.as_slice(), u_ind.as_slice());
     assert!(du < 1e-12, "u vs independent X (x_ref - x): {du:e}");
     // The copy read through the hand-over is the published gain, bit for bit.
@@ -126,14 +128,11 @@ fn single_task_step_agrees_with_the_two_pieces() {
         assert!(h.ok(), "{h:?}");
         assert_eq!(h.source, Some(GainSource::Fresh));
         assert_eq!(h.gain_age.unwrap().ticks, 0);
-        s.solve(
-            Stamp {
-                tick: k as u64,
-                t: *t,
-            },
-            x,
-        )
-        .unwrap();
+        let at = Stamp {
+            tick: k as u64,
+            t: *t,
+        };
+        s.solve(checked(x, at)).unwrap();
         let mut u = SVector::<f64, 20>::zeros();
         s.gain().unwrap().apply(x, &mut u);
         let du = rel(u.as_slice(), c.u.as_slice());
@@ -151,23 +150,23 @@ fn failed_solve_holds_the_last_good_gain() {
     let handover = Box::new(GainHandover::<20, 40>::new());
     let mut publisher = handover.publisher().unwrap();
     let mut law = Box::new(Law20::new(CommandOptions::default()).unwrap());
-    s.solve(stamp(0), &traj[0].1).unwrap();
+    s.solve(checked(&traj[0].1, stamp(0))).unwrap();
     publisher.publish(s.gain().unwrap());
     let good = *s.gain().unwrap();
 
     s.set_care_options(failing_care());
-    let err = s.solve(stamp(1), &traj[1].1).unwrap_err();
+    let err = s.solve(checked(&traj[1].1, stamp(1))).unwrap_err();
     assert!(matches!(err, StepError::Solver(_)), "{err:?}");
     publisher.report_failure();
     // The solver's own last good gain is untouched too.
     assert_eq!(s.gain().unwrap(), &good);
-    assert!(s.solve(stamp(2), &traj[2].1).is_err());
+    assert!(s.solve(checked(&traj[2].1, stamp(2))).is_err());
     publisher.report_failure();
 
     law.refresh(&handover);
     let mut u = SVector::<f64, 20>::zeros();
     let x = traj[3].1;
-    let h = law.command(stamp(3), &x, &mut u);
+    let h = law.command(checked(&x, stamp(3)), &mut u);
     assert_eq!(h.source, Some(GainSource::Held { failed_solves: 2 }));
     assert_eq!(h.mode, Mode::FiniteTime);
     assert_eq!(h.error, None);
@@ -176,14 +175,14 @@ fn failed_solve_holds_the_last_good_gain() {
     assert_eq!(held.x, good.x);
     assert_eq!(held.x_ref, good.x_ref);
     assert_eq!(held.state, good.state);
-    assert_eq!(u, good.x * (good.x_ref - x));
+    assert_eq!(u, good.x * x.offset_to(&good.x_ref));
     assert!(u.iter().any(|v| *v != 0.0));
 
     s.set_care_options(CareOptions::default());
-    s.solve(stamp(4), &traj[4].1).unwrap();
+    s.solve(checked(&traj[4].1, stamp(4))).unwrap();
     publisher.publish(s.gain().unwrap());
     law.refresh(&handover);
-    let h = law.command(stamp(4), &traj[4].1, &mut u);
+    let h = law.command(checked(&traj[4].1, stamp(4)), &mut u);
     assert_eq!(h.source, Some(GainSource::Fresh));
     assert_eq!(h.gain_age.unwrap().ticks, 0);
 }
@@ -197,17 +196,20 @@ fn a_stale_gain_falls_back_to_the_arming_lqr_gain() {
     let x0 = traj[0].1;
     let mut s = solver(Law::FiniteTimeSdre);
     let mut law = Box::new(Law20::new(CommandOptions::default()).unwrap());
-    let lqr = *s.arm(stamp(0), &x0).unwrap();
-    law.set_fallback(&lqr);
+    let armed = arming::arm(&mut s, &mut law, checked(&x0, stamp(0))).unwrap();
+    assert_eq!(armed.first_gain.mode, Mode::FiniteTime);
+    assert_eq!(armed.first_gain.care.unwrap().path, CarePath::Cold);
+    let lqr = *law.fallback().unwrap();
     assert_eq!(lqr.mode, Mode::Lqr);
+    // The first gain is the cold solve of x0 itself, held by the law.
+    assert_eq!(law.held_gain().unwrap().state, stamp(0));
+    assert_eq!(law.held_gain().unwrap().mode, Mode::FiniteTime);
 
     // The independent design: SDC at x0, a cold CARE in a workspace of its own, X from K+.
     let mut data = Box::new(Data::<20>::new());
     let mut sd = Box::new(Sdc::<20, 40>::new());
-    let q0: SVector<f64, 20> = x0.fixed_rows::<20>(0).into_owned();
-    let qd0: SVector<f64, 20> = x0.fixed_rows::<20>(20).into_owned();
     let cfg = paper_config(Law::Lqr);
-    sdc(&SMS20, &mut data, &mut sd, &q0, &qd0, cfg.coriolis).unwrap();
+    sdc(&SMS20, &mut data, &mut sd, &x0.q, &x0.qd, cfg.coriolis).unwrap();
     let mut care = Box::new(
         CareWorkspace::new(
             nalgebra::Const::<40>,
@@ -226,7 +228,7 @@ fn a_stale_gain_falls_back_to_the_arming_lqr_gain() {
     assert!(rel(lqr.x.as_slice(), x_lqr.as_slice()) < 1e-10);
 
     // A solved gain at t = 1 ms, then commands at ages just inside and past the limit.
-    s.solve(stamp(1), &traj[1].1).unwrap();
+    s.solve(checked(&traj[1].1, stamp(1))).unwrap();
     law.accept(s.gain().unwrap());
     let limit = CommandOptions::default().max_gain_age_s;
     let x = traj[2].1;
@@ -235,19 +237,19 @@ fn a_stale_gain_falls_back_to_the_arming_lqr_gain() {
         tick: 1 + 99,
         t: 1e-3 + limit * 0.99,
     };
-    let h = law.command(inside, &x, &mut u);
+    let h = law.command(checked(&x, inside), &mut u);
     assert_eq!(h.source, Some(GainSource::Fresh));
     assert_eq!(h.mode, Mode::FiniteTime);
     let past = Stamp {
         tick: 1 + 101,
         t: 1e-3 + limit * 1.01,
     };
-    let h = law.command(past, &x, &mut u);
+    let h = law.command(checked(&x, past), &mut u);
     assert_eq!(h.source, Some(GainSource::Fallback));
     assert_eq!(h.mode, Mode::Lqr);
     assert_eq!(h.error, None);
     assert_eq!(h.gain_age.unwrap().ticks, 101);
-    let u_ind = x_lqr * (paper_target() - x);
+    let u_ind = x_lqr * x.offset_to(&paper_target());
     let du = rel(u.as_slice(), u_ind.as_slice());
     assert!(du < 1e-10, "fallback u vs fresh LQR design: {du:e}");
 }
@@ -261,7 +263,7 @@ fn zero_force_only_for_a_bad_state_a_bad_command_or_no_gain() {
     let x = traj[1].1;
     let mut u = SVector::<f64, 20>::repeat(1.0);
     let mut law = Box::new(Law20::new(CommandOptions::default()).unwrap());
-    let h = law.command(stamp(1), &x, &mut u);
+    let h = law.command(checked(&x, stamp(1)), &mut u);
     assert_eq!(
         (h.mode, h.source, h.error),
         (Mode::Safe, None, Some(StepError::NoGain))
@@ -270,44 +272,88 @@ fn zero_force_only_for_a_bad_state_a_bad_command_or_no_gain() {
 
     // Unarmed, a gain far past the limit is held (a stale SDRE gain beats zero force).
     let mut s = solver(Law::FiniteTimeSdre);
-    s.solve(stamp(0), &traj[0].1).unwrap();
+    s.solve(checked(&traj[0].1, stamp(0))).unwrap();
     law.accept(s.gain().unwrap());
-    let h = law.command(stamp(10_000), &x, &mut u);
+    let h = law.command(checked(&x, stamp(10_000)), &mut u);
     assert_eq!(h.source, Some(GainSource::Held { failed_solves: 0 }));
     assert_eq!(h.gain_age.unwrap().ticks, 10_000);
     assert!(u.iter().any(|v| *v != 0.0));
 
-    // Armed, nothing published: the fallback.
+    // A fallback designed (the fallback half of arming), nothing published: the fallback.
     let mut armed = Box::new(Law20::new(CommandOptions::default()).unwrap());
-    armed.set_fallback(s.arm(stamp(0), &traj[0].1).unwrap());
-    let h = armed.command(stamp(1), &x, &mut u);
+    let first = checked(&traj[0].1, stamp(0));
+    armed.set_fallback(s.arm(first).unwrap());
+    let h = armed.command(checked(&x, stamp(1)), &mut u);
     assert_eq!(h.source, Some(GainSource::Fallback));
     assert_eq!(h.gain_age, None);
     assert!(u.iter().any(|v| *v != 0.0));
 
-    // A bad state: the safe command even with a gain.
+    // A bad state: the entry check names the entry of x = [q; qd] (or the time), and the law
+    // gives the safe command even with a gain.
     for (i, bad) in [(3, f64::NAN), (27, f64::INFINITY)] {
         let mut xb = x;
-        xb[i] = bad;
-        let h = law.command(stamp(2), &xb, &mut u);
+        if i < 20 {
+            xb.q[i] = bad;
+        } else {
+            xb.qd[i - 20] = bad;
+        }
+        let e = xb.check(stamp(2)).unwrap_err();
+        assert_eq!(e, StepError::NonFiniteState { index: i });
+        let h = law.safe_command(stamp(2), e, &mut u);
         assert_eq!(h.error, Some(StepError::NonFiniteState { index: i }));
         assert_eq!(h.mode, Mode::Safe);
+        assert_eq!(
+            h.gain_age.unwrap().ticks,
+            2,
+            "the held gain's age is reported"
+        );
         assert!(u.iter().all(|v| *v == 0.0));
     }
-    let h = law.command(
-        Stamp {
-            tick: 2,
-            t: f64::NAN,
-        },
-        &x,
-        &mut u,
-    );
-    assert_eq!(h.error, Some(StepError::NonFiniteTime));
+    let nan_time = Stamp {
+        tick: 2,
+        t: f64::NAN,
+    };
+    assert_eq!(x.check(nan_time).unwrap_err(), StepError::NonFiniteTime);
     // A finite state whose command overflows.
-    let huge = SVector::<f64, 40>::repeat(-1e306);
-    let h = law.command(stamp(2), &huge, &mut u);
+    let huge = State::new(SVector::repeat(-1e306), SVector::repeat(-1e306));
+    let h = law.command(checked(&huge, stamp(2)), &mut u);
     assert_eq!(h.error, Some(StepError::NonFiniteCommand));
     assert!(u.iter().all(|v| *v == 0.0));
+}
+
+/// Arming says which stage failed, and leaves no fallback behind it: a state rejected at the
+/// entry designs nothing; a fallback whose CARE fails replaces the previous fallback by none.
+#[test]
+fn arming_reports_the_stage_that_failed() {
+    let traj = paper_trajectory(1, 1e-3);
+    let x0 = traj[0].1;
+    let mut c = paper_controller(Law::FiniteTimeSdre);
+    let mut bad = x0;
+    bad.qd[2] = f64::NAN;
+    assert_eq!(
+        c.arm(0.0, &bad),
+        Err(ArmError::State(StepError::NonFiniteState { index: 22 }))
+    );
+    assert_eq!(
+        c.arm(f64::INFINITY, &x0),
+        Err(ArmError::State(StepError::NonFiniteTime))
+    );
+    assert!(c.command_law().fallback().is_none());
+
+    let mut s = solver(Law::FiniteTimeSdre);
+    let mut law = Box::new(Law20::new(CommandOptions::default()).unwrap());
+    arming::arm(&mut s, &mut law, checked(&x0, stamp(0))).unwrap();
+    assert!(law.fallback().is_some() && law.held_gain().is_some());
+    s.set_care_options(failing_care());
+    let e = arming::arm(&mut s, &mut law, checked(&x0, stamp(0))).unwrap_err();
+    assert!(
+        matches!(e, ArmError::Fallback(StepError::Solver(_))),
+        "{e:?}"
+    );
+    assert!(
+        law.fallback().is_none(),
+        "a failed arming keeps no fallback"
+    );
 }
 
 /// The single-task step on a failed solve holds the last good gain (not zero force), and a bad
@@ -327,7 +373,7 @@ fn single_task_step_holds_on_a_failed_solve_and_keeps_the_warm_start() {
     assert_eq!(h.source, Some(GainSource::Held { failed_solves: 1 }));
     assert_eq!(h.mode, Mode::FiniteTime);
     assert_eq!(h.gain_age.unwrap().ticks, 1);
-    assert_eq!(c.u, good * (paper_target() - x));
+    assert_eq!(c.u, good * x.offset_to(&paper_target()));
     c.set_care_options(CareOptions::default());
     // The failed CARE holds no solution: its next solve runs cold, and is fresh.
     let h = c.step(traj[4].0, &traj[4].1);
@@ -335,7 +381,7 @@ fn single_task_step_holds_on_a_failed_solve_and_keeps_the_warm_start() {
     assert_eq!(h.care_path(), Some(CarePath::Cold));
     // A bad state: the safe command, and the warm start survives.
     let mut bad = traj[5].1;
-    bad[0] = f64::NAN;
+    bad.q[0] = f64::NAN;
     let h = c.step(traj[5].0, &bad);
     assert_eq!(h.mode, Mode::Safe);
     let h = c.step(traj[5].0, &traj[5].1);

@@ -88,7 +88,7 @@ int main(int argc, char **argv) {
       fprintf(stderr, "%s: row %llu is short\n", argv[1], k + 2);
       return 2;
     }
-    if (!armed) { /* Arming on the initial state: the LQR fallback. */
+    if (!armed) { /* Arming on the initial state: the LQR fallback and the first gain. */
       if (sms20_two_task_arm(ctrl, 0, 0.0, x, &gain) != SMS20_OK) {
         fprintf(stderr, "arming: error %u\n", gain.error);
         return 1;

@@ -17,6 +17,7 @@ use controller::models::SMS20;
 use controller::paper::regulation_config;
 pub use controller::regulator::Sms20Controller;
 use controller::regulator::{Config, GainAge, GainSource, Health, Law, Margins, Mode, StepError};
+use controller::State;
 use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
@@ -32,10 +33,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 505088;
+pub const SMS20_CONTROLLER_SIZE: usize = 505080;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 503664;
+pub const SMS20_CONTROLLER_SIZE: usize = 503656;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -341,22 +342,35 @@ pub unsafe extern "C" fn sms20_step(
     }
 }
 
-/// The caller's state array read in place as the controller's state vector: a copy
-/// (`SVector::from(*x)`, 320 B) would sit in the entry point's frame under the whole step. An
-/// `SVector<f64, N>` has the layout of `[f64; N]` (nalgebra's `Matrix` is `repr(C)` around its
-/// storage, `ArrayStorage` `repr(transparent)` around `[[f64; N]; 1]`), checked below.
+/// The caller's state array x = [q; qd] read in place as the controller's [`State`]: a copy
+/// (320 B) would sit in the entry point's frame under the whole step. A `State<N>` has the
+/// layout of `[f64; 2 N]`, q first: it is `repr(C)` of two `SVector<f64, N>`, each the layout of
+/// `[f64; N]` (nalgebra's `Matrix` is `repr(C)` around its storage, `ArrayStorage`
+/// `repr(transparent)` around `[[f64; N]; 1]`), so no padding between them; checked below.
 ///
 /// # Safety
 /// `x` is non-null and points to `SMS20_STATES` doubles that stay unchanged while the
 /// reference lives.
-pub(crate) unsafe fn state_in_place<'a>(x: *const f64) -> &'a SVector<f64, SMS20_STATES> {
+pub(crate) unsafe fn state_in_place<'a>(x: *const f64) -> &'a State<SMS20_DOF> {
     const {
-        assert!(size_of::<SVector<f64, SMS20_STATES>>() == size_of::<[f64; SMS20_STATES]>());
-        assert!(align_of::<SVector<f64, SMS20_STATES>>() == align_of::<f64>());
+        assert!(size_of::<SVector<f64, SMS20_DOF>>() == size_of::<[f64; SMS20_DOF]>());
+        assert!(size_of::<State<SMS20_DOF>>() == size_of::<[f64; SMS20_STATES]>());
+        assert!(align_of::<State<SMS20_DOF>>() == align_of::<f64>());
+        assert!(core::mem::offset_of!(State<SMS20_DOF>, qd) == size_of::<[f64; SMS20_DOF]>());
     }
-    // SAFETY: the caller's contract, and the same size and alignment (above) of a type that
-    // holds only the array.
-    unsafe { &*(x as *const SVector<f64, SMS20_STATES>) }
+    // SAFETY: the caller's contract, and the same size, alignment and field offsets (above)
+    // of a type that holds only the array's doubles.
+    unsafe { &*(x as *const State<SMS20_DOF>) }
+}
+
+/// A copy of the caller's state array x = [q; qd], for the entry points whose contract lets the
+/// caller change the array while the call runs (the two tasks' snapshots).
+///
+/// # Safety
+/// `x` is non-null and points to `SMS20_STATES` doubles.
+pub(crate) unsafe fn state_copied(x: *const f64) -> State<SMS20_DOF> {
+    // SAFETY: the caller's contract; the layout is checked in `state_in_place`.
+    unsafe { *state_in_place(x) }
 }
 
 /// Forget the warm start and the frozen LQR design (a new manoeuvre from the same slot).

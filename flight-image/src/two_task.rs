@@ -14,10 +14,11 @@
 
 use crate::{
     care_fields, check_init_pointers, command_record, controller_config, error_code,
-    finite_or_zero, margin_fields, mode_code, reject, report_init, Sms20Config, Sms20ConfigError,
-    Sms20Health, SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_BUSY, SMS20_ERR_NULL, SMS20_ERR_STEP,
-    SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
+    finite_or_zero, margin_fields, mode_code, reject, report_init, state_copied, Sms20Config,
+    Sms20ConfigError, Sms20Health, SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_BUSY,
+    SMS20_ERR_NULL, SMS20_ERR_STEP, SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
 };
+use controller::control::arming;
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::{GainSolver, SolveReport};
@@ -119,9 +120,12 @@ pub unsafe extern "C" fn sms20_two_task_init(
 
 /// Arm at the state `x` (`SMS20_STATES` doubles) of control tick `tick` at time `t`: the LQR
 /// gain of A, B frozen there, the command's fallback when solved gains grow older than
-/// `max_gain_age_s`. Before the tasks start (it touches both tasks' parts). Returns `SMS20_OK`,
-/// `SMS20_ERR_STEP` (the design failed: `gain_health`, may be null, says why; the command then
-/// holds old gains however old) or `SMS20_ERR_NULL`.
+/// `max_gain_age_s`, then the cold solve of `x`, the command's first gain (so that the first
+/// `sms20_gain_solve` runs warm). Before the tasks start (it touches both tasks' parts).
+/// Returns `SMS20_OK` (`gain_health`, may be null, receives the first gain's solve, serial 0:
+/// not published), `SMS20_ERR_STEP` (arming failed: `gain_health` says why; without a fallback
+/// the command holds old gains however old, without a first gain it flies the fallback until
+/// a gain is published) or `SMS20_ERR_NULL`.
 ///
 /// # Safety
 /// `ctrl` is null or a slot `sms20_two_task_init` succeeded on, used by no task during the
@@ -138,27 +142,15 @@ pub unsafe extern "C" fn sms20_two_task_arm(
         return SMS20_ERR_NULL;
     }
     // SAFETY: non-null, initialised, and no task runs (the caller's contract).
-    let (ctrl, x) = unsafe {
-        (
-            &mut *ctrl,
-            SVector::from(*(x as *const [f64; SMS20_STATES])),
-        )
-    };
-    let at = Stamp { tick, t };
-    let (code, record) = match ctrl.gain.arm(at, &x) {
-        Ok(lqr) => {
-            ctrl.command.law.set_fallback(lqr);
-            let time_to_go = ctrl.command.tf - t;
-            let report = SolveReport {
-                mode: lqr.mode,
-                care: None,
-                lyapunov_residual: None,
-                margins: None,
-                time_to_go,
-            };
-            (SMS20_OK, solved_record(&report, time_to_go, 0))
-        }
-        Err(e) => (SMS20_ERR_STEP, failed_record(e, ctrl.command.tf - t)),
+    let (ctrl, x) = unsafe { (&mut *ctrl, state_copied(x)) };
+    let time_to_go = ctrl.command.tf - t;
+    let armed = x
+        .check(Stamp { tick, t })
+        .map_err(arming::ArmError::State)
+        .and_then(|state| arming::arm(&mut ctrl.gain, &mut ctrl.command.law, state));
+    let (code, record) = match armed {
+        Ok(armed) => (SMS20_OK, solved_record(&armed.first_gain, time_to_go, 0)),
+        Err(e) => (SMS20_ERR_STEP, failed_record(e.step_error(), time_to_go)),
     };
     // SAFETY: null or writable by the caller's contract.
     unsafe { write_gain_health(gain_health, record) };
@@ -192,14 +184,13 @@ pub unsafe extern "C" fn sms20_gain_solve(
         return SMS20_ERR_BUSY;
     };
     // SAFETY: the gain part is this task's alone (the publisher is held: no other gain task).
-    let (solver, x) = unsafe {
-        (
-            &mut *addr_of_mut!((*ctrl).gain),
-            SVector::from(*(x as *const [f64; SMS20_STATES])),
-        )
-    };
+    let (solver, x) = unsafe { (&mut *addr_of_mut!((*ctrl).gain), state_copied(x)) };
     let time_to_go = solver.config().tf - t;
-    let (code, record) = match solver.solve(Stamp { tick, t }, &x) {
+    // The caller's snapshot enters the controller here: checked here.
+    let solved = x
+        .check(Stamp { tick, t })
+        .and_then(|state| solver.solve(state));
+    let (code, record) = match solved {
         Ok(r) => match solver.gain() {
             Some(g) => {
                 let serial = publisher.publish(g);
@@ -248,13 +239,17 @@ pub unsafe extern "C" fn sms20_command(
         (
             &mut *addr_of_mut!((*ctrl).command),
             &*addr_of!((*ctrl).handover),
-            SVector::from(*(x as *const [f64; SMS20_STATES])),
+            state_copied(x),
             &mut *(u as *mut [f64; SMS20_DOF]),
         )
     };
     part.law.refresh(handover);
     let mut command = SVector::<f64, SMS20_DOF>::zeros();
-    let h = part.law.command(Stamp { tick, t }, &x, &mut command);
+    let now = Stamp { tick, t };
+    let h = match x.check(now) {
+        Ok(state) => part.law.command(state, &mut command),
+        Err(e) => part.law.safe_command(now, e, &mut command),
+    };
     u.copy_from_slice(command.as_slice());
     if !health.is_null() {
         let r = command_record(h.mode, h.error, h.source, h.gain_age, part.tf - t);

@@ -4,6 +4,7 @@
 //! `sms-sim run`); the two-task entry points match the Rust two-task law (`GainSolver`,
 //! `GainHandover`, `CommandLaw` of `controller::control`) run on the same schedule, bit for bit.
 
+use controller::control::arming;
 use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
@@ -11,6 +12,7 @@ use controller::control::handover::GainHandover;
 use controller::models::SMS20;
 use controller::paper::regulation_config;
 use controller::regulator::Law;
+use controller::State;
 use nalgebra::SVector;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -77,7 +79,7 @@ fn c_program_flies_the_paper_regulation() {
 }
 
 /// t and x = [q; qd] of every row of a trajectory CSV.
-fn states(path: &Path) -> Vec<(f64, SVector<f64, 40>)> {
+fn states(path: &Path) -> Vec<(f64, State<20>)> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -93,7 +95,10 @@ fn states(path: &Path) -> Vec<(f64, SVector<f64, 40>)> {
             let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
             (
                 v[0],
-                SVector::from_fn(|i, _| v[if i < 20 { q[i] } else { qd[i - 20] }]),
+                State::new(
+                    SVector::from_fn(|i, _| v[q[i]]),
+                    SVector::from_fn(|i, _| v[qd[i]]),
+                ),
             )
         })
         .collect()
@@ -101,28 +106,29 @@ fn states(path: &Path) -> Vec<(f64, SVector<f64, 40>)> {
 
 /// The Rust two-task law on the schedule of `c/two_task_regulation.c`: armed on the first
 /// state, a gain solve published on every tick k with k % period == 0, a command every tick.
-fn rust_two_task(states: &[(f64, SVector<f64, 40>)], period: u64) -> Vec<[f64; 20]> {
+fn rust_two_task(states: &[(f64, State<20>)], period: u64) -> Vec<[f64; 20]> {
     let mut solver = Box::new(
         GainSolver::<20, 40, 80>::new(SMS20, regulation_config(Law::FiniteTimeSdre)).unwrap(),
     );
     let handover = Box::new(GainHandover::<20, 40>::new());
     let mut law = Box::new(CommandLaw::<20, 40>::new(CommandOptions::default()).unwrap());
-    let lqr = solver.arm(Stamp { tick: 0, t: 0.0 }, &states[0].1).unwrap();
-    law.set_fallback(lqr);
+    let arming = states[0].1.check(Stamp { tick: 0, t: 0.0 }).unwrap();
+    arming::arm(&mut solver, &mut law, arming).unwrap();
     let mut out = Vec::new();
     for (k, (t, x)) in states.iter().enumerate() {
         let now = Stamp {
             tick: k as u64,
             t: *t,
         };
+        let x = x.check(now).unwrap();
         if now.tick % period == 0 {
             let mut publisher = handover.publisher().unwrap();
-            solver.solve(now, x).unwrap();
+            solver.solve(x).unwrap();
             publisher.publish(solver.gain().unwrap());
         }
         law.refresh(&handover);
         let mut u = SVector::<f64, 20>::zeros();
-        let h = law.command(now, x, &mut u);
+        let h = law.command(x, &mut u);
         assert!(h.error.is_none(), "tick {k}: {h:?}");
         out.push(u.into());
     }

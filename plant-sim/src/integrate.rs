@@ -14,38 +14,21 @@
 use crate::aba::PlantError;
 use nalgebra::SVector;
 
-/// Mechanical state: generalized coordinates and rates. A time derivative of a state is also
-/// held as a `State` (q-part = qd, qd-part = qdd).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct State<const N: usize> {
-    pub q: SVector<f64, N>,
-    pub qd: SVector<f64, N>,
-}
+/// Mechanical state: generalized coordinates and rates, the controller's state type (one
+/// definition for the plant and the law it flies). A time derivative of a state is also held as
+/// a `State` (q-part = qd, qd-part = qdd).
+pub use controller::State;
 
-impl<const N: usize> State<N> {
-    pub fn new(q: SVector<f64, N>, qd: SVector<f64, N>) -> Self {
-        State { q, qd }
-    }
-    pub fn zeros() -> Self {
-        State {
-            q: SVector::zeros(),
-            qd: SVector::zeros(),
+/// x + h sum_j c_j k_j.
+fn combine<const N: usize>(x: &State<N>, h: f64, terms: &[(f64, &State<N>)]) -> State<N> {
+    let mut out = *x;
+    for (c, k) in terms {
+        if *c != 0.0 {
+            out.q.axpy(h * c, &k.q, 1.0);
+            out.qd.axpy(h * c, &k.qd, 1.0);
         }
     }
-    pub fn is_finite(&self) -> bool {
-        self.q.iter().chain(self.qd.iter()).all(|v| v.is_finite())
-    }
-    /// x + h sum_j c_j k_j.
-    fn combine(&self, h: f64, terms: &[(f64, &State<N>)]) -> State<N> {
-        let mut out = *self;
-        for (c, k) in terms {
-            if *c != 0.0 {
-                out.q.axpy(h * c, &k.q, 1.0);
-                out.qd.axpy(h * c, &k.qd, 1.0);
-            }
-        }
-        out
-    }
+    out
 }
 
 /// The derivative (qd, f(t, x)) of the state.
@@ -87,10 +70,11 @@ where
 {
     check_step(h)?;
     let k1 = deriv(f, t, x)?;
-    let k2 = deriv(f, t + 0.5 * h, &x.combine(h, &[(0.5, &k1)]))?;
-    let k3 = deriv(f, t + 0.5 * h, &x.combine(h, &[(0.5, &k2)]))?;
-    let k4 = deriv(f, t + h, &x.combine(h, &[(1.0, &k3)]))?;
-    finite(x.combine(
+    let k2 = deriv(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)]))?;
+    let k3 = deriv(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)]))?;
+    let k4 = deriv(f, t + h, &combine(x, h, &[(1.0, &k3)]))?;
+    finite(combine(
+        x,
         h,
         &[
             (1.0 / 6.0, &k1),
@@ -179,29 +163,35 @@ where
     F: FnMut(f64, &State<N>) -> Result<SVector<f64, N>, PlantError>,
 {
     check_step(h)?;
-    let k2 = deriv(f, t + C2 * h, &x.combine(h, &[(A21, k1)]))?;
-    let k3 = deriv(f, t + C3 * h, &x.combine(h, &[(A31, k1), (A32, &k2)]))?;
+    let k2 = deriv(f, t + C2 * h, &combine(x, h, &[(A21, k1)]))?;
+    let k3 = deriv(f, t + C3 * h, &combine(x, h, &[(A31, k1), (A32, &k2)]))?;
     let k4 = deriv(
         f,
         t + C4 * h,
-        &x.combine(h, &[(A41, k1), (A42, &k2), (A43, &k3)]),
+        &combine(x, h, &[(A41, k1), (A42, &k2), (A43, &k3)]),
     )?;
     let k5 = deriv(
         f,
         t + C5 * h,
-        &x.combine(h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
+        &combine(x, h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
     )?;
     let k6 = deriv(
         f,
         t + h,
-        &x.combine(
+        &combine(
+            x,
             h,
             &[(A61, k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
         ),
     )?;
-    let x5 = finite(x.combine(h, &[(B1, k1), (B3, &k3), (B4, &k4), (B5, &k5), (B6, &k6)]))?;
+    let x5 = finite(combine(
+        x,
+        h,
+        &[(B1, k1), (B3, &k3), (B4, &k4), (B5, &k5), (B6, &k6)],
+    ))?;
     let k7 = deriv(f, t + h, &x5)?;
-    let err = State::zeros().combine(
+    let err = combine(
+        &State::zeros(),
         h,
         &[
             (E1, k1),
@@ -369,10 +359,10 @@ impl Dopri5 {
         } else {
             0.01 * d0 / d1
         };
-        let x1 = x0.combine(h0, &[(1.0, k0)]);
+        let x1 = combine(x0, h0, &[(1.0, k0)]);
         let k1 = deriv(f, t0 + h0, &x1)?;
         self.stats.evaluations += 1;
-        let dk = k1.combine(-1.0, &[(1.0, k0)]);
+        let dk = combine(&k1, -1.0, &[(1.0, k0)]);
         let d2 = self.norm(&dk, x0, x0) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {

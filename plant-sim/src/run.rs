@@ -329,14 +329,6 @@ pub fn command_options(s: &Scenario) -> CommandOptions {
     }
 }
 
-/// x = [q; qd].
-fn stack<const N: usize, const NX: usize>(x: &State<N>) -> SVector<f64, NX> {
-    let mut xs = SVector::<f64, NX>::zeros();
-    xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
-    xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
-    xs
-}
-
 /// The paper-exact per-tick law: `Controller::step` solves every tick's own gain.
 fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     s: &Scenario,
@@ -351,11 +343,13 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
         )
         .map_err(|e| format!("controller: {e:?}"))?,
     );
-    // Arming, as the flight process does before its clock starts: the cold start on the
-    // initial state, so that every control period (the first included) runs warm.
-    let _ = c.step(0.0, &stack(x0));
+    // Arming, as the flight process does before its clock starts: the LQR fallback and the
+    // cold start on the initial state, so that every control period (the first included) runs
+    // warm.
+    c.arm(0.0, x0)
+        .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     Ok(Box::new(move |t, x: &State<N>| {
-        let h = c.step(t, &stack(x));
+        let h = c.step(t, x);
         Ok((c.u, Some(h)))
     }))
 }
@@ -374,11 +368,11 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
         command_options(s),
         schedule,
     )?;
-    c.arm(0.0, &stack(x0))
+    c.arm(0.0, x0)
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let mut u = SVector::<f64, N>::zeros();
     Ok(Box::new(move |t, x: &State<N>| {
-        let h = c.step(t, &stack(x), &mut u);
+        let h = c.step(t, x, &mut u);
         Ok((u, Some(h)))
     }))
 }

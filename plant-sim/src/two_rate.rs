@@ -12,11 +12,12 @@
 //! the per-tick law up to the rounding of u (X dx here, R^-1 B' (K dx) in the paper-exact
 //! `Controller::step`).
 
+use controller::control::arming::{self, ArmError, Armed};
 use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::{GainSolver, SolveReport};
 use controller::regulator::{Config, ConfigError, Health, StepError};
-use controller::Model;
+use controller::{Model, Snapshot, State};
 use nalgebra::SVector;
 use std::collections::VecDeque;
 
@@ -37,7 +38,7 @@ pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
     schedule: Schedule,
     /// Snapshots taken for a gain solve whose gain has not yet arrived, oldest first (at most
     /// L / P + 1 of them).
-    pending: VecDeque<(Stamp, SVector<f64, NX>)>,
+    pending: VecDeque<Snapshot<N>>,
     /// Ticks since the clock started.
     tick: u64,
 }
@@ -74,27 +75,26 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         &self.law
     }
 
-    /// Arm at the initial state `x` at time `t`, before the clock starts: the LQR fallback of
-    /// A, B frozen there, then the gain of `x` itself (cold, as the per-tick run's first solve),
-    /// which the command uses until the first scheduled gain arrives.
-    pub fn arm(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
-        let at = Stamp { tick: 0, t };
-        let lqr = self.solver.arm(at, x)?;
-        self.law.set_fallback(lqr);
-        self.solver.solve(at, x)?;
-        if let Some(g) = self.solver.gain() {
-            self.law.accept(g);
-        }
-        Ok(())
+    /// Arm at the initial state `x` at time `t`, before the clock starts ([`arming::arm`]: the
+    /// LQR fallback of A, B frozen there, then the gain of `x` itself, cold, as the per-tick
+    /// run's first solve), which the command uses until the first scheduled gain arrives.
+    pub fn arm(&mut self, t: f64, x: &State<N>) -> Result<Armed, ArmError> {
+        let state = x.check(Stamp { tick: 0, t }).map_err(ArmError::State)?;
+        arming::arm(&mut self.solver, &mut self.law, state)
     }
 
-    /// One control tick at time `t` and state `x`: take the snapshot if a solve starts now,
-    /// deliver the gain due now, then command into `u` with the newest gain.
-    pub fn step(&mut self, t: f64, x: &SVector<f64, NX>, u: &mut SVector<f64, N>) -> Health {
+    /// One control tick at time `t` and state `x`, checked here: take the snapshot if a solve
+    /// starts now, deliver the gain due now, then command into `u` with the newest gain. A
+    /// state the check rejects gets the safe command and is no snapshot (the gain task goes on
+    /// from the snapshots it has).
+    pub fn step(&mut self, t: f64, x: &State<N>, u: &mut SVector<f64, N>) -> Health {
         let now = Stamp { tick: self.tick, t };
         self.tick += 1;
-        if now.tick % self.schedule.period_ticks == 0 {
-            self.pending.push_back((now, *x));
+        let checked = x.check(now);
+        if let Ok(state) = checked {
+            if now.tick % self.schedule.period_ticks == 0 {
+                self.pending.push_back(state.snapshot());
+            }
         }
         let solved = self.deliver(now.tick);
         let (report, solve_error) = match solved {
@@ -102,7 +102,10 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
             Some(Err(e)) => (None, Some(e)),
             None => (None, None),
         };
-        let ch = self.law.command(now, x, u);
+        let ch = match checked {
+            Ok(state) => self.law.command(state, u),
+            Err(e) => self.law.safe_command(now, e, u),
+        };
         Health {
             mode: ch.mode,
             error: ch.error.or(solve_error),
@@ -121,12 +124,12 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         let due = self
             .pending
             .front()
-            .is_some_and(|(at, _)| at.tick + self.schedule.latency_ticks == tick);
+            .is_some_and(|s| s.at().tick + self.schedule.latency_ticks == tick);
         if !due {
             return None;
         }
-        let (at, x) = self.pending.pop_front()?;
-        let result = self.solver.solve(at, &x);
+        let snapshot = self.pending.pop_front()?;
+        let result = self.solver.solve(snapshot.checked());
         match (&result, self.solver.gain()) {
             (Ok(_), Some(g)) => self.law.accept(g),
             _ => self.law.note_failed_solve(),

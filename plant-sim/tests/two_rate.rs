@@ -6,7 +6,7 @@
 
 use controller::models::SMS20;
 use controller::regulator::{GainSource, Sms20Controller};
-use controller::JointKind;
+use controller::{JointKind, State};
 use nalgebra::SVector;
 use plant_sim::run::{build_models, command_options, controller_config, run, RunResult};
 use plant_sim::scenario::{GainSchedule, Scenario};
@@ -31,13 +31,6 @@ fn paper(duration: f64) -> Scenario {
     let mut s = Scenario::load(&scenario_file(), &rev).unwrap_or_else(|e| panic!("{e}"));
     s.duration = duration;
     s
-}
-
-fn stack(q: &SVector<f64, 20>, qd: &SVector<f64, 20>) -> SVector<f64, 40> {
-    let mut x = SVector::<f64, 40>::zeros();
-    x.fixed_rows_mut::<20>(0).copy_from(q);
-    x.fixed_rows_mut::<20>(20).copy_from(qd);
-    x
 }
 
 /// The per-tick law's closed loop: the states both laws are fed below.
@@ -69,21 +62,21 @@ fn two_rate(s: &Scenario, period_ticks: u64, latency_ticks: u64) -> TwoRateLaw<2
 /// R^-1 B' (K(t) dx) (the paper-exact rounding the recorded trajectories come from), the
 /// command law as the formed product X dx with X = R^-1 B' K(t); the two sums round
 /// differently (observed: below 1e-14 relative). The solves themselves are the same calls on the same
-/// states (arming's extra LQR design does not touch them: it drops its warm start).
+/// states (both laws are armed by the controller's one arming).
 #[test]
 fn period_1_latency_0_equals_the_per_tick_law() {
     let (s, r) = per_tick_run(0.3);
     let (_, ctrl) = build_models(&SMS20, &s).unwrap();
     let mut per_tick =
         Box::new(Sms20Controller::new(ctrl, controller_config::<20, 40>(&s)).unwrap());
-    let x0 = stack(&r.samples[0].q, &r.samples[0].qd);
-    let _ = per_tick.step(0.0, &x0);
+    let x0 = State::new(r.samples[0].q, r.samples[0].qd);
+    per_tick.arm(0.0, &x0).unwrap();
     let mut law = two_rate(&s, 1, 0);
     law.arm(0.0, &x0).unwrap();
     let mut u = SVector::<f64, 20>::zeros();
     let mut worst = 0.0f64;
     for (k, smp) in r.samples.iter().enumerate() {
-        let x = stack(&smp.q, &smp.qd);
+        let x = State::new(smp.q, smp.qd);
         per_tick.step(smp.t, &x);
         // The replay is the recorded run's own law, bit for bit.
         assert_eq!(per_tick.u, smp.u, "tick {k}: the per-tick replay differs");
@@ -142,14 +135,14 @@ fn period_5_renews_the_gain_only_every_5_ticks() {
     for l in [5u64, 3] {
         let p = 5u64;
         let mut law = two_rate(&s, p, l);
-        let x0 = stack(&r.samples[0].q, &r.samples[0].qd);
+        let x0 = State::new(r.samples[0].q, r.samples[0].qd);
         law.arm(0.0, &x0).unwrap();
         let mut u = SVector::<f64, 20>::zeros();
         let mut previous = law.command_law().held_gain().unwrap().x;
         let mut changes = 0;
         for (k, smp) in r.samples.iter().enumerate() {
             let k = k as u64;
-            let h = law.step(smp.t, &stack(&smp.q, &smp.qd), &mut u);
+            let h = law.step(smp.t, &State::new(smp.q, smp.qd), &mut u);
             let g = law.command_law().held_gain().unwrap();
             let want = expected_state_tick(k, p, l);
             assert_eq!(g.state.tick, want, "L = {l}, tick {k}: gain's state");

@@ -26,8 +26,10 @@ pub trait FlightLaw {
     /// Arming: get ready to fly from the initial state (for example solve the cold start) before
     /// the clock starts, so that the first tick is as fast as the others. Called once, on the
     /// arming state, by `sms-flight` and by the in-process reference alike; the default does
-    /// nothing.
-    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) {}
+    /// nothing. An error says why arming failed; the law still flies (each caller reports it).
+    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) -> Result<(), String> {
+        Ok(())
+    }
 
     /// The end of the run: stop any task the law runs beside the command and say what it
     /// recorded (`Some` only for the two-task law, [`crate::two_task::TwoTaskLaw`]).

@@ -11,8 +11,8 @@ use controller::linalg::CarePath;
 use controller::models::SMS20;
 use controller::regulator::{Mode, Sms20Controller};
 use controller::JointKind;
+use controller::State;
 use nalgebra::SVector;
-use plant_sim::integrate::State;
 use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
@@ -57,18 +57,17 @@ pub struct RobotLaw {
 }
 
 impl FlightLaw for RobotLaw {
-    /// The cold start (sign-function CARE, ~2 ms) on the initial state, before the clock runs;
-    /// the first tick then starts warm.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
-        let mut u = [0.0; DOF];
-        let _ = self.step(t, q, qd, &mut u);
+    /// Arming on the initial state, before the clock runs (`Controller::arm`: the LQR fallback
+    /// and the cold start, sign-function CAREs of a few ms); the first tick then starts warm.
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
+        self.ctrl
+            .arm(t, &State::from_arrays(q, qd))
+            .map(|_| ())
+            .map_err(|e| format!("arming at the initial state: {e:?}"))
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        let mut x = SVector::<f64, 40>::zeros();
-        x.fixed_rows_mut::<DOF>(0).copy_from_slice(q);
-        x.fixed_rows_mut::<DOF>(DOF).copy_from_slice(qd);
-        let h = self.ctrl.step(t, &x);
+        let h = self.ctrl.step(t, &State::from_arrays(q, qd));
         u.copy_from_slice(self.ctrl.u.as_slice());
         if let Some(lim) = &self.max_abs_u {
             for i in 0..DOF {

@@ -71,7 +71,7 @@ pub fn simulate(
     let mut rows = Vec::with_capacity(ticks as usize + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();
-    law.prepare(0.0, &q0, &qd0);
+    prepare(law, &q0, &qd0);
     for k in 0..=ticks {
         let t = k as f64 * dt;
         let (q, qd) = plant.state();
@@ -125,7 +125,7 @@ pub fn replay(
     let mut rows = Vec::with_capacity(sources.len() + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();
-    law.prepare(0.0, &q0, &qd0);
+    prepare(law, &q0, &qd0);
     for (k, &src) in sources.iter().enumerate() {
         let t = k as f64 * dt;
         let (q, qd) = plant.state();
@@ -333,6 +333,14 @@ fn compare_rows(
         first_difference_row,
         max_abs_diff,
         bitwise_equal: first_difference_row.is_none() && n > 0,
+    }
+}
+
+/// Arms the law on the initial state as `sms-flight` does: a failed arming is reported and the
+/// law flies on (so that the reference runs the same law as the rehearsal).
+fn prepare(law: &mut dyn FlightLaw, q0: &[f64; DOF], qd0: &[f64; DOF]) {
+    if let Err(e) = law.prepare(0.0, q0, qd0) {
+        eprintln!("in-process reference: {e}; the law flies on");
     }
 }
 

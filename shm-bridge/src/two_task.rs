@@ -5,12 +5,13 @@
 //! in `control/mod.rs`); this file only runs them on two threads of one CPU.
 //!
 //! - Command task (the caller of [`FlightLaw::step`], `sms-flight`'s main thread at its
-//!   SCHED_FIFO priority P): write the state into the [`StateSlot`], `CommandLaw::refresh` from
-//!   the hand-over, `CommandLaw::command`. No lock, no allocation, no wait.
+//!   SCHED_FIFO priority P): check the state (the one check), write the checked state into the
+//!   controller's `StateHandover`, `CommandLaw::refresh` from the gain hand-over,
+//!   `CommandLaw::command`. No lock, no allocation, no wait.
 //! - Gain task (a thread at SCHED_FIFO P - 1 on the same CPU, started at arming): read the newest
-//!   state from the slot, `GainSolver::solve`, pad to `--gain-min-ms` (rehearsing a slower flight
-//!   computer: the gain is as old as it would be there), publish through the hand-over (or report
-//!   the failure), rest, again.
+//!   checked state from the state hand-over, `GainSolver::solve`, pad to `--gain-min-ms`
+//!   (rehearsing a slower flight computer: the gain is as old as it would be there), publish
+//!   through the gain hand-over (or report the failure), rest, again.
 //!
 //! Both hand-overs are seqlocks on core atomics (Boehm, MSPC 2012, section 5): the writer never
 //! waits, a reader that meets a write in progress retries or keeps what it has. The command task
@@ -26,14 +27,17 @@ use crate::messages::{health, Health, DOF};
 use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
 use crate::timing::{now_ns, sleep_ns};
+use controller::control::arming::{self, ArmError};
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
 use controller::control::health::{CommandHealth, GainSource, Mode};
+use controller::control::state_handover::StateHandover;
+use controller::{Snapshot, State};
 use nalgebra::SVector;
 use plant_sim::stats::Percentiles;
-use std::sync::atomic::{fence, AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
@@ -47,76 +51,14 @@ pub type Solver = GainSolver<DOF, NX, 80>;
 pub const REST_FRACTION: f64 = 0.1;
 /// The gain task's poll interval while no newer state has arrived.
 const IDLE_POLL_NS: u64 = 50_000;
-/// Reads of a slot being rewritten before the reader gives up for this round.
-const READ_ATTEMPTS: usize = 4;
 /// Samples kept (one per command or per solve: 17 minutes at 1 kHz).
 const SAMPLE_LIMIT: usize = 1 << 20;
-
-/// The newest state, from the command task to the gain task: a seqlock of atomics (the state's
-/// f64 entries as bits).
-pub struct StateSlot {
-    seq: AtomicU64,
-    tick: AtomicU64,
-    t: AtomicU64,
-    x: [AtomicU64; NX],
-}
-
-impl Default for StateSlot {
-    fn default() -> Self {
-        StateSlot {
-            seq: AtomicU64::new(0),
-            tick: AtomicU64::new(0),
-            t: AtomicU64::new(0),
-            x: std::array::from_fn(|_| AtomicU64::new(0)),
-        }
-    }
-}
-
-impl StateSlot {
-    /// Writes a state (single writer): odd sequence, release fence, the words, even sequence.
-    pub fn write(&self, at: Stamp, x: &SVector<f64, NX>) {
-        let s = self.seq.load(Ordering::Relaxed);
-        self.seq.store(s.wrapping_add(1), Ordering::Relaxed);
-        fence(Ordering::Release);
-        self.tick.store(at.tick, Ordering::Relaxed);
-        self.t.store(at.t.to_bits(), Ordering::Relaxed);
-        for (w, v) in self.x.iter().zip(x.iter()) {
-            w.store(v.to_bits(), Ordering::Relaxed);
-        }
-        self.seq.store(s.wrapping_add(2), Ordering::Release);
-    }
-
-    /// The newest state, if one was written and a copy came out whole within
-    /// [`READ_ATTEMPTS`]; the copy is kept only when the sequence was even and unchanged.
-    pub fn read(&self, x: &mut SVector<f64, NX>) -> Option<Stamp> {
-        for _ in 0..READ_ATTEMPTS {
-            let s1 = self.seq.load(Ordering::Acquire);
-            if s1 == 0 {
-                return None;
-            }
-            if s1 % 2 == 1 {
-                std::hint::spin_loop();
-                continue;
-            }
-            let tick = self.tick.load(Ordering::Relaxed);
-            let t = f64::from_bits(self.t.load(Ordering::Relaxed));
-            for (v, w) in x.iter_mut().zip(self.x.iter()) {
-                *v = f64::from_bits(w.load(Ordering::Relaxed));
-            }
-            fence(Ordering::Acquire);
-            if self.seq.load(Ordering::Relaxed) == s1 {
-                return Some(Stamp { tick, t });
-            }
-        }
-        None
-    }
-}
 
 /// What the two tasks share.
 #[derive(Default)]
 struct Shared {
     handover: GainHandover<DOF, NX>,
-    state: StateSlot,
+    state: StateHandover<DOF>,
     stop: AtomicBool,
 }
 
@@ -249,23 +191,15 @@ impl Drop for TwoTaskLaw {
 }
 
 impl FlightLaw for TwoTaskLaw {
-    /// Arming, before the clock runs: the LQR fallback of the arming state, the cold solve of
-    /// that state (the first gain), then the gain task starts warm.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
+    /// Arming, before the clock runs (`arming::arm`: the LQR fallback of the arming state, the
+    /// cold solve of that state, the first gain), then the gain task starts warm (also when
+    /// arming failed: it then solves from the first state).
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
         let Some(mut solver) = self.solver.take() else {
-            return;
+            return Ok(());
         };
         self.gain_age_ticks.reserve_exact(SAMPLE_LIMIT);
-        let x = state_vector(q, qd);
-        let at = Stamp { tick: 0, t };
-        if let Ok(lqr) = solver.arm(at, &x) {
-            self.law.set_fallback(lqr);
-        }
-        if solver.solve(at, &x).is_ok() {
-            if let Some(g) = solver.gain() {
-                self.law.accept(g);
-            }
-        }
+        let armed = arm(&mut solver, &mut self.law, t, &State::from_arrays(q, qd));
         let shared = Arc::clone(&self.shared);
         let pad = self.gain_min_ns;
         let spawned = std::thread::Builder::new()
@@ -278,24 +212,35 @@ impl FlightLaw for TwoTaskLaw {
                 eprintln!("sms-flight: cannot start the gain task: {e}; the arming gain is held")
             }
         }
+        armed
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
         if self.solver.is_some() {
             // Never armed (a controller restarted mid-run sees no arming state): arm on this
             // state, a cold solve inside this tick, as the single-task law's first step.
-            self.prepare(t, q, qd);
+            if let Err(e) = self.prepare(t, q, qd) {
+                eprintln!("sms-flight: {e}");
+            }
         }
-        let x = state_vector(q, qd);
+        let x = State::from_arrays(q, qd);
         let now = Stamp {
             tick: self.ticks,
             t,
         };
         self.ticks += 1;
-        self.shared.state.write(now, &x);
+        let checked = x.check(now);
+        // The command task is the state hand-over's one writer (the guard is taken per tick:
+        // the law cannot hold a borrow of the shared part between ticks).
+        if let (Ok(state), Some(mut w)) = (checked, self.shared.state.writer()) {
+            w.write(state);
+        }
         self.law.refresh(&self.shared.handover);
         let mut uv = SVector::<f64, DOF>::zeros();
-        let h = self.law.command(now, &x, &mut uv);
+        let h = match checked {
+            Ok(state) => self.law.command(state, &mut uv),
+            Err(e) => self.law.safe_command(now, e, &mut uv),
+        };
         self.record(&h);
         u.copy_from_slice(uv.as_slice());
         if let Some(lim) = &self.max_abs_u {
@@ -324,8 +269,9 @@ pub struct TwoRateLaw {
     max_abs_u: Option<[f64; DOF]>,
     tf: f64,
     ticks: u64,
-    /// The last `latency + 1` states, by tick modulo their number.
-    history: Vec<(Stamp, SVector<f64, NX>)>,
+    /// The last `latency + 1` states, by tick modulo their number (`None`: the state of that
+    /// tick failed the check; no gain is solved from it).
+    history: Vec<Option<Snapshot<DOF>>>,
 }
 
 impl TwoRateLaw {
@@ -345,45 +291,46 @@ impl TwoRateLaw {
             max_abs_u,
             tf,
             ticks: 0,
-            history: vec![(Stamp { tick: 0, t: 0.0 }, SVector::zeros()); latency as usize + 1],
+            history: vec![None; latency as usize + 1],
         }
     }
 }
 
 impl FlightLaw for TwoRateLaw {
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
-        let x = state_vector(q, qd);
-        let at = Stamp { tick: 0, t };
-        if let Ok(lqr) = self.solver.arm(at, &x) {
-            self.law.set_fallback(lqr);
-        }
-        if self.solver.solve(at, &x).is_ok() {
-            if let Some(g) = self.solver.gain() {
-                self.law.accept(g);
-            }
-        }
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
+        arm(
+            &mut self.solver,
+            &mut self.law,
+            t,
+            &State::from_arrays(q, qd),
+        )
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        let x = state_vector(q, qd);
+        let x = State::from_arrays(q, qd);
         let k = self.ticks;
         let now = Stamp { tick: k, t };
         self.ticks += 1;
+        let checked = x.check(now);
         let n = self.history.len() as u64;
-        self.history[(k % n) as usize] = (now, x);
+        self.history[(k % n) as usize] = checked.ok().map(|s| s.snapshot());
         if k >= self.latency && k % self.period == 0 {
-            let (at, xs) = self.history[((k - self.latency) % n) as usize];
-            match self.solver.solve(at, &xs) {
-                Ok(_) => {
-                    if let Some(g) = self.solver.gain() {
-                        self.law.accept(g);
+            if let Some(snapshot) = &self.history[((k - self.latency) % n) as usize] {
+                match self.solver.solve(snapshot.checked()) {
+                    Ok(_) => {
+                        if let Some(g) = self.solver.gain() {
+                            self.law.accept(g);
+                        }
                     }
+                    Err(_) => self.law.note_failed_solve(),
                 }
-                Err(_) => self.law.note_failed_solve(),
             }
         }
         let mut uv = SVector::<f64, DOF>::zeros();
-        let h = self.law.command(now, &x, &mut uv);
+        let h = match checked {
+            Ok(state) => self.law.command(state, &mut uv),
+            Err(e) => self.law.safe_command(now, e, &mut uv),
+        };
         u.copy_from_slice(uv.as_slice());
         if let Some(lim) = &self.max_abs_u {
             for i in 0..DOF {
@@ -419,11 +366,19 @@ pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
     }
 }
 
-pub fn state_vector(q: &[f64; DOF], qd: &[f64; DOF]) -> SVector<f64, NX> {
-    let mut x = SVector::<f64, NX>::zeros();
-    x.fixed_rows_mut::<DOF>(0).copy_from_slice(q);
-    x.fixed_rows_mut::<DOF>(DOF).copy_from_slice(qd);
-    x
+/// Arm the two laws' pieces at the arming state (the controller's one arming,
+/// [`arming::arm`]); the error says which stage failed.
+fn arm(
+    solver: &mut Solver,
+    law: &mut CommandLaw<DOF, NX>,
+    t: f64,
+    x: &State<DOF>,
+) -> Result<(), String> {
+    x.check(Stamp { tick: 0, t })
+        .map_err(ArmError::State)
+        .and_then(|state| arming::arm(solver, law, state))
+        .map(|_| ())
+        .map_err(|e| format!("arming at the initial state: {e:?}"))
 }
 
 /// The gain task's scheduling: one SCHED_FIFO priority below the command task when that runs
@@ -464,19 +419,18 @@ fn gain_task(mut solver: Box<Solver>, shared: &Shared, pad_ns: u64) -> GainRecor
         rec.sched.push_str("; no publisher (a second gain task?)");
         return rec;
     };
-    let mut x = SVector::<f64, NX>::zeros();
     let mut last: Option<u64> = None;
     while !shared.stop.load(Ordering::Relaxed) {
-        let at = match shared.state.read(&mut x) {
-            Some(at) if Some(at.tick) != last => at,
+        let snapshot = match shared.state.read() {
+            Some(s) if Some(s.at().tick) != last => s,
             _ => {
                 sleep_ns(IDLE_POLL_NS);
                 continue;
             }
         };
-        last = Some(at.tick);
+        last = Some(snapshot.at().tick);
         let c0 = now_ns();
-        let solved = solver.solve(at, &x);
+        let solved = solver.solve(snapshot.checked());
         let c1 = now_ns();
         while now_ns() < c0 + pad_ns {
             std::hint::spin_loop();
@@ -501,48 +455,4 @@ fn gain_task(mut solver: Box<Solver>, shared: &Shared, pad_ns: u64) -> GainRecor
     }
     rec.end_ns = now_ns();
     rec
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Under a writer rewriting the slot as fast as it can, every copy a reader accepts is one
-    /// write's: all its entries carry that write's tick.
-    #[test]
-    fn state_slot_never_hands_out_a_torn_state() {
-        let slot = Arc::new(StateSlot::default());
-        let mut x = SVector::<f64, NX>::zeros();
-        assert!(slot.read(&mut x).is_none());
-        let w = Arc::clone(&slot);
-        let writer = std::thread::spawn(move || {
-            for k in 1..200_000u64 {
-                let v = SVector::<f64, NX>::from_element(k as f64);
-                w.write(
-                    Stamp {
-                        tick: k,
-                        t: k as f64 * 1e-3,
-                    },
-                    &v,
-                );
-            }
-        });
-        let mut accepted = 0;
-        while !writer.is_finished() {
-            if let Some(at) = slot.read(&mut x) {
-                assert!(
-                    x.iter().all(|&v| v == at.tick as f64),
-                    "torn copy at {at:?}"
-                );
-                assert_eq!(at.t, at.tick as f64 * 1e-3);
-                accepted += 1;
-            }
-        }
-        writer.join().unwrap();
-        eprintln!("{accepted} copies accepted under contention");
-        // Once the writer is done, the newest state is read whole.
-        let at = slot.read(&mut x).expect("a quiet slot reads");
-        assert_eq!(at.tick, 199_999);
-        assert!(x.iter().all(|&v| v == 199_999.0));
-    }
 }

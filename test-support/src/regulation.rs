@@ -5,8 +5,7 @@
 
 use controller::models::SMS20;
 use controller::regulator::{Config, Law, Sms20Controller};
-use controller::Data;
-use nalgebra::SVector;
+use controller::{Data, State};
 
 /// The paper's regulation problem for `law` (`controller::paper::regulation_config`).
 pub fn paper_config(law: Law) -> Config<20, 40> {
@@ -21,33 +20,27 @@ pub fn paper_controller(law: Law) -> Box<Sms20Controller> {
 /// Plant step of the controller's own model: qdd = M^-1 (u - c), semi-implicit Euler.
 pub fn plant_step(
     data: &mut Data<20>,
-    x: &SVector<f64, 40>,
-    u: &SVector<f64, 20>,
+    x: &State<20>,
+    u: &nalgebra::SVector<f64, 20>,
     dt: f64,
-) -> SVector<f64, 40> {
-    let q: SVector<f64, 20> = x.fixed_rows::<20>(0).into_owned();
-    let qd: SVector<f64, 20> = x.fixed_rows::<20>(20).into_owned();
-    controller::dynamics::crba::crba(&SMS20, data, &q).unwrap();
-    controller::dynamics::coriolis::coriolis_vector(&SMS20, data, &q, &qd).unwrap();
+) -> State<20> {
+    controller::dynamics::crba::crba(&SMS20, data, &x.q).unwrap();
+    controller::dynamics::coriolis::coriolis_vector(&SMS20, data, &x.q, &x.qd).unwrap();
     let qdd = data
         .mass
         .cholesky()
         .unwrap()
         .solve(&(u - data.coriolis_vector));
-    let qd2 = qd + qdd * dt;
-    let q2 = q + qd2 * dt;
-    let mut out = SVector::<f64, 40>::zeros();
-    out.fixed_rows_mut::<20>(0).copy_from(&q2);
-    out.fixed_rows_mut::<20>(20).copy_from(&qd2);
-    out
+    let qd2 = x.qd + qdd * dt;
+    State::new(x.q + qd2 * dt, qd2)
 }
 
 /// `steps` consecutive states (t = k dt, from rest at home) of the paper's regulation under the
 /// finite-time controller, with the time of each.
-pub fn paper_trajectory(steps: usize, dt: f64) -> Vec<(f64, SVector<f64, 40>)> {
+pub fn paper_trajectory(steps: usize, dt: f64) -> Vec<(f64, State<20>)> {
     let mut c = paper_controller(Law::FiniteTimeSdre);
     let mut data = Box::new(Data::<20>::new());
-    let mut x = SVector::<f64, 40>::zeros();
+    let mut x = State::<20>::zeros();
     let mut out = Vec::with_capacity(steps);
     for k in 0..steps {
         let t = k as f64 * dt;

@@ -32,7 +32,8 @@ use controller::linalg::{
 use controller::multibody::data::Data;
 use controller::multibody::model::Model;
 use controller::regulator::{Config, Health, Sms20Controller};
-use nalgebra::{Const, SMatrix, SVector};
+use controller::State;
+use nalgebra::{Const, SMatrix};
 use serde_json::json;
 use std::hint::black_box;
 use std::mem::size_of;
@@ -73,12 +74,12 @@ fn scan(base: usize) -> Option<usize> {
 }
 
 #[inline(never)]
-fn run_step(ctrl: &mut Sms20Controller, t: f64, x: &SVector<f64, 40>) -> Health {
+fn run_step(ctrl: &mut Sms20Controller, t: f64, x: &State<20>) -> Health {
     ctrl.step(black_box(t), black_box(x))
 }
 
 #[inline(never)]
-fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &SVector<f64, 40>) -> Health {
+fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &State<20>) -> Health {
     black_box(Health {
         mode: controller::regulator::Mode::Safe,
         error: None,
@@ -94,10 +95,10 @@ fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &SVector<f64, 40>) -> H
 /// Stack bytes used by `f(ctrl, t, x)` below the frame of `probe`, and its health.
 #[inline(never)]
 fn probe(
-    f: fn(&mut Sms20Controller, f64, &SVector<f64, 40>) -> Health,
+    f: fn(&mut Sms20Controller, f64, &State<20>) -> Health,
     ctrl: &mut Sms20Controller,
     t: f64,
-    x: &SVector<f64, 40>,
+    x: &State<20>,
 ) -> (usize, Health) {
     let marker = 0u8;
     let top = black_box(&marker) as *const u8 as usize;
@@ -244,13 +245,8 @@ impl Probes {
         let mut ctrl = rig::controller(&scen);
         let (q, qd, qdd) = bench::state();
         let dt = 1.0 / scen.control_rate_hz;
-        let mut x = SVector::<f64, 40>::zeros();
-        x.fixed_rows_mut::<20>(0).copy_from(&q);
-        x.fixed_rows_mut::<20>(20).copy_from(&qd);
-        let mut x2 = x;
-        x2.fixed_rows_mut::<20>(0)
-            .copy_from(&(q + qd * dt + qdd * (0.5 * dt * dt)));
-        x2.fixed_rows_mut::<20>(20).copy_from(&(qd + qdd * dt));
+        let x = State::new(q, qd);
+        let x2 = State::new(q + qd * dt + qdd * (0.5 * dt * dt), qd + qdd * dt);
         let t = 0.5 * scen.tf;
         let (overhead, _) = probe(run_nothing, &mut ctrl, t, &x);
         let (cold, hc) = probe(run_step, &mut ctrl, t, &x);
@@ -317,14 +313,11 @@ fn along_trajectory(
 /// and (warm) `x2`.
 fn stage_probes(
     scen: &plant_sim::scenario::Scenario,
-    x: &SVector<f64, 40>,
-    x2: &SVector<f64, 40>,
+    x: &State<20>,
+    x2: &State<20>,
     t: f64,
 ) -> Vec<(&'static str, usize)> {
-    let (q, qd) = (
-        x.fixed_rows::<20>(0).into_owned(),
-        x.fixed_rows::<20>(20).into_owned(),
-    );
+    let (q, qd) = (x.q, x.qd);
     let model = &controller::models::SMS20;
     let cfg = plant_sim::run::controller_config::<20, 40>(scen);
     let mut data = Box::new(Data::<20>::new());
@@ -334,10 +327,7 @@ fn stage_probes(
     let mut k = Box::new(SMatrix::<f64, 40, 40>::zeros());
     let qm = Box::new(SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q));
     let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
-    let (q2, qd2) = (
-        x2.fixed_rows::<20>(0).into_owned(),
-        x2.fixed_rows::<20>(20).into_owned(),
-    );
+    let (q2, qd2) = (x2.q, x2.qd);
     let mut stages = Vec::new();
     stages.push((
         "sdc (crba, Coriolis, M^-1, A, B)",

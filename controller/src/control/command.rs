@@ -1,6 +1,7 @@
 //! The command law of the fast task (the paper's Eq. 17): u = X (x_ref - x) from the newest
-//! gain, with the state checks and the degraded modes. No iteration: one matrix-vector product
-//! and a few comparisons.
+//! gain, with the degraded modes. No iteration: one matrix-vector product and a few
+//! comparisons. The state arrives checked ([`CheckedState`]); a state the entry check rejected
+//! gets [`CommandLaw::safe_command`].
 //!
 //! Which gain: the newest solved gain (`Fresh`, or `Held` when solves failed since it was
 //! published); when it is older than [`CommandOptions::max_gain_age_s`], the LQR gain designed
@@ -10,6 +11,7 @@
 use crate::control::gain::{Gain, Stamp};
 use crate::control::handover::{GainHandover, Read};
 use crate::control::health::{CommandHealth, GainAge, GainSource, Mode, StepError, SAFE_COMMAND};
+use crate::control::state::{CheckedState, State};
 use crate::in_place::InPlace;
 use nalgebra::SVector;
 
@@ -97,9 +99,14 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
     }
 
     /// The fallback: the LQR gain designed at arming for the current target
-    /// ([`crate::control::gain_solver::GainSolver::arm`]).
+    /// ([`crate::control::arming::arm`]).
     pub fn set_fallback(&mut self, lqr: &Gain<N, NX>) {
         self.fallback.fill_from(lqr);
+    }
+
+    /// No fallback (arming drops the previous one before it designs the next).
+    pub fn clear_fallback(&mut self) {
+        self.fallback.clear();
     }
 
     pub fn fallback(&self) -> Option<&Gain<N, NX>> {
@@ -136,45 +143,38 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
         self.failed_solves = self.failed_solves.saturating_add(1);
     }
 
-    /// u = X (x_ref - x) at `now` into `u` from the gain the degraded modes choose; the safe
-    /// command on a bad state, no gain, or a non-finite command.
-    pub fn command(
+    /// u = X (x_ref - x) for the checked `state` into `u` from the gain the degraded modes
+    /// choose; the safe command when there is no gain or the command is not finite.
+    pub fn command(&self, state: CheckedState<'_, N>, u: &mut SVector<f64, N>) -> CommandHealth {
+        self.command_by(state, u, |g, _, x, u| g.apply(x, u))
+    }
+
+    /// The safe command at `now` for a state the entry check rejected with `error` (the health
+    /// still says how old the held gain is).
+    pub fn safe_command(
         &self,
         now: Stamp,
-        x: &SVector<f64, NX>,
+        error: StepError,
         u: &mut SVector<f64, N>,
     ) -> CommandHealth {
-        self.command_by(now, x, u, |g, _, x, u| g.apply(x, u))
+        safe(u, self.gain_age(now), error)
     }
 
     /// [`Self::command`] with the product done by `apply(gain, source, x, u)` (the single-task
     /// step keeps the paper-exact arithmetic of a fresh finite-time gain).
     pub(crate) fn command_by(
         &self,
-        now: Stamp,
-        x: &SVector<f64, NX>,
+        state: CheckedState<'_, N>,
         u: &mut SVector<f64, N>,
-        apply: impl FnOnce(&Gain<N, NX>, GainSource, &SVector<f64, NX>, &mut SVector<f64, N>),
+        apply: impl FnOnce(&Gain<N, NX>, GainSource, &State<N>, &mut SVector<f64, N>),
     ) -> CommandHealth {
-        let gain_age = self.held_gain().map(|g| age(g.state, now));
-        let safe = |u: &mut SVector<f64, N>, e| {
-            u.fill(SAFE_COMMAND);
-            CommandHealth {
-                mode: Mode::Safe,
-                source: None,
-                gain_age,
-                error: Some(e),
-            }
-        };
-        if let Err(e) = check_state(now.t, x) {
-            return safe(u, e);
-        }
+        let gain_age = self.gain_age(state.at());
         let Some((gain, source)) = self.choose(gain_age) else {
-            return safe(u, StepError::NoGain);
+            return safe(u, gain_age, StepError::NoGain);
         };
-        apply(gain, source, x, u);
+        apply(gain, source, state.state(), u);
         if !u.iter().all(|v| v.is_finite()) {
-            return safe(u, StepError::NonFiniteCommand);
+            return safe(u, gain_age, StepError::NonFiniteCommand);
         }
         CommandHealth {
             mode: gain.mode,
@@ -182,6 +182,11 @@ impl<const N: usize, const NX: usize> CommandLaw<N, NX> {
             gain_age,
             error: None,
         }
+    }
+
+    /// Age at `now` of the held gain (`None`: no gain received).
+    fn gain_age(&self, now: Stamp) -> Option<GainAge> {
+        self.held_gain().map(|g| age(g.state, now))
     }
 
     /// The held gain while it is young enough (fresh unless solves failed since), else the
@@ -210,13 +215,17 @@ fn age(state: Stamp, now: Stamp) -> GainAge {
     }
 }
 
-/// The first non-finite entry of the state, then the time.
-pub(crate) fn check_state<const NX: usize>(t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
-    if let Some(index) = x.iter().position(|v| !v.is_finite()) {
-        return Err(StepError::NonFiniteState { index });
+/// The safe command into `u`, and its health.
+fn safe<const N: usize>(
+    u: &mut SVector<f64, N>,
+    gain_age: Option<GainAge>,
+    error: StepError,
+) -> CommandHealth {
+    u.fill(SAFE_COMMAND);
+    CommandHealth {
+        mode: Mode::Safe,
+        source: None,
+        gain_age,
+        error: Some(error),
     }
-    if !t.is_finite() {
-        return Err(StepError::NonFiniteTime);
-    }
-    Ok(())
 }

@@ -4,6 +4,7 @@
 //! that fills it, the hand-over that carries it and the command that applies it.
 
 use crate::control::health::Mode;
+use crate::control::state::State;
 use crate::linalg::filled;
 use nalgebra::{SMatrix, SVector};
 
@@ -55,8 +56,8 @@ impl<const N: usize, const NX: usize> Gain<N, NX> {
     }
 
     /// u = X (x_ref - x) (Eq. 17) into `u`.
-    pub fn apply(&self, x: &SVector<f64, NX>, u: &mut SVector<f64, N>) {
-        let dx = self.x_ref - x;
+    pub fn apply(&self, x: &State<N>, u: &mut SVector<f64, N>) {
+        let dx = x.offset_to(&self.x_ref);
         u.gemv(1.0, &self.x, &dx, 0.0);
     }
 

@@ -9,11 +9,11 @@
 //! place (nothing is published) and keeps the warm start unless the CARE itself failed (the
 //! CARE then holds no solution and its next solve runs cold).
 
-use crate::control::command::check_state;
 use crate::control::config::{Config, ConfigError, Law};
 use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Margins, Mode, StepError};
+use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
 use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
@@ -197,6 +197,14 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         }
     }
 
+    /// Back to no robot, as [`Self::UNCONFIGURED`] (every solve and arming an error) and the
+    /// run forgotten; the configuration's buffers keep their values until the next
+    /// [`Self::configure`].
+    pub fn unconfigure(&mut self) {
+        self.model = Robot::Unset;
+        self.reset();
+    }
+
     /// The configuration the solver was built with (fixed: the weight matrices are cached from
     /// it).
     pub fn config(&self) -> &Config<N, NX> {
@@ -218,14 +226,14 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.solution = Solution::None;
     }
 
-    /// Arm at the state `x` stamped `at`: the LQR gain of A, B frozen there for the target
-    /// x_ref (the LQR law's gain, and the command's fallback when solved gains grow too old).
-    /// One cold CARE; the warm start is then dropped, so the first solve after arming is the
-    /// cold solve of an unarmed run.
-    pub fn arm(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Result<&Gain<N, NX>, StepError> {
-        check_state(at.t, x)?;
+    /// The fallback half of arming ([`crate::control::arming::arm`] is the whole): the LQR gain
+    /// of A, B frozen at `state` for the target x_ref (the LQR law's gain, and the command's
+    /// fallback when solved gains grow too old). One cold CARE; the warm start is then dropped,
+    /// so the first solve after it is the cold solve of an unarmed run.
+    pub fn arm(&mut self, state: CheckedState<'_, N>) -> Result<&Gain<N, NX>, StepError> {
+        let at = state.at();
         self.lqr.clear();
-        self.update_sdc(x)?;
+        self.update_sdc(state.state())?;
         let rep = self.solve_care(CareSolve::Cold);
         self.care.invalidate();
         self.solution = Solution::None;
@@ -240,11 +248,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.lqr.get()
     }
 
-    /// Solve the gain of the state `x` stamped `at` (t in s from the start of the manoeuvre).
-    /// On success the gain is [`Self::gain`]; on failure the last good gain stays there and
+    /// Solve the gain of the checked `state` (its t in s from the start of the manoeuvre). On
+    /// success the gain is [`Self::gain`]; on failure the last good gain stays there and
     /// nothing else of it changes.
-    pub fn solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Result<SolveReport, StepError> {
-        check_state(at.t, x)?;
+    pub fn solve(&mut self, state: CheckedState<'_, N>) -> Result<SolveReport, StepError> {
+        let (at, x) = (state.at(), state.state());
         let time_to_go = self.config.tf - at.t;
         let result = match self.config.law {
             Law::Lqr => self.lqr_solve(at, x),
@@ -276,7 +284,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
     /// "Memory budget").
     #[inline(never)]
-    fn lqr_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
+    fn lqr_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
         let mut care = None;
         if self.lqr.is_none() {
             self.update_sdc(x)?;
@@ -300,7 +308,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~. Out of
     /// line (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn finite_time_solve(&mut self, at: Stamp, x: &SVector<f64, NX>) -> Solved {
+    fn finite_time_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
         let ft = self.finite_time_gain(at.t).map_err(StepError::Solver)?;
@@ -335,7 +343,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
     /// (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn infinite_horizon_solve(&mut self, at: Stamp, x: &SVector<f64, NX>, mode: Mode) -> Solved {
+    fn infinite_horizon_solve(&mut self, at: Stamp, x: &State<N>, mode: Mode) -> Solved {
         self.update_sdc(x)?;
         if self.solution == Solution::FiniteTime && self.care.has_solution() {
             self.seed_from_finite_time();
@@ -385,20 +393,18 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         .map_err(StepError::Solver)
     }
 
-    fn update_sdc(&mut self, x: &SVector<f64, NX>) -> Result<(), StepError> {
+    fn update_sdc(&mut self, x: &State<N>) -> Result<(), StepError> {
         let Robot::Set(model) = &self.model else {
             return Err(StepError::Solver(LinalgError::NotReady {
                 what: "gain solver not configured",
             }));
         };
-        let q: SVector<f64, N> = x.fixed_rows::<N>(0).into_owned();
-        let qd: SVector<f64, N> = x.fixed_rows::<N>(N).into_owned();
         sdc(
             model,
             &mut self.data,
             &mut self.sdc,
-            &q,
-            &qd,
+            &x.q,
+            &x.qd,
             self.config.coriolis,
         )
         .map_err(StepError::Dynamics)
@@ -450,10 +456,10 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// rounding of the per-tick law the recorded trajectories come from), else X (x_ref - x).
     pub fn paper_command(
         &mut self,
-        x: &SVector<f64, NX>,
+        x: &State<N>,
         u: &mut SVector<f64, N>,
     ) -> Result<(), StepError> {
-        let dx = self.config.x_ref - x;
+        let dx = x.offset_to(&self.config.x_ref);
         match (self.solution, self.good) {
             (Solution::None, _) | (_, None) => {
                 return Err(StepError::Solver(LinalgError::NotReady {

@@ -40,18 +40,18 @@ pub const READ_ATTEMPTS: usize = 4;
 /// A 64-bit value as two 32-bit atomic words (32-bit atomics exist on every target the
 /// controller builds for, the Cortex-M4F included; 64-bit ones do not). A seqlock needs no
 /// atomicity across words: the sequence check rejects mixed copies.
-type Word64 = [AtomicU32; 2];
+pub(crate) type Word64 = [AtomicU32; 2];
 
-fn word64() -> Word64 {
+pub(crate) fn word64() -> Word64 {
     [AtomicU32::new(0), AtomicU32::new(0)]
 }
 
-fn store64(w: &Word64, v: u64) {
+pub(crate) fn store64(w: &Word64, v: u64) {
     w[0].store(v as u32, Ordering::Relaxed);
     w[1].store((v >> 32) as u32, Ordering::Relaxed);
 }
 
-fn load64(w: &Word64) -> u64 {
+pub(crate) fn load64(w: &Word64) -> u64 {
     u64::from(w[0].load(Ordering::Relaxed)) | (u64::from(w[1].load(Ordering::Relaxed)) << 32)
 }
 

@@ -6,9 +6,11 @@
 //! X = R^-1 B' K (Eq. 14) -> u = X (x_ref - x) (Eq. 17). Past Tf the infinite-horizon SDRE (K+)
 //! keeps station. LQR: A, B frozen at the first state, K+ solved once.
 
-use crate::control::command::{check_state, CommandLaw, CommandOptions};
+use crate::control::arming::{self, ArmError, Armed};
+use crate::control::command::{CommandLaw, CommandOptions};
 use crate::control::gain::Stamp;
 use crate::control::gain_solver::{GainSolver, SolveReport};
+use crate::control::state::{CheckedState, State};
 use crate::linalg::{filled, CareOptions, LinalgError};
 use crate::multibody::model::Model;
 use nalgebra::{SMatrix, SVector};
@@ -21,10 +23,9 @@ pub use crate::control::health::{
 /// The single-task regulator for an `N`-joint model, `NX = 2N` states and the `NH = 2NX`
 /// Hamiltonian: every tick solves the gain of its own state and applies it.
 pub struct Controller<const N: usize, const NX: usize, const NH: usize> {
+    /// Configured or not: its robot ([`GainSolver::model`]) says so, and nothing else.
     solver: GainSolver<N, NX, NH>,
     law: CommandLaw<N, NX>,
-    /// A [`Self::configure`] succeeded (the configuration is checked).
-    configured: bool,
     /// Ticks since construction (the single task counts its own).
     ticks: u64,
     /// Command of the last step.
@@ -58,27 +59,35 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     pub const UNCONFIGURED: Self = Controller {
         solver: GainSolver::UNCONFIGURED,
         law: CommandLaw::UNCONFIGURED,
-        configured: false,
         ticks: 0,
         u: filled(0.0),
     };
 
     /// Check `model`, `config` and `options` and take them, where the controller lies: a new
     /// run (no warm start, no gain, not armed; the tick count restarts). On an error the
-    /// controller is left unconfigured (every step the safe command).
+    /// controller is left unconfigured, with no gain (every step the safe command).
     pub fn configure(
         &mut self,
         model: &Model<N>,
         config: &Config<N, NX>,
         options: CommandOptions,
     ) -> Result<(), ConfigError> {
-        self.configured = false;
-        self.solver.configure(model, config)?;
-        self.law.configure(options).map_err(ConfigError::Command)?;
+        let configured = self
+            .solver
+            .configure(model, config)
+            .and_then(|()| self.law.configure(options).map_err(ConfigError::Command));
+        if configured.is_err() {
+            self.solver.unconfigure();
+            self.law.reset();
+        }
         self.ticks = 0;
         self.u.fill(0.0);
-        self.configured = true;
-        Ok(())
+        configured
+    }
+
+    /// A [`Self::configure`] succeeded (the robot is set).
+    pub fn is_configured(&self) -> bool {
+        self.solver.model().is_some()
     }
 
     /// The configuration the controller was built with (fixed: the weight matrices are
@@ -108,36 +117,38 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         self.law.reset();
     }
 
-    /// One control step at time `t` (s from the start of the manoeuvre) and state x = [q; qd]:
-    /// solve the gain of this state, then command. The command is in `self.u`. A failed solve
-    /// holds the last good gain (or falls back to the arming LQR gain when it is too old); the
-    /// safe command only for a bad state, a non-finite command or no gain at all.
-    pub fn step(&mut self, t: f64, x: &SVector<f64, NX>) -> Health {
+    /// One control step at time `t` (s from the start of the manoeuvre) and `state`, checked
+    /// here (the one check of the step): solve the gain of this state, then command. The
+    /// command is in `self.u`. A failed solve holds the last good gain (or falls back to the
+    /// arming LQR gain when it is too old); the safe command only for a bad state, a
+    /// non-finite command or no gain at all.
+    pub fn step(&mut self, t: f64, state: &State<N>) -> Health {
         let now = Stamp {
             tick: self.ticks,
             t,
         };
         self.ticks = self.ticks.wrapping_add(1);
-        let solved = match check_state(t, x) {
-            Ok(()) if self.configured => self.solve(now, x),
-            Ok(()) => Err(StepError::Solver(LinalgError::NotReady {
-                what: "controller not configured",
-            })),
+        let checked = state.check(now);
+        let solved = match checked {
+            Ok(c) => self.solve(c),
             Err(e) => Err(e),
         };
-        // By reference: moved out into an `Option`, the report (280 B) had a second copy in
-        // this frame, on the stack under the whole gain solve.
+        // By reference: moved out into an `Option`, the report had a second copy in this
+        // frame, on the stack under the whole gain solve.
         let report = solved.as_ref().ok();
         let error = solved.as_ref().err().copied();
         let Self { solver, law, u, .. } = self;
         let fresh = report.is_some();
-        let ch = law.command_by(now, x, u, |g, source, x, u| {
-            // A gain solved this tick: the paper-exact arithmetic of the per-tick law.
-            if fresh && source == GainSource::Fresh && solver.paper_command(x, u).is_ok() {
-                return;
-            }
-            g.apply(x, u);
-        });
+        let ch = match checked {
+            Ok(c) => law.command_by(c, u, |g, source, x, u| {
+                // A gain solved this tick: the paper-exact arithmetic of the per-tick law.
+                if fresh && source == GainSource::Fresh && solver.paper_command(x, u).is_ok() {
+                    return;
+                }
+                g.apply(x, u);
+            }),
+            Err(e) => law.safe_command(now, e, u),
+        };
         Health {
             mode: ch.mode,
             error: ch.error.or(error),
@@ -150,29 +161,31 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
         }
     }
 
-    /// Arm at the state `x` at time `t`: design the LQR gain of A, B frozen there for the
-    /// target, the command's fallback when solved gains grow older than
-    /// [`CommandOptions::max_gain_age_s`] (one cold CARE; the next step then solves cold, as
-    /// the first step of an unarmed run). Unarmed, a failed solve holds the last good gain
-    /// however old. The LQR law arms itself at its first state.
-    pub fn arm(&mut self, t: f64, x: &SVector<f64, NX>) -> Result<(), StepError> {
-        if !self.configured {
-            return Err(StepError::Solver(LinalgError::NotReady {
-                what: "controller not configured",
-            }));
-        }
+    /// Arm at `state` at time `t`, before the clock starts ([`arming::arm`]: the LQR fallback
+    /// of A, B frozen there, the command's when solved gains grow older than
+    /// [`CommandOptions::max_gain_age_s`], then the cold solve of the state, so that the
+    /// first step runs warm). Arming takes the controller's tick 0, as the step it replaces
+    /// did: the first step is tick 1. Unarmed, a failed solve holds the last good gain however
+    /// old (the LQR law designs its gain at its first state).
+    pub fn arm(&mut self, t: f64, state: &State<N>) -> Result<Armed, ArmError> {
         let at = Stamp {
             tick: self.ticks,
             t,
         };
-        let lqr = self.solver.arm(at, x)?;
-        self.law.set_fallback(lqr);
-        Ok(())
+        self.ticks = self.ticks.wrapping_add(1);
+        let checked = state.check(at).map_err(ArmError::State)?;
+        if !self.is_configured() {
+            return Err(ArmError::Fallback(NOT_CONFIGURED));
+        }
+        arming::arm(&mut self.solver, &mut self.law, checked)
     }
 
     /// Solve this tick's gain and hand it to the command law.
-    fn solve(&mut self, now: Stamp, x: &SVector<f64, NX>) -> Result<SolveReport, StepError> {
-        match self.solver.solve(now, x) {
+    fn solve(&mut self, state: CheckedState<'_, N>) -> Result<SolveReport, StepError> {
+        if !self.is_configured() {
+            return Err(NOT_CONFIGURED);
+        }
+        match self.solver.solve(state) {
             Ok(r) => {
                 if let Some(g) = self.solver.gain() {
                     self.law.accept(g);
@@ -212,6 +225,11 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     /// Size of the controller's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
 }
+
+/// A step or arming of a controller no [`Controller::configure`] succeeded on.
+const NOT_CONFIGURED: StepError = StepError::Solver(LinalgError::NotReady {
+    what: "controller not configured",
+});
 
 /// The 20-DoF robot's controller.
 pub type Sms20Controller = Controller<20, 40, 80>;

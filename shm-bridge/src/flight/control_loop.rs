@@ -203,7 +203,9 @@ impl<'a> ControlLoop<'a> {
     fn acknowledge_arming(&mut self, t: &Taken) -> Result<(), String> {
         let m = &t.state;
         if self.rec.arming_acks == 0 {
-            self.law.prepare(m.t, &m.q, &m.qd);
+            if let Err(e) = self.law.prepare(m.t, &m.q, &m.qd) {
+                eprintln!("sms-flight: {e}; the law flies on (it solves from the first state)");
+            }
         }
         send(self.ports, self.command_for(t))?;
         self.rec.arming_acks += 1;

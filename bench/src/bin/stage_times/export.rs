@@ -48,15 +48,14 @@ pub(super) fn export_problems(b: &BenchState, traj: &TrajectoryFacts, p: &std::p
 /// (cold) and u warm-started from the step at `prev`.
 fn problem_at(
     scen: &plant_sim::scenario::Scenario,
-    x: &SVector<f64, 40>,
+    x: &State<20>,
     t: f64,
     qdd: &SVector<f64, 20>,
-    prev: Option<(f64, &SVector<f64, 40>)>,
+    prev: Option<(f64, &State<20>)>,
 ) -> Value {
     let model = &SMS20;
     let cfg = plant_sim::run::controller_config::<20, 40>(scen);
-    let q: SVector<f64, 20> = x.fixed_rows::<20>(0).into_owned();
-    let qd: SVector<f64, 20> = x.fixed_rows::<20>(20).into_owned();
+    let (q, qd) = (x.q, x.qd);
     let mut data = Box::new(Data::<20>::new());
     let mut sd = Box::new(Sdc::<20, 40>::new());
     crba(model, &mut data, &q).unwrap();
@@ -107,7 +106,7 @@ fn problem_at(
     };
     let (u_warm, warm_care) = u_warm;
     json!({
-        "q": vecv(&q), "qd": vecv(&qd), "qdd": vecv(qdd), "x": vecv(x), "t": t, "tf": scen.tf,
+        "q": vecv(&q), "qd": vecv(&qd), "qdd": vecv(qdd), "x": vecv(&x.to_vector::<40>()), "t": t, "tf": scen.tf,
         "A": rows(&sd.a), "B": rows(&sd.b),
         "Q_diag": vecv(&cfg.q), "R_diag": vecv(&cfg.r), "F_diag": vecv(&cfg.f), "x_ref": vecv(&cfg.x_ref),
         "M": rows(&mass), "c": vecv(&cvec), "C_christoffel": rows(&c_christoffel), "tau_rnea": vecv(&tau_rnea),

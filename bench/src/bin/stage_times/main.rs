@@ -36,7 +36,7 @@ use controller::linalg::{
 };
 use controller::models::SMS20;
 use controller::regulator::Health;
-use controller::{CoriolisChoice, Data, Sdc};
+use controller::{CoriolisChoice, Data, Sdc, State};
 use nalgebra::{Const, SMatrix, SVector};
 use serde_json::{json, Value};
 use std::hint::black_box;
@@ -129,8 +129,8 @@ struct BenchState {
     qdd: SVector<f64, 20>,
     q2: SVector<f64, 20>,
     qd2: SVector<f64, 20>,
-    x: SVector<f64, 40>,
-    x2: SVector<f64, 40>,
+    x: State<20>,
+    x2: State<20>,
     dt: f64,
     t: f64,
     tf: f64,
@@ -144,12 +144,8 @@ impl BenchState {
         let dt = 1.0 / scen.control_rate_hz;
         let q2 = q + qd * dt + qdd * (0.5 * dt * dt);
         let qd2 = qd + qdd * dt;
-        let mut x = SVector::<f64, 40>::zeros();
-        x.fixed_rows_mut::<20>(0).copy_from(&q);
-        x.fixed_rows_mut::<20>(20).copy_from(&qd);
-        let mut x2 = SVector::<f64, 40>::zeros();
-        x2.fixed_rows_mut::<20>(0).copy_from(&q2);
-        x2.fixed_rows_mut::<20>(20).copy_from(&qd2);
+        let x = State::new(q, qd);
+        let x2 = State::new(q2, qd2);
         let t = 0.5 * scen.tf;
         let tf = scen.tf;
         BenchState {
@@ -503,11 +499,7 @@ fn trajectory_stages(b: &BenchState, stats: &mut Vec<Stat>) -> TrajectoryFacts {
     let probs: Vec<(Box<M40>, Box<SMatrix<f64, 40, 20>>)> = traj
         .iter()
         .map(|p| {
-            let (pq, pqd) = (
-                p.x.fixed_rows::<20>(0).into_owned(),
-                p.x.fixed_rows::<20>(20).into_owned(),
-            );
-            sdc(model, &mut data, &mut sd, &pq, &pqd, cfg.coriolis).unwrap();
+            sdc(model, &mut data, &mut sd, &p.x.q, &p.x.qd, cfg.coriolis).unwrap();
             (Box::new(sd.a), Box::new(sd.b))
         })
         .collect();
