@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 505088
+#define SMS20_CONTROLLER_SIZE 505080
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 503664
+#define SMS20_CONTROLLER_SIZE 503656
 #endif
 
 // Alignment in bytes the slot must have.
@@ -339,9 +339,12 @@ int32_t sms20_two_task_init(struct Sms20TwoTask *slot,
 
 // Arm at the state `x` (`SMS20_STATES` doubles) of control tick `tick` at time `t`: the LQR
 // gain of A, B frozen there, the command's fallback when solved gains grow older than
-// `max_gain_age_s`. Before the tasks start (it touches both tasks' parts). Returns `SMS20_OK`,
-// `SMS20_ERR_STEP` (the design failed: `gain_health`, may be null, says why; the command then
-// holds old gains however old) or `SMS20_ERR_NULL`.
+// `max_gain_age_s`, then the cold solve of `x`, the command's first gain (so that the first
+// `sms20_gain_solve` runs warm). Before the tasks start (it touches both tasks' parts).
+// Returns `SMS20_OK` (`gain_health`, may be null, receives the first gain's solve, serial 0:
+// not published), `SMS20_ERR_STEP` (arming failed: `gain_health` says why; without a fallback
+// the command holds old gains however old, without a first gain it flies the fallback until
+// a gain is published) or `SMS20_ERR_NULL`.
 //
 // # Safety
 // `ctrl` is null or a slot `sms20_two_task_init` succeeded on, used by no task during the
