@@ -210,32 +210,34 @@ fn two_task_entry_points_and_degraded_modes() {
         );
         assert_eq!((h.gain_age_ticks, h.gain_age_s), (u64::MAX, f64::INFINITY));
         assert!(u.iter().all(|&v| v == 0.0));
-        // Armed: the LQR design is the command until a gain is published.
+        // Armed: the LQR fallback designed and the first gain solved cold (not published);
+        // the command flies that gain until the gain task publishes one.
         assert_eq!(
             sms20_two_task_arm(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
             SMS20_OK
         );
         assert_eq!(
-            (g.mode, g.error, g.care_path),
-            (SMS20_MODE_LQR, SMS20_STEP_OK, SMS20_CARE_NONE)
+            (g.mode, g.error, g.care_path, g.serial),
+            (SMS20_MODE_FINITE_TIME, SMS20_STEP_OK, SMS20_CARE_COLD, 0)
         );
         assert_eq!(
             sms20_command(ctrl, 0, 0.0, x0.as_ptr(), u.as_mut_ptr(), &mut h),
             SMS20_OK
         );
         assert_eq!(
-            (h.gain_state, h.mode),
-            (SMS20_GAIN_FALLBACK, SMS20_MODE_LQR)
+            (h.gain_state, h.mode, h.gain_age_ticks),
+            (SMS20_GAIN_FRESH, SMS20_MODE_FINITE_TIME, 0)
         );
-        let lqr_u = u;
-        // The first gain solve: cold, published as serial 1; the command applies it a tick later.
+        let armed_u = u;
+        // The first gain solve: warm from arming's, published as serial 1; the command applies
+        // it a tick later.
         assert_eq!(
             sms20_gain_solve(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
             SMS20_OK
         );
         assert_eq!(
             (g.mode, g.care_path, g.serial),
-            (SMS20_MODE_FINITE_TIME, SMS20_CARE_COLD, 1)
+            (SMS20_MODE_FINITE_TIME, SMS20_CARE_WARM, 1)
         );
         assert!(
             g.care_residual_minus > 0.0 && g.care_residual_minus < 1e-8,
@@ -253,7 +255,12 @@ fn two_task_entry_points_and_degraded_modes() {
             (h.mode, h.time_to_go),
             (SMS20_MODE_FINITE_TIME, config.tf - 0.001)
         );
-        assert_ne!(u, lqr_u);
+        // The same state's gain, solved warm instead of cold: the same command to rounding.
+        let scale = armed_u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            armed_u.iter().zip(&u).all(|(a, b)| (a - b).abs() <= 1e-9 * scale),
+            "{armed_u:?} vs {u:?}"
+        );
         let fresh_u = u;
         // A failed solve (a NaN state): nothing published, the gain is held.
         let mut bad = x0;
@@ -284,7 +291,8 @@ fn two_task_entry_points_and_degraded_modes() {
             (h.gain_state, h.mode, h.gain_age_ticks),
             (SMS20_GAIN_FALLBACK, SMS20_MODE_LQR, 200)
         );
-        assert_eq!(u, lqr_u);
+        assert_ne!(u, fresh_u);
+        assert!(u.iter().all(|v| v.is_finite()) && u.iter().any(|&v| v != 0.0));
         // Null pointers.
         assert_eq!(
             sms20_command(null_mut(), 0, 0.0, x0.as_ptr(), u.as_mut_ptr(), &mut h),
