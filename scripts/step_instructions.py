@@ -41,7 +41,9 @@ STAGES = [
     # `solve` inlined into `step`: the finite-time solve (out of line) is the gain solve, and
     # what `solve` adds around it counts in the rest of the step.
     ("gain solve", 1, [[(None, SOLVE)], [(None, FTS)]]),
-    ("SDC A(x), B(x) (update_sdc)", 2, [(FTS, "GainSolver<_,_,_>::update_sdc")]),
+    # `update_sdc` inlined into the finite-time solve: its call of `sdc` is the stage.
+    ("SDC A(x), B(x) (update_sdc)", 2,
+     [[(FTS, "GainSolver<_,_,_>::update_sdc")], [(FTS, "controller::dynamics::sdc::sdc")]]),
     ("CARE K- (solve_warm_single)", 2, [(FTS, WARM)]),
     ("closed-loop Schur factorisation (factor_closed_loop)", 3, [(WARM, "factor_closed_loop")]),
     ("chord/Newton Lyapunov steps (solve_raw, lyapunov_step)", 3,

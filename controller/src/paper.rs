@@ -6,6 +6,7 @@
 //! F = 20 Q; Tf = 10 s; the target pose of section 5.2 at rest.
 
 use crate::control::config::{Config, Law};
+use crate::control::state::State;
 use crate::linalg::CareOptions;
 use crate::CoriolisChoice;
 use nalgebra::SVector;
@@ -53,8 +54,7 @@ pub fn target_q() -> SVector<f64, DOF> {
 /// section 5.2 target at rest, the paper's Coriolis factorisation (Eq. 7).
 pub fn regulation_config(law: Law) -> Config<DOF, STATES> {
     let q = SVector::from(Q_DIAG);
-    let mut x_ref = SVector::<f64, STATES>::zeros();
-    x_ref.fixed_rows_mut::<DOF>(0).copy_from(&target_q());
+    let x_ref = State::new(target_q(), SVector::zeros()).to_vector();
     Config {
         law,
         q,

@@ -12,7 +12,7 @@ use controller::dynamics::mass_matrix::mass_matrix_rnea;
 use controller::dynamics::rnea::rnea;
 use controller::models::SMS20;
 use controller::multibody::spatial::{Transform, Wrench};
-use controller::{Data, DynamicsError, Input, Model, ToolWrench};
+use controller::{Data, DynamicsError, Input, Model, State, ToolWrench};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 const N: usize = 20;
@@ -310,14 +310,12 @@ fn sdc_reproduces_the_equations_of_motion() {
         let m = mass(&SMS20, &mut data, &q);
         coriolis_vector(&SMS20, &mut data, &q, &qd).unwrap();
         let qdd = m.cholesky().unwrap().solve(&(u - data.coriolis_vector));
-        let mut x = SVector::<f64, 40>::zeros();
-        x.fixed_rows_mut::<N>(0).copy_from(&q);
-        x.fixed_rows_mut::<N>(N).copy_from(&qd);
+        let x: SVector<f64, 40> = State::new(q, qd).to_vector();
         for choice in [CoriolisChoice::PseudoInverse, CoriolisChoice::Christoffel] {
             sdc(&SMS20, &mut data, &mut out, &q, &qd, choice).unwrap();
-            let xdot = out.a * x + out.b * u;
-            assert!(rel_err(&xdot.fixed_rows::<N>(0).into_owned(), &qd, 1.0) < 1e-15);
-            let e = rel_err(&xdot.fixed_rows::<N>(N).into_owned(), &qdd, 1e-6);
+            let xdot = State::<N>::from_vector(&(out.a * x + out.b * u));
+            assert!(rel_err(&xdot.q, &qd, 1.0) < 1e-15);
+            let e = rel_err(&xdot.qd, &qdd, 1e-6);
             assert!(e < 1e-9, "{choice:?}: {e}");
             assert!((data.mass_inv * m - Mat::identity()).amax() < 1e-9);
         }

@@ -417,7 +417,7 @@ pub(crate) fn controller_config(
     config.r = SVector::from(c.r);
     config.f = SVector::from(c.f);
     config.tf = c.tf;
-    config.x_ref = SVector::from_fn(|i, _| if i < SMS20_DOF { c.q_ref[i] } else { 0.0 });
+    config.x_ref = State::new(SVector::from(c.q_ref), SVector::zeros()).to_vector();
     let options = CommandOptions {
         max_gain_age_s: c.max_gain_age_s,
     };

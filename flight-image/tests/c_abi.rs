@@ -258,7 +258,10 @@ fn two_task_entry_points_and_degraded_modes() {
         // The same state's gain, solved warm instead of cold: the same command to rounding.
         let scale = armed_u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(
-            armed_u.iter().zip(&u).all(|(a, b)| (a - b).abs() <= 1e-9 * scale),
+            armed_u
+                .iter()
+                .zip(&u)
+                .all(|(a, b)| (a - b).abs() <= 1e-9 * scale),
             "{armed_u:?} vs {u:?}"
         );
         let fresh_u = u;

@@ -128,34 +128,50 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             t,
         };
         self.ticks = self.ticks.wrapping_add(1);
-        let checked = state.check(now);
-        let solved = match checked {
-            Ok(c) => self.solve(c),
-            Err(e) => Err(e),
-        };
+        match state.check(now) {
+            Ok(checked) => self.step_checked(checked),
+            Err(e) => self.reject(now, e),
+        }
+    }
+
+    /// The step of a checked state: the gain solve, then the command.
+    fn step_checked(&mut self, state: CheckedState<'_, N>) -> Health {
+        let solved = self.solve(state);
         // By reference: moved out into an `Option`, the report had a second copy in this
         // frame, on the stack under the whole gain solve.
         let report = solved.as_ref().ok();
         let error = solved.as_ref().err().copied();
         let Self { solver, law, u, .. } = self;
         let fresh = report.is_some();
-        let ch = match checked {
-            Ok(c) => law.command_by(c, u, |g, source, x, u| {
-                // A gain solved this tick: the paper-exact arithmetic of the per-tick law.
-                if fresh && source == GainSource::Fresh && solver.paper_command(x, u).is_ok() {
-                    return;
-                }
-                g.apply(x, u);
-            }),
-            Err(e) => law.safe_command(now, e, u),
-        };
+        let ch = law.command_by(state, u, |g, source, x, u| {
+            // A gain solved this tick: the paper-exact arithmetic of the per-tick law.
+            if fresh && source == GainSource::Fresh && solver.paper_command(x, u).is_ok() {
+                return;
+            }
+            g.apply(x, u);
+        });
         Health {
             mode: ch.mode,
             error: ch.error.or(error),
             care: report.and_then(|r| r.care),
             lyapunov_residual: report.and_then(|r| r.lyapunov_residual),
             margins: report.and_then(|r| r.margins),
-            time_to_go: self.solver.config().tf - t,
+            time_to_go: self.solver.config().tf - state.at().t,
+            source: ch.source,
+            gain_age: ch.gain_age,
+        }
+    }
+
+    /// The step of a state the entry check rejected: no solve, the safe command.
+    fn reject(&mut self, now: Stamp, error: StepError) -> Health {
+        let ch = self.law.safe_command(now, error, &mut self.u);
+        Health {
+            mode: ch.mode,
+            error: ch.error,
+            care: None,
+            lyapunov_residual: None,
+            margins: None,
+            time_to_go: self.solver.config().tf - now.t,
             source: ch.source,
             gain_age: ch.gain_age,
         }
