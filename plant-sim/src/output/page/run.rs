@@ -114,7 +114,7 @@ fn category(known: &mut Vec<String>, value: &str) -> Option<f64> {
 }
 
 /// A step chart of a text column over the runs (`column` picks it), categories in `known`'s
-/// order then as met.
+/// order (nominal first) then as met; each point is the worst step of its interval.
 fn category_chart(
     title: &str,
     runs: &[(&RunData, Buckets)],
@@ -132,7 +132,9 @@ fn category_chart(
         let label = if runs.len() > 1 { r.label } else { title };
         let c = Chart::time(title, "", x).with_series(
             label,
-            b.reduce(Reduce::First, |k| coded.get(k).copied().flatten()),
+            // The categories are listed from nominal to degraded: the interval's largest
+            // index is its worst step, so a single safe or fallback tick shows.
+            b.reduce(Reduce::Max, |k| coded.get(k).copied().flatten()),
             run,
         );
         out = Some(match out {
