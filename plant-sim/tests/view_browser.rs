@@ -11,7 +11,7 @@
 
 mod view_common;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SVector, Vector3};
 use plant_sim::commands::view::{view_command, ViewArgs, DEFAULT_FPS};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -39,10 +39,16 @@ fn write_page(a: &RunDir, b: Option<&RunDir>, name: &str) -> PathBuf {
 
 /// Open `page`, wait for "ready"; check that it asked for nothing but itself and met no error.
 fn open(page: &Path) -> Browser {
+    open_at(page, "")
+}
+
+/// As [`open`], with a URL fragment (`#t=4&camera=fixed`; empty: none). The fragment is not
+/// part of the request.
+fn open_at(page: &Path, fragment: &str) -> Browser {
     let mut b = Browser::launch(WIDTH, HEIGHT).unwrap();
     let url = format!("file://{}", page.display());
     let start = Instant::now();
-    b.open(&url)
+    b.open(&format!("{url}{fragment}"))
         .unwrap_or_else(|e| panic!("{e}\n{}", b.log_tail()));
     b.wait_until(
         "window.smsView !== undefined && window.smsView.ready === true",
@@ -95,32 +101,12 @@ fn check_frames(b: &mut Browser, i: usize, run: &RunDir) -> usize {
             .eval(&format!("smsView.seekFrame({i}, {k}); smsView.poses({i})"))
             .unwrap();
         assert_eq!(got["frame"], k, "the page shows frame {k}");
-        let truth = fk(&run.result.samples[rows[k]].q);
-        let drawn: Vec<&Value> = got["bodies"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .chain(got["tools"].as_array().unwrap())
-            .collect();
-        assert_eq!(drawn.len(), truth.len());
-        for (n, (m, x)) in drawn.iter().zip(&truth).enumerate() {
-            let e: Vec<f64> = serde_json::from_value((*m).clone()).unwrap();
-            let dp = (0..3)
-                .map(|r| (e[12 + r] - x.p[r]).abs())
-                .fold(0.0, f64::max);
-            let mut dr: f64 = 0.0;
-            for r in 0..3 {
-                for c in 0..3 {
-                    dr = dr.max((e[4 * c + r] - x.r[(r, c)]).abs());
-                }
-            }
-            assert!(
-                dp <= 1e-9 && dr <= 1e-12,
-                "track {i} frame {k} (row {}) body {n}: {dp:e} m, rotation {dr:e}",
-                rows[k]
-            );
-            worst = (worst.0.max(dp), worst.1.max(dr));
-        }
+        let (dp, dr) = drawn_against_fk(
+            &got,
+            &run.result.samples[rows[k]].q,
+            &format!("track {i} frame {k} (row {})", rows[k]),
+        );
+        worst = (worst.0.max(dp), worst.1.max(dr));
     }
     println!(
         "track {i}: {} sampled frames of {}, largest position difference {:e} m, rotation {:e}",
@@ -130,6 +116,62 @@ fn check_frames(b: &mut Browser, i: usize, run: &RunDir) -> usize {
         worst.1
     );
     frames.len()
+}
+
+/// Every body and tool of `got` (`smsView.poses(i)`: `matrixWorld`, column-major) against the
+/// controller's FK at `q`: 1e-9 m, rotation 1e-12; the largest differences.
+fn drawn_against_fk(got: &Value, q: &SVector<f64, 20>, what: &str) -> (f64, f64) {
+    let truth = fk(q);
+    let drawn: Vec<&Value> = got["bodies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(got["tools"].as_array().unwrap())
+        .collect();
+    assert_eq!(drawn.len(), truth.len());
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for (n, (m, x)) in drawn.iter().zip(&truth).enumerate() {
+        let e: Vec<f64> = serde_json::from_value((*m).clone()).unwrap();
+        let dp = (0..3)
+            .map(|r| (e[12 + r] - x.p[r]).abs())
+            .fold(0.0, f64::max);
+        let mut dr: f64 = 0.0;
+        for r in 0..3 {
+            for c in 0..3 {
+                dr = dr.max((e[4 * c + r] - x.r[(r, c)]).abs());
+            }
+        }
+        assert!(
+            dp <= 1e-9 && dr <= 1e-12,
+            "{what} body {n}: {dp:e} m, rotation {dr:e}"
+        );
+        worst = (worst.0.max(dp), worst.1.max(dr));
+    }
+    worst
+}
+
+/// The page opened at a moment (`#t=4&camera=fixed`) shows the frame of t = 4 s, drawn at the
+/// FK of its row, with the camera fixed.
+fn check_open_at_a_moment(page: &Path, run: &RunDir) {
+    let mut b = open_at(page, "#t=4&camera=fixed");
+    let tracks = b.eval("smsView.tracks()").unwrap();
+    let t: Vec<f64> = serde_json::from_value(tracks[0]["t"].clone()).unwrap();
+    let rows: Vec<usize> = serde_json::from_value(tracks[0]["rows"].clone()).unwrap();
+    let k = t
+        .iter()
+        .position(|&x| (x - 4.0).abs() < 1e-9)
+        .expect("a displayed frame at t = 4 s");
+    let got = b.eval("smsView.poses(0)").unwrap();
+    assert_eq!(got["frame"], k, "#t=4 shows the frame of t = 4 s");
+    drawn_against_fk(&got, &run.result.samples[rows[k]].q, "#t=4");
+    assert_eq!(
+        b.eval("document.getElementById('camera').value").unwrap(),
+        "fixed"
+    );
+    println!(
+        "#t=4&camera=fixed: frame {k} (row {}), camera fixed",
+        rows[k]
+    );
 }
 
 /// Pixel of world point `p` seen by a three.js PerspectiveCamera at `eye` looking at `at`
@@ -264,6 +306,7 @@ fn the_page_draws_the_controllers_kinematics_offline() {
     check_frames(&mut b, 0, &sdre);
     check_screenshot(&mut b, &sdre, &single.with_extension("png"));
     drop(b);
+    check_open_at_a_moment(&single, &sdre);
 
     let compare = write_page(&sdre, Some(&lqr), "compare.html");
     let mut b = open(&compare);

@@ -253,7 +253,10 @@ fn open_loop_run_has_a_page() {
         .iter()
         .find(|s| s["title"] == "controller mode")
         .unwrap();
-    assert_eq!(mode["categories"].as_array().unwrap().last().unwrap(), "open_loop");
+    assert_eq!(
+        mode["categories"].as_array().unwrap().last().unwrap(),
+        "open_loop"
+    );
     check_track(&data, 0, &run);
 }
 
