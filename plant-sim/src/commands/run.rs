@@ -15,7 +15,7 @@ use std::path::Path;
 
 /// The robot model of a scenario: the built-in SMS20, or the scenario's `model` URDF (a path
 /// relative to the scenario file), which must have 20 joints for `sms-sim run`.
-pub(super) fn scenario_model(file: &Path) -> Result<(Model<20>, Scenario), CmdError> {
+pub fn scenario_model(file: &Path) -> Result<(Model<20>, Scenario), CmdError> {
     let base = controller::models::SMS20;
     let flags = Joints::from_model(&base).revolute;
     let s = Scenario::load(file, &flags).map_err(|e| CmdError::Input(one_line(&e.to_string())))?;
