@@ -180,8 +180,7 @@ impl Dynamics {
     #[pyo3(signature = (urdf=None))]
     fn new(urdf: Option<PathBuf>) -> PyResult<Self> {
         let desc = match &urdf {
-            Some(p) => urdf_import::load_urdf(p)
-                .map_err(|e| ScenarioError::new_err(format!("{}: {e}", p.display())))?,
+            Some(p) => urdf_import::load_urdf(p).map_err(ScenarioError::new_err)?,
             None => urdf_import::parse_urdf(DEFAULT_URDF)
                 .map_err(|e| ScenarioError::new_err(format!("built-in model: {e}")))?,
         };

@@ -98,8 +98,7 @@ pub fn model(urdf: Option<&Path>) -> PyResult<Model<DOF>> {
     let Some(path) = urdf else {
         return Ok(SMS20);
     };
-    let desc = urdf_import::load_urdf(path)
-        .map_err(|e| ScenarioError::new_err(format!("{}: {e}", path.display())))?;
+    let desc = urdf_import::load_urdf(path).map_err(ScenarioError::new_err)?;
     plant_sim::model_loader::to_model::<DOF>(&desc).map_err(|e| {
         ScenarioError::new_err(format!(
             "{}: {e} (the controller flies 20-joint models)",

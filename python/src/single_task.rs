@@ -12,7 +12,9 @@ use crate::setup::{self, law_name, ArrayArgs, Setup, DOF, STATES};
 use controller::regulator::Sms20Controller;
 use pyo3::prelude::*;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard};
+use std::time::Instant;
 
 /// The finite-time SDRE regulator of the paper (or its infinite-horizon and LQR variants) for
 /// the 20-DoF free-flying dual-arm robot. State x = [q; qd] (40), command u (20 generalized
@@ -29,6 +31,9 @@ pub struct Controller {
     law: &'static str,
     x_ref: Vec<f64>,
     joint_names: Vec<String>,
+    /// Wall time of the last step's Rust call (the controller's step alone), ns: the
+    /// reference of the binding's overhead benchmark (`python/bench/overhead.py`).
+    last_step_ns: AtomicU64,
 }
 
 /// The lock of a part whose holder cannot panic (the controller crate does not): a poisoned
@@ -48,6 +53,7 @@ impl Controller {
             law: law_name(s.config.law),
             x_ref: s.config.x_ref.iter().copied().collect(),
             joint_names: s.model.joints.iter().map(|j| j.name.to_string()).collect(),
+            last_step_ns: AtomicU64::new(0),
         })
     }
 }
@@ -121,7 +127,10 @@ impl Controller {
         let x = vector::<STATES>("x", x)?;
         let (u, h) = py.detach(|| {
             let mut c = lock(&self.inner);
+            let started = Instant::now();
             let h = c.step(t, &x);
+            let ns = started.elapsed().as_nanos() as u64;
+            self.last_step_ns.store(ns, Ordering::Relaxed);
             (c.u, h)
         });
         let u = match out {
@@ -165,6 +174,13 @@ impl Controller {
     #[getter]
     fn x_ref<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         out_vector(py, &self.x_ref)
+    }
+
+    /// Wall time of the last `step`'s Rust call alone (the controller's step inside the
+    /// binding), ns: what the binding's overhead is measured against.
+    #[getter]
+    fn last_step_ns(&self) -> u64 {
+        self.last_step_ns.load(Ordering::Relaxed)
     }
 
     /// Final time Tf of the finite-time problem, s.

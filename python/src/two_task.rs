@@ -20,7 +20,9 @@ use controller::control::handover::GainHandover;
 use controller::control::health::CommandHealth;
 use pyo3::prelude::*;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::time::Instant;
 
 type Solver = GainSolver<DOF, STATES, { 2 * STATES }>;
 
@@ -34,6 +36,9 @@ pub struct TwoTask {
     handover: Box<GainHandover<DOF, STATES>>,
     tf: f64,
     law: &'static str,
+    /// Wall time of the last command's Rust calls (refresh and command), ns: the reference of
+    /// the binding's overhead benchmark.
+    last_command_ns: AtomicU64,
 }
 
 /// The part behind `m`, or BusyError naming the call that holds it.
@@ -62,6 +67,7 @@ impl TwoTask {
             handover: Box::new(GainHandover::new()),
             tf: s.config.tf,
             law: law_name(s.config.law),
+            last_command_ns: AtomicU64::new(0),
         })
     }
 }
@@ -178,8 +184,12 @@ impl TwoTask {
         let mut u = nalgebra::SVector::<f64, DOF>::zeros();
         let h: CommandHealth = {
             let mut law = try_part(&self.command, "command")?;
+            let started = Instant::now();
             law.refresh(&self.handover);
-            law.command(Stamp { tick, t }, &x, &mut u)
+            let h = law.command(Stamp { tick, t }, &x, &mut u);
+            let ns = started.elapsed().as_nanos() as u64;
+            self.last_command_ns.store(ns, Ordering::Relaxed);
+            h
         };
         let u = match out {
             Some(o) => {
@@ -189,6 +199,12 @@ impl TwoTask {
             None => out_vector(py, u.as_slice()).into_any(),
         };
         Ok((u, Health::of_command(&h, t, self.tf)))
+    }
+
+    /// Wall time of the last `command`'s Rust calls alone, ns.
+    #[getter]
+    fn last_command_ns(&self) -> u64 {
+        self.last_command_ns.load(Ordering::Relaxed)
     }
 
     /// Gain solves reported failed since the newest publication.

@@ -1,0 +1,124 @@
+"""Closed loops with a plant written here in numpy: M(q) qdd = u - c(q, qd) solved with
+numpy's LU (the controller's CRBA and Coriolis vector, through `Dynamics`), integrated by a
+classical RK4 written here. The simulator's plant is the articulated-body algorithm (no mass
+matrix at all) with its own RK4: two formulations of the same physics."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+import sms_sdre as sms
+
+
+class NumpyPlant:
+    def __init__(self, dt):
+        self.dyn = sms.Dynamics()
+        self.dt = dt
+
+    def qdd(self, q, qd, u):
+        m = self.dyn.mass_matrix(q)
+        c = self.dyn.coriolis_vector(q, qd)
+        return np.linalg.solve(m, u - c)
+
+    def step(self, q, qd, u):
+        """RK4 over one control period with u held."""
+        h = self.dt
+        k1q, k1v = qd, self.qdd(q, qd, u)
+        k2q, k2v = qd + h / 2 * k1v, self.qdd(q + h / 2 * k1q, qd + h / 2 * k1v, u)
+        k3q, k3v = qd + h / 2 * k2v, self.qdd(q + h / 2 * k2q, qd + h / 2 * k2v, u)
+        k4q, k4v = qd + h * k3v, self.qdd(q + h * k3q, qd + h * k3v, u)
+        return (
+            q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
+            qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
+        )
+
+
+def test_regulation_on_a_numpy_plant_follows_the_simulator(paper_run_dir):
+    """The first second of the paper's regulation on the numpy plant stays on `sms-sim run`'s
+    trajectory: the two plants differ by rounding (LU of M vs the ABA's recursion), which the
+    closed loop keeps at the 1e-12 level (the tolerance below leaves a factor of about 100)."""
+    cli = sms.read_run(paper_run_dir)
+    ctrl = sms.Controller.paper()
+    plant = NumpyPlant(0.001)
+    q, qd = np.zeros(20), np.zeros(20)
+    ctrl.step(0.0, np.zeros(40))
+    worst = 0.0
+    for k in range(1000):
+        u, h = ctrl.step(k * 0.001, np.concatenate([q, qd]))
+        assert h.ok, h
+        worst = max(worst, float(np.max(np.abs(q - cli.q[k]))))
+        q, qd = plant.step(q, qd, u)
+    assert worst < 1e-10, worst
+    # And it moved: the arms are on their way to the target.
+    assert np.max(np.abs(cli.q[1000 - 1])) > 1e-2
+
+
+MAX_AGE = 20  # ticks
+
+
+def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_run_dir):
+    """A gain thread solves as fast as it can while the control loop commands every tick on
+    the main thread (the flight code's two tasks): every command is the regulator's, the
+    trajectory stays near the per-tick law's, and commands complete while a solve is in flight
+    (the solve releases the GIL; the command never waits for it).
+
+    The loop runs in simulated time, faster or slower than the solver by the machine's load:
+    like a lock-step rehearsal, a tick whose gain is more than MAX_AGE ticks old waits for the
+    next publication (and is commanded again with it), so that the law flies the gain ages
+    of a real-time loop and never its 0.1 s LQR fallback."""
+    cli = sms.read_run(paper_run_dir)
+    pair = sms.TwoTask.paper()
+    plant = NumpyPlant(0.001)
+    q, qd = np.zeros(20), np.zeros(20)
+    x0 = np.zeros(40)
+    pair.arm(0, 0.0, x0)
+    pair.gain_solve(0, 0.0, x0).raise_for_error()
+    snapshot = {"tick": 0, "t": 0.0, "x": x0}
+    lock = threading.Lock()
+    stop = threading.Event()
+    solving = threading.Event()
+    solves = []
+
+    def gain_task():
+        while not stop.is_set():
+            with lock:
+                s = dict(snapshot)
+            solving.set()
+            gh = pair.gain_solve(s["tick"], s["t"], s["x"])
+            solving.clear()
+            solves.append(gh)
+
+    thread = threading.Thread(target=gain_task)
+    thread.start()
+    during_solve, ages = 0, []
+    try:
+        for k in range(400):
+            t = k * 0.001
+            x = np.concatenate([q, qd])
+            with lock:
+                snapshot.update(tick=k, t=t, x=x)
+            u, h = pair.command(k, t, x)
+            during_solve += solving.is_set()
+            deadline = time.monotonic() + 60.0
+            while h.gain_age_ticks > MAX_AGE:
+                assert time.monotonic() < deadline, "no gain published for 60 s"
+                time.sleep(1e-4)
+                u, h = pair.command(k, t, x)
+            assert h.source is not None and h.mode == sms.Mode.FINITE_TIME, h
+            ages.append(h.gain_age_ticks)
+            q, qd = plant.step(q, qd, u)
+    finally:
+        stop.set()
+        thread.join()
+    assert solves and all(g.ok for g in solves)
+    assert during_solve > 0
+    assert max(ages) <= MAX_AGE
+    # Gains a few ticks old move the state by far less than the motion itself (at 0.4 s the
+    # arms have moved about MOVED rad; the limit is 2 % of it).
+    moved = float(np.max(np.abs(cli.q[400])))
+    off = float(np.max(np.abs(q - cli.q[400])))
+    print(f"two-task vs per-tick at 0.4 s: {off:.3e} rad of {moved:.3e} moved, ages {min(ages)}..{max(ages)}")
+    assert off < 0.02 * moved, (off, moved)
