@@ -178,6 +178,27 @@ def fly(scenario: Path, duration: float):
     return module, wall
 
 
+def rk4_body_torque_held(dyn, q, qd, u):
+    """One control period of M(q) qdd = tau - c(q, qd) by RK4 with the base torque held in
+    body axes (T_B = J(theta_k)^-T u[3:6]) and the Euler-angle torques J(theta)^T T_B of each
+    stage, the force and joint torques held as they are."""
+    from state_mapping import body_torque_from_euler_torque, rates_matrix
+
+    t_b = body_torque_from_euler_torque(q[3:6], u[3:6])
+
+    def qdd(q, qd):
+        tau = u.copy()
+        tau[3:6] = rates_matrix(q[3:6]).T @ t_b
+        return np.linalg.solve(dyn.mass_matrix(q), tau - dyn.coriolis_vector(q, qd))
+
+    h = DT
+    k1q, k1v = qd, qdd(q, qd)
+    k2q, k2v = qd + h / 2 * k1v, qdd(q + h / 2 * k1q, qd + h / 2 * k1v)
+    k3q, k3v = qd + h / 2 * k2v, qdd(q + h / 2 * k2q, qd + h / 2 * k2v)
+    k4q, k4v = qd + h * k3v, qdd(q + h * k3q, qd + h * k3v)
+    return q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q), qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+
+
 def group_errors(q: np.ndarray, q_ref: np.ndarray) -> dict[str, float]:
     e = np.abs(q - q_ref)
     return {
@@ -205,16 +226,21 @@ def main() -> None:
     es = group_errors(qs[-1], ref.q_ref)
     dq = np.abs(xb[:, :20] - qs)
     du = np.abs(ub - us)
-    # The plants at sampled states of Basilisk's trajectory: Basilisk's own acceleration
-    # (finite difference of its recorded rates over one period, under the held command) beside
-    # the simulator's ABA integrated over the same period (Plant.step from the same state).
+    # The plants at sampled states of Basilisk's trajectory, over one control period from the
+    # same state under the same command: the velocity change of Basilisk's recorded rates,
+    # of the simulator's plant (Plant.step: ABA + RK4, the Euler-angle torques held), and of
+    # the controller's model with the body torque held instead (RK4 over M^-1 (tau - c), the
+    # Euler torques J(theta)^T T_B re-evaluated at each stage, as Basilisk holds T_B).
     samples = np.linspace(0, k - 2, 6).astype(int)
-    acc = []
+    dyn = sms.Dynamics()
+    acc_held_euler, acc_held_body = [], []
     for i in samples:
-        q1, qd1 = plant.step(xb[i, :20], xb[i, 20:], ub[i])
-        ours = (qd1 - xb[i, 20:]) / DT
-        theirs = (xb[i + 1, 20:] - xb[i, 20:]) / DT
-        acc.append(float(np.max(np.abs(ours - theirs)) / max(np.max(np.abs(theirs)), 1e-300)))
+        theirs = xb[i + 1, 20:] - xb[i, 20:]
+        scale = max(float(np.max(np.abs(theirs))), 1e-300)
+        _, qd1 = plant.step(xb[i, :20], xb[i, 20:], ub[i])
+        acc_held_euler.append(float(np.max(np.abs(qd1 - xb[i + 1, 20:])) / scale))
+        _, qd2 = rk4_body_torque_held(dyn, xb[i, :20], xb[i, 20:], ub[i])
+        acc_held_body.append(float(np.max(np.abs(qd2 - xb[i + 1, 20:])) / scale))
     result = {
         "duration_s": duration,
         "steps": k,
@@ -223,9 +249,13 @@ def main() -> None:
         "final_error_basilisk": eb,
         "final_error_sms_sim": es,
         "final_error_relative_difference": {g: abs(eb[g] - es[g]) / es[g] for g in eb},
-        "max_abs_q_difference": {g: float(np.max(dq[:, sl])) for g, sl in sms.GROUPS.items()},
+        "max_abs_q_difference": {
+            g: float(np.max(dq[:, sl])) * (1.0 if g == "base_position" else 180 / np.pi)
+            for g, sl in sms.GROUPS.items()
+        },
         "max_abs_u_difference_over_max_abs_u": float(np.max(du) / np.max(np.abs(us))),
-        "period_velocity_change_relative_difference_at_samples": dict(zip(map(int, samples), acc)),
+        "period_velocity_change_vs_basilisk_euler_torque_held": dict(zip(map(int, samples), acc_held_euler)),
+        "period_velocity_change_vs_basilisk_body_torque_held": dict(zip(map(int, samples), acc_held_body)),
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "basilisk.json").write_text(json.dumps(result, indent=2))
@@ -236,8 +266,11 @@ def main() -> None:
     for g in eb:
         print(f"{g:<15} {eb[g]:12.6g} {es[g]:12.6g} {result['final_error_relative_difference'][g]:10.2e} {result['max_abs_q_difference'][g]:10.2e}  {units[g]}")
     print(f"max |u_B - u_sms| / max |u|: {result['max_abs_u_difference_over_max_abs_u']:.2e}")
-    print("one-period velocity change, |ours - Basilisk| / |Basilisk| at sampled steps:",
-          ", ".join(f"{s}: {a:.1e}" for s, a in zip(samples, acc)))
+    print("one-period velocity change, max |ours - Basilisk| / max |Basilisk|, at sampled steps:")
+    print("  Euler-angle torques held (sms-sim's plant):",
+          ", ".join(f"{s}: {a:.1e}" for s, a in zip(samples, acc_held_euler)))
+    print("  body torque held (as Basilisk):           ",
+          ", ".join(f"{s}: {a:.1e}" for s, a in zip(samples, acc_held_body)))
     print(f"wrote {args.out / 'basilisk.json'}")
 
 
