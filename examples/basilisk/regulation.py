@@ -171,7 +171,8 @@ def fly(scenario: Path, duration: float):
         sim.AddModelToTask("task", eff, 100)
     sim.InitializeSimulation()
     steps = round(duration / DT)
-    sim.ConfigureStopTime(macros.sec2nano((steps - 1) * DT))
+    # To t = steps dt: the module's last call reads the final state (its command is not flown).
+    sim.ConfigureStopTime(macros.sec2nano(steps * DT))
     started = time.perf_counter()
     sim.ExecuteSimulation()
     wall = time.perf_counter() - started
@@ -216,14 +217,16 @@ def main() -> None:
     plant = sms.Plant.from_scenario(args.scenario)
     duration = args.duration or plant.duration
     module, wall = fly(args.scenario, duration)
-    t, xb, ub = np.array(module.t), np.array(module.x), np.array(module.u)
     ref = sms.simulate(args.scenario)
-    k = len(t)
-    assert np.allclose(t, ref.t[:k], rtol=0, atol=0), "the two clocks differ"
+    # The module's records: the state and command of every control period, then the final
+    # state at t = duration (the simulator's final_q).
+    k = len(module.t) - 1
+    t, xb, ub = np.array(module.t[:k]), np.array(module.x[:k]), np.array(module.u[:k])
+    x_end = module.x[k]
+    np.testing.assert_array_equal(t, ref.t[:k], err_msg="the two clocks differ")
     qs, us = ref.q[:k], ref.u[:k]
-    # The last recorded state of each (the state at the start of the last control period).
-    eb = group_errors(xb[-1, :20], ref.q_ref)
-    es = group_errors(qs[-1], ref.q_ref)
+    eb = group_errors(x_end[:20], ref.q_ref)
+    es = group_errors(ref.final_q if k == len(ref.t) else ref.q[k], ref.q_ref)
     dq = np.abs(xb[:, :20] - qs)
     du = np.abs(ub - us)
     # The plants at sampled states of Basilisk's trajectory, over one control period from the
@@ -262,6 +265,7 @@ def main() -> None:
     np.savez(args.out / "trajectory.npz", t=t, x_basilisk=xb, u_basilisk=ub, q_sms_sim=qs, u_sms_sim=us)
     units = {"base_position": "m", "base_attitude": "deg", "right_arm": "deg", "left_arm": "deg"}
     print(f"Basilisk: {k} steps of {args.scenario.name} ({duration} s) in {wall:.1f} s wall, healthy: {result['all_steps_healthy']}")
+    print(f"final errors at t = {duration} s, max |q - q_ref| per group; max |dq| over the run:")
     print(f"{'group':<15} {'Basilisk':>12} {'sms-sim':>12} {'rel. diff':>10} {'max |dq|':>10}")
     for g in eb:
         print(f"{g:<15} {eb[g]:12.6g} {es[g]:12.6g} {result['final_error_relative_difference'][g]:10.2e} {result['max_abs_q_difference'][g]:10.2e}  {units[g]}")
