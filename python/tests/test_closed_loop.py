@@ -122,3 +122,24 @@ def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_ru
     off = float(np.max(np.abs(q - cli.q[400])))
     print(f"two-task vs per-tick at 0.4 s: {off:.3e} rad of {moved:.3e} moved, ages {min(ages)}..{max(ages)}")
     assert off < 0.02 * moved, (off, moved)
+
+
+def test_a_controller_made_on_one_thread_steps_on_another():
+    """Basilisk calls its modules from a worker thread: a controller built on the main thread
+    steps there (no unsendable class), with the commands of the same steps on the main thread."""
+    states = [np.r_[np.full(20, 1e-3 * k), np.zeros(20)] for k in range(20)]
+    here, there = sms.Controller.paper(), sms.Controller.paper()
+    expected = [here.step(k * 1e-3, x)[0] for k, x in enumerate(states)]
+    got, errors = [], []
+
+    def worker():
+        try:
+            got.extend(there.step(k * 1e-3, x)[0] for k, x in enumerate(states))
+        except Exception as e:  # surfaced below: a thread's exception does not fail the test
+            errors.append(e)
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert not errors, errors
+    np.testing.assert_array_equal(np.array(got), np.array(expected))
