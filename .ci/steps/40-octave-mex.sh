@@ -4,8 +4,9 @@
 # control periods of the paper's regulation, every command compared bit for bit with the one
 # `sms-sim run` recorded (flight-image/fixtures/paper_regulation_head.csv).
 # The exit status is the check: Octave may print a spurious message at exit().
-# Wall time here: about 5 s with Octave installed (the library is already built by the
-# workspace tests); a fresh machine adds the apt install of octave and liboctave-dev.
+# Wall time here: 13 s with Octave installed, under a load average of 13 (the library is
+# already built by the workspace tests); a fresh machine adds the apt install of octave and
+# liboctave-dev.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source .ci/lib.sh
