@@ -61,9 +61,8 @@ MAX_AGE = 20  # ticks
 
 def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_run_dir):
     """A gain thread solves as fast as it can while the control loop commands every tick on
-    the main thread (the flight code's two tasks): every command is the regulator's, the
-    trajectory stays near the per-tick law's, and commands complete while a solve is in flight
-    (the solve releases the GIL; the command never waits for it).
+    the main thread (the flight code's two tasks): every command is the regulator's and the
+    trajectory stays near the per-tick law's.
 
     The loop runs in simulated time, faster or slower than the solver by the machine's load:
     like a lock-step rehearsal, a tick whose gain is more than MAX_AGE ticks old waits for the
@@ -79,21 +78,17 @@ def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_ru
     snapshot = {"tick": 0, "t": 0.0, "x": x0}
     lock = threading.Lock()
     stop = threading.Event()
-    solving = threading.Event()
     solves = []
 
     def gain_task():
         while not stop.is_set():
             with lock:
                 s = dict(snapshot)
-            solving.set()
-            gh = pair.gain_solve(s["tick"], s["t"], s["x"])
-            solving.clear()
-            solves.append(gh)
+            solves.append(pair.gain_solve(s["tick"], s["t"], s["x"]))
 
     thread = threading.Thread(target=gain_task)
     thread.start()
-    during_solve, ages = 0, []
+    ages = []
     try:
         for k in range(400):
             t = k * 0.001
@@ -101,7 +96,6 @@ def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_ru
             with lock:
                 snapshot.update(tick=k, t=t, x=x)
             u, h = pair.command(k, t, x)
-            during_solve += solving.is_set()
             deadline = time.monotonic() + 60.0
             while h.gain_age_ticks > MAX_AGE:
                 assert time.monotonic() < deadline, "no gain published for 60 s"
@@ -114,7 +108,6 @@ def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_ru
         stop.set()
         thread.join()
     assert solves and all(g.ok for g in solves)
-    assert during_solve > 0
     assert max(ages) <= MAX_AGE
     # Gains a few ticks old move the state by far less than the motion itself (at 0.4 s the
     # arms have moved about MOVED rad; the limit is 2 % of it).
@@ -143,3 +136,40 @@ def test_a_controller_made_on_one_thread_steps_on_another():
     t.join()
     assert not errors, errors
     np.testing.assert_array_equal(np.array(got), np.array(expected))
+
+
+def test_a_gain_solve_releases_the_gil_and_commands_run_during_it():
+    """Commands on the main thread complete inside the time windows of gain solves on another
+    thread. With the interpreter's switch interval at 10 s, a thread gives up the GIL only when
+    it releases it (the main loop's sleep(0), the binding's release around a solve): were the
+    solve to hold it, no command could run between the solve's start and end stamps."""
+    import sys
+
+    pair = sms.TwoTask.paper()
+    x0 = np.zeros(40)
+    pair.arm(0, 0.0, x0)
+    windows, stamps, done = [], [], threading.Event()
+
+    def gain_task():
+        for k in range(10):
+            t0 = time.perf_counter()
+            pair.gain_solve(k, k * 1e-3, x0).raise_for_error()
+            windows.append((t0, time.perf_counter()))
+        done.set()
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(10.0)
+    try:
+        thread = threading.Thread(target=gain_task)
+        thread.start()
+        k = 0
+        while not done.is_set():
+            pair.command(k, k * 1e-3, x0)
+            stamps.append(time.perf_counter())
+            k += 1
+            time.sleep(0)
+        thread.join()
+    finally:
+        sys.setswitchinterval(old)
+    inside = sum(any(a < s < b for a, b in windows) for s in stamps)
+    assert len(windows) == 10 and inside > 0, (inside, len(stamps))
