@@ -4,6 +4,7 @@
 //! `SmsError` is the base of all of them; `ShapeError`, `ConfigError`, `ScenarioError` and
 //! `ModelError` are also `ValueError`s (a wrong argument), `BusyError` a `RuntimeError`.
 
+use controller::control::arming::ArmError;
 use controller::control::command::CommandOptionsError;
 use controller::regulator::{ConfigError as RustConfigError, StepError};
 use pyo3::import_exception;
@@ -66,6 +67,17 @@ pub fn step_message(e: &StepError) -> String {
             "no gain: none was solved yet and no fallback was designed at arming".to_string()
         }
     }
+}
+
+/// Why arming failed: the stage (the arming state, the LQR fallback, the first gain) and its
+/// step error.
+pub fn arm_message(e: &ArmError) -> String {
+    let stage = match e {
+        ArmError::State(_) => "the arming state",
+        ArmError::Fallback(_) => "the LQR fallback",
+        ArmError::FirstGain(_) => "the first gain",
+    };
+    format!("arming: {stage}: {}", step_message(&e.step_error()))
 }
 
 /// The stable name of a step error's kind.

@@ -6,10 +6,11 @@
 //! stepping the same controller take turns.
 
 use crate::arrays::{out_matrix, out_vector, vector, write_into};
-use crate::errors::{config_error, step_message, StepFailed};
+use crate::errors::{arm_message, config_error, StepFailed};
 use crate::health::Health;
 use crate::setup::{self, law_name, ArrayArgs, Setup, DOF, STATES};
 use controller::regulator::Sms20Controller;
+use controller::State;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -128,7 +129,7 @@ impl Controller {
         let (u, h) = py.detach(|| {
             let mut c = lock(&self.inner);
             let started = Instant::now();
-            let h = c.step(t, &x);
+            let h = c.step(t, &State::from_vector(&x));
             let ns = started.elapsed().as_nanos() as u64;
             self.last_step_ns.store(ns, Ordering::Relaxed);
             (c.u, h)
@@ -144,12 +145,13 @@ impl Controller {
     }
 
     /// Arm at state `x` at time `t`: design the LQR gain of A, B frozen there, the command's
-    /// fallback once solved gains grow older than `max_gain_age_s`. Raises StepFailed when
-    /// the design fails.
+    /// fallback once solved gains grow older than `max_gain_age_s`, then solve the first gain
+    /// (cold: the next step runs warm). Raises StepFailed naming the stage that failed.
     fn arm(&self, py: Python<'_>, t: f64, x: &Bound<'_, PyAny>) -> PyResult<()> {
         let x = vector::<STATES>("x", x)?;
-        py.detach(|| lock(&self.inner).arm(t, &x))
-            .map_err(|e| StepFailed::new_err(format!("arming: {}", step_message(&e))))
+        py.detach(|| lock(&self.inner).arm(t, &State::from_vector(&x)))
+            .map(|_| ())
+            .map_err(|e| StepFailed::new_err(arm_message(&e)))
     }
 
     /// Forget the warm start, the gains and the arming design (a new manoeuvre).

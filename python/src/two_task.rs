@@ -9,15 +9,17 @@
 //! part raises BusyError (as `SMS20_ERR_BUSY` in the C interface) instead of waiting.
 
 use crate::arrays::{out_vector, vector, write_into};
-use crate::errors::{config_error, step_message, BusyError, StepFailed};
+use crate::errors::{arm_message, config_error, BusyError, StepFailed};
 use crate::health::{GainHealth, Health};
 use crate::setup::{self, law_name, ArrayArgs, Setup, DOF, STATES};
 use crate::single_task::lock;
+use controller::control::arming::{self, ArmError};
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
 use controller::control::health::CommandHealth;
+use controller::State;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -117,9 +119,10 @@ impl TwoTask {
         Self::build(setup::scenario(&path)?)
     }
 
-    /// Arm at the state `x` of control tick `tick` at time `t`: the LQR gain of A, B frozen
-    /// there becomes the command's fallback. Before the tasks start. Raises StepFailed when
-    /// the design fails (the command then holds old gains however old).
+    /// Arm at the state `x` of control tick `tick` at time `t`, before the tasks start: the
+    /// LQR gain of A, B frozen there becomes the command's fallback, then the first gain is
+    /// solved (cold) and handed to the command, which flies it until a gain is published.
+    /// Raises StepFailed naming the stage that failed.
     fn arm(&self, py: Python<'_>, tick: u64, t: f64, x: &Bound<'_, PyAny>) -> PyResult<()> {
         let x = vector::<STATES>("x", x)?;
         let mut solver_guard = try_part(&self.gain, "arm")?;
@@ -127,11 +130,11 @@ impl TwoTask {
         // The parts, not the guards, cross into the GIL-free closure (a guard is not Send).
         let (solver, law) = (&mut **solver_guard, &mut **law_guard);
         py.detach(|| {
-            let lqr = solver.arm(Stamp { tick, t }, &x)?;
-            law.set_fallback(lqr);
-            Ok(())
+            let state = State::from_vector(&x);
+            let checked = state.check(Stamp { tick, t }).map_err(ArmError::State)?;
+            arming::arm(solver, law, checked).map(|_| ())
         })
-        .map_err(|e| StepFailed::new_err(format!("arming: {}", step_message(&e))))
+        .map_err(|e| StepFailed::new_err(arm_message(&e)))
     }
 
     /// The gain task: solve the gain of the state snapshot `x` of tick `tick` at time `t` and
@@ -155,7 +158,12 @@ impl TwoTask {
                 // Unreachable while the solver's lock is held (one publisher per solver).
                 return GainHealth::failed(&controller::regulator::StepError::NoGain, tf - t);
             };
-            match solver.solve(Stamp { tick, t }, &x) {
+            // The caller's snapshot enters the controller here: checked here.
+            let state = State::from_vector(&x);
+            let solved = state
+                .check(Stamp { tick, t })
+                .and_then(|checked| solver.solve(checked));
+            match solved {
                 Ok(report) => {
                     let serial = solver.gain().map(|g| publisher.publish(g));
                     GainHealth::solved(&report, serial)
@@ -186,7 +194,12 @@ impl TwoTask {
             let mut law = try_part(&self.command, "command")?;
             let started = Instant::now();
             law.refresh(&self.handover);
-            let h = law.command(Stamp { tick, t }, &x, &mut u);
+            let state = State::from_vector(&x);
+            let now = Stamp { tick, t };
+            let h = match state.check(now) {
+                Ok(checked) => law.command(checked, &mut u),
+                Err(e) => law.safe_command(now, e, &mut u),
+            };
             let ns = started.elapsed().as_nanos() as u64;
             self.last_command_ns.store(ns, Ordering::Relaxed);
             h

@@ -74,7 +74,6 @@ def test_two_task_law_with_a_gain_thread_regulates_and_releases_the_gil(paper_ru
     q, qd = np.zeros(20), np.zeros(20)
     x0 = np.zeros(40)
     pair.arm(0, 0.0, x0)
-    pair.gain_solve(0, 0.0, x0).raise_for_error()
     snapshot = {"tick": 0, "t": 0.0, "x": x0}
     lock = threading.Lock()
     stop = threading.Event()

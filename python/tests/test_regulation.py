@@ -82,8 +82,9 @@ def test_two_task_pair_equals_the_two_rate_law(tmp_path):
     plant = sms.Plant.from_scenario(scenario)
     q, qd = plant.initial_state()
     x0 = np.concatenate([q, qd])
+    # Arming designs the fallback and solves the first gain (cold), which the command flies
+    # until the first scheduled gain is published (serial 1).
     pair.arm(0, 0.0, x0)
-    assert pair.gain_solve(0, 0.0, x0).serial == 1
     pending, ages = [], []
     for k in range(len(reference.t)):
         t = k * plant.dt
