@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod binomial;
+
 /// Nearest-rank percentile of `sorted` (ascending), `p` in [0, 100]: the smallest sample with at
 /// least p % of the samples at or below it. `None` for no samples.
 pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
@@ -45,6 +47,23 @@ impl Percentiles {
             mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
         })
     }
+}
+
+/// Mean and sample standard deviation (n - 1 in the denominator; 0 for one sample), summed in
+/// the order given. `None` for no samples.
+pub fn mean_sd(samples: &[f64]) -> Option<(f64, f64)> {
+    if samples.is_empty() {
+        return None;
+    }
+    let n = samples.len() as f64;
+    let mean = samples.iter().sum::<f64>() / n;
+    let ss = samples.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
+    let sd = if samples.len() > 1 {
+        (ss / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    Some((mean, sd))
 }
 
 #[cfg(test)]
