@@ -9,7 +9,9 @@
 //!   the paper's, figures).
 
 pub mod aba;
+pub mod actuators;
 pub mod commands;
+pub mod dispersion;
 pub mod integrate;
 pub mod model_loader;
 pub mod output;
@@ -17,5 +19,7 @@ pub mod pbh;
 pub mod plant;
 pub mod run;
 pub mod scenario;
+pub mod sensors;
+pub mod setup;
 pub mod stats;
 pub mod two_rate;

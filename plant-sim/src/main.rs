@@ -77,6 +77,9 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Dispersion campaigns: plan a manifest of runs, run shards of it, merge the results.
+    #[command(subcommand)]
+    Mc(McCommand),
     /// Overlay two finished runs (their DIR/trajectory.csv) in one figure per quantity and print
     /// both final errors side by side.
     Compare {
@@ -89,6 +92,99 @@ enum Command {
         #[arg(long)]
         labels: Option<String>,
     },
+}
+
+#[derive(Subcommand)]
+enum McCommand {
+    /// Draw every run's dispersions from SCENARIO's [dispersions]; write DIR/manifest.jsonl.
+    Plan {
+        scenario: PathBuf,
+        #[arg(long)]
+        runs: u64,
+        /// Master seed (decimal or 0x hex).
+        #[arg(long, default_value = "1")]
+        seed: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run shard I of K of the campaign in DIR (the runs i with i mod K = I), J at a time;
+    /// finished runs are skipped, unfinished ones redone. Exit status 0 when every run of the
+    /// shard is finished.
+    Run {
+        dir: PathBuf,
+        #[arg(long, default_value = "0/1")]
+        shard: String,
+        /// Threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Re-run these runs (comma separated), even when finished.
+        #[arg(long)]
+        only: Option<String>,
+        /// Write a trajectory.csv row every this many control ticks.
+        #[arg(long)]
+        trajectory_every: Option<u64>,
+        /// One line per finished run on stderr.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// List the missing runs (or with --shards K, the shards that have some).
+    Status {
+        dir: PathBuf,
+        #[arg(long)]
+        shards: Option<u64>,
+    },
+    /// Merge the finished runs: DIR/runs.csv, stats.json, envelopes.csv, figures/. Exit status
+    /// 1 while runs are missing (listed).
+    Merge {
+        dir: PathBuf,
+        /// No PNG figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
+}
+
+fn mc(cmd: &McCommand) -> Result<u8, plant_sim::commands::CmdError> {
+    use plant_sim::commands::mc::{
+        self,
+        run::{parse_only, RunRequest, Shard},
+    };
+    use plant_sim::commands::CmdError;
+    match cmd {
+        McCommand::Plan {
+            scenario,
+            runs,
+            seed,
+            out,
+        } => {
+            let seed = plant_sim::output::campaign::manifest::parse_seed(seed)
+                .map_err(|e| CmdError::Input(format!("--seed: {e}")))?;
+            mc::plan::plan_command(scenario, *runs, seed, out)
+        }
+        McCommand::Run {
+            dir,
+            shard,
+            jobs,
+            only,
+            trajectory_every,
+            verbose,
+        } => {
+            let req = RunRequest {
+                shard: Shard::parse(shard).map_err(CmdError::Input)?,
+                jobs: jobs
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                only: only
+                    .as_deref()
+                    .map(parse_only)
+                    .transpose()
+                    .map_err(CmdError::Input)?,
+                trajectory_every: *trajectory_every,
+                verbose: *verbose,
+            };
+            mc::run::run_command(dir, &req)
+        }
+        McCommand::Status { dir, shards } => mc::status_command(dir, *shards),
+        McCommand::Merge { dir, no_figures } => mc::merge::merge_command(dir, !no_figures),
+    }
 }
 
 fn load(
@@ -188,6 +284,7 @@ fn main() -> ExitCode {
                     .and_then(|(p, z)| gain_sweep_command(scenario, &p, &z, out)),
             )
         }
+        Command::Mc(cmd) => command_status(mc(cmd)),
         Command::Compare {
             dir1,
             dir2,

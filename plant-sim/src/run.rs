@@ -3,10 +3,13 @@
 //! step of a regulator, the paper's controllability and observability check (section 4.1) on
 //! the SDC pair of the state ([`crate::pbh`]).
 
+use crate::actuators::{Actuators, SaturationRecord};
 use crate::integrate::State;
 use crate::pbh::{pbh_margins, PbhError, PbhMargins};
 use crate::plant::{IntegratorChoice, Plant};
 use crate::scenario::{GainSchedule, Integrator, LawChoice, Scenario};
+use crate::sensors::Sensors;
+use crate::setup::{Readback, RunSetup};
 use crate::two_rate::{Schedule, TwoRateLaw};
 use controller::control::command::CommandOptions;
 use controller::dynamics::coriolis::coriolis_vector;
@@ -34,6 +37,11 @@ pub struct Sample<const N: usize> {
     /// The PBH test of the controller's SDC pair at this state (`None` for the open-loop
     /// test, which has no SDRE to check, and when the run does not check: [`MarginCheck`]).
     pub pbh: Option<Result<PbhMargins, PbhError>>,
+    /// What the controller read (`None`: the true state `q`, `qd`; `[sensors]` off).
+    pub measured: Option<State<N>>,
+    /// The controller's command when `[actuators]` is on (`u` is then the force delivered at
+    /// t); `None`: `u` is the command (after the `[limits]` clamp).
+    pub command: Option<SVector<f64, N>>,
 }
 
 /// A finished (or stopped) run.
@@ -193,37 +201,112 @@ pub fn run<const N: usize, const NX: usize, const NH: usize>(
     run_with::<N, NX, NH>(base, s, MarginCheck::Off, progress)
 }
 
+/// Where a run's samples go, one per control period as it is computed: kept in memory
+/// ([`run_with`]) or folded into a campaign run's summary and streamed to disk. An error stops
+/// the run there (a bound left): it becomes the run's failure.
+pub trait SampleSink<const N: usize> {
+    fn record(&mut self, sample: Sample<N>) -> Result<(), String>;
+}
+
+impl<const N: usize> SampleSink<N> for Vec<Sample<N>> {
+    fn record(&mut self, sample: Sample<N>) -> Result<(), String> {
+        self.push(sample);
+        Ok(())
+    }
+}
+
+/// Wall time a run spent in each part, s (not part of any result: a measurement).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunCost {
+    pub controller_s: f64,
+    pub plant_s: f64,
+    /// Recording: the sink (summary, trajectory written as the run goes).
+    pub record_s: f64,
+}
+
+/// How a streamed run ended.
+pub struct RunEnd<const N: usize> {
+    pub final_q: SVector<f64, N>,
+    pub final_qd: SVector<f64, N>,
+    pub steps_run: usize,
+    pub failure: Option<String>,
+    /// What the run built, read back from it.
+    pub readback: Readback<N>,
+    /// The actuators' saturation (`None` without `[actuators]`).
+    pub saturation: Option<SaturationRecord>,
+    pub cost: RunCost,
+}
+
 /// Run scenario `s` on the base model, with the margin check `check` (`sms-sim run`: every
 /// step). `progress(k, n)` is called every control period.
 pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
     base: &Model<N>,
     s: &Scenario,
     check: MarginCheck,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize),
 ) -> Result<RunResult<N>, String> {
-    let (plant_model, ctrl_model) = build_models(base, s)?;
-    let mut plant = build_plant(plant_model, s)?;
+    let setup = RunSetup::nominal(base, s)?;
+    let steps = (s.duration * s.control_rate_hz).round() as usize;
+    let mut samples = Vec::with_capacity(steps + 1);
+    let end = run_streamed::<N, NX, NH>(&setup, check, &mut samples, progress)?;
+    Ok(RunResult {
+        samples,
+        final_q: end.final_q,
+        final_qd: end.final_qd,
+        q_ref: end.readback.q_ref,
+        gain_schedule: end.readback.schedule,
+        failure: end.failure,
+    })
+}
+
+/// Run `setup`, handing every sample to `sink` as it is computed: the plant integrates the
+/// true state; the controller reads it through the sensors (if any) and its command reaches
+/// the plant through the actuators (if any, else the `[limits]` clamp). Errors before the
+/// first step are configuration errors; later ones end the run with its failure.
+pub fn run_streamed<const N: usize, const NX: usize, const NH: usize>(
+    setup: &RunSetup<N>,
+    check: MarginCheck,
+    sink: &mut impl SampleSink<N>,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunEnd<N>, String> {
+    let s = &setup.scenario;
+    let ctrl_model = setup.ctrl_model;
+    let mut plant = build_plant(setup.plant_model, s)?;
     let dt = 1.0 / s.control_rate_hz;
     let steps = (s.duration * s.control_rate_hz).round() as usize;
     let q_ref = vec_n::<N>(&s.q_ref);
     let mut x = State::new(vec_n::<N>(&s.q0), vec_n::<N>(&s.qd0));
+    let x0 = x;
     let limits = s.max_abs_u.as_ref().map(|v| vec_n::<N>(v));
-    let mut samples = Vec::with_capacity(steps + 1);
+    let mut actuators = setup.actuators.as_ref().map(Actuators::<N>::new);
+    let mut sensors = setup
+        .sensors
+        .clone()
+        .map(|c| Sensors::<N>::new(c, &x, setup.seed));
+    // The first reading arms the law (what the flight computer sees before its clock starts).
+    let mut reading = sensors.as_mut().map(|m| m.measure(&x));
     let mut failure = None;
+    let mut cost = RunCost::default();
 
     // The open-loop test moves every coordinate by theta over the horizon (section 5.1).
     let theta = q_ref - vec_n::<N>(&s.q0);
     let fl_model = ctrl_model;
-    let mut law = control_law::<N, NX, NH>(s, ctrl_model, &x, theta)?;
+    let (mut law, law_readback) =
+        control_law::<N, NX, NH>(s, ctrl_model, reading.as_ref().unwrap_or(&x), theta)?;
 
     let fl_recompute = s.law == LawChoice::OpenLoopFl && s.open_loop_recompute;
     let mut fl_data = Box::new(Data::<N>::new());
     let checked = check == MarginCheck::EveryStep && s.law != LawChoice::OpenLoopFl;
     let mut monitor = checked.then(|| SdcMonitor::<N, NX>::new(ctrl_model, s));
+    let mut steps_run = 0;
     for k in 0..steps {
         let t = k as f64 * dt;
+        if k > 0 {
+            reading = sensors.as_mut().map(|m| m.measure(&x));
+        }
+        let sensed = reading.as_ref().unwrap_or(&x);
         let started = Instant::now();
-        let (mut u, health) = match law(t, &x) {
+        let (mut u, health) = match law(t, sensed) {
             Ok(v) => v,
             Err(e) => {
                 failure = Some(format!("t = {t:.3} s: control law: {e}"));
@@ -231,10 +314,17 @@ pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
             }
         };
         let step_us = started.elapsed().as_secs_f64() * 1e6;
+        cost.controller_s += step_us * 1e-6;
+        let plant_started = Instant::now();
         if let Some(lim) = &limits {
             for i in 0..N {
                 u[i] = u[i].clamp(-lim[i], lim[i]);
             }
+        }
+        let command = u;
+        let mut clipped = [false; N];
+        if let Some(a) = &actuators {
+            u = a.period(&command).force(0.0, &mut clipped);
         }
         let qdd = match plant.acceleration(&x, &u) {
             Ok(a) => a,
@@ -243,7 +333,9 @@ pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
                 break;
             }
         };
-        samples.push(Sample {
+        cost.plant_s += plant_started.elapsed().as_secs_f64();
+        let record_started = Instant::now();
+        let recorded = sink.record(Sample {
             t,
             q: x.q,
             qd: x.qd,
@@ -252,7 +344,15 @@ pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
             health,
             step_us,
             pbh: monitor.as_mut().map(|m| m.check(&x)),
+            measured: reading,
+            command: actuators.is_some().then_some(command),
         });
+        cost.record_s += record_started.elapsed().as_secs_f64();
+        if let Err(e) = recorded {
+            failure = Some(format!("t = {t:.3} s: {e}"));
+            break;
+        }
+        let plant_started = Instant::now();
         let next = if fl_recompute {
             let (ctrl_model, data) = (&fl_model, &mut fl_data);
             let horizon = s.open_loop_horizon;
@@ -260,9 +360,16 @@ pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
                 fl_torque(ctrl_model, data, xs, &open_loop_qdd(&theta, horizon, ts))
                     .map_err(crate::plant::PlantError::Control)
             })
+        } else if let Some(a) = actuators.as_mut().filter(|a| a.lags()) {
+            let period = a.period(&command);
+            plant.step_with(t, &x, dt, |ts, _| Ok(period.force(ts - t, &mut clipped)))
         } else {
             plant.step(&x, &u, dt)
         };
+        if let Some(a) = actuators.as_mut() {
+            a.finish_period(k as u64, &command, dt, &clipped);
+        }
+        cost.plant_s += plant_started.elapsed().as_secs_f64();
         match next {
             Ok(n) => x = n,
             Err(e) => {
@@ -270,16 +377,31 @@ pub fn run_with<const N: usize, const NX: usize, const NH: usize>(
                 break;
             }
         }
+        steps_run = k + 1;
         progress(k + 1, steps);
     }
-    Ok(RunResult {
-        samples,
+    Ok(RunEnd {
         final_q: x.q,
         final_qd: x.qd,
-        q_ref,
-        gain_schedule: s.gain_schedule,
+        steps_run,
         failure,
+        readback: Readback {
+            plant_model: Box::new(*plant.model()),
+            x0,
+            q_ref: law_readback.q_ref,
+            schedule: law_readback.schedule,
+            actuators: actuators.as_ref().map(Actuators::settings),
+            sensors: sensors.as_ref().map(|m| m.settings().clone()),
+        },
+        saturation: actuators.map(|a| a.saturation().clone()),
+        cost,
     })
+}
+
+/// What the control law was built with, read back from it.
+struct LawReadback<const N: usize> {
+    q_ref: SVector<f64, N>,
+    schedule: GainSchedule,
 }
 
 /// The scenario's control law on the controller's model: the open-loop feedback linearisation
@@ -290,13 +412,17 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
     ctrl_model: Model<N>,
     x0: &State<N>,
     theta: SVector<f64, N>,
-) -> Result<ControlLaw<N>, String> {
+) -> Result<(ControlLaw<N>, LawReadback<N>), String> {
     let x = x0;
     Ok(match s.law {
         LawChoice::OpenLoopFl => {
+            let readback = LawReadback {
+                q_ref: vec_n::<N>(&s.q_ref),
+                schedule: s.gain_schedule,
+            };
             let mut data = Box::new(Data::<N>::new());
             let horizon = s.open_loop_horizon;
-            Box::new(move |t, x: &State<N>| {
+            let law: ControlLaw<N> = Box::new(move |t, x: &State<N>| {
                 let tau = fl_torque(
                     &ctrl_model,
                     &mut data,
@@ -304,7 +430,8 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
                     &open_loop_qdd(&theta, horizon, t),
                 )?;
                 Ok((tau, None))
-            })
+            });
+            (law, readback)
         }
         _ => match s.gain_schedule {
             GainSchedule::PerTick => per_tick_law::<N, NX, NH>(s, ctrl_model, x)?,
@@ -342,7 +469,7 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     s: &Scenario,
     ctrl_model: Model<N>,
     x0: &State<N>,
-) -> Result<ControlLaw<N>, String> {
+) -> Result<(ControlLaw<N>, LawReadback<N>), String> {
     let mut c = Box::new(
         Controller::<N, NX, NH>::with_options(
             ctrl_model,
@@ -354,10 +481,15 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     // Arming, as the flight process does before its clock starts: the cold start on the
     // initial state, so that every control period (the first included) runs warm.
     let _ = c.step(0.0, &stack(x0));
-    Ok(Box::new(move |t, x: &State<N>| {
+    let readback = LawReadback {
+        q_ref: c.config().x_ref.fixed_rows::<N>(0).into_owned(),
+        schedule: GainSchedule::PerTick,
+    };
+    let law: ControlLaw<N> = Box::new(move |t, x: &State<N>| {
         let h = c.step(t, &stack(x));
         Ok((c.u, Some(h)))
-    }))
+    });
+    Ok((law, readback))
 }
 
 /// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,
@@ -367,7 +499,7 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     ctrl_model: Model<N>,
     x0: &State<N>,
     schedule: Schedule,
-) -> Result<ControlLaw<N>, String> {
+) -> Result<(ControlLaw<N>, LawReadback<N>), String> {
     let mut c = TwoRateLaw::<N, NX, NH>::new(
         ctrl_model,
         controller_config::<N, NX>(s),
@@ -376,11 +508,20 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     )?;
     c.arm(0.0, &stack(x0))
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
+    let built = c.schedule();
+    let readback = LawReadback {
+        q_ref: c.config().x_ref.fixed_rows::<N>(0).into_owned(),
+        schedule: GainSchedule::TwoRate {
+            period_ticks: built.period_ticks,
+            latency_ticks: built.latency_ticks,
+        },
+    };
     let mut u = SVector::<f64, N>::zeros();
-    Ok(Box::new(move |t, x: &State<N>| {
+    let law: ControlLaw<N> = Box::new(move |t, x: &State<N>| {
         let h = c.step(t, &stack(x), &mut u);
         Ok((u, Some(h)))
-    }))
+    });
+    Ok((law, readback))
 }
 
 /// tau = M(q) qdd_des + c(q, qd), the open-loop feedback linearisation of Eq. 21.

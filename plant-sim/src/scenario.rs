@@ -13,6 +13,19 @@
 use serde::Deserialize;
 use std::path::Path;
 
+pub mod realism;
+
+pub use realism::{Criteria, SensorSpec};
+
+/// Most control steps a run may take (duration x control rate): 10^7, 2.8 hours at 1 kHz. A
+/// run's cost and its recorded output are known before it starts; `duration = 1e12` is refused
+/// here, not discovered as an allocation failure.
+pub const MAX_CONTROL_STEPS: f64 = 1e7;
+/// Highest control rate, Hz (100 kHz: a period of 10 us, below any flight computer's).
+pub const MAX_CONTROL_RATE_HZ: f64 = 1e5;
+/// Most RK4 substeps per control period.
+pub const MAX_RK4_SUBSTEPS: usize = 1000;
+
 /// A scenario file as written.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -34,6 +47,10 @@ struct File {
     plant: PlantFile,
     limits: Option<LimitsFile>,
     open_loop: Option<OpenLoopFile>,
+    actuators: Option<realism::ActuatorsFile>,
+    sensors: Option<realism::SensorsFile>,
+    criteria: Option<realism::CriteriaFile>,
+    dispersions: Option<crate::dispersion::spec::DispersionsFile>,
 }
 
 fn default_rate() -> f64 {
@@ -234,6 +251,15 @@ pub struct Scenario {
     pub max_abs_u: Option<Vec<f64>>,
     pub open_loop_horizon: f64,
     pub open_loop_recompute: bool,
+    /// `[actuators]`: limits, lag, scale factor and bias per generalized force (`None`: ideal,
+    /// only `[limits]` clamps).
+    pub actuators: Option<crate::actuators::ActuatorSettings>,
+    /// `[sensors]`: noise, bias and delay per joint group (`None`: the true state).
+    pub sensors: Option<SensorSpec>,
+    /// `[criteria]`: what a campaign run must meet and the bounds that stop it.
+    pub criteria: Option<Criteria>,
+    /// `[dispersions]`: what a campaign draws (`sms-sim mc plan`).
+    pub dispersions: Option<crate::dispersion::spec::DispersionSpec>,
 }
 
 /// A scenario error: file, field, what is wrong.
@@ -398,8 +424,10 @@ fn integrator(p: &PlantFile) -> Result<Integrator, String> {
     Ok(match p.integrator {
         IntegratorFile::Rk4 => {
             let substeps = p.rk4_substeps.unwrap_or(1);
-            if substeps == 0 {
-                return Err("plant.rk4_substeps = 0: must be at least 1".into());
+            if substeps == 0 || substeps > MAX_RK4_SUBSTEPS {
+                return Err(format!(
+                    "plant.rk4_substeps = {substeps}: must be from 1 to {MAX_RK4_SUBSTEPS}"
+                ));
             }
             Integrator::Rk4 { substeps }
         }
@@ -518,6 +546,19 @@ impl Scenario {
         let file: File = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
         positive("duration", file.duration)?;
         positive("control_rate_hz", file.control_rate_hz)?;
+        if file.control_rate_hz > MAX_CONTROL_RATE_HZ {
+            return Err(format!(
+                "control_rate_hz = {}: must be at most {MAX_CONTROL_RATE_HZ} Hz",
+                file.control_rate_hz
+            ));
+        }
+        let steps = (file.duration * file.control_rate_hz).round();
+        if steps > MAX_CONTROL_STEPS {
+            return Err(format!(
+                "duration = {} s at control_rate_hz = {}: {steps:e} control steps, at most {MAX_CONTROL_STEPS:e}",
+                file.duration, file.control_rate_hz
+            ));
+        }
         let q0 = coordinates("initial.q", &file.initial.q, file.initial.unit, revolute)?;
         let qd0 = coordinates("initial.qd", &file.initial.qd, file.initial.unit, revolute)?;
         let q_ref = coordinates(
@@ -542,6 +583,18 @@ impl Scenario {
             None => None,
         };
         let (open_loop_horizon, open_loop_recompute) = open_loop(&file.open_loop, c.law)?;
+        let n = revolute.len();
+        let (actuators, max_abs_u) = match &file.actuators {
+            Some(a) => (Some(realism::actuators(a, n, max_abs_u.as_deref())?), None),
+            None => (None, max_abs_u),
+        };
+        let sensors = file.sensors.as_ref().map(realism::sensors).transpose()?;
+        let criteria = file.criteria.as_ref().map(realism::criteria).transpose()?;
+        let dispersions = file
+            .dispersions
+            .as_ref()
+            .map(crate::dispersion::spec::check)
+            .transpose()?;
         let gain_schedule = gain_schedule(c)?;
         let max_gain_age_s = match (c.max_gain_age_s, c.law) {
             (Some(_), LawChoice::OpenLoopFl) => {
@@ -580,6 +633,10 @@ impl Scenario {
             max_abs_u,
             open_loop_horizon,
             open_loop_recompute,
+            actuators,
+            sensors,
+            criteria,
+            dispersions,
         })
     }
 }

@@ -69,6 +69,11 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         self.schedule
     }
 
+    /// The configuration the gain solver was built with.
+    pub fn config(&self) -> &Config<N, NX> {
+        self.solver.config()
+    }
+
     /// The command law (the gain it holds, the arming fallback).
     pub fn command_law(&self) -> &CommandLaw<N, NX> {
         &self.law

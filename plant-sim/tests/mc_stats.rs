@@ -34,7 +34,10 @@ fn percentiles_mean_and_sd_match_numpy() {
         }
         let (mean, sd) = mean_sd(&floats(&case["values"])).unwrap();
         let (m, s) = (case["mean"].as_f64().unwrap(), case["sd"].as_f64().unwrap());
-        assert!((mean - m).abs() <= 1e-14 * (1.0 + m.abs()), "mean {mean} vs {m}");
+        assert!(
+            (mean - m).abs() <= 1e-14 * (1.0 + m.abs()),
+            "mean {mean} vs {m}"
+        );
         assert!((sd - s).abs() <= 1e-13 * (1.0 + s), "sd {sd} vs {s}");
     }
 }

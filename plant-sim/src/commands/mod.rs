@@ -6,6 +6,7 @@ pub mod care;
 pub mod compare;
 pub mod dynamics;
 pub mod gain_sweep;
+pub mod mc;
 pub mod run;
 
 /// Why a command did not finish: bad input (nothing written, exit status 2) or a failure after

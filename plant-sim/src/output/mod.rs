@@ -3,6 +3,7 @@
 //! with the published values in [`paper_tables`]) and the PNG figures ([`figures`]). The
 //! commands under `crate::commands` decide what to write; these modules only know the formats.
 
+pub mod campaign;
 pub mod csv;
 pub mod figures;
 pub mod joints;

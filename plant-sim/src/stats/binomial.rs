@@ -139,7 +139,10 @@ mod tests {
         let mut f = 0.0f64;
         for n in 1..60 {
             let got = ln_gamma(f64::from(n));
-            assert!((got - f).abs() <= 1e-13 * f.max(1.0), "n = {n}: {got} vs {f}");
+            assert!(
+                (got - f).abs() <= 1e-13 * f.max(1.0),
+                "n = {n}: {got} vs {f}"
+            );
             f += f64::from(n).ln();
         }
     }
