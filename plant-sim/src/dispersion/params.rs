@@ -242,22 +242,36 @@ pub fn resolve<const N: usize>(
     s: &RunSetup<N>,
 ) -> Result<Vec<Param>, String> {
     let j = Joints::from_model(&s.plant_model);
-    let mut out: Vec<(Param, String)> = Vec::new();
+    // (parameter, pattern, whether the pattern is specific): a pattern naming a link or a joint
+    // overrides a wildcard (`*`), group or `all` pattern that also covers its parameters.
+    let mut out: Vec<(Param, String, bool)> = Vec::new();
     for e in &spec.entries {
         let field = format!("dispersions.parameters.\"{}\"", e.pattern);
         let named = expand(&e.pattern, s, &j).map_err(|m| format!("{field}: {m}"))?;
+        let last = e.pattern.rsplit('.').next().unwrap_or("");
+        let alone = !(e.pattern.contains('*')
+            || last == "all"
+            || crate::scenario::realism::GROUP_KEYS.contains(&last));
         for (name, target) in named {
             let p = param(e, name, target, s, &j).map_err(|m| format!("{field}: {m}"))?;
-            if let Some((_, other)) = out.iter().find(|(q, _)| q.name == p.name) {
-                return Err(format!(
-                    "{field}: {} is also dispersed by \"{other}\" (one entry per parameter)",
-                    p.name
-                ));
+            match out.iter().position(|(q, _, _)| q.name == p.name) {
+                None => out.push((p, e.pattern.clone(), alone)),
+                Some(k) if out[k].2 != alone => {
+                    if alone {
+                        out[k] = (p, e.pattern.clone(), alone);
+                    }
+                }
+                Some(k) => {
+                    return Err(format!(
+                        "{field}: {} is also dispersed by \"{}\" (one entry per parameter)",
+                        p.name, out[k].1
+                    ))
+                }
             }
-            out.push((p, e.pattern.clone()));
         }
     }
-    let params: Vec<Param> = out.into_iter().map(|(p, _)| p).collect();
+    out.sort_by(|a, b| a.0.name.cmp(&b.0.name));
+    let params: Vec<Param> = out.into_iter().map(|(p, _, _)| p).collect();
     refuse_fuel_with_base(&params, s)?;
     Ok(params)
 }

@@ -20,6 +20,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
+/// Stack of a worker thread, bytes (reserved, not committed).
+const WORKER_STACK_BYTES: usize = 64 << 20;
+
 /// Which runs a shard takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
@@ -125,7 +128,10 @@ pub fn run_command(dir: &Path, req: &RunRequest) -> Result<u8, CmdError> {
     std::thread::scope(|scope| {
         for worker in 0..req.jobs.max(1).min(todo.len().max(1)) {
             let (c, todo, next, errors, counts) = (&c, &todo, &next, &errors, &counts);
-            scope.spawn(move || loop {
+            // The controller's workspaces are built on the stack before they are boxed: a
+            // worker gets the main thread's room and more.
+            let builder = std::thread::Builder::new().stack_size(WORKER_STACK_BYTES);
+            let spawned = builder.spawn_scoped(scope, move || loop {
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&index) = todo.get(k) else { break };
                 match run_one(c, index, worker, req.trajectory_every) {
@@ -145,6 +151,11 @@ pub fn run_command(dir: &Path, req: &RunRequest) -> Result<u8, CmdError> {
                     }
                 }
             });
+            if let Err(e) = spawned {
+                if let Ok(mut v) = errors.lock() {
+                    v.push(format!("cannot start worker {worker}: {e}"));
+                }
+            }
         }
     });
     let n = counts.into_inner().unwrap_or_default();
