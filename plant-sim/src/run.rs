@@ -12,11 +12,13 @@ use crate::sensors::Sensors;
 use crate::setup::{Readback, RunSetup};
 use crate::two_rate::{Schedule, TwoRateLaw};
 use controller::control::command::CommandOptions;
+use controller::control::gain::Stamp;
+use controller::control::gain_solver::GainSolver;
 use controller::dynamics::coriolis::coriolis_vector;
 use controller::dynamics::crba::crba;
 use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::CareOptions;
-use controller::regulator::{Config, Controller, Health, Law};
+use controller::regulator::{Config, Controller, Health, Law, Mode};
 use controller::{CoriolisChoice, Data, Model};
 use nalgebra::{DMatrix, DVector, SVector};
 use std::time::Instant;
@@ -480,7 +482,13 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     );
     // Arming, as the flight process does before its clock starts: the cold start on the
     // initial state, so that every control period (the first included) runs warm.
-    let _ = c.step(0.0, &stack(x0));
+    let armed = c.step(0.0, &stack(x0));
+    if armed.mode == Mode::Safe {
+        return Err(format!(
+            "controller: arming at the initial state: {}",
+            arming_failure::<N, NX, NH>(s, ctrl_model, x0, &armed)
+        ));
+    }
     let readback = LawReadback {
         q_ref: c.config().x_ref.fixed_rows::<N>(0).into_owned(),
         schedule: GainSchedule::PerTick,
@@ -490,6 +498,31 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
         Ok((c.u, Some(h)))
     });
     Ok((law, readback))
+}
+
+/// Why the per-tick law's arming step gave the safe command: its health says only that no
+/// gain exists, so the initial state's solve is repeated on a fresh solver for its error (only
+/// on this failure path; a healthy arming is untouched).
+fn arming_failure<const N: usize, const NX: usize, const NH: usize>(
+    s: &Scenario,
+    ctrl_model: Model<N>,
+    x0: &State<N>,
+    armed: &Health,
+) -> String {
+    let solver = GainSolver::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s));
+    let reason = solver
+        .map(Box::new)
+        .map_err(|e| format!("{e:?}"))
+        .and_then(|mut g| {
+            g.solve(Stamp { tick: 0, t: 0.0 }, &stack(x0))
+                .map(|_| ())
+                .map_err(|e| format!("{e:?}"))
+        });
+    match (reason, armed.error) {
+        (Err(e), _) => e,
+        (Ok(()), Some(e)) => format!("{e:?}"),
+        (Ok(()), None) => "the safe command, no reason given".into(),
+    }
 }
 
 /// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,

@@ -101,6 +101,7 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
             out.display()
         )));
     }
+    check_memory(file, &s)?;
     let bar = progress_bar(file, &s, progress);
     let check = crate::run::MarginCheck::EveryStep;
     let result = crate::run::run_with::<20, 40, 80>(&model, &s, check, |k, _| {
@@ -150,6 +151,30 @@ pub fn run_command(file: &Path, out: &Path, progress: bool) -> Result<u8, CmdErr
     } else {
         Err(CmdError::Failed(problems.join("; ")))
     }
+}
+
+/// Most memory `sms-sim run` may hold for its samples and trajectory, bytes.
+pub const RUN_MEMORY_LIMIT: u64 = 4 << 30;
+
+/// `sms-sim run` keeps every sample for its figures and tables: refuse, before the first step,
+/// a run whose samples would not fit [`RUN_MEMORY_LIMIT`] (a campaign run streams instead).
+fn check_memory(file: &Path, s: &Scenario) -> Result<(), CmdError> {
+    let steps = (s.duration * s.control_rate_hz).round() as u64;
+    // A sample, then its trajectory columns: t, q, qd, u, qdd (and the open-loop pair), the
+    // six margins.
+    let per_step = std::mem::size_of::<crate::run::Sample<20>>() as u64 + 8 * (1 + 6 * 20) + 6 * 16;
+    let bytes = steps.saturating_mul(per_step);
+    if bytes > RUN_MEMORY_LIMIT {
+        return Err(CmdError::Input(format!(
+            "{}: duration = {} s at control_rate_hz = {}: {steps} steps would hold {:.1} GB in memory ({per_step} B a step), over sms-sim run's {:.1} GB: shorten the run, or fly it as a campaign (sms-sim mc streams to disk)",
+            file.display(),
+            s.duration,
+            s.control_rate_hz,
+            bytes as f64 / 1e9,
+            RUN_MEMORY_LIMIT as f64 / 1e9
+        )));
+    }
+    Ok(())
 }
 
 /// The run's progress bar (hidden with `--quiet`), named for the scenario file.
