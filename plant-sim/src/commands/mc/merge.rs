@@ -9,7 +9,7 @@ use super::campaign::Campaign;
 use super::run::write_json;
 use crate::commands::CmdError;
 use crate::output::campaign::figures::{color, draw_xy, Mark, Series, XyPanel};
-use crate::output::campaign::run_files::{Applied, RunSummary, Status};
+use crate::output::campaign::run_files::{Applied, RunSummary, Status, Timing};
 use crate::output::campaign::stats_file::*;
 use crate::output::summary::JointMap;
 use crate::stats::binomial::clopper_pearson_lower;
@@ -519,6 +519,26 @@ fn figures(
     Ok(())
 }
 
+/// `timing.json` of the campaign: the runs' wall times summed by part, s (a measurement, not
+/// deterministic: never part of the byte-identical merge). Runs without a timing are skipped.
+fn timing_totals(c: &Campaign) -> serde_json::Value {
+    let mut sum = Timing::default();
+    let mut n = 0u64;
+    for i in 0..c.manifest.header.runs {
+        let Ok(t) = read::<Timing>(&c.run_dir(i).join("timing.json")) else {
+            continue;
+        };
+        n += 1;
+        sum.wall_s += t.wall_s;
+        sum.controller_s += t.controller_s;
+        sum.plant_s += t.plant_s;
+        sum.record_s += t.record_s;
+        sum.setup_s += t.setup_s;
+        sum.output_s += t.output_s;
+    }
+    serde_json::json!({ "runs": n, "sum_over_runs": sum })
+}
+
 /// `sms-sim mc merge DIR`.
 pub fn merge_command(dir: &Path, draw_figures: bool) -> Result<u8, CmdError> {
     let c = Campaign::open(dir)?;
@@ -536,6 +556,7 @@ pub fn merge_command(dir: &Path, draw_figures: bool) -> Result<u8, CmdError> {
     if draw_figures {
         figures(&c, &runs, &st, dt, &b).map_err(failed)?;
     }
+    write_json(&dir.join("timing.json"), &timing_totals(&c)).map_err(failed)?;
     let p = &st.pass;
     println!(
         "{}: {} of {} runs merged; pass {} of {} ({:.2} %), lower bound {:.4} % (90 %), {:.4} % (95 %); {} fail, {} error",
