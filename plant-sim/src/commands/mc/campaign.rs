@@ -39,10 +39,11 @@ pub fn scenario_hash(file: &Path, s: &Scenario) -> Result<String, CmdError> {
     Ok(format!("fnv1a64:{:016x}", fnv1a64(&bytes)))
 }
 
+/// A loaded scenario: itself, its nominal setup, its parameters, its joints and groups.
+pub type Loaded = (Scenario, RunSetup<N>, Vec<Param>, Joints, Vec<Group>);
+
 /// The scenario's model, nominal setup, parameters and joint groups.
-pub fn load_scenario(
-    file: &Path,
-) -> Result<(Scenario, RunSetup<N>, Vec<Param>, Joints, Vec<Group>), CmdError> {
+pub fn load_scenario(file: &Path) -> Result<Loaded, CmdError> {
     let (model, s): (Model<N>, Scenario) = scenario_model(file)?;
     let input = |e: String| CmdError::Input(format!("{}: {e}", file.display()));
     let nominal = RunSetup::nominal(&model, &s).map_err(input)?;

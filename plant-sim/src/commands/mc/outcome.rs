@@ -121,7 +121,7 @@ fn verdict(c: &Campaign, end: &RunEnd<N>, s: &mut RunSummary) {
     let mut check = |what: String, value: f64, limit: f64, reasons: &mut Vec<String>| {
         let ratio = value / limit;
         worst = worst.max(ratio);
-        if !(value <= limit) {
+        if !super::sink::within(value, limit) {
             reasons.push(format!("{what} = {value:e} > {limit:e}"));
         }
     };

@@ -128,7 +128,7 @@ impl<'a, const N: usize> CampaignSink<'a, N> {
         };
         for (key, limit) in &c.max_error {
             if let Some(k) = self.groups.iter().position(|g| g.key == *key) {
-                if !(errors[k] <= *limit) {
+                if !within(errors[k], *limit) {
                     return Err(format!(
                         "left the bound criteria.max_error.{key} = {limit:e}: |q - q_ref| = {:e}",
                         errors[k]
@@ -138,12 +138,12 @@ impl<'a, const N: usize> CampaignSink<'a, N> {
         }
         let speed = base_norm(&s.qd, 0);
         let rate = base_norm(&s.qd, 3);
-        if let Some(l) = c.max_base_speed.filter(|l| !(speed <= *l)) {
+        if let Some(l) = c.max_base_speed.filter(|l| !within(speed, *l)) {
             return Err(format!(
                 "left the bound criteria.max_base_rate.linear = {l:e} m/s: {speed:e} m/s"
             ));
         }
-        if let Some(l) = c.max_base_angular_rate.filter(|l| !(rate <= *l)) {
+        if let Some(l) = c.max_base_angular_rate.filter(|l| !within(rate, *l)) {
             return Err(format!(
                 "left the bound criteria.max_base_rate.angular = {l:e} rad/s: {rate:e} rad/s"
             ));
@@ -155,7 +155,7 @@ impl<'a, const N: usize> CampaignSink<'a, N> {
         let Some(w) = &mut self.trajectory else {
             return Ok(());
         };
-        if self.tick % w.every != 0 {
+        if !self.tick.is_multiple_of(w.every) {
             return Ok(());
         }
         let mut line = format!("{}", s.t);
@@ -177,6 +177,11 @@ impl<'a, const N: usize> CampaignSink<'a, N> {
         }
         writeln!(w.out, "{line}").map_err(|e| format!("trajectory.csv: {e}"))
     }
+}
+
+/// `value <= limit`, false for NaN (a non-finite value leaves every bound).
+pub fn within(value: f64, limit: f64) -> bool {
+    value <= limit
 }
 
 /// |qd| of the three base coordinates from `at` (0: position, 3: attitude).
@@ -201,7 +206,7 @@ impl<const N: usize> SampleSink<N> for CampaignSink<'_, N> {
                 self.max_sensor_error[k] = self.max_sensor_error[k].max(e);
             }
         }
-        if self.tick % self.envelope_every == 0 {
+        if self.tick.is_multiple_of(self.envelope_every) {
             for (env, e) in self.envelope.iter_mut().zip(&errors) {
                 env.push(*e);
             }
