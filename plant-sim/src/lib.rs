@@ -2,9 +2,11 @@
 //! - the simulation (this crate's root modules): models loaded from URDF files at run time
 //!   (`model_loader`), the independent plant used to check the controller (`aba`
 //!   articulated-body forward dynamics, `integrate`, `plant` zero-order-hold stepping),
-//!   scenario files (`scenario`), the closed-loop run (`run`, with the per-tick law or the two-rate law of `two_rate`) and
+//!   scenario files (`scenario`), the closed-loop run (`run`, with the per-tick law or the two-rate law of `two_rate`),
+//!   campaign realism (`actuators`, `sensors`, the per-run `setup` and its `dispersion`) and
 //!   order statistics (`stats`);
-//! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`);
+//! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`, `gain-sweep`,
+//!   `mc`);
 //! - `output`: the formats a run writes and a person reads (CSV, JSON summary, tables beside
 //!   the paper's, figures).
 
