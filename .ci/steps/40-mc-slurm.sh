@@ -12,9 +12,11 @@ cd "$(dirname "$0")/../.."
 source .ci/lib.sh
 
 ci_apt_install slurm-wlm munge
-cargo build --release -q -p plant-sim --bin sms-sim
-echo "== installed and built after $SECONDS s"
+# The workspace tests (run before the steps) built it; a build of plant-sim alone would unify
+# other features and rebuild it.
 sms=$PWD/target/release/sms-sim
+[ -x "$sms" ] || cargo build --release -q --workspace --bins
+echo "== installed and built after $SECONDS s"
 
 work=$(mktemp -d "${TMPDIR:-/tmp}/sms-mc-slurm.XXXXXX")
 pids=()
