@@ -417,3 +417,25 @@ fn bad_run_inputs_are_refused_with_their_reason() {
         assert!(!out.join("trajectory.csv").exists());
     }
 }
+
+/// Every shipped campaign plans (its dispersions resolve on the robot), and a longer manifest
+/// begins with the shorter one's lines.
+#[test]
+fn every_shipped_campaign_plans() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/campaigns");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let f = e.unwrap().path();
+        if f.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let name = f.file_stem().unwrap().to_string_lossy().into_owned();
+        let (a, b) = (scratch(&format!("plan_{name}_3")), scratch(&format!("plan_{name}_5")));
+        plan(&f, &a, 3);
+        plan(&f, &b, 5);
+        let (x, y) = (manifest_runs(&a), manifest_runs(&b));
+        assert_eq!(x[..], y[..3], "{name}");
+        n += 1;
+    }
+    assert!(n >= 3);
+}
