@@ -6,7 +6,8 @@
 # the same manifest as an array of four shards on Slurm, one shard cancelled (scancel) while
 # it runs, its merge listing the missing runs; resubmitted (scripts/mc-slurm.sh submits only
 # the unfinished shard and a merge); the two merges equal byte for byte.
-# Wall time here: about 60 s (install included when the packages are missing: +20 s).
+# Wall time here: 13 s with the packages installed (load average 9 on 2 cores, 2026-12-24);
+# installing slurm-wlm and munge on a fresh machine adds about 20 s.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source .ci/lib.sh
