@@ -430,7 +430,10 @@ fn every_shipped_campaign_plans() {
             continue;
         }
         let name = f.file_stem().unwrap().to_string_lossy().into_owned();
-        let (a, b) = (scratch(&format!("plan_{name}_3")), scratch(&format!("plan_{name}_5")));
+        let (a, b) = (
+            scratch(&format!("plan_{name}_3")),
+            scratch(&format!("plan_{name}_5")),
+        );
         plan(&f, &a, 3);
         plan(&f, &b, 5);
         let (x, y) = (manifest_runs(&a), manifest_runs(&b));
