@@ -12,13 +12,11 @@ use crate::sensors::Sensors;
 use crate::setup::{Readback, RunSetup};
 use crate::two_rate::{Schedule, TwoRateLaw};
 use controller::control::command::CommandOptions;
-use controller::control::gain::Stamp;
-use controller::control::gain_solver::GainSolver;
 use controller::dynamics::coriolis::coriolis_vector;
 use controller::dynamics::crba::crba;
 use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::CareOptions;
-use controller::regulator::{Config, Controller, Health, Law, Mode};
+use controller::regulator::{Config, Controller, Health, Law};
 use controller::{CoriolisChoice, Data, Model};
 use nalgebra::{DMatrix, DVector, SVector};
 use std::time::Instant;
@@ -458,14 +456,6 @@ pub fn command_options(s: &Scenario) -> CommandOptions {
     }
 }
 
-/// x = [q; qd].
-fn stack<const N: usize, const NX: usize>(x: &State<N>) -> SVector<f64, NX> {
-    let mut xs = SVector::<f64, NX>::zeros();
-    xs.fixed_rows_mut::<N>(0).copy_from(&x.q);
-    xs.fixed_rows_mut::<N>(N).copy_from(&x.qd);
-    xs
-}
-
 /// The paper-exact per-tick law: `Controller::step` solves every tick's own gain.
 fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     s: &Scenario,
@@ -480,49 +470,20 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
         )
         .map_err(|e| format!("controller: {e:?}"))?,
     );
-    // Arming, as the flight process does before its clock starts: the cold start on the
-    // initial state, so that every control period (the first included) runs warm.
-    let armed = c.step(0.0, &stack(x0));
-    if armed.mode == Mode::Safe {
-        return Err(format!(
-            "controller: arming at the initial state: {}",
-            arming_failure::<N, NX, NH>(s, ctrl_model, x0, &armed)
-        ));
-    }
+    // Arming, as the flight process does before its clock starts: the LQR fallback and the
+    // cold start on the initial state, so that every control period (the first included) runs
+    // warm. A refusal carries the stage that failed and the solver's reason.
+    c.arm(0.0, x0)
+        .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let readback = LawReadback {
         q_ref: c.config().x_ref.fixed_rows::<N>(0).into_owned(),
         schedule: GainSchedule::PerTick,
     };
     let law: ControlLaw<N> = Box::new(move |t, x: &State<N>| {
-        let h = c.step(t, &stack(x));
+        let h = c.step(t, x);
         Ok((c.u, Some(h)))
     });
     Ok((law, readback))
-}
-
-/// Why the per-tick law's arming step gave the safe command: its health says only that no
-/// gain exists, so the initial state's solve is repeated on a fresh solver for its error (only
-/// on this failure path; a healthy arming is untouched).
-fn arming_failure<const N: usize, const NX: usize, const NH: usize>(
-    s: &Scenario,
-    ctrl_model: Model<N>,
-    x0: &State<N>,
-    armed: &Health,
-) -> String {
-    let solver = GainSolver::<N, NX, NH>::new(ctrl_model, controller_config::<N, NX>(s));
-    let reason = solver
-        .map(Box::new)
-        .map_err(|e| format!("{e:?}"))
-        .and_then(|mut g| {
-            g.solve(Stamp { tick: 0, t: 0.0 }, &stack(x0))
-                .map(|_| ())
-                .map_err(|e| format!("{e:?}"))
-        });
-    match (reason, armed.error) {
-        (Err(e), _) => e,
-        (Ok(()), Some(e)) => format!("{e:?}"),
-        (Ok(()), None) => "the safe command, no reason given".into(),
-    }
 }
 
 /// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,
@@ -539,7 +500,7 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
         command_options(s),
         schedule,
     )?;
-    c.arm(0.0, &stack(x0))
+    c.arm(0.0, x0)
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let built = c.schedule();
     let readback = LawReadback {
@@ -551,7 +512,7 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     };
     let mut u = SVector::<f64, N>::zeros();
     let law: ControlLaw<N> = Box::new(move |t, x: &State<N>| {
-        let h = c.step(t, &stack(x), &mut u);
+        let h = c.step(t, x, &mut u);
         Ok((u, Some(h)))
     });
     Ok((law, readback))

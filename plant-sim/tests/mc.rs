@@ -399,7 +399,7 @@ fn bad_run_inputs_are_refused_with_their_reason() {
         (
             "r = \"[1e-3; 6, 10; 14]\"",
             "r = \"[1e-300; 20]\"",
-            "arming at the initial state: Solver(NoConvergence",
+            "arming at the initial state: Fallback(Solver(NoConvergence",
         ),
     ];
     let d = scratch("bad_inputs");
