@@ -4,10 +4,13 @@
 //!
 //! The kernels work in place on column-major slices; [`CholeskyWorkspace`] owns the buffers.
 
+use super::checks::{check_finite, check_finite_slice, check_shape};
 use super::condition::norm1_estimate;
+use super::dense::filled;
 use super::dense::{add_columns, axpy, dot, poison};
+use super::error::LinalgError;
 use super::lu::SolveReport;
-use super::{check_finite, check_finite_slice, check_shape, filled, norm1_slice, LinalgError};
+use super::norms::norm1_slice;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// In-place Cholesky `A = L L'` (lower triangle; the strict upper triangle is zeroed).
@@ -35,7 +38,7 @@ pub(crate) fn chol_factor_slice(a: &mut [f64], n: usize) -> Result<(), usize> {
         if !(d > 0.0) || !d.is_finite() {
             return Err(j);
         }
-        let l = super::sqrt(d);
+        let l = super::norms::sqrt(d);
         colj[j] = l;
         let inv = 1.0 / l;
         for v in colj[j + 1..].iter_mut() {
@@ -468,7 +471,7 @@ mod tests {
     /// residual `L Y - B` of every column, for orders on and off the block size.
     #[test]
     fn forward_substitution_solves_every_column() {
-        let mut rnd = crate::linalg::test_uniform(0x3c6e_f372_fe94_f82bu64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x3c6e_f372_fe94_f82bu64);
         for &n in &[1usize, 5, 8, 13, 40] {
             let mut l = [0.0; 40 * 40];
             for j in 0..n {
@@ -500,7 +503,7 @@ mod tests {
     #[test]
     fn inverse_trace_matches_the_trace_of_the_inverse() {
         use nalgebra::DMatrix;
-        let mut rnd = crate::linalg::test_uniform(0x9e37_79b9_7f4a_7c15u64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x9e37_79b9_7f4a_7c15u64);
         for &n in &[1usize, 3, 8, 13, 40] {
             let l = DMatrix::from_fn(n, n, |i, j| match i.cmp(&j) {
                 core::cmp::Ordering::Less => 0.0,

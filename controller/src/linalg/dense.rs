@@ -5,6 +5,8 @@
 //! dimension. Safe code only: the slices are split with `chunks_exact`, so the inner loops
 //! carry no bounds checks.
 
+use nalgebra::{allocator::Allocator, ArrayStorage, DefaultAllocator, Dim, OMatrix, SMatrix};
+
 /// `sum_i a[i] b[i]` over the shorter length, with four independent partial sums (a serial
 /// floating-point sum is one dependent add per element; four chains let the adds overlap and
 /// vectorise). Used by every dot-product-shaped inner loop of the solvers.
@@ -336,6 +338,29 @@ fn scale(beta: f64, c: &mut [f64]) {
     }
 }
 
+/// A fixed-size matrix with every entry `zero`, usable in a `const` (nalgebra's `zeros` is not
+/// a `const fn`): the compile-time buffers of an unconfigured controller, which a slot takes
+/// by a copy of constant memory instead of stack temporaries.
+pub(crate) const fn filled<T: Copy, const R: usize, const C: usize>(zero: T) -> SMatrix<T, R, C> {
+    SMatrix::from_array_storage(ArrayStorage([[zero; R]; C]))
+}
+
+/// Replace a square matrix by its symmetric part `(M + M') / 2`.
+pub(crate) fn symmetrize<D: Dim>(m: &mut OMatrix<f64, D, D>)
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let n = m.nrows();
+    let s = m.as_mut_slice();
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let v = 0.5 * (s[j * n + i] + s[i * n + j]);
+            s[j * n + i] = v;
+            s[i * n + j] = v;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -394,7 +419,7 @@ mod tests {
 
     #[test]
     fn matches_naive_product() {
-        let mut rnd = crate::linalg::test_uniform(0x2545_f491_4f6c_dd1du64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x2545_f491_4f6c_dd1du64);
         for &(n, k, m) in &[
             (40, 40, 40),
             (40, 20, 40),
@@ -427,7 +452,7 @@ mod tests {
 
     #[test]
     fn strided_product_matches_naive_on_blocks() {
-        let mut rnd = crate::linalg::test_uniform(0x1234_5678_9abc_def1u64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x1234_5678_9abc_def1u64);
         // Blocks of 40 x 40 storage: A = X[20.., 0..20], B = Y[20.., 20..], C = Z[0.., 20..].
         let x: [f64; 1600] = core::array::from_fn(|_| rnd());
         let y: [f64; 1600] = core::array::from_fn(|_| rnd());
@@ -467,7 +492,7 @@ mod tests {
 
     #[test]
     fn symmetric_product_matches_full() {
-        let mut rnd = crate::linalg::test_uniform(0x9e37_79b9_7f4a_7c15u64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x9e37_79b9_7f4a_7c15u64);
         for &(n, k) in &[
             (40, 40),
             (40, 20),

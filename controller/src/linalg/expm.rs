@@ -6,12 +6,14 @@ mod parlett;
 mod workspace;
 
 use super::bartels_stewart::tri_sylvester_split;
+use super::checks::{check_finite, check_finite_slice, check_shape};
 use super::condition::norm1_estimate;
 use super::dense;
+use super::error::LinalgError;
 use super::lu::inv_norm1_estimate;
 use super::lu::{lu_factor_slice, lu_solve_slice};
+use super::norms::norm1_slice;
 use super::quasi_triangular as qt;
-use super::{check_finite, check_finite_slice, check_shape, norm1_slice, LinalgError};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 use parlett::parlett_split;
 pub use workspace::{ExpmVectors, ExpmWorkspace, EXPM_MATRICES};

@@ -5,9 +5,11 @@
 //! The kernels work in place on column-major slices; [`LuWorkspace`] owns the buffers and the
 //! factorisation is a value it holds (queried through its methods).
 
+use super::checks::{check_finite, check_shape};
 use super::condition::norm1_estimate;
 use super::dense::{dot, poison};
-use super::{check_finite, check_shape, norm1_slice, LinalgError};
+use super::error::LinalgError;
+use super::norms::norm1_slice;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// Reciprocal condition numbers below this are "singular to working precision".

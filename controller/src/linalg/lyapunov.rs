@@ -8,9 +8,12 @@
 //! Riccati solver) reuse one factorisation.
 
 use super::bartels_stewart::tri_lyap;
+use super::checks::{check_finite, check_shape, check_symmetric};
 use super::dense;
+use super::dense::filled;
+use super::error::LinalgError;
+use super::norms::fro_slice;
 use super::schur::{real_part_range, real_schur_slice};
-use super::{check_finite, check_shape, check_symmetric, filled, fro_slice, LinalgError};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix};
 
 /// Which Lyapunov equation to solve.

@@ -407,7 +407,7 @@ mod blocked_tests {
 
     #[test]
     fn blocked_product_equals_column_product() {
-        let mut rnd = crate::linalg::test_uniform(0x5851_f42d_4c95_7f2du64);
+        let mut rnd = crate::linalg::test_util::test_uniform(0x5851_f42d_4c95_7f2du64);
         for &n in &[1usize, 2, 3, 7, 8, 9, 16, 20, 23, 40] {
             for pattern in 0..3 {
                 // Block structure: 2x2 blocks at every other position, none, or sparse.

@@ -236,7 +236,7 @@ fn reflector_scaled(x: f64, y: f64, z: f64, big: f64) -> (Reflector, f64) {
 /// previous one's products).
 #[inline(always)]
 fn reflector_in_range(x: f64, y: f64, z: f64) -> (Reflector, f64) {
-    let norm = super::sqrt(x * x + y * y + z * z);
+    let norm = super::norms::sqrt(x * x + y * y + z * z);
     let alpha = if x > 0.0 { -norm } else { norm };
     // w = (x - alpha e1) / v0 with v0 = x0 - alpha (|v0| >= norm > 0); tau = 2 v0^2 / v'v
     // = -v0 / alpha. 1 / v0 and 1 / alpha come from the one reciprocal of alpha v0, which is
@@ -470,7 +470,7 @@ pub(crate) fn block_real_parts(t: &[f64], n: usize, k: usize) -> (f64, f64, usiz
         let half = 0.5 * (a + d);
         let disc = 0.25 * (a - d) * (a - d) + b * c;
         if disc >= 0.0 {
-            let r = super::sqrt(disc);
+            let r = super::norms::sqrt(disc);
             (half - r, half + r, 2)
         } else {
             (half, half, 2)

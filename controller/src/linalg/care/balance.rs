@@ -22,7 +22,8 @@
 use super::{
     Accuracy, Branch, CareAllocator, CareOptions, CareReport, CareWorkspace, SolutionReport, Stored,
 };
-use crate::linalg::{check_shape, LinalgError};
+use crate::linalg::checks::check_shape;
+use crate::linalg::error::LinalgError;
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// The caller's buffers for [`CareWorkspace::solve_cold_balanced`]: the balanced data and the

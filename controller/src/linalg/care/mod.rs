@@ -35,11 +35,12 @@ pub use balance::BalancedScratch;
 pub use residual::care_residual_norm1;
 pub use scratch::{Lent, LENT_BLOCKS};
 
-use super::cholesky::{chol_factor_slice, chol_forward_slice};
-use super::dense;
-use super::lyapunov::SchurForm;
-use super::{check_finite, check_finite_slice, check_shape, filled, symmetrize, LinalgError};
 use crate::in_place::InPlace;
+use crate::linalg::checks::{check_finite, check_finite_slice, check_shape};
+use crate::linalg::cholesky::{chol_factor_slice, chol_forward_slice};
+use crate::linalg::dense::{self, filled, symmetrize};
+use crate::linalg::error::LinalgError;
+use crate::linalg::lyapunov::SchurForm;
 use balance::Scaling;
 use closed_loop::{LoopOf, Stored};
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};

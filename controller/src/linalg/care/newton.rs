@@ -7,9 +7,11 @@
 use super::{
     Accuracy, Branch, CareAllocator, CareOptions, CareWorkspace, LoopOf, Scratch, SolutionReport,
 };
+use crate::linalg::checks::check_finite;
 use crate::linalg::dense;
+use crate::linalg::dense::symmetrize;
+use crate::linalg::error::LinalgError;
 use crate::linalg::lyapunov::LyapunovForm;
-use crate::linalg::{check_finite, symmetrize, LinalgError};
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
 impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>

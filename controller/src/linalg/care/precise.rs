@@ -10,7 +10,8 @@
 use super::balance::BalancedScratch;
 use super::scratch::Scratch;
 use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
-use crate::linalg::{check_shape, LinalgError};
+use crate::linalg::checks::check_shape;
+use crate::linalg::error::LinalgError;
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
 /// A sum `s + c` accumulated without losing the rounding errors of its terms (Dot2).

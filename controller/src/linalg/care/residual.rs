@@ -4,8 +4,10 @@
 //! the SDC structure of a mechanical system (`A = [[0, I], [0, A22]]`, `G = [0; G2]`).
 
 use super::{Branch, CareAllocator, CareWorkspace, Scratch};
+use crate::linalg::checks::{check_finite, check_shape};
 use crate::linalg::dense;
-use crate::linalg::{check_finite, check_shape, fro_slice, norm1_slice, LinalgError};
+use crate::linalg::error::LinalgError;
+use crate::linalg::norms::{fro_slice, norm1_slice};
 use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 
 impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>

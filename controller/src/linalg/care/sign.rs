@@ -9,9 +9,11 @@
 
 use super::balance::Scaling;
 use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
+use crate::linalg::checks::check_finite;
+use crate::linalg::dense::symmetrize;
+use crate::linalg::error::LinalgError;
 use crate::linalg::lu::{lu_factor_slice, lu_inverse_slice, lu_logdet_slice};
 use crate::linalg::qr::qr_lstsq_slice;
-use crate::linalg::{check_finite, symmetrize, LinalgError};
 use nalgebra::{DefaultAllocator, Dim, OMatrix};
 
 impl<D: Dim, M: Dim, H: Dim> CareWorkspace<D, M, H>

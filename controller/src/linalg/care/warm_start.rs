@@ -8,7 +8,8 @@ use super::{
     Branch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace, Stored,
     MAX_EXTRAPOLATION_ORDER,
 };
-use crate::linalg::{filled, LinalgError};
+use crate::linalg::dense::filled;
+use crate::linalg::error::LinalgError;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// Solutions kept for the extrapolation.

@@ -5,8 +5,10 @@
 //! flight slot under 512 KB.
 
 use crate::in_place::InPlace;
+use crate::linalg::checks::{check_finite, check_symmetric};
 use crate::linalg::cholesky::chol_factor_slice;
-use crate::linalg::{check_finite, check_symmetric, filled, LinalgError};
+use crate::linalg::dense::filled;
+use crate::linalg::error::LinalgError;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix};
 
 /// The input weight of the last call that passed its checks (finite, symmetric, positive

@@ -2,7 +2,7 @@
 //! [`ExpmWorkspace`], or the caller's ([`super::expm_quasi_triangular_in`]).
 
 use super::Buffers;
-use crate::linalg::filled;
+use crate::linalg::dense::filled;
 use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVector};
 
 /// The vectors and options of an `n x n` exponential: what [`expm_quasi_triangular_in`]
