@@ -7,6 +7,7 @@ pub mod care;
 pub mod compare;
 pub mod dynamics;
 pub mod gain_sweep;
+pub mod mc;
 pub mod run;
 pub mod view;
 

@@ -4,6 +4,7 @@
 //! self-contained HTML pages of `sms-sim view` ([`page`]). The
 //! commands under `crate::commands` decide what to write; these modules only know the formats.
 
+pub mod campaign;
 pub mod csv;
 pub mod figures;
 pub mod joints;
