@@ -57,7 +57,12 @@ fn main() {
 /// if that file exists, else every link on a fixed joint; at most `MAX_TOOL_FRAMES` of them.
 fn flight_options(models_dir: &std::path::Path, stem: &str) -> urdf_import::ImportOptions {
     let list = models_dir.join(format!("{stem}.tools"));
-    println!("cargo:rerun-if-changed={}", list.display());
+    // Only a file that exists: cargo counts a missing one as changed on every build, which
+    // rebuilt the controller and everything above it at each cargo command. Creating the file
+    // later changes `models/`, which is watched above.
+    if list.exists() {
+        println!("cargo:rerun-if-changed={}", list.display());
+    }
     let tools = match std::fs::read_to_string(&list) {
         Ok(text) => urdf_import::ToolSelection::Named(
             text.lines()
