@@ -9,8 +9,9 @@
 # The tests start Chromium themselves (test_support::chromium) and close it when they end; it
 # also exits by itself when its DevTools pipe closes, so a killed test leaves no browser behind
 # (checked: closing the pipe ends all of its processes), and this step starts nothing to stop.
-# Wall time here (2 cores, shared, load ~12): chromium already installed, about 60 s after the
-# workspace tests' build; the install itself adds about a minute on a fresh machine.
+# Wall time here (2 cores, shared, load ~9, 2026-12-24): chromium already installed, 49 s right
+# after `cargo test --workspace --release` (nothing rebuilt); the install itself adds about a
+# minute on a fresh machine.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source .ci/lib.sh
