@@ -538,11 +538,18 @@ impl Scenario {
     pub fn load(path: &Path, revolute: &[bool]) -> Result<Scenario, ScenarioError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError(format!("{}: cannot read: {e}", path.display())))?;
-        Self::parse(&text, revolute).map_err(|e| ScenarioError(format!("{}: {e}", path.display())))
+        Self::parse_in(&text, revolute, path.parent())
+            .map_err(|e| ScenarioError(format!("{}: {e}", path.display())))
     }
 
-    /// Check scenario text (see [`Scenario::load`]).
+    /// Check scenario text (see [`Scenario::load`]); a `model` it names, which only
+    /// `[actuators] max_abs_u = "urdf"` reads here, is relative to the current directory.
     pub fn parse(text: &str, revolute: &[bool]) -> Result<Scenario, String> {
+        Self::parse_in(text, revolute, None)
+    }
+
+    /// Check scenario text whose file is in `dir`.
+    fn parse_in(text: &str, revolute: &[bool], dir: Option<&Path>) -> Result<Scenario, String> {
         let file: File = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
         positive("duration", file.duration)?;
         positive("control_rate_hz", file.control_rate_hz)?;
@@ -585,7 +592,14 @@ impl Scenario {
         let (open_loop_horizon, open_loop_recompute) = open_loop(&file.open_loop, c.law)?;
         let n = revolute.len();
         let (actuators, max_abs_u) = match &file.actuators {
-            Some(a) => (Some(realism::actuators(a, n, max_abs_u.as_deref())?), None),
+            Some(a) => {
+                let urdf = realism::ModelUrdf {
+                    model: file.model.as_deref(),
+                    dir,
+                };
+                let settings = realism::actuators(a, n, max_abs_u.as_deref(), &urdf)?;
+                (Some(settings), None)
+            }
             None => (None, max_abs_u),
         };
         let sensors = file.sensors.as_ref().map(realism::sensors).transpose()?;

@@ -246,3 +246,68 @@ fn bad_gain_schedules_are_named_with_their_value() {
         "{e}"
     );
 }
+
+/// The built-in robot's URDF with `<limit effort>` on every joint that has none: joint k's
+/// effort is `10 (k + 1)`; the three virtual prismatic joints keep the file's 1e6 N.
+fn urdf_with_efforts() -> (String, Vec<f64>) {
+    let mut text = String::new();
+    let mut efforts = Vec::new();
+    let mut in_moving_joint_without_limit = false;
+    for line in controller::models::SMS20_URDF.lines() {
+        let t = line.trim();
+        if t.starts_with("<joint") && !t.contains("type=\"fixed\"") {
+            in_moving_joint_without_limit = true;
+        }
+        if t.starts_with("<limit") {
+            efforts.push(1e6);
+            in_moving_joint_without_limit = false;
+        }
+        if t == "</joint>" && in_moving_joint_without_limit {
+            let e = 10.0 * (efforts.len() + 1) as f64;
+            text.push_str(&format!("    <limit effort=\"{e}\" velocity=\"1\"/>\n"));
+            efforts.push(e);
+            in_moving_joint_without_limit = false;
+        }
+        text.push_str(line);
+        text.push('\n');
+    }
+    (text, efforts)
+}
+
+#[test]
+fn actuator_limits_from_the_urdf_are_its_efforts_in_coordinate_order() {
+    let (urdf, efforts) = urdf_with_efforts();
+    assert_eq!(efforts.len(), 20);
+    let dir = std::env::temp_dir().join(format!("sms-urdf-effort-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("robot.urdf"), urdf).unwrap();
+    let good = std::fs::read_to_string(scenario_dir().join("paper_regulation.toml")).unwrap();
+    let with = |urdf_line: &str, limits: &str| {
+        format!(
+            "model = \"robot.urdf\"\n{urdf_line}{good}\n[actuators]\nmax_abs_u = \"{limits}\"\n"
+        )
+    };
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, with("", "urdf")).unwrap();
+    let s = Scenario::load(&path, &revolute()).unwrap_or_else(|e| panic!("{e}"));
+    let limits = s.actuators.expect("[actuators]").max_abs_u;
+    assert_eq!(
+        limits, efforts,
+        "the <limit effort> of each joint, in coordinate order"
+    );
+
+    // The built-in model has no effort on its rotations and arm joints: named, not a default.
+    let e = error_of(&format!("{good}\n[actuators]\nmax_abs_u = \"urdf\"\n"));
+    assert!(
+        e.contains("actuators.max_abs_u = \"urdf\": no <limit effort> on joints base_rx, base_ry"),
+        "{e}"
+    );
+    // A bad effort in the model is named with its joint and value.
+    let bad = std::fs::read_to_string(dir.join("robot.urdf"))
+        .unwrap()
+        .replace("effort=\"70\"", "effort=\"-70\"");
+    std::fs::write(dir.join("robot.urdf"), bad).unwrap();
+    let e = Scenario::load(&path, &revolute()).unwrap_err().to_string();
+    assert!(e.contains("<limit effort>") && e.contains("'-70'"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -8,7 +8,7 @@ manipulator (Scalvini et al., Acta Astronautica 2024) from Python.
   (``Mode``, ``GainSource``, ``CarePath``, ``CareReport``, ``Margins``, ``StepErrorInfo``).
 - ``Dynamics``: M, c, C, the SDC pair (A, B) and the ABA of any URDF the CLI accepts.
 - ``simulate(scenario)``, ``Plant``: the closed loop of a scenario file, whole or one period at
-  a time; ``read_run``, ``read_hil_report``: the files the tools write.
+  a time; ``read_run``, ``read_hil_report``, ``read_campaign``: the files the tools write.
 
 State x = [q; qd] (40), q in the order of ``JOINT_NAMES``: base position (m), base XYZ Euler
 angles (rad), right arm, left arm (rad). Commands u (20): base force (N, inertial frame),
@@ -47,7 +47,7 @@ from ._native import (
     StepErrorInfo,
     TwoTask,
 )
-from .readers import read_csv_columns, read_hil_report, read_run, read_trajectory
+from .readers import read_campaign, read_csv_columns, read_hil_report, read_run, read_trajectory
 from .run import GROUPS, Run, simulate
 
 __all__ = [
@@ -80,6 +80,7 @@ __all__ = [
     "StepErrorInfo",
     "StepFailed",
     "TwoTask",
+    "read_campaign",
     "read_csv_columns",
     "read_hil_report",
     "read_run",

@@ -1,6 +1,6 @@
 """Readers of the files the tools write: a run's directory (``sms-sim run --out DIR``), a
-rehearsal's (``sms-hil ... --out DIR``). The column names and JSON keys are the writers'
-(``plant-sim/src/output/csv.rs``, ``shm-bridge/src/records/``): the readers take every column
+rehearsal's (``sms-hil ... --out DIR``), a Monte Carlo campaign's (``sms-sim mc ... DIR``). The column names and JSON keys are the writers'
+(``plant-sim/src/output/csv.rs``, ``plant-sim/src/output/campaign/``, ``shm-bridge/src/records/``): the readers take every column
 by its header name and every JSON document as it is, so no schema is written twice.
 """
 
@@ -19,11 +19,17 @@ from .run import Run
 #: trajectory.csv health columns that hold text, not numbers.
 _TEXT_COLUMNS = {"mode", "care_path", "error", "gain_source"}
 
+#: runs.csv columns that hold text: the seed (hexadecimal, as the manifest writes it), the
+#: status (pass, fail, error, missing) and the reasons.
+_CAMPAIGN_TEXT_COLUMNS = {"seed", "status", "reasons"}
 
-def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
+
+def read_csv_columns(path: str | Path, text: set[str] | None = None) -> dict[str, np.ndarray]:
     """Every column of a CSV file with a header line, by name: numbers as float arrays (an
-    empty field is NaN), the text columns of trajectory.csv as arrays of str."""
+    empty field is NaN), the columns named in ``text`` (default: the text columns of
+    trajectory.csv) as arrays of str."""
     path = Path(path)
+    text = _TEXT_COLUMNS if text is None else text
     try:
         with path.open(newline="") as f:
             rows = list(csv.reader(f))
@@ -38,7 +44,7 @@ def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         col = [r[j] for r in body]
-        if name in _TEXT_COLUMNS:
+        if name in text:
             out[name] = np.array(col, dtype=str)
             continue
         try:
@@ -127,3 +133,45 @@ def read_hil_report(directory: str | Path) -> dict[str, Any]:
         out[name] = read_csv_columns(p) if p.exists() else None
     out["flight"] = {p.stem: _read_json(p) for p in sorted(d.glob("flight-*.json"))}
     return out
+
+
+def _read_jsonl(path: Path) -> list[dict[str, Any]]:
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read: {e}") from e
+    out = []
+    for k, line in enumerate(lines):
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError as e:
+            raise ScenarioError(f"{path}: line {k + 1}: malformed JSON: {e}") from e
+    return out
+
+
+def read_campaign(directory: str | Path) -> dict[str, Any]:
+    """A Monte Carlo campaign (``sms-sim mc plan|run|merge ... DIR``, docs/monte_carlo.md):
+    ``header`` (the manifest's first line: scenario, its hash, master seed, parameters) and
+    ``planned`` (one dict per run: index, seed, drawn values) from ``manifest.jsonl``;
+    ``runs`` (``runs.csv`` as columns: index, seed, status, each parameter, each metric,
+    reasons), ``stats`` (``stats.json``) and ``envelopes`` (``envelopes.csv`` as columns), the
+    merge's files, ``None`` before ``mc merge``; ``summaries``, each finished run's
+    ``run_NNNNNN/summary.json`` by index (a run counts as finished when its ``complete``
+    marker is written, as ``mc status`` counts it)."""
+    d = Path(directory)
+    manifest = _read_jsonl(d / "manifest.jsonl")
+    if not manifest or manifest[0].get("format") != "sms-sim-mc-manifest":
+        raise ScenarioError(f"{d / 'manifest.jsonl'}: line 1: not an sms-sim mc manifest header")
+    runs_csv, envelopes_csv, stats_json = d / "runs.csv", d / "envelopes.csv", d / "stats.json"
+    summaries = {}
+    for run_dir in sorted(d.glob("run_*")):
+        if (run_dir / "complete").exists():
+            summaries[int(run_dir.name[len("run_"):])] = _read_json(run_dir / "summary.json")
+    return {
+        "header": manifest[0],
+        "planned": manifest[1:],
+        "runs": read_csv_columns(runs_csv, _CAMPAIGN_TEXT_COLUMNS) if runs_csv.exists() else None,
+        "stats": _read_json(stats_json) if stats_json.exists() else None,
+        "envelopes": read_csv_columns(envelopes_csv, set()) if envelopes_csv.exists() else None,
+        "summaries": summaries,
+    }

@@ -72,3 +72,46 @@ def test_the_stubs_name_what_the_native_module_has():
         assert members <= have, (name, members - have)
         if isinstance(obj, type):
             assert have - {"mro"} <= members, (name, have - members)
+
+
+def _sms_mc(*args) -> None:
+    import subprocess
+
+    from conftest import sms_sim
+
+    done = subprocess.run([str(sms_sim()), "mc", *map(str, args)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_read_campaign_agrees_with_the_manifest_and_each_run(tmp_path):
+    """A 3-run campaign of the smoke scenario: the merge's runs.csv against the plan's manifest
+    (written by different code: `mc plan` draws, `mc merge` tabulates) and against each run's
+    own summary.json; the counts of stats.json against the statuses."""
+    out = tmp_path / "mc"
+    _sms_mc("plan", ROOT / "scenarios" / "campaigns" / "smoke.toml", "--runs", 3, "--seed", 7, "--out", out)
+    planned = sms.read_campaign(out)
+    assert planned["runs"] is None and planned["stats"] is None and planned["summaries"] == {}
+    _sms_mc("run", out, "--jobs", 1)
+    _sms_mc("merge", out)
+    mc = sms.read_campaign(out)
+    assert mc["header"]["runs"] == len(mc["planned"]) == 3
+    runs = mc["runs"]
+    assert list(runs["index"]) == [0, 1, 2]
+    assert list(runs["seed"]) == [p["seed"] for p in mc["planned"]]
+    for k, p in enumerate(mc["planned"]):
+        for name, value in p["values"].items():
+            if isinstance(value, (int, float)):
+                assert runs[name][k] == value, name
+        assert mc["summaries"][k]["status"] == runs["status"][k]
+        assert mc["summaries"][k]["seed"] == runs["seed"][k]
+    stats = mc["stats"]
+    assert stats["runs_merged"] == 3 and stats["missing"] == []
+    count = {status: int(np.sum(runs["status"] == status)) for status in ("pass", "fail", "error")}
+    assert (stats["pass"]["passes"], stats["fail"], stats["error"]) == (count["pass"], count["fail"], count["error"])
+    assert stats["pass"]["runs"] == sum(count.values()) == 3
+    assert mc["envelopes"]["t"][0] == 0.0
+
+
+def test_read_campaign_refuses_a_directory_without_a_manifest(tmp_path):
+    with pytest.raises(sms.ScenarioError, match="manifest.jsonl: cannot read"):
+        sms.read_campaign(tmp_path)

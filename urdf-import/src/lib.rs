@@ -12,7 +12,7 @@ mod elements;
 mod math;
 mod rust_source;
 
-use elements::{link_ref, parse_inertial, parse_origin, parse_vec3, required_attr};
+use elements::{link_ref, parse_inertial, parse_number, parse_origin, parse_vec3, required_attr};
 pub use math::Pose;
 use math::{compose, merge_inertia, rotate_inertia};
 use roxmltree::{Document, Node};
@@ -102,6 +102,10 @@ pub struct JointDesc {
     pub mass: f64,
     pub com: [f64; 3],
     pub inertia_com: [[f64; 3]; 3],
+    /// The joint's `<limit effort>` (N for a prismatic joint, N m for a revolute one), when
+    /// the document gives it: an actuator's limit for the simulator (`[actuators] max_abs_u =
+    /// "urdf"`), not part of the dynamics (the generated flight constant ignores it).
+    pub effort: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -329,6 +333,26 @@ fn parse_axis(node: Node, kind: RawKind, element: &str) -> Result<[f64; 3], Impo
     Ok([axis[0] / n, axis[1] / n, axis[2] / n])
 }
 
+/// `<limit effort>`, if the joint has a `<limit>` with an `effort`: a positive number.
+fn parse_effort(node: Node, element: &str) -> Result<Option<f64>, ImportError> {
+    let Some(text) = node
+        .children()
+        .find(|n| n.has_tag_name("limit"))
+        .and_then(|l| l.attribute("effort"))
+    else {
+        return Ok(None);
+    };
+    let effort = parse_number(text, element, "<limit effort>")?;
+    if !(effort > 0.0) {
+        return Err(err(
+            element,
+            "<limit effort>",
+            format!("value '{text}' must be positive (N or N m)"),
+        ));
+    }
+    Ok(Some(effort))
+}
+
 fn parse_joints(
     robot: Node,
     links: &[LinkRaw],
@@ -360,6 +384,7 @@ fn parse_joints(
             None => Pose::IDENTITY,
         };
         let axis = parse_axis(node, kind, &element)?;
+        let effort = parse_effort(node, &element)?;
         parent_joint_of[child] = Some(joints.len());
         joints.push(JointRaw {
             name: jname,
@@ -368,6 +393,7 @@ fn parse_joints(
             child,
             origin,
             axis,
+            effort,
         });
     }
     Ok(joints)
@@ -508,6 +534,7 @@ fn moving_joint(
         mass,
         com,
         inertia_com,
+        effort: joint.effort,
     }
 }
 
@@ -614,6 +641,7 @@ struct JointRaw {
     child: usize,
     origin: Pose,
     axis: [f64; 3],
+    effort: Option<f64>,
 }
 
 #[derive(Clone, Copy)]

@@ -9,6 +9,7 @@ use crate::actuators::ActuatorSettings;
 use crate::output::joints::{groups, Joints};
 use crate::sensors::{SensorSettings, MAX_SENSOR_DELAY_TICKS};
 use serde::Deserialize;
+use std::path::Path;
 
 /// The joint-group keys a section may name.
 pub const GROUP_KEYS: [&str; 5] = [
@@ -22,7 +23,8 @@ pub const GROUP_KEYS: [&str; 5] = [
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct ActuatorsFile {
-    /// Largest |u_i| (N, N m), list or block notation; default: `[limits] max_abs_u`, or none.
+    /// Largest |u_i| (N, N m), list or block notation, or "urdf" (the model's `<limit effort>`s);
+    /// default: `[limits] max_abs_u`, or none.
     max_abs_u: Option<WeightFile>,
     /// First-order lag time constants, s (0: no lag).
     time_constant_s: Option<WeightFile>,
@@ -32,12 +34,56 @@ pub(super) struct ActuatorsFile {
     bias: Option<WeightFile>,
 }
 
+/// The URDF that `[actuators] max_abs_u = "urdf"` takes its `<limit effort>`s from: the
+/// scenario's `model`, relative to the directory of the scenario's file, or the built-in robot.
+pub(super) struct ModelUrdf<'a> {
+    pub model: Option<&'a str>,
+    pub dir: Option<&'a Path>,
+}
+
+impl ModelUrdf<'_> {
+    /// Every joint's effort, in coordinate order, for `n` coordinates; a joint without one is
+    /// an error naming it.
+    fn efforts(&self, n: usize) -> Result<Vec<f64>, String> {
+        const FIELD: &str = "actuators.max_abs_u = \"urdf\"";
+        let desc = match self.model {
+            None => urdf_import::parse_urdf(crate::model_loader::DEFAULT_URDF)
+                .map_err(|e| format!("{FIELD}: the built-in model: {e}"))?,
+            Some(m) => {
+                let path = self.dir.unwrap_or(Path::new(".")).join(m);
+                urdf_import::load_urdf(&path)
+                    .map_err(|e| format!("{FIELD}: model = \"{m}\": {e}"))?
+            }
+        };
+        if desc.joints.len() != n {
+            return Err(format!(
+                "{FIELD}: the model has {} joints, the scenario {n} coordinates",
+                desc.joints.len()
+            ));
+        }
+        let missing: Vec<&str> = (desc.joints.iter())
+            .filter(|j| j.effort.is_none())
+            .map(|j| j.name.as_str())
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "{FIELD}: no <limit effort> on joint{} {} of model '{}'",
+                if missing.len() > 1 { "s" } else { "" },
+                missing.join(", "),
+                desc.name
+            ));
+        }
+        Ok(desc.joints.iter().filter_map(|j| j.effort).collect())
+    }
+}
+
 /// `[actuators]` checked, for `n` coordinates; `limits` is `[limits] max_abs_u` (refused
-/// beside `actuators.max_abs_u`).
+/// beside `actuators.max_abs_u`); `max_abs_u = "urdf"` takes the limits from `urdf`.
 pub(super) fn actuators(
     a: &ActuatorsFile,
     n: usize,
     limits: Option<&[f64]>,
+    urdf: &ModelUrdf,
 ) -> Result<ActuatorSettings, String> {
     let mut s = ActuatorSettings::ideal(n);
     let read = |w: &Option<WeightFile>, field: &str, out: &mut Vec<f64>| -> Result<(), String> {
@@ -51,6 +97,7 @@ pub(super) fn actuators(
             return Err("actuators.max_abs_u: [limits] max_abs_u is also set (keep one)".into())
         }
         (None, Some(l)) => s.max_abs_u = l.to_vec(),
+        (Some(WeightFile::Text(t)), None) if t.trim() == "urdf" => s.max_abs_u = urdf.efforts(n)?,
         _ => read(&a.max_abs_u, "actuators.max_abs_u", &mut s.max_abs_u)?,
     }
     check_all("actuators.max_abs_u", &s.max_abs_u, |x| x > 0.0, "> 0")?;
