@@ -7,9 +7,10 @@
 //! the URDF spec has it), sphere. A mesh is an error that names the link: a self-contained page
 //! has no mesh file to load.
 
+use crate::document::{open_document, robot_element};
 use crate::elements::{parse_number, parse_origin};
 use crate::math::{compose, Pose};
-use crate::{err, link_carriers, open_document, robot_element, ImportError};
+use crate::{err, link_carriers, ImportError};
 use roxmltree::Node;
 use std::collections::HashMap;
 
