@@ -20,6 +20,8 @@ use controller::regulator::{Config, GainAge, GainSource, Health, Law, Margins, M
 use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
+pub mod link;
+pub mod record;
 pub mod replay;
 pub mod two_task;
 pub use two_task::*;

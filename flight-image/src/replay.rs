@@ -4,6 +4,7 @@
 //! every field has the same size and offset on the Cortex-M7, the A53 and the host (`repr(C)`
 //! of fixed-width fields, asserted below).
 
+pub use crate::record::{bytes_of, from_bytes, Record};
 use crate::{Sms20Health, SMS20_DOF, SMS20_STATES};
 
 /// Input file the image reads (in QEMU's working directory).
@@ -80,27 +81,6 @@ const _: () = assert!(core::mem::size_of::<Sms20Health>() == 112);
 const _: () = assert!(core::mem::size_of::<OutputStep>() == 8 * SMS20_DOF + 112 + 16);
 const _: () = assert!(core::mem::size_of::<OutputTail>() == 56);
 
-/// The bytes of a record (all fields are plain numbers: every byte pattern is a value).
-pub fn bytes_of<T: Record>(r: &T) -> &[u8] {
-    // SAFETY: T: Record, so every byte of it is initialised.
-    unsafe { core::slice::from_raw_parts(r as *const T as *const u8, core::mem::size_of::<T>()) }
-}
-
-/// A record from its bytes (`None` if `b` is too short).
-pub fn from_bytes<T: Record>(b: &[u8]) -> Option<T> {
-    if b.len() < core::mem::size_of::<T>() {
-        return None;
-    }
-    // SAFETY: long enough; T: Record, so every byte pattern is a value of T.
-    Some(unsafe { core::ptr::read_unaligned(b.as_ptr() as *const T) })
-}
-
-/// The plain-number records of this module.
-///
-/// # Safety
-/// Only for `repr(C)` types of integer and float fields with no implicit padding: every byte
-/// is initialised and every byte pattern is a value.
-pub unsafe trait Record: Copy {}
 // SAFETY: each is repr(C) of u32 / i32 / u64 / f64 fields and arrays, padding explicit (sizes
 // asserted above).
 unsafe impl Record for InputHead {}

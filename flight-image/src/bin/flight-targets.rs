@@ -60,6 +60,10 @@ const TARGETS: [Target; 2] = [
             "cortex-a53",
             "-m",
             "256M",
+            // No network card: virt's default virtio NIC needs an option ROM (efi-virtio.rom,
+            // Debian's ipxe-qemu) that a QEMU installed without its recommendations lacks.
+            "-nic",
+            "none",
         ],
         clock_hz: 1.2e9,
         assumed_ipc: 1.0,
