@@ -8,10 +8,20 @@
 //! below this function's frame is filled with a pattern before `sms20_init` and again before
 //! the steps, and the deepest overwritten word after each is the high-water mark.
 //!
-//! One start-up per target: `m7.rs` (Cortex-M7, `thumbv7em-none-eabihf`) and `a53.rs`
-//! (Cortex-A53, `aarch64-unknown-none`), each with its linker script in `link/`.
+//! One start-up per target, shared with the processor-in-the-loop image (`src/boot/`: the
+//! Cortex-M7's `m7.rs`, the Cortex-A53's `a53.rs` with its MMU set-up), each with its linker
+//! script in `link/`; the instruction counters are this image's (`m7.rs`, `a53.rs` here).
 #![no_std]
 #![no_main]
+
+#[cfg(target_arch = "aarch64")]
+#[path = "../../boot/a53.rs"]
+mod boot;
+#[cfg(target_arch = "arm")]
+#[path = "../../boot/m7.rs"]
+mod boot;
+#[path = "../../boot/semihosting.rs"]
+mod semihosting;
 
 #[cfg(target_arch = "aarch64")]
 #[path = "a53.rs"]
@@ -19,7 +29,6 @@ mod arch;
 #[cfg(target_arch = "arm")]
 #[path = "m7.rs"]
 mod arch;
-mod semihosting;
 
 use core::mem::MaybeUninit;
 use flight_image::replay::{
@@ -37,11 +46,11 @@ static mut SLOT: MaybeUninit<Sms20Controller> = MaybeUninit::uninit();
 
 const PAINT: u32 = 0x5AA5_C33C;
 
-/// Entered from the start-up code with the stack set, `.data` / `.bss` initialised and the
-/// FPU enabled.
+/// Entered from the start-up code with the stacks set, `.data` / `.bss` initialised and the
+/// FPU enabled (and, on the A53, the MMU and the caches on).
 #[no_mangle]
-pub extern "C" fn replay_main() -> ! {
-    match run() {
+pub extern "C" fn flight_main() -> ! {
+    match arch::check_start_up().and_then(|()| run()) {
         Ok(()) => exit(0),
         Err(msg) => {
             semihosting::write0(msg);
@@ -63,7 +72,7 @@ fn run() -> Result<(), &'static [u8]> {
     }
     let slot = core::ptr::addr_of_mut!(SLOT);
     // The frame the measured calls start from.
-    let top = arch::stack_pointer();
+    let top = boot::stack_pointer();
 
     let painted = paint();
     let c0 = arch::count();
@@ -160,7 +169,7 @@ fn read_record<T: flight_image::replay::Record>(f: &File) -> Result<T, &'static 
 fn calibrate() -> u64 {
     const LOOP_INSTRUCTIONS: u64 = 2_000_000;
     let c0 = arch::count();
-    arch::spin(LOOP_INSTRUCTIONS / 2);
+    boot::spin(LOOP_INSTRUCTIONS / 2);
     let ticks = arch::count().wrapping_sub(c0).max(1);
     // Rounded: the loop's few set-up instructions and the timer reads are below one tick.
     (LOOP_INSTRUCTIONS + ticks / 2) / ticks
@@ -169,9 +178,9 @@ fn calibrate() -> u64 {
 /// Fill the free stack below the caller's frame with the pattern; bytes painted.
 #[inline(never)]
 fn paint() -> u64 {
-    let bottom = arch::stack_bottom();
+    let bottom = boot::thread_stack().0;
     // Leave this function's own frame (above its stack pointer) and a margin alone.
-    let end = (arch::stack_pointer() - 256) & !3;
+    let end = (boot::stack_pointer() - 256) & !3;
     let mut p = bottom;
     while p < end {
         // SAFETY: [stack_bottom, sp - 256) is the unused part of the stack region of the
@@ -186,7 +195,7 @@ fn paint() -> u64 {
 /// the deepest word no longer painted.
 #[inline(never)]
 fn high_water(top: usize) -> u64 {
-    let bottom = arch::stack_bottom();
+    let bottom = boot::thread_stack().0;
     let mut p = bottom;
     // SAFETY: reads of the stack region below the live frames, as plain words.
     while unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {

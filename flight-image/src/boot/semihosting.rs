@@ -1,7 +1,7 @@
 //! Semihosting calls (ARM, "Semihosting for AArch32 and AArch64", version 2): the parameter
-//! block is an array of machine words; the trap instruction is the target's (`arch::trap`).
+//! block is an array of machine words; the trap instruction is the target's (`boot::trap`).
 
-use crate::arch::trap;
+use crate::boot::trap;
 
 const SYS_OPEN: usize = 0x01;
 const SYS_CLOSE: usize = 0x02;
@@ -31,15 +31,21 @@ impl File {
         (h as isize != -1).then_some(File(h))
     }
 
+    /// Fill `buf`, in as many reads as it takes (a read from a pipe returns what is there);
+    /// an error at the end of the file.
     pub fn read_exact(&self, buf: &mut [u8]) -> Result<(), &'static [u8]> {
-        let block = [self.0, buf.as_mut_ptr() as usize, buf.len()];
-        // SAFETY: the host writes at most buf.len() bytes into buf.
-        let not_read = unsafe { trap(SYS_READ, block.as_ptr() as usize) };
-        if not_read == 0 {
-            Ok(())
-        } else {
-            Err(b"flight-replay: replay_in.bin ended early\n\0")
+        let mut done = 0;
+        while done < buf.len() {
+            let rest = &mut buf[done..];
+            let block = [self.0, rest.as_mut_ptr() as usize, rest.len()];
+            // SAFETY: the host writes at most rest.len() bytes into rest.
+            let not_read = unsafe { trap(SYS_READ, block.as_ptr() as usize) };
+            if not_read >= rest.len() {
+                return Err(b"semihosting: a file ended early\n\0");
+            }
+            done += rest.len() - not_read;
         }
+        Ok(())
     }
 
     pub fn write(&self, buf: &[u8]) -> Result<(), &'static [u8]> {
@@ -49,7 +55,7 @@ impl File {
         if not_written == 0 {
             Ok(())
         } else {
-            Err(b"flight-replay: cannot write replay_out.bin\n\0")
+            Err(b"semihosting: a write failed\n\0")
         }
     }
 }
