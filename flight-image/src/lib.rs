@@ -20,7 +20,13 @@ use controller::regulator::{Config, GainAge, GainSource, Health, Law, Margins, M
 use core::mem::{align_of, size_of, MaybeUninit};
 use nalgebra::SVector;
 
+/// The processor-in-the-loop link (not part of the C interface).
+/// cbindgen:ignore
 pub mod link;
+/// cbindgen:ignore
+#[cfg(feature = "host-tools")]
+pub mod pil;
+/// cbindgen:ignore
 pub mod record;
 pub mod replay;
 pub mod two_task;

@@ -275,18 +275,21 @@ unsafe fn init_checked(
 ) -> Result<(), Sms20ConfigError> {
     check_init_pointers(slot, SMS20_TWO_TASK_ALIGN, config)?;
     // SAFETY: non-null, aligned; the caller's contract says they point to what they say.
-    let (slot, config) = unsafe { (&mut *slot, &*config) };
+    let config = unsafe { &*config };
     let (config, options) = controller_config(config)?;
-    // Built where it lies, then checked and configured in place (no controller-sized
-    // temporaries on the stack).
-    let two = slot.write(Sms20TwoTask {
-        gain: GainSolver::UNCONFIGURED,
-        command: CommandPart {
-            law: CommandLaw::UNCONFIGURED,
-            tf: config.tf,
-        },
-        handover: GainHandover::new(),
-    });
+    // Built where it lies, part by part from their all-zero constants (memsets), then checked
+    // and configured in place. A struct literal of the three parts was built on the stack and
+    // copied: a 517 kB frame on the flight targets (`src/bin/flight-pil` measured it).
+    let p = slot as *mut Sms20TwoTask;
+    // SAFETY: the slot is writable and aligned (checked); each write initialises one field,
+    // and together they initialise the whole struct (no padding between them is read).
+    let two = unsafe {
+        addr_of_mut!((*p).gain).write(GainSolver::UNCONFIGURED);
+        addr_of_mut!((*p).command.law).write(CommandLaw::UNCONFIGURED);
+        addr_of_mut!((*p).command.tf).write(config.tf);
+        addr_of_mut!((*p).handover).write(const { GainHandover::new() });
+        (*slot).assume_init_mut()
+    };
     two.gain.configure(&SMS20, &config).map_err(reject)?;
     two.command
         .law

@@ -42,15 +42,19 @@ pub const READ_ATTEMPTS: usize = 4;
 /// atomicity across words: the sequence check rejects mixed copies.
 type Word64 = [AtomicU32; 2];
 
-fn word64() -> Word64 {
+const fn word64() -> Word64 {
     [AtomicU32::new(0), AtomicU32::new(0)]
 }
 
+// Inlined across the crate boundary (the slot's generic code is compiled in the caller's
+// crate): as calls, a gain's copy cost the Cortex-M7's command task 24 k instructions.
+#[inline]
 fn store64(w: &Word64, v: u64) {
     w[0].store(v as u32, Ordering::Relaxed);
     w[1].store((v >> 32) as u32, Ordering::Relaxed);
 }
 
+#[inline]
 fn load64(w: &Word64) -> u64 {
     u64::from(w[0].load(Ordering::Relaxed)) | (u64::from(w[1].load(Ordering::Relaxed)) << 32)
 }
@@ -70,15 +74,15 @@ struct Slot<const N: usize, const NX: usize> {
 }
 
 impl<const N: usize, const NX: usize> Slot<N, NX> {
-    fn new() -> Self {
+    const fn new() -> Self {
         Slot {
             seq: AtomicU32::new(0),
             serial: word64(),
             tick: word64(),
             t: word64(),
             mode: AtomicU32::new(0),
-            x: core::array::from_fn(|_| core::array::from_fn(|_| word64())),
-            x_ref: core::array::from_fn(|_| word64()),
+            x: [const { [const { word64() }; N] }; NX],
+            x_ref: [const { word64() }; NX],
         }
     }
 
@@ -91,10 +95,9 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
         store64(&self.tick, g.state.tick);
         store64(&self.t, g.state.t.to_bits());
         self.mode.store(g.mode.code(), Ordering::Relaxed);
-        for (col, words) in g.x.column_iter().zip(&self.x) {
-            for (v, w) in col.iter().zip(words) {
-                store64(w, v.to_bits());
-            }
+        // Column-major on both sides (`x[j][i]` = X(i, j)): one flat pass.
+        for (v, w) in g.x.as_slice().iter().zip(self.x.as_flattened()) {
+            store64(w, v.to_bits());
         }
         for (v, w) in g.x_ref.iter().zip(&self.x_ref) {
             store64(w, v.to_bits());
@@ -124,10 +127,8 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
                 t: f64::from_bits(load64(&self.t)),
             };
             mode = Mode::from_code(self.mode.load(Ordering::Relaxed));
-            for (mut col, words) in dst.x.column_iter_mut().zip(&self.x) {
-                for (v, w) in col.iter_mut().zip(words) {
-                    *v = f64::from_bits(load64(w));
-                }
+            for (v, w) in dst.x.as_mut_slice().iter_mut().zip(self.x.as_flattened()) {
+                *v = f64::from_bits(load64(w));
             }
             for (v, w) in dst.x_ref.iter_mut().zip(&self.x_ref) {
                 *v = f64::from_bits(load64(w));
@@ -181,7 +182,10 @@ pub struct GainHandover<const N: usize, const NX: usize> {
 }
 
 impl<const N: usize, const NX: usize> GainHandover<N, NX> {
-    pub fn new() -> Self {
+    /// Nothing published, at compile time: every word zero, so that a static or a caller's
+    /// slot takes it by a `memset` where it lies (a 13 kB value for the 20-DoF robot: never on
+    /// a flight stack).
+    pub const fn new() -> Self {
         GainHandover {
             slots: [Slot::new(), Slot::new()],
             newest: AtomicU32::new(0),

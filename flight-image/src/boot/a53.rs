@@ -16,7 +16,8 @@
 //!    the image is built without `+strict-align` (the workspace's `.cargo/config.toml`) and
 //!    LLVM emits unaligned loads and stores (`ldr q`, `ldp` on packed data), so no Rust code
 //!    may run before this step.
-//! 6. `.bss` zeroed (with the caches on), then `flight_main` (the image's).
+//! 6. `.bss` zeroed (with the caches on), then `flight_main` (the image's), with the virtual
+//!    counter (CNTVCT_EL0) read at the reset vector as its argument.
 //!
 //! The vector table: an IRQ taken from the thread code (current EL with SP_EL0, offset 0x080)
 //! saves the whole register file an interrupted function may hold live (x0-x18, x29, x30,
@@ -39,6 +40,7 @@ global_asm!(
     .section .text.boot, "ax"
     .global _start
 _start:
+    mrs x19, cntvct_el0
     mrs x0, mpidr_el1
     and x0, x0, #0xff
     cbnz x0, 9f
@@ -60,7 +62,8 @@ _start:
     b.hs 2f
     str xzr, [x0], #8
     b 1b
-2:  bl flight_main
+2:  mov x0, x19
+    bl flight_main
 9:  wfe
     b 9b
 

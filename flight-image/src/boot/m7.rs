@@ -7,7 +7,8 @@
 //!   interrupts of the AN500. Every image defines `SysTick` and `Uart0Rx` (IRQ 0, the receive
 //!   interrupt of the CMSDK UART 0) as `extern "C"` functions (one it does not expect ends the
 //!   emulation); every other entry is `fault`.
-//! - Reset: the FPU on (CPACR CP10/CP11 full access, B3.2.20), thread mode on the process
+//! - Reset: SysTick counting (full range, processor clock, no exception), the FPU on (CPACR
+//!   CP10/CP11 full access, B3.2.20), thread mode on the process
 //!   stack (PSP = `__thread_stack_top`, CONTROL.SPSEL = 1, B1.4.4) so that an interrupt's frame
 //!   and its handler never sit on the stack of the code it interrupted, `.data` copied, `.bss`
 //!   zeroed, then `flight_main` (the image's).
@@ -41,6 +42,15 @@ __vectors:
     .thumb_func
     .global reset
 reset:
+    /* SysTick from here on, full range, on the processor clock, no exception yet: an image
+     * may keep its clock from the reset vector (flight-pil's m7.rs). */
+    ldr r0, =0xE000E010
+    ldr r1, =0x00FFFFFF
+    str r1, [r0, #4]
+    movs r1, #0
+    str r1, [r0, #8]
+    movs r1, #5
+    str r1, [r0]
     ldr r0, =0xE000ED88
     ldr r1, [r0]
     orr r1, r1, #(0xF << 20)

@@ -1,5 +1,8 @@
 //! Semihosting calls (ARM, "Semihosting for AArch32 and AArch64", version 2): the parameter
 //! block is an array of machine words; the trap instruction is the target's (`boot::trap`).
+//! Shared by the images, each of which uses a part of it.
+
+#![allow(dead_code)]
 
 use crate::boot::trap;
 
@@ -29,6 +32,18 @@ impl File {
         // SAFETY: the block and the NUL-terminated name outlive the call.
         let h = unsafe { trap(SYS_OPEN, block.as_ptr() as usize) };
         (h as isize != -1).then_some(File(h))
+    }
+
+    /// The host handle, the file kept open for the life of the image.
+    pub fn into_raw(self) -> usize {
+        let h = self.0;
+        core::mem::forget(self);
+        h
+    }
+
+    /// The file of a handle [`Self::into_raw`] gave, not closed when dropped.
+    pub fn borrow_raw(h: usize) -> core::mem::ManuallyDrop<File> {
+        core::mem::ManuallyDrop::new(File(h))
     }
 
     /// Fill `buf`, in as many reads as it takes (a read from a pipe returns what is there);
@@ -79,5 +94,7 @@ pub fn exit(code: usize) -> ! {
     let block = [ADP_STOPPED_APPLICATION_EXIT, code];
     // SAFETY: the block outlives the call, which does not return.
     unsafe { trap(SYS_EXIT_EXTENDED, block.as_ptr() as usize) };
-    loop {}
+    loop {
+        core::hint::spin_loop();
+    }
 }

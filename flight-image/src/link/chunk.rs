@@ -27,14 +27,22 @@ pub const TX_PIPE: &str = "pil-tx.fifo";
 pub struct ChunkHeader {
     /// Bytes that follow.
     pub len: u32,
-    pub reserved: u32,
+    /// Image -> host: [`CHUNK_TICK`] for the chunk of a tick interrupt, [`CHUNK_THREAD`] for
+    /// one the thread wrote (boot, `Final`). Host -> image: 0.
+    pub origin: u32,
+    /// Image -> host, a tick's chunk: the tick's deadline, image clock ns (0 otherwise).
+    pub deadline_ns: u64,
     /// Image -> host: the image's clock when it wrote the chunk, ns. Host -> image: 0.
     pub clock_ns: u64,
 }
 
+/// `ChunkHeader::origin`.
+pub const CHUNK_THREAD: u32 = 1;
+pub const CHUNK_TICK: u32 = 2;
+
 /// The most bytes a chunk carries (a host -> image chunk: one [`super::MAX_FRAME`] at most).
 pub const MAX_CHUNK: usize = super::MAX_FRAME;
 
-const _: () = assert!(core::mem::size_of::<ChunkHeader>() == 16);
-// SAFETY: repr(C) of u32, u32, u64: no padding.
+const _: () = assert!(core::mem::size_of::<ChunkHeader>() == 24);
+// SAFETY: repr(C) of u32, u32, u64, u64: no padding.
 unsafe impl Record for ChunkHeader {}

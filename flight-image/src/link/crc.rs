@@ -6,14 +6,18 @@
 //! bit errors in a frame of up to 11,450 bytes (Hamming distance 4), which covers the
 //! largest frame of the link ([`super::MAX_FRAME`]).
 //!
-//! Byte-wise with a 256-entry table built at compile time (1 kB of read-only data, in flash
-//! on the Cortex-M7): about 8 instructions per byte, against some 40 bit by bit.
+//! Slicing by 8 (Kounavis and Berry, "A systematic approach to building high performance
+//! software-based CRC generators", ISCC 2005): eight 256-entry tables built at compile time (8
+//! kB of read-only data, in flash on the Cortex-M7), eight bytes per step, then byte by byte.
+//! It is the command task's largest cost after the law itself (a state frame in, a command
+//! frame out each tick): some 2 instructions per byte against 7-8 with one table, 40 bit by
+//! bit.
 
 /// The reflected polynomial.
 const POLY: u32 = 0xEDB8_8320;
 
-const fn table() -> [u32; 256] {
-    let mut t = [0u32; 256];
+const fn tables() -> [[u32; 256]; 8] {
+    let mut t = [[0u32; 256]; 8];
     let mut i = 0;
     while i < 256 {
         let mut c = i as u32;
@@ -22,13 +26,23 @@ const fn table() -> [u32; 256] {
             c = if c & 1 != 0 { (c >> 1) ^ POLY } else { c >> 1 };
             k += 1;
         }
-        t[i] = c;
+        t[0][i] = c;
         i += 1;
+    }
+    let mut s = 1;
+    while s < 8 {
+        let mut i = 0;
+        while i < 256 {
+            let prev = t[s - 1][i];
+            t[s][i] = (prev >> 8) ^ t[0][(prev & 0xFF) as usize];
+            i += 1;
+        }
+        s += 1;
     }
     t
 }
 
-static TABLE: [u32; 256] = table();
+static TABLES: [[u32; 256]; 8] = tables();
 
 /// A CRC in progress: [`Crc32::update`] with each part of the message, then [`Crc32::finish`].
 #[derive(Clone, Copy, Debug)]
@@ -40,9 +54,25 @@ impl Crc32 {
     }
 
     pub fn update(mut self, bytes: &[u8]) -> Self {
-        for &b in bytes {
-            self.0 = TABLE[((self.0 ^ u32::from(b)) & 0xFF) as usize] ^ (self.0 >> 8);
+        let t = &TABLES;
+        let mut c = self.0;
+        let mut words = bytes.chunks_exact(8);
+        for w in &mut words {
+            let one = u32::from_le_bytes([w[0], w[1], w[2], w[3]]) ^ c;
+            let two = u32::from_le_bytes([w[4], w[5], w[6], w[7]]);
+            c = t[7][(one & 0xFF) as usize]
+                ^ t[6][((one >> 8) & 0xFF) as usize]
+                ^ t[5][((one >> 16) & 0xFF) as usize]
+                ^ t[4][(one >> 24) as usize]
+                ^ t[3][(two & 0xFF) as usize]
+                ^ t[2][((two >> 8) & 0xFF) as usize]
+                ^ t[1][((two >> 16) & 0xFF) as usize]
+                ^ t[0][(two >> 24) as usize];
         }
+        for &b in words.remainder() {
+            c = t[0][((c ^ u32::from(b)) & 0xFF) as usize] ^ (c >> 8);
+        }
+        self.0 = c;
         self
     }
 
@@ -90,8 +120,8 @@ mod tests {
         );
     }
 
-    /// The table-driven CRC equals the bit-by-bit one, and a message in parts equals the
-    /// message whole.
+    /// The sliced CRC equals the bit-by-bit one at every length (every remainder of the eight-
+    /// byte steps), and a message in parts equals the message whole.
     #[test]
     fn table_equals_bitwise_and_parts_equal_the_whole() {
         let mut x = 0x1234_5678u32;
@@ -103,7 +133,7 @@ mod tests {
                 x as u8
             })
             .collect();
-        for n in [0, 1, 7, 64, 359, 1500] {
+        for n in (0..40).chain([64, 359, 1500]) {
             assert_eq!(crc32(&msg[..n]), bitwise(&msg[..n]), "length {n}");
         }
         let parts = Crc32::new()

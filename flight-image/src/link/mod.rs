@@ -158,10 +158,16 @@ pub struct ReaderCounts {
 /// Frames out of a byte stream, into a buffer of `CAP` bytes (frames longer than that are
 /// refused): push bytes one at a time; a complete frame with a good CRC comes out of
 /// [`Self::push`], and its payload is read with [`Self::payload`] before the next push.
+///
+/// A byte costs a store and a comparison until the frame reaches the next point where there
+/// is something to check (each byte of the sync word, the end of the header, the end of the
+/// frame), so that the command task pays a few instructions per received byte.
 pub struct FrameReader<const CAP: usize> {
     buf: [u8; CAP],
     /// Bytes held in `buf`: a prefix of a frame, from its sync word.
     n: usize,
+    /// The next look comes when `n` reaches this.
+    need: usize,
     /// `buf` holds a whole accepted frame (cleared by the next push).
     complete: bool,
     counts: ReaderCounts,
@@ -172,6 +178,7 @@ impl<const CAP: usize> FrameReader<CAP> {
         FrameReader {
             buf: [0; CAP],
             n: 0,
+            need: 1,
             complete: false,
             counts: ReaderCounts {
                 frames: 0,
@@ -187,16 +194,59 @@ impl<const CAP: usize> FrameReader<CAP> {
     }
 
     /// Take one byte; the frame it completes, if any.
+    #[inline]
     pub fn push(&mut self, byte: u8) -> Option<FrameHead> {
         if self.complete {
             self.complete = false;
             self.n = 0;
+            self.need = 1;
         }
         if self.n < CAP {
             self.buf[self.n] = byte;
             self.n += 1;
         }
+        if self.n < self.need {
+            return None;
+        }
         self.settle()
+    }
+
+    /// Take `bytes` (the same as a [`Self::push`] of each, a copy at a time up to the next
+    /// point to check); `each` is called with every frame they complete, whose payload
+    /// [`Self::payload`] reads during the call.
+    pub fn push_slice(&mut self, mut bytes: &[u8], mut each: impl FnMut(&Self, FrameHead)) {
+        while !bytes.is_empty() {
+            if self.complete {
+                self.complete = false;
+                self.n = 0;
+                self.need = 1;
+            }
+            let take = self.need.saturating_sub(self.n).clamp(1, bytes.len());
+            let take = take.min(CAP - self.n);
+            if take == 0 {
+                // A full buffer always settles (every `need` fits): unreachable, but never
+                // loop on it.
+                bytes = &bytes[1..];
+                continue;
+            }
+            self.buf[self.n..self.n + take].copy_from_slice(&bytes[..take]);
+            self.n += take;
+            bytes = &bytes[take..];
+            if self.n >= self.need {
+                if let Some(h) = self.settle() {
+                    each(self, h);
+                }
+            }
+        }
+    }
+
+    /// The kind of the complete frame the reader holds, if it holds one.
+    pub fn payload_kind(&self) -> Option<Kind> {
+        if self.complete {
+            Kind::from_code(self.buf[4])
+        } else {
+            None
+        }
     }
 
     /// The payload of the frame [`Self::push`] just returned, as `T` (`None` if the frame is
@@ -208,11 +258,14 @@ impl<const CAP: usize> FrameReader<CAP> {
         from_bytes(&self.buf[HEADER..HEADER + size_of::<T>()])
     }
 
-    /// After a byte: drop bytes that cannot start a frame; check a frame that is complete.
+    /// Drop bytes that cannot start a frame; check a frame that is complete.
     fn settle(&mut self) -> Option<FrameHead> {
         loop {
             match self.examine() {
-                Examined::NeedMore => return None,
+                Examined::NeedMore(need) => {
+                    self.need = need;
+                    return None;
+                }
                 Examined::Drop => self.drop_first(),
                 Examined::Accept(head) => {
                     self.counts.frames += 1;
@@ -230,7 +283,7 @@ impl<const CAP: usize> FrameReader<CAP> {
             return Examined::Drop;
         }
         if n < HEADER {
-            return Examined::NeedMore;
+            return Examined::NeedMore(if n < SYNC.len() { n + 1 } else { HEADER });
         }
         let len = usize::from(u16::from_le_bytes([self.buf[6], self.buf[7]]));
         let kind = Kind::from_code(self.buf[4]);
@@ -241,7 +294,7 @@ impl<const CAP: usize> FrameReader<CAP> {
         }
         let end = HEADER + len;
         if n < end + TRAILER {
-            return Examined::NeedMore;
+            return Examined::NeedMore(end + TRAILER);
         }
         let crc = u32::from_le_bytes([
             self.buf[end],
@@ -282,7 +335,8 @@ impl<const CAP: usize> Default for FrameReader<CAP> {
 }
 
 enum Examined {
-    NeedMore,
+    /// Look again when this many bytes are held.
+    NeedMore(usize),
     Drop,
     Accept(FrameHead),
 }
@@ -294,6 +348,10 @@ pub struct SeqTracker {
 }
 
 impl SeqTracker {
+    pub const fn new() -> Self {
+        SeqTracker { last: None }
+    }
+
     /// A frame with sequence number `seq` arrived: how many were missed before it (a number
     /// at or below the last one, a restarted sender, counts none).
     pub fn note(&mut self, seq: u32) -> u32 {

@@ -135,9 +135,9 @@ pub struct Hello {
     pub target: u32,
     /// `super::LINK_VERSION`.
     pub link_version: u32,
-    /// The image's clock and instruction count since its reset.
+    /// The image's clock, and the virtual time since its reset vector, ns.
     pub clock_ns: u64,
-    pub instructions: u64,
+    pub since_reset_ns: u64,
     /// `.data` + `.bss` of the image (linker symbols), bytes.
     pub static_bytes: u64,
 }
@@ -158,8 +158,11 @@ pub struct Ready {
     pub init_instructions: u64,
     pub arm_instructions: u64,
     pub solve_instructions: u64,
-    /// Stack high-water mark of arming, bytes (painting).
+    /// Stack high-water marks (painting) of the boot exchange and `sms20_two_task_init`, of
+    /// `sms20_two_task_arm`, of the first `sms20_gain_solve`, bytes from the stack's top.
+    pub init_stack_bytes: u64,
     pub arm_stack_bytes: u64,
+    pub solve_stack_bytes: u64,
 }
 
 /// `Command::check`: what the command task made of the state.
@@ -195,6 +198,19 @@ pub struct LinkCounters {
     pub link_losses: u32,
 }
 
+impl LinkCounters {
+    pub const ZERO: LinkCounters = LinkCounters {
+        frames_ok: 0,
+        crc_errors: 0,
+        bytes_skipped: 0,
+        frames_missed: 0,
+        frames_refused: 0,
+        states_rejected: 0,
+        ticks_without_state: 0,
+        link_losses: 0,
+    };
+}
+
 /// The newest gain solve of the gain task, as the command task last saw it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -208,6 +224,10 @@ pub struct GainReport {
     /// Publications and failures since arming.
     pub published: u32,
     pub failed: u32,
+    /// `Sms20GainHealth::care_path` (`SMS20_CARE_*`) with `care_fallback` in bit 8, and the
+    /// Newton / chord steps of both Riccati solutions.
+    pub care: u32,
+    pub care_iterations: u32,
     /// The tick of the snapshot solved and the serial it was published with (0: none).
     pub snapshot_tick: u64,
     pub serial: u64,
@@ -275,15 +295,20 @@ const _: () = assert!(size_of::<Start>() == 16);
 const _: () = assert!(size_of::<State>() == 16 + 8 * SMS20_STATES + 8);
 const _: () = assert!(size_of::<Stop>() == 8);
 const _: () = assert!(size_of::<Hello>() == 32);
-const _: () = assert!(size_of::<Ready>() == 64);
+const _: () = assert!(size_of::<Ready>() == 80);
 const _: () = assert!(size_of::<LinkCounters>() == 32);
-const _: () = assert!(size_of::<GainReport>() == 64);
-const _: () = assert!(size_of::<Command>() == 8 + 8 * SMS20_DOF + 112 + 16 + 16 + 32 + 64);
-const _: () = assert!(size_of::<Final>() == 72 + 32 + 64);
+const _: () = assert!(size_of::<GainReport>() == 72);
+const _: () = assert!(size_of::<Command>() == 8 + 8 * SMS20_DOF + 112 + 16 + 16 + 32 + 72);
+const _: () = assert!(size_of::<Final>() == 72 + 32 + 72);
+
+const _: () = assert!(size_of::<Sms20Health>() == 8 * 4 + 6 * 8 + 16 + 8 + 8);
 
 // SAFETY: each is repr(C) of u32 / i32 / u64 / f64 fields, arrays and records of them, padding
 // explicit (the sizes asserted above are the sums of the fields).
 unsafe impl Record for LinkConfig {}
+// SAFETY: as above (`Sms20Health`: eight 4-byte fields, six f64, the gain age's two 8-byte
+// fields, two u32, the u64 reserved word).
+unsafe impl Record for Sms20Health {}
 // SAFETY: as above.
 unsafe impl Record for Arm {}
 // SAFETY: as above.

@@ -58,7 +58,7 @@ fn frames_round_trip_through_a_noisy_stream() {
         target: TARGET_CORTEX_M7,
         link_version: u32::from(LINK_VERSION),
         clock_ns: 123,
-        instructions: 456,
+        since_reset_ns: 456,
         static_bytes: 789,
     };
     stream.extend(frame_of(1, &hello));
@@ -178,4 +178,33 @@ fn configuration_round_trips() {
     let c = unsafe { c.assume_init() };
     let l = LinkConfig::from(&c);
     assert_eq!(crate::Sms20Config::from(&l), c);
+}
+
+/// Pushing a stream as slices of any size gives the frames and counts of pushing it byte by
+/// byte.
+#[test]
+fn slices_read_as_bytes_do() {
+    let mut stream = vec![0x1A, 0x00];
+    stream.extend(frame_of(1, &state(1)));
+    let mut bad = frame_of(2, &state(2));
+    bad[100] ^= 4;
+    stream.extend(bad);
+    stream.extend([0xCF; 5]);
+    stream.extend(frame_of(3, &state(3)));
+    stream.extend(&frame_of(4, &state(4))[..50]);
+    let mut by_byte = FrameReader::<MAX_FLIGHT_RX_FRAME>::new();
+    let want = read_all(&mut by_byte, &stream);
+    assert_eq!(want.len(), 2);
+    for piece in [1, 3, 7, 64, 361, 5000] {
+        let mut r = FrameReader::<MAX_FLIGHT_RX_FRAME>::new();
+        let mut got = Vec::new();
+        for part in stream.chunks(piece) {
+            r.push_slice(part, |r, h| {
+                let tick = r.payload::<State>().map_or(u64::MAX, |s| s.tick);
+                got.push((h.kind, h.seq, tick));
+            });
+        }
+        assert_eq!(got, want, "pieces of {piece}");
+        assert_eq!(r.counts(), by_byte.counts(), "pieces of {piece}");
+    }
 }

@@ -1,0 +1,317 @@
+//! `flight-pil-host run`: one closed-loop run on the virtual time base, its report and checks.
+
+use flight_image::pil::faults::{Fault, FaultPlan};
+use flight_image::pil::fifo::FifoLink;
+use flight_image::pil::plant::{Applied, SimPlant};
+use flight_image::pil::qemu::{self, Qemu, Target, TimeBase};
+use flight_image::pil::report::{self, FinalError, Summary};
+use flight_image::pil::scenario::{max_abs_q_error, PilScenario};
+use flight_image::pil::session::{Spec, VirtualSession};
+use flight_image::{SMS20_DOF, SMS20_STATES};
+use serde_json::json;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The final error's limit against the in-process two-rate law (issue 24).
+const FINAL_ERROR_LIMIT: f64 = 0.05;
+
+fn flag<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .map(String::as_str)
+}
+
+fn all<'a>(args: &'a [String], name: &str) -> Vec<&'a str> {
+    args.windows(2)
+        .filter(|w| w[0] == name)
+        .map(|w| w[1].as_str())
+        .collect()
+}
+
+fn required<'a>(args: &'a [String], name: &str) -> Result<&'a str, String> {
+    flag(args, name).ok_or_else(|| format!("missing {name}"))
+}
+
+fn number<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<T, String> {
+    match flag(args, name) {
+        None => Ok(default),
+        Some(v) => v.parse().map_err(|_| format!("{name} {v:?}: not a number")),
+    }
+}
+
+pub fn run(args: &[String]) -> Result<bool, String> {
+    let target = Target::parse(required(args, "--target")?)?;
+    let elf = PathBuf::from(required(args, "--elf")?);
+    let scenario_path = PathBuf::from(required(args, "--scenario")?);
+    let out = PathBuf::from(required(args, "--out")?);
+    let mips: f64 = number(args, "--mips", 500.0)?;
+    let sc = PilScenario::load(&scenario_path)?;
+    let rate = sc.rate_hz();
+    let duration: f64 = number(args, "--duration", sc.scenario.duration)?;
+    let period_ns = (mips * 1e6 / rate).round() as u64;
+    let unit = target.timer_unit_ns();
+    if !(mips.is_finite() && mips > 0.0) || !period_ns.is_multiple_of(unit) {
+        return Err(format!(
+            "--mips {mips}: the tick of {period_ns} instructions is not a multiple of the {}'s timer unit ({unit} ns)",
+            target.name()
+        ));
+    }
+    let faults = FaultPlan {
+        faults: all(args, "--fault")
+            .into_iter()
+            .map(|s| Fault::parse(s, rate))
+            .collect::<Result<_, _>>()?,
+    };
+    let spec = Spec {
+        config: sc.config,
+        period_ns,
+        timer_unit_ns: unit,
+        ticks: (duration * rate).round() as u64,
+        q_limit: number(args, "--q-limit", 10.0)?,
+        qd_limit: number(args, "--qd-limit", 100.0)?,
+        link_timeout_ticks: number(args, "--link-timeout-ticks", 5)?,
+        faults,
+        chunk_timeout: Duration::from_secs(120),
+    };
+    let hold_ticks: u32 = number(args, "--hold-ticks", 3)?;
+    let work = out.join("work");
+    std::fs::create_dir_all(&work).map_err(|e| format!("{}: {e}", work.display()))?;
+
+    let (dynamics, x0) = sc.plant()?;
+    let mut plant = SimPlant::new(dynamics, x0, hold_ticks);
+    let mut link = FifoLink::create(&work)?;
+    let mut qemu = Qemu(qemu::spawn(target, TimeBase::Virtual, &elf, &work, "none")?);
+    let wall = Instant::now();
+    let rec = VirtualSession::new(&mut link, &mut qemu.0, &spec).run(&mut plant)?;
+    let host_s = wall.elapsed().as_secs_f64();
+
+    let summary = report::summarize(&rec, period_ns, rate);
+    let (p, l) = report::two_rate_of(&summary.gain, rate);
+    let reference = sc.two_rate_reference(p, l, spec.ticks)?;
+    let last_image = plant_final(&plant, spec.ticks)?;
+    let image_err = max_abs_q_error(&last_image, &sc.target_q);
+    let ref_err = max_abs_q_error(reference.last().ok_or("no reference")?, &sc.target_q);
+    let final_error = FinalError {
+        image: image_err,
+        reference: ref_err,
+        reference_period_ticks: p,
+        reference_latency_ticks: l,
+        relative_difference: (image_err - ref_err).abs() / ref_err,
+        limit: FINAL_ERROR_LIMIT,
+    };
+    let failures = checks(&summary, &final_error, spec.faults.faults.is_empty());
+    write_trajectory(&out.join("trajectory.csv"), &plant)?;
+    write_solves(&out.join("solves.csv"), &rec)?;
+    write_ticks(&out.join("ticks.csv"), &rec)?;
+    let report = json!({
+        "target": target.name(),
+        "cpu": target.description(),
+        "time_base": "virtual: QEMU -icount shift=0,sleep=off (1 instruction per ns of virtual time); the plant in lock-step",
+        "modelled_mips": mips,
+        "tick_period_instructions": period_ns,
+        "scenario": scenario_path.display().to_string(),
+        "duration_s": duration,
+        "ticks": spec.ticks,
+        "host_seconds": host_s,
+        "faults": spec.faults,
+        "summary": summary,
+        "final_error": final_error,
+        "failures": failures,
+        "pass": failures.is_empty(),
+    });
+    let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("report.json"), text + "\n")
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    print_summary(target, mips, &summary, &final_error, host_s, &failures);
+    Ok(failures.is_empty())
+}
+
+/// The plant's state after `ticks` ticks: the step of the last row from its state.
+fn plant_final(plant: &SimPlant, ticks: u64) -> Result<[f64; SMS20_STATES], String> {
+    use flight_image::pil::plant::Plant;
+    let s = plant.state();
+    if s.tick != ticks {
+        return Err(format!("the run ended at tick {} of {ticks}", s.tick));
+    }
+    Ok(s.x)
+}
+
+/// The verdict's checks (empty: pass).
+fn checks(s: &Summary, f: &FinalError, no_faults: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    let d = &s.deadlines;
+    if d.late > 0 {
+        out.push(format!("{} commands sent after their deadline", d.late));
+    }
+    if d.misses_not_injected > 0 {
+        out.push(format!(
+            "{} ticks without an answer that no injected fault explains",
+            d.misses_not_injected
+        ));
+    }
+    let within = f.relative_difference.is_finite() && f.relative_difference <= f.limit;
+    if no_faults && !within {
+        out.push(format!(
+            "final error {:.4} is {:.1} % from the in-process two-rate law's {:.4} (limit {:.0} %)",
+            f.image,
+            100.0 * f.relative_difference,
+            f.reference,
+            100.0 * f.limit
+        ));
+    }
+    out
+}
+
+fn write_trajectory(path: &Path, plant: &SimPlant) -> Result<(), String> {
+    let mut w = std::io::BufWriter::new(
+        std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?,
+    );
+    let mut head = vec!["t".to_string()];
+    head.extend((0..SMS20_DOF).map(|i| format!("q{i}")));
+    head.extend((0..SMS20_DOF).map(|i| format!("qd{i}")));
+    head.extend((0..SMS20_DOF).map(|i| format!("u{i}")));
+    head.push("applied".into());
+    let io = |e: std::io::Error| format!("{}: {e}", path.display());
+    writeln!(w, "{}", head.join(",")).map_err(io)?;
+    for r in &plant.trajectory {
+        let mut line = format!("{:?}", r.t);
+        for v in r.x.iter().chain(r.u.iter()) {
+            line.push_str(&format!(",{v:?}"));
+        }
+        let a = match r.applied {
+            Applied::Command => "command",
+            Applied::Held => "held",
+            Applied::Safe => "safe",
+        };
+        writeln!(w, "{line},{a}").map_err(io)?;
+    }
+    w.flush().map_err(io)
+}
+
+fn write_solves(path: &Path, rec: &flight_image::pil::evidence::RunRecord) -> Result<(), String> {
+    let mut text = String::from(
+        "solve,boot,snapshot_tick,status,error,care,care_iterations,instructions,duration_ns,end_ns\n",
+    );
+    for s in &rec.solves {
+        text.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{}\n",
+            s.solve,
+            s.boot,
+            s.snapshot_tick,
+            s.status,
+            s.error,
+            s.care,
+            s.care_iterations,
+            s.instructions,
+            s.duration_ns,
+            s.end_ns
+        ));
+    }
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// One row per tick: the fault, the deadline and the send, the command's figures, what the
+/// plant applied.
+fn write_ticks(path: &Path, rec: &flight_image::pil::evidence::RunRecord) -> Result<(), String> {
+    let mut text = String::from("tick,rx_fault,tx_fault,deadline_ns,sent_ns,on_time,check,status,mode,gain_state,gain_age_ticks,instructions_to_seal,previous_instructions,crc_errors,link_losses,delivered,applied\n");
+    let opt = |v: Option<u64>| v.map_or(String::new(), |v| v.to_string());
+    for t in &rec.ticks {
+        let c = t.command.as_ref();
+        let f = |g: &dyn Fn(&flight_image::pil::evidence::CommandFields) -> String| {
+            c.map_or(String::new(), g)
+        };
+        text.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            t.tick,
+            serde_json::to_string(&t.rx_fault)
+                .unwrap_or_default()
+                .replace(',', ";"),
+            serde_json::to_string(&t.tx_fault)
+                .unwrap_or_default()
+                .replace(',', ";"),
+            opt(t.deadline_ns),
+            opt(t.sent_ns),
+            t.on_time.map_or(String::new(), |b| b.to_string()),
+            f(&|c| c.check.to_string()),
+            f(&|c| c.status.to_string()),
+            f(&|c| c.mode.to_string()),
+            f(&|c| c.gain_state.to_string()),
+            f(&|c| if c.gain_age_ticks == u64::MAX {
+                String::new()
+            } else {
+                c.gain_age_ticks.to_string()
+            }),
+            f(&|c| c.instructions_to_seal.to_string()),
+            f(&|c| c.previous_instructions.to_string()),
+            f(&|c| c.link.crc_errors.to_string()),
+            f(&|c| c.link.link_losses.to_string()),
+            t.delivered,
+            serde_json::to_string(&t.applied)
+                .unwrap_or_default()
+                .trim_matches('"'),
+        ));
+    }
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn print_summary(
+    target: Target,
+    mips: f64,
+    s: &Summary,
+    f: &FinalError,
+    host_s: f64,
+    failures: &[String],
+) {
+    let d = &s.deadlines;
+    println!(
+        "{} at {mips} MIPS (virtual time): {} states, {} answered on time ({} withheld), {} late, misses {:?}",
+        target.name(),
+        d.states,
+        d.answered_on_time,
+        d.withheld,
+        d.late,
+        d.misses_by_cause
+    );
+    if let Some(p) = &s.command_instructions {
+        println!(
+            "  command task, interrupt to command sent: p50 {:.0}, p99.9 {:.0}, max {:.0} instructions",
+            p.p50, p.p999, p.max
+        );
+    }
+    let g = &s.gain;
+    if let (Some(i), Some(t)) = (&g.instructions, &g.duration_ticks) {
+        println!(
+            "  gain solves: {} ({} failed), instructions p50 {:.0} max {:.0}, duration p50 {:.1} max {:.1} ticks, {:.1} gains/s",
+            g.solves, g.failed, i.p50, i.max, t.p50, t.max, g.gains_per_s
+        );
+    }
+    if let Some(a) = &g.age_ticks {
+        println!(
+            "  gain age p50 {:.0}, p99 {:.0}, max {:.0} ticks; commands fresh {}, held {}, fallback {}, safe {}",
+            a.p50, a.p99, a.max, g.fresh_commands, g.held_commands, g.fallback_commands, g.safe_commands
+        );
+    }
+    if let Some(fr) = &s.final_record {
+        println!(
+            "  stacks: thread {} B, interrupt {} B; static {} B",
+            fr.thread_stack_bytes,
+            fr.irq_stack_bytes,
+            s.boots.first().map_or(0, |b| b.static_bytes)
+        );
+    }
+    println!(
+        "  final max |q - q_ref| {:.5}; in-process two-rate law (P {}, L {}) {:.5}: {:.2} %",
+        f.image,
+        f.reference_period_ticks,
+        f.reference_latency_ticks,
+        f.reference,
+        100.0 * f.relative_difference
+    );
+    println!("  host time {host_s:.1} s");
+    for e in failures {
+        println!("  FAIL: {e}");
+    }
+    println!("  {}", if failures.is_empty() { "PASS" } else { "FAIL" });
+}

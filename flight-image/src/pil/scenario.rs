@@ -1,0 +1,143 @@
+//! A scenario file as the processor-in-the-loop image flies it: the C configuration the `Arm`
+//! frame carries (checked to give the image exactly the controller configuration the
+//! simulator builds from the same file), the plant, and the in-process two-rate reference run.
+
+use crate::link::LinkConfig;
+use crate::pil::plant::stacked;
+use crate::{
+    controller_config, Sms20Config, SMS20_DOF, SMS20_LAW_FINITE_TIME_SDRE, SMS20_LAW_INFINITE_SDRE,
+    SMS20_LAW_LQR, SMS20_STATES,
+};
+use controller::models::SMS20;
+use controller::JointKind;
+use nalgebra::SVector;
+use plant_sim::integrate::State;
+use plant_sim::plant::Plant;
+use plant_sim::run::{build_models, build_plant, command_options};
+use plant_sim::scenario::{LawChoice, Scenario};
+use plant_sim::two_rate::{Schedule, TwoRateLaw};
+use std::path::Path;
+
+/// A scenario the image can fly.
+pub struct PilScenario {
+    pub scenario: Scenario,
+    pub config: LinkConfig,
+    pub target_q: [f64; SMS20_DOF],
+}
+
+impl PilScenario {
+    /// Load `path`; refuse what the image's configuration cannot carry.
+    pub fn load(path: &Path) -> Result<PilScenario, String> {
+        let revolute: Vec<bool> = SMS20
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect();
+        let s = Scenario::load(path, &revolute).map_err(|e| e.to_string())?;
+        let refuse = |why: &str| Err(format!("{}: {why}", path.display()));
+        let law = match s.law {
+            LawChoice::FiniteTimeSdre => SMS20_LAW_FINITE_TIME_SDRE,
+            LawChoice::InfiniteSdre => SMS20_LAW_INFINITE_SDRE,
+            LawChoice::Lqr => SMS20_LAW_LQR,
+            LawChoice::OpenLoopFl => {
+                return refuse("open_loop_fl is an open-loop test, not a flight law")
+            }
+        };
+        if s.model.is_some() {
+            return refuse("model: the image flies the built-in 20-DoF robot only");
+        }
+        if s.max_abs_u.is_some() {
+            return refuse("max_abs_u: the image's law does not clamp its command");
+        }
+        let one = |v: f64| v == 1.0;
+        if !(one(s.controller_model.base_mass_scale) && one(s.controller_model.base_inertia_scale))
+        {
+            return refuse("controller.model: the image's model is the built-in robot's");
+        }
+        let c = Sms20Config {
+            q: to_array(&s.q)?,
+            r: to_array(&s.r)?,
+            f: to_array(&s.f)?,
+            tf: s.tf,
+            max_gain_age_s: s.max_gain_age_s,
+            q_ref: to_array(&s.q_ref)?,
+            law,
+        };
+        let (image, _) = controller_config(&c).map_err(|e| format!("{}: {e:?}", path.display()))?;
+        let sim = plant_sim::run::controller_config::<SMS20_DOF, SMS20_STATES>(&s);
+        if image != sim {
+            return refuse("controller: the image's configuration would differ from the simulator's (Coriolis factorisation or solver options)");
+        }
+        Ok(PilScenario {
+            target_q: to_array(&s.q_ref)?,
+            config: LinkConfig::from(&c),
+            scenario: s,
+        })
+    }
+
+    pub fn rate_hz(&self) -> f64 {
+        self.scenario.control_rate_hz
+    }
+
+    /// The plant and its initial state.
+    pub fn plant(&self) -> Result<(Plant<SMS20_DOF>, State<SMS20_DOF>), String> {
+        let (plant_model, _) = build_models(&SMS20, &self.scenario)?;
+        let plant = build_plant(plant_model, &self.scenario)?;
+        let x0 = State::new(
+            SVector::from_column_slice(&self.scenario.q0),
+            SVector::from_column_slice(&self.scenario.qd0),
+        );
+        Ok((plant, x0))
+    }
+
+    /// The in-process two-rate law (`plant_sim::two_rate`: the gain every `period` ticks from
+    /// the state `latency` ticks old) flown for `ticks` ticks, armed as the image is: the
+    /// states of every tick.
+    pub fn two_rate_reference(
+        &self,
+        period: u64,
+        latency: u64,
+        ticks: u64,
+    ) -> Result<Vec<[f64; SMS20_STATES]>, String> {
+        let (_, ctrl_model) = build_models(&SMS20, &self.scenario)?;
+        let config = plant_sim::run::controller_config::<SMS20_DOF, SMS20_STATES>(&self.scenario);
+        let schedule = Schedule {
+            period_ticks: period.max(1),
+            latency_ticks: latency,
+        };
+        let mut law = TwoRateLaw::<SMS20_DOF, SMS20_STATES, 80>::new(
+            ctrl_model,
+            config,
+            command_options(&self.scenario),
+            schedule,
+        )?;
+        let (mut plant, mut x) = self.plant()?;
+        let dt = plant.period();
+        let xs = |x: &State<SMS20_DOF>| SVector::<f64, SMS20_STATES>::from(stacked(x));
+        law.arm(0.0, &xs(&x))
+            .map_err(|e| format!("reference arming: {e:?}"))?;
+        let mut out = Vec::with_capacity(ticks as usize + 1);
+        let mut u = SVector::<f64, SMS20_DOF>::zeros();
+        for k in 0..ticks {
+            out.push(stacked(&x));
+            law.step(k as f64 * dt, &xs(&x), &mut u);
+            x = plant
+                .step(&x, &u, dt)
+                .map_err(|e| format!("reference plant at tick {k}: {e}"))?;
+        }
+        out.push(stacked(&x));
+        Ok(out)
+    }
+}
+
+fn to_array<const K: usize>(v: &[f64]) -> Result<[f64; K], String> {
+    v.try_into()
+        .map_err(|_| format!("a vector of {} entries where {K} were due", v.len()))
+}
+
+/// max_i |q_i - q_ref_i|.
+pub fn max_abs_q_error(x: &[f64; SMS20_STATES], q_ref: &[f64; SMS20_DOF]) -> f64 {
+    (0..SMS20_DOF)
+        .map(|i| (x[i] - q_ref[i]).abs())
+        .fold(0.0, f64::max)
+}
