@@ -5,6 +5,7 @@
 //! the rig's relay (`sms-hil --flight qemu-m7|qemu-a53`) is shm-bridge's.
 
 pub mod evidence;
+pub mod fault_check;
 pub mod faults;
 pub mod fifo;
 pub mod plant;

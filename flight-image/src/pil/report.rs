@@ -59,9 +59,9 @@ pub struct GainSummary {
     pub solves: u64,
     pub published: u64,
     pub failed: u64,
-    /// The solves' own instructions (the command task's taken out).
+    /// The published solves' own instructions (the command task's taken out).
     pub instructions: Option<Percentiles>,
-    /// The solves' duration in control ticks (the command task included).
+    /// The published solves' duration in control ticks (the command task included).
     pub duration_ticks: Option<Percentiles>,
     pub gains_per_s: f64,
     /// Gain age at each command, ticks.

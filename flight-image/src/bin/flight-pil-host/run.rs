@@ -1,5 +1,6 @@
 //! `flight-pil-host run`: one closed-loop run on the virtual time base, its report and checks.
 
+use flight_image::pil::fault_check::{self, Rules};
 use flight_image::pil::faults::{Fault, FaultPlan};
 use flight_image::pil::fifo::FifoLink;
 use flight_image::pil::plant::{Applied, SimPlant};
@@ -101,7 +102,15 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         relative_difference: (image_err - ref_err).abs() / ref_err,
         limit: FINAL_ERROR_LIMIT,
     };
-    let failures = checks(&summary, &final_error, spec.faults.faults.is_empty());
+    let rules = Rules {
+        link_timeout_ticks: spec.link_timeout_ticks,
+        hold_ticks,
+    };
+    let fault_outcomes = fault_check::outcomes(&spec.faults, &rec, rules);
+    let mut failures = checks(&summary, &final_error, spec.faults.faults.is_empty());
+    for o in &fault_outcomes {
+        failures.extend(o.failures.iter().map(|e| format!("{}: {e}", o.fault)));
+    }
     write_trajectory(&out.join("trajectory.csv"), &plant)?;
     write_solves(&out.join("solves.csv"), &rec)?;
     write_ticks(&out.join("ticks.csv"), &rec)?;
@@ -116,6 +125,7 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         "ticks": spec.ticks,
         "host_seconds": host_s,
         "faults": spec.faults,
+        "fault_outcomes": fault_outcomes,
         "summary": summary,
         "final_error": final_error,
         "failures": failures,
@@ -124,6 +134,9 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("report.json"), text + "\n")
         .map_err(|e| format!("{}: {e}", out.display()))?;
+    for o in &fault_outcomes {
+        println!("  fault {}: {}", o.fault, o.facts);
+    }
     print_summary(target, mips, &summary, &final_error, host_s, &failures);
     Ok(failures.is_empty())
 }
