@@ -161,10 +161,11 @@ fn deadlines(ticks: &[TickRecord]) -> Deadlines {
 
 fn gain_summary(rec: &RunRecord, period_ns: u64, rate_hz: f64) -> GainSummary {
     let solves = &rec.solves;
-    let published = solves
+    let ok: Vec<_> = solves
         .iter()
         .filter(|s| s.status == crate::SMS20_OK)
-        .count() as u64;
+        .collect();
+    let published = ok.len() as u64;
     let commands: Vec<_> = rec.ticks.iter().filter_map(|t| t.command).collect();
     let count = |state: u32| commands.iter().filter(|c| c.gain_state == state).count() as u64;
     let ages: Vec<f64> = commands
@@ -177,11 +178,8 @@ fn gain_summary(rec: &RunRecord, period_ns: u64, rate_hz: f64) -> GainSummary {
         solves: solves.len() as u64,
         published,
         failed: solves.len() as u64 - published,
-        instructions: pct(&solves
-            .iter()
-            .map(|s| s.instructions as f64)
-            .collect::<Vec<_>>()),
-        duration_ticks: pct(&solves
+        instructions: pct(&ok.iter().map(|s| s.instructions as f64).collect::<Vec<_>>()),
+        duration_ticks: pct(&ok
             .iter()
             .map(|s| s.duration_ns as f64 / period_ns as f64)
             .collect::<Vec<_>>()),
