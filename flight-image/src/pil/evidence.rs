@@ -241,3 +241,35 @@ pub struct RunRecord {
     pub final_record: Option<FinalFields>,
     pub host_decoder: DecoderFields,
 }
+
+impl RunRecord {
+    /// The first tick whose deadline comes after `ns` (run clock): the first command that
+    /// can use what the image finished at `ns`.
+    pub fn first_tick_after(&self, ns: u64) -> Option<u64> {
+        self.ticks
+            .iter()
+            .find(|t| t.deadline_ns.is_some_and(|d| d > ns))
+            .map(|t| t.tick)
+    }
+
+    /// The gain solves of the first boot as the image flew them (the schedule of
+    /// `PilScenario::schedule_reference`): `None` after a reset.
+    pub fn schedule(&self) -> Option<Vec<crate::pil::scenario::Delivery>> {
+        if self.boots.len() != 1 {
+            return None;
+        }
+        // Solves that ended after the last tick (the one `Final` reports) changed nothing.
+        Some(
+            self.solves
+                .iter()
+                .filter_map(|s| {
+                    Some(crate::pil::scenario::Delivery {
+                        snapshot_tick: s.snapshot_tick,
+                        available_tick: self.first_tick_after(s.end_ns)?,
+                        published: s.status == crate::SMS20_OK,
+                    })
+                })
+                .collect(),
+        )
+    }
+}

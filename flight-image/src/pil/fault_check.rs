@@ -155,14 +155,6 @@ fn reset(rec: &RunRecord, a: u64, r: Rules, f: &mut Vec<String>) -> Value {
             "plant": plant })
 }
 
-/// The first tick whose deadline comes after `ns` (run clock).
-fn tick_after(rec: &RunRecord, ns: u64) -> Option<u64> {
-    rec.ticks
-        .iter()
-        .find(|t| t.deadline_ns.is_some_and(|d| d > ns))
-        .map(|t| t.tick)
-}
-
 /// Failed solves: from the first failure's report until a solve succeeds again, the command
 /// uses the held gain (while it is young) or the LQR fallback, never a fresh one; after the
 /// window a solve succeeds and the command is fresh again.
@@ -179,12 +171,14 @@ fn fail_gain(rec: &RunRecord, a: u64, n: u64, f: &mut Vec<String>) -> Value {
             in_window.len()
         ));
     }
-    let first_failure = in_window.first().and_then(|s| tick_after(rec, s.end_ns));
+    let first_failure = in_window
+        .first()
+        .and_then(|s| rec.first_tick_after(s.end_ns));
     let recovery = rec
         .solves
         .iter()
         .find(|s| s.snapshot_tick >= a + n && s.status == SMS20_OK)
-        .and_then(|s| tick_after(rec, s.end_ns));
+        .and_then(|s| rec.first_tick_after(s.end_ns));
     let (Some(from), Some(to)) = (first_failure, recovery) else {
         f.push(format!(
             "no failed solve reported ({first_failure:?}) or no solve succeeded after the window ({recovery:?})"

@@ -10,6 +10,8 @@ pub mod faults;
 pub mod fifo;
 pub mod plant;
 pub mod qemu;
+pub mod realtime;
 pub mod report;
 pub mod scenario;
 pub mod session;
+pub mod uart;

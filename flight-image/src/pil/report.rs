@@ -24,8 +24,12 @@ pub enum MissCause {
     StateCorrupted,
     /// An injected corruption of the command frame: the host refused it by its CRC.
     CommandCorrupted,
-    /// The command was sent after the next tick's deadline: the command task's compute.
+    /// The command was sent after the next tick's deadline: the command task's compute (its
+    /// instructions at the processor's rate exceed half a tick).
     Compute,
+    /// Real time base: no answer by the next tick though the command task's own time was
+    /// within half a tick: the host (the emulation or the plant not scheduled in time).
+    HostLateness,
     /// Nothing recorded explains it.
     Unexplained,
 }
@@ -74,8 +78,18 @@ pub struct GainSummary {
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FinalError {
-    /// max_i |q_i(end) - q_ref_i| of the image's run and of the in-process two-rate law.
+    /// max_i |q_i(end) - q_ref_i| of the image's run.
     pub image: f64,
+    /// ... of the in-process two-rate law with the image's own schedule (each solve's snapshot
+    /// tick and delivery tick as flown), the check's reference; its difference from the
+    /// image's, relative; the largest |x_image - x_reference| over the run; whether the two
+    /// trajectories are the same bit for bit. `None` after a reset.
+    pub schedule_reference: Option<f64>,
+    pub schedule_difference: Option<f64>,
+    pub schedule_trajectory_max_abs_difference: Option<f64>,
+    pub schedule_bit_identical: Option<bool>,
+    /// ... of the in-process two-rate law at one period P and latency L matched to the run as
+    /// the bridge matches them (`two_rate_of`), and the difference.
     pub reference: f64,
     pub reference_period_ticks: u64,
     pub reference_latency_ticks: u64,
@@ -102,8 +116,25 @@ fn pct(v: &[f64]) -> Option<Percentiles> {
     Percentiles::of(v)
 }
 
+/// What decides a late answer's cause on the real time base: the command task's instructions
+/// at the effective rate against half a tick.
+#[derive(Clone, Copy, Debug)]
+pub struct RealBudget {
+    pub effective_mips: f64,
+    pub budget_us: f64,
+}
+
 /// The cause of a tick whose step had no valid answer.
-fn cause(t: &TickRecord) -> MissCause {
+fn cause(t: &TickRecord, real: Option<RealBudget>) -> MissCause {
+    if let Some(b) = real {
+        let own_us = t
+            .command
+            .map(|c| f64::from(c.instructions_to_seal) / b.effective_mips);
+        return match own_us {
+            Some(us) if us > b.budget_us => MissCause::Compute,
+            _ => MissCause::HostLateness,
+        };
+    }
     match (t.rx_fault, t.tx_fault) {
         _ if t.deadline_ns.is_none() => MissCause::ImageReset,
         (RxFault::Inject(b), _) if b & crate::link::inject::RESET != 0 => MissCause::ImageReset,
@@ -115,7 +146,7 @@ fn cause(t: &TickRecord) -> MissCause {
     }
 }
 
-fn deadlines(ticks: &[TickRecord]) -> Deadlines {
+fn deadlines(ticks: &[TickRecord], real: Option<RealBudget>) -> Deadlines {
     let mut d = Deadlines {
         states: 0,
         answered_on_time: 0,
@@ -139,13 +170,14 @@ fn deadlines(ticks: &[TickRecord]) -> Deadlines {
             }
             continue;
         }
-        let c = cause(t);
+        let c = cause(t, real);
         let name = serde_json::to_value(c)
             .ok()
             .and_then(|v| v.as_str().map(String::from))
             .unwrap_or_default();
         *d.misses_by_cause.entry(name).or_default() += 1;
         if matches!(c, MissCause::Compute | MissCause::Unexplained) {
+            // (`HostLateness` is counted apart: it is the host's, not the image's.)
             d.misses_not_injected += 1;
         }
         if d.misses.len() < 100 {
@@ -199,8 +231,14 @@ fn gain_summary(rec: &RunRecord, period_ns: u64, rate_hz: f64) -> GainSummary {
     }
 }
 
-/// The figures of `rec` (`period_ns` per tick, `rate_hz` ticks per s of plant time).
-pub fn summarize(rec: &RunRecord, period_ns: u64, rate_hz: f64) -> Summary {
+/// The figures of `rec` (`period_ns` per tick, `rate_hz` ticks per s of plant time; `real`:
+/// the real time base's budget for the misses' causes).
+pub fn summarize(
+    rec: &RunRecord,
+    period_ns: u64,
+    rate_hz: f64,
+    real: Option<RealBudget>,
+) -> Summary {
     let mut handler: Vec<f64> = rec
         .ticks
         .iter()
@@ -218,7 +256,7 @@ pub fn summarize(rec: &RunRecord, period_ns: u64, rate_hz: f64) -> Summary {
         .map(|c| f64::from(c.instructions_to_seal))
         .collect();
     Summary {
-        deadlines: deadlines(&rec.ticks),
+        deadlines: deadlines(&rec.ticks, real),
         command_instructions: pct(&handler),
         command_instructions_to_seal: pct(&seal),
         gain: gain_summary(rec, period_ns, rate_hz),

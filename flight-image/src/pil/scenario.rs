@@ -130,6 +130,89 @@ impl PilScenario {
     }
 }
 
+/// One gain solve as the image flew it: the tick of its snapshot, the first tick whose command
+/// could use its outcome, and whether it published a gain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Delivery {
+    pub snapshot_tick: u64,
+    pub available_tick: u64,
+    pub published: bool,
+}
+
+impl PilScenario {
+    /// The two-task law in one thread with the image's own schedule: each solve of `schedule`
+    /// solved from the state of its snapshot tick and handed to the command law at its
+    /// available tick (a failure noted there), the controller's pieces as the image runs them
+    /// (`GainSolver`, `CommandLaw`), armed as the image is. With the same arithmetic on the
+    /// target and the host, this is the image's trajectory exactly. The states of every tick.
+    pub fn schedule_reference(
+        &self,
+        schedule: &[Delivery],
+        ticks: u64,
+    ) -> Result<Vec<[f64; SMS20_STATES]>, String> {
+        use controller::control::command::CommandLaw;
+        use controller::control::gain::Stamp;
+        use controller::control::gain_solver::GainSolver;
+        let (_, ctrl_model) = build_models(&SMS20, &self.scenario)?;
+        let config = plant_sim::run::controller_config::<SMS20_DOF, SMS20_STATES>(&self.scenario);
+        let mut solver = Box::new(
+            GainSolver::<SMS20_DOF, SMS20_STATES, 80>::new(ctrl_model, config)
+                .map_err(|e| format!("reference: {e:?}"))?,
+        );
+        let mut law = CommandLaw::<SMS20_DOF, SMS20_STATES>::new(command_options(&self.scenario))
+            .map_err(|e| format!("reference: {e:?}"))?;
+        let (mut plant, mut x) = self.plant()?;
+        let dt = plant.period();
+        let xs = |x: &[f64; SMS20_STATES]| SVector::<f64, SMS20_STATES>::from(*x);
+        let x0 = stacked(&x);
+        let at0 = Stamp { tick: 0, t: 0.0 };
+        if let Ok(lqr) = solver.arm(at0, &xs(&x0)) {
+            law.set_fallback(lqr);
+        }
+        if solver.solve(at0, &xs(&x0)).is_ok() {
+            if let Some(g) = solver.gain() {
+                law.accept(g);
+            }
+        }
+        let mut states: Vec<[f64; SMS20_STATES]> = Vec::with_capacity(ticks as usize + 1);
+        let mut next = 0;
+        let mut u = SVector::<f64, SMS20_DOF>::zeros();
+        for k in 0..ticks {
+            let xk = stacked(&x);
+            states.push(xk);
+            while let Some(d) = schedule.get(next).filter(|d| d.available_tick <= k) {
+                next += 1;
+                let s = d.snapshot_tick as usize;
+                let snap = states.get(s).ok_or("a snapshot after its delivery")?;
+                let at = Stamp {
+                    tick: d.snapshot_tick,
+                    t: d.snapshot_tick as f64 * dt,
+                };
+                // A failed solve of the image left the solver as it was (its state check failed
+                // first): it is only noted here.
+                let solved = d.published && solver.solve(at, &xs(snap)).is_ok();
+                match solver.gain().filter(|_| solved) {
+                    Some(g) => law.accept(g),
+                    None => law.note_failed_solve(),
+                }
+            }
+            law.command(
+                Stamp {
+                    tick: k,
+                    t: k as f64 * dt,
+                },
+                &xs(&xk),
+                &mut u,
+            );
+            x = plant
+                .step(&x, &u, dt)
+                .map_err(|e| format!("reference plant at tick {k}: {e}"))?;
+        }
+        states.push(stacked(&x));
+        Ok(states)
+    }
+}
+
 fn to_array<const K: usize>(v: &[f64]) -> Result<[f64; K], String> {
     v.try_into()
         .map_err(|_| format!("a vector of {} entries where {K} were due", v.len()))

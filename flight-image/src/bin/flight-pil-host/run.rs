@@ -5,9 +5,11 @@ use flight_image::pil::faults::{Fault, FaultPlan};
 use flight_image::pil::fifo::FifoLink;
 use flight_image::pil::plant::{Applied, SimPlant};
 use flight_image::pil::qemu::{self, Qemu, Target, TimeBase};
-use flight_image::pil::report::{self, FinalError, Summary};
+use flight_image::pil::realtime::RealSession;
+use flight_image::pil::report::{self, FinalError, RealBudget, Summary};
 use flight_image::pil::scenario::{max_abs_q_error, PilScenario};
 use flight_image::pil::session::{Spec, VirtualSession};
+use flight_image::pil::uart::{self, UartLink};
 use flight_image::{SMS20_DOF, SMS20_STATES};
 use serde_json::json;
 use std::io::Write;
@@ -65,7 +67,7 @@ pub fn run(args: &[String]) -> Result<bool, String> {
             .map(|s| Fault::parse(s, rate))
             .collect::<Result<_, _>>()?,
     };
-    let spec = Spec {
+    let mut spec = Spec {
         config: sc.config,
         period_ns,
         timer_unit_ns: unit,
@@ -77,25 +79,79 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         chunk_timeout: Duration::from_secs(120),
     };
     let hold_ticks: u32 = number(args, "--hold-ticks", 3)?;
+    let time_base = match flag(args, "--time-base").unwrap_or("virtual") {
+        "virtual" => TimeBase::Virtual,
+        "real" if spec.faults.faults.is_empty() => TimeBase::Real,
+        "real" => return Err("--fault: the faults run on the virtual time base".into()),
+        other => return Err(format!("--time-base {other:?}: virtual or real")),
+    };
+    if time_base == TimeBase::Real {
+        // The image's watchdog tick: 1 ms of its clock (its instructions, while it runs).
+        spec.period_ns = (1e9 / rate).round() as u64;
+    }
     let work = out.join("work");
+    let _ = std::fs::remove_dir_all(&work);
     std::fs::create_dir_all(&work).map_err(|e| format!("{}: {e}", work.display()))?;
 
     let (dynamics, x0) = sc.plant()?;
     let mut plant = SimPlant::new(dynamics, x0, hold_ticks);
-    let mut link = FifoLink::create(&work)?;
-    let mut qemu = Qemu(qemu::spawn(target, TimeBase::Virtual, &elf, &work, "none")?);
     let wall = Instant::now();
-    let rec = VirtualSession::new(&mut link, &mut qemu.0, &spec).run(&mut plant)?;
+    let (rec, real) = match time_base {
+        TimeBase::Virtual => {
+            let mut link = FifoLink::create(&work)?;
+            let mut qemu = Qemu(qemu::spawn(target, time_base, &elf, &work, "none")?);
+            let rec = VirtualSession::new(&mut link, &mut qemu.0, &spec).run(&mut plant)?;
+            (rec, None)
+        }
+        TimeBase::Real => {
+            let (listener, serial) = uart::listen(&work)?;
+            let mut qemu = Qemu(qemu::spawn(target, time_base, &elf, &work, &serial)?);
+            let mut link = UartLink::accept(&listener, &mut qemu.0, Duration::from_secs(30))?;
+            let (rec, fig) = RealSession::new(&mut link, &spec).run(&mut plant, rate)?;
+            (rec, Some(fig))
+        }
+    };
     let host_s = wall.elapsed().as_secs_f64();
 
-    let summary = report::summarize(&rec, period_ns, rate);
+    let (summary_period, budget) = match &real {
+        // A tick of host time is this many of the image's instructions.
+        Some(f) => (
+            (f.effective_mips * 1e6 / rate).max(1.0) as u64,
+            Some(RealBudget {
+                effective_mips: f.effective_mips,
+                budget_us: 0.5e6 / rate,
+            }),
+        ),
+        None => (period_ns, None),
+    };
+    let summary = report::summarize(&rec, summary_period, rate, budget);
     let (p, l) = report::two_rate_of(&summary.gain, rate);
     let reference = sc.two_rate_reference(p, l, spec.ticks)?;
     let last_image = plant_final(&plant, spec.ticks)?;
     let image_err = max_abs_q_error(&last_image, &sc.target_q);
     let ref_err = max_abs_q_error(reference.last().ok_or("no reference")?, &sc.target_q);
+    let scheduled = match (time_base, rec.schedule()) {
+        (TimeBase::Virtual, Some(sched)) => {
+            let xs = sc.schedule_reference(&sched, spec.ticks)?;
+            let mut states: Vec<[f64; SMS20_STATES]> =
+                plant.trajectory.iter().map(|r| r.x).collect();
+            states.push(last_image);
+            let dev = states
+                .iter()
+                .zip(&xs)
+                .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).abs()))
+                .fold(0.0f64, f64::max);
+            let err = max_abs_q_error(xs.last().ok_or("no reference")?, &sc.target_q);
+            Some((err, dev, states == xs))
+        }
+        _ => None,
+    };
     let final_error = FinalError {
         image: image_err,
+        schedule_reference: scheduled.map(|s| s.0),
+        schedule_difference: scheduled.map(|s| (image_err - s.0).abs() / s.0),
+        schedule_trajectory_max_abs_difference: scheduled.map(|s| s.1),
+        schedule_bit_identical: scheduled.map(|s| s.2),
         reference: ref_err,
         reference_period_ticks: p,
         reference_latency_ticks: l,
@@ -107,7 +163,12 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         hold_ticks,
     };
     let fault_outcomes = fault_check::outcomes(&spec.faults, &rec, rules);
-    let mut failures = checks(&summary, &final_error, spec.faults.faults.is_empty());
+    let mut failures = checks(
+        &summary,
+        &final_error,
+        spec.faults.faults.is_empty(),
+        time_base == TimeBase::Real,
+    );
     for o in &fault_outcomes {
         failures.extend(o.failures.iter().map(|e| format!("{}: {e}", o.fault)));
     }
@@ -117,7 +178,12 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let report = json!({
         "target": target.name(),
         "cpu": target.description(),
-        "time_base": "virtual: QEMU -icount shift=0,sleep=off (1 instruction per ns of virtual time); the plant in lock-step",
+        "time_base": match time_base {
+            TimeBase::Virtual => "virtual: QEMU -icount shift=0,sleep=off (1 instruction per ns of virtual time); the plant in lock-step",
+            TimeBase::Real => "real: QEMU -icount shift=0,sleep=on as fast as the host emulates; the plant at its rate in host time; the link the UART on a Unix socket",
+        },
+        "real_time": real,
+        "host_load": load_average(),
         "modelled_mips": mips,
         "tick_period_instructions": period_ns,
         "scenario": scenario_path.display().to_string(),
@@ -137,8 +203,28 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     for o in &fault_outcomes {
         println!("  fault {}: {}", o.fault, o.facts);
     }
-    print_summary(target, mips, &summary, &final_error, host_s, &failures);
+    if let Some(f) = &real {
+        println!(
+            "  real time base: effective {:.1} MIPS, round trip p50 {:.0} us, plant lateness p99.9 {:.0} us (load {})",
+            f.effective_mips,
+            f.round_trip_us.map_or(f64::NAN, |p| p.p50),
+            f.plant_lateness_us.map_or(f64::NAN, |p| p.p999),
+            load_average()
+        );
+    }
+    let base = match time_base {
+        TimeBase::Virtual => format!("{mips} MIPS (virtual time)"),
+        TimeBase::Real => "the host's emulation speed (real time)".to_string(),
+    };
+    print_summary(target, &base, &summary, &final_error, host_s, &failures);
     Ok(failures.is_empty())
+}
+
+/// The host's load average (1, 5, 15 min) during the run, for the real time base's figures.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
 }
 
 /// The plant's state after `ticks` ticks: the step of the last row from its state.
@@ -151,11 +237,13 @@ fn plant_final(plant: &SimPlant, ticks: u64) -> Result<[f64; SMS20_STATES], Stri
     Ok(s.x)
 }
 
-/// The verdict's checks (empty: pass).
-fn checks(s: &Summary, f: &FinalError, no_faults: bool) -> Vec<String> {
+/// The verdict's checks (empty: pass). On the real time base a late command is the host's
+/// unless the command task's own instructions at the effective rate exceed half a tick
+/// (`misses_not_injected` counts those).
+fn checks(s: &Summary, f: &FinalError, no_faults: bool, real: bool) -> Vec<String> {
     let mut out = Vec::new();
     let d = &s.deadlines;
-    if d.late > 0 {
+    if d.late > 0 && !real {
         out.push(format!("{} commands sent after their deadline", d.late));
     }
     if d.misses_not_injected > 0 {
@@ -164,15 +252,15 @@ fn checks(s: &Summary, f: &FinalError, no_faults: bool) -> Vec<String> {
             d.misses_not_injected
         ));
     }
-    let within = f.relative_difference.is_finite() && f.relative_difference <= f.limit;
-    if no_faults && !within {
-        out.push(format!(
-            "final error {:.4} is {:.1} % from the in-process two-rate law's {:.4} (limit {:.0} %)",
-            f.image,
-            100.0 * f.relative_difference,
-            f.reference,
-            100.0 * f.limit
-        ));
+    if let (true, Some(d), Some(r)) = (no_faults, f.schedule_difference, f.schedule_reference) {
+        if !(d.is_finite() && d <= f.limit) {
+            out.push(format!(
+                "final error {:.4} is {:.1} % from the in-process two-rate law's {r:.4} on the image's schedule (limit {:.0} %)",
+                f.image,
+                100.0 * d,
+                100.0 * f.limit
+            ));
+        }
     }
     out
 }
@@ -271,7 +359,7 @@ fn write_ticks(path: &Path, rec: &flight_image::pil::evidence::RunRecord) -> Res
 
 fn print_summary(
     target: Target,
-    mips: f64,
+    base: &str,
     s: &Summary,
     f: &FinalError,
     host_s: f64,
@@ -279,7 +367,7 @@ fn print_summary(
 ) {
     let d = &s.deadlines;
     println!(
-        "{} at {mips} MIPS (virtual time): {} states, {} answered on time ({} withheld), {} late, misses {:?}",
+        "{} at {base}: {} states, {} answered on time ({} withheld), {} late, misses {:?}",
         target.name(),
         d.states,
         d.answered_on_time,
@@ -314,9 +402,21 @@ fn print_summary(
             s.boots.first().map_or(0, |b| b.static_bytes)
         );
     }
+    if let (Some(r), Some(d), Some(dev), Some(same)) = (
+        f.schedule_reference,
+        f.schedule_difference,
+        f.schedule_trajectory_max_abs_difference,
+        f.schedule_bit_identical,
+    ) {
+        println!(
+            "  final max |q - q_ref| {:.5}; in-process law on the image's schedule {r:.5}: {:.2} % (trajectories {}; max |dx| {dev:.1e})",
+            f.image,
+            100.0 * d,
+            if same { "bit-identical" } else { "differ" }
+        );
+    }
     println!(
-        "  final max |q - q_ref| {:.5}; in-process two-rate law (P {}, L {}) {:.5}: {:.2} %",
-        f.image,
+        "  in-process two-rate law at one P {} and L {} (matched as the bridge matches them) {:.5}: {:.2} %",
         f.reference_period_ticks,
         f.reference_latency_ticks,
         f.reference,
