@@ -8,6 +8,7 @@
 //! * [`plant`], [`flight`], [`hil`]: the three programs `sms-plant`, `sms-flight`, `sms-hil`.
 //! * [`two_task`]: the two-task law (command and gain threads) and its one-thread two-rate
 //!   reference.
+//! * [`pil_law`]: the flight image on an emulated flight processor as the law (`--flight`).
 //! * [`sim`]: the in-process reference run and the trajectory file.
 //! * [`records`]: every file that crosses a process boundary, one typed definition each
 //!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
@@ -19,6 +20,7 @@ pub mod flight;
 pub mod hil;
 pub mod messages;
 pub mod model;
+pub mod pil_law;
 pub mod plant;
 pub mod plot;
 pub mod records;

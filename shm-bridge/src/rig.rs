@@ -47,6 +47,14 @@ pub struct RigArgs {
     /// publishing), rehearsing a slower flight computer (ms; 0: as fast as the host solves).
     #[arg(long, default_value_t = 0.0)]
     pub gain_min_ms: f64,
+    /// With a scenario: fly the flight image on an emulated processor, `qemu-m7` or
+    /// `qemu-a53`, instead of the host's two-task law (processor in the loop, real time base:
+    /// `crate::pil_law`).
+    #[arg(long)]
+    pub flight: Option<String>,
+    /// The flight image (default `target/<its target>/release/flight-pil`).
+    #[arg(long)]
+    pub flight_elf: Option<std::path::PathBuf>,
 }
 
 impl Default for RigArgs {
@@ -62,6 +70,8 @@ impl Default for RigArgs {
             scenario: None,
             law_tasks: LawTasks::Two,
             gain_min_ms: 0.0,
+            flight: None,
+            flight_elf: None,
         }
     }
 }
@@ -89,6 +99,12 @@ impl RigArgs {
         ];
         if let Some(s) = &self.scenario {
             args.push(format!("--scenario={}", s.display()));
+        }
+        if let Some(f) = &self.flight {
+            args.push(format!("--flight={f}"));
+        }
+        if let Some(e) = &self.flight_elf {
+            args.push(format!("--flight-elf={}", e.display()));
         }
         args
     }
@@ -164,6 +180,12 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
             args.gain_min_ms
         ));
     }
+    if let (Some(flight), Some(path)) = (&args.flight, &args.scenario) {
+        return pil_rig(args, flight, path);
+    }
+    if args.flight.is_some() {
+        return Err("--flight: needs a scenario (the flight image flies the 20-DoF robot)".into());
+    }
     if let Some(path) = &args.scenario {
         let r = crate::robot::build_robot(path, args.plan())?;
         return Ok(Rig {
@@ -206,6 +228,43 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
     })
 }
 
+/// The scenario's plant with the flight image on QEMU as the law (`--flight`).
+fn pil_rig(args: &RigArgs, flight: &str, path: &std::path::Path) -> Result<Rig, String> {
+    use flight_image::pil::qemu::Target;
+    let target = Target::parse(flight).map_err(|e| format!("--flight: {e}"))?;
+    let sc = flight_image::pil::scenario::PilScenario::load(path)?;
+    let r = crate::robot::build_robot(path, LawPlan::OneTask)?;
+    let elf = args.flight_elf.clone().unwrap_or_else(|| {
+        std::path::PathBuf::from(format!(
+            "target/{}/release/flight-pil",
+            target.rust_target()
+        ))
+    });
+    let plan = crate::pil_law::PilPlan {
+        target,
+        elf,
+        work: std::env::temp_dir().join(format!("sms-pil-{}", std::process::id())),
+        config: sc.config,
+        rate_hz: sc.rate_hz(),
+        q_limit: args.q_limit,
+        qd_limit: args.qd_limit,
+        max_gain_age_s: sc.scenario.max_gain_age_s,
+    };
+    Ok(Rig {
+        plant: Box::new(r.plant),
+        law: Box::new(crate::pil_law::PilLaw::new(plan, sc.scenario.tf)),
+        two_tasks: true,
+        limits: StateLimits::uniform(args.q_limit, args.qd_limit),
+        target_q: r.target_q,
+        joint_names: r.joint_names,
+        description: format!(
+            "{} on the flight image, {}",
+            r.description,
+            target.description()
+        ),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -230,6 +289,8 @@ mod tests {
             scenario: Some("scenarios/x.toml".into()),
             law_tasks: LawTasks::One,
             gain_min_ms: 20.0,
+            flight: Some("qemu-a53".into()),
+            flight_elf: Some("img.elf".into()),
         };
         let mut argv = vec!["x".to_string()];
         argv.extend(a.to_args());
@@ -237,6 +298,7 @@ mod tests {
         assert_eq!(Cli::parse_from(["x"]).rig, RigArgs::default());
         let a = RigArgs {
             scenario: None,
+            flight: None,
             ..a
         };
         let rig = build(&a).unwrap();

@@ -105,8 +105,14 @@ pub fn spawn(
         TimeBase::Real => "shift=0,sleep=on,align=off",
     };
     let m = target.machine();
-    Command::new(m[0])
-        .args(&m[1..])
+    let mut cmd = Command::new(m[0]);
+    // SAFETY: the hook only calls async-signal-safe system calls (sched_setscheduler,
+    // sched_setaffinity) between fork and exec.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        cmd.pre_exec(ordinary_scheduling);
+    }
+    cmd.args(&m[1..])
         .args(["-nographic", "-monitor", "none", "-serial", serial])
         .args(["-semihosting-config", "enable=on,target=native"])
         .args(["-icount", icount])
@@ -123,6 +129,25 @@ pub fn spawn(
                 m[0]
             )
         })
+}
+
+/// QEMU runs as an ordinary process on every CPU, whatever its parent is (`sms-flight` runs
+/// SCHED_FIFO pinned to one CPU: QEMU's threads would inherit both, and a busy emulator at the
+/// command task's priority on its CPU would starve it), and dies with its parent (a parent
+/// killed by a signal cannot drop its `Qemu`).
+fn ordinary_scheduling() -> std::io::Result<()> {
+    // SAFETY: plain system calls on the calling (child) process with valid arguments.
+    unsafe {
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+        let param = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
+        let mut all: libc::cpu_set_t = std::mem::zeroed();
+        for cpu in 0..libc::CPU_SETSIZE as usize {
+            libc::CPU_SET(cpu, &mut all);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &all);
+    }
+    Ok(())
 }
 
 /// A QEMU child killed (by its pid) and reaped when dropped.

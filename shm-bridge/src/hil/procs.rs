@@ -160,6 +160,11 @@ impl Launcher {
         for (tick, kind) in corrupt {
             cmd.arg("--corrupt").arg(format!("{tick}:{kind}"));
         }
+        if a.rig.flight.is_some() {
+            // The flight image boots and arms on an emulated processor (a cold solve of some
+            // 40 M instructions at tens of MIPS) before it answers the arming state.
+            cmd.arg("--connect-timeout-s").arg("300");
+        }
         cmd.args(self.rt_args(a.rt_priority + 1, 0));
         cmd.args(a.rig.to_args());
         cmd.stdin(Stdio::null())

@@ -16,6 +16,21 @@ fn num(v: &Value, path: &[&str]) -> String {
     }
 }
 
+/// The image's-schedule reference: its final error and the difference, or "bit-identical".
+fn schedule(f: &Value) -> String {
+    match (
+        f["schedule_reference"].as_f64(),
+        f["schedule_bit_identical"].as_bool(),
+    ) {
+        (Some(r), Some(true)) => format!("{r:.4}, bit-identical"),
+        (Some(r), _) => format!(
+            "{r:.4}, {:.2} %",
+            100.0 * f["schedule_difference"].as_f64().unwrap_or(f64::NAN)
+        ),
+        _ => "-".into(),
+    }
+}
+
 pub fn table(paths: &[String]) -> Result<bool, String> {
     let mut rows = Vec::new();
     for p in paths {
@@ -23,8 +38,8 @@ pub fn table(paths: &[String]) -> Result<bool, String> {
         let v: Value = serde_json::from_str(&text).map_err(|e| format!("{p}: {e}"))?;
         rows.push(v);
     }
-    println!("| target | MIPS | states | late | misses | command p50 / p99.9 / max (instr.) | solve p50 (instr.) | solve p50 (ticks) | gain age p50 / p99 / max (ticks) | fresh / held / fallback / safe | final error | two-rate law (P, L) | difference |");
-    println!("|---|---:|---:|---:|---:|---|---:|---:|---|---|---:|---|---:|");
+    println!("| target | MIPS | states | late | misses | command p50 / p99.9 / max (instr.) | solve p50 (instr.) | solve p50 (ticks) | gain age p50 / p99 / max (ticks) | fresh / held / fallback / safe | final error | in-process, image's schedule | one P, L (P, L) |");
+    println!("|---|---:|---:|---:|---:|---|---:|---:|---|---|---:|---|---|");
     for v in &rows {
         let s = &v["summary"];
         let c = |k: &str| num(s, &["command_instructions", k]);
@@ -32,7 +47,7 @@ pub fn table(paths: &[String]) -> Result<bool, String> {
         let g = |k: &str| num(s, &["gain", k]);
         let f = &v["final_error"];
         println!(
-            "| {} | {} | {} | {} | {} | {} / {} / {} | {} | {} | {} / {} / {} | {} / {} / {} / {} | {:.4} | {:.4} ({}, {}) | {:.2} % |",
+            "| {} | {} | {} | {} | {} | {} / {} / {} | {} | {} | {} / {} / {} | {} / {} / {} / {} | {:.4} | {} | {:.4}, {:.1} % ({}, {}) |",
             v["target"].as_str().unwrap_or("?"),
             num(v, &["modelled_mips"]),
             num(s, &["deadlines", "states"]),
@@ -51,10 +66,11 @@ pub fn table(paths: &[String]) -> Result<bool, String> {
             g("fallback_commands"),
             g("safe_commands"),
             f["image"].as_f64().unwrap_or(f64::NAN),
+            schedule(f),
             f["reference"].as_f64().unwrap_or(f64::NAN),
+            100.0 * f["relative_difference"].as_f64().unwrap_or(f64::NAN),
             f["reference_period_ticks"],
             f["reference_latency_ticks"],
-            100.0 * f["relative_difference"].as_f64().unwrap_or(f64::NAN),
         );
     }
     Ok(true)
