@@ -27,14 +27,14 @@ use std::time::{Duration, Instant};
 pub struct RealFigures {
     /// Instructions the emulated processor ran per us of host time, over the run.
     pub effective_mips: f64,
-    /// State sent to its command's arrival, us.
+    /// State sent to its command's arrival (late ones included), us.
     pub round_trip_us: Option<Percentiles>,
     /// The host's wake-up after each tick's time, us.
     pub plant_lateness_us: Option<Percentiles>,
     /// The command task's own time at the effective rate: its instructions / effective MIPS, us.
     pub command_task_us: Option<Percentiles>,
-    /// States not sent because QEMU had not yet read the previous one off the socket (the
-    /// emulated UART could not keep up: each would only have queued behind it).
+    /// States not sent because the image had not answered the last one sent yet (one state in
+    /// flight: a state sent behind one the emulated UART is still delivering would only queue).
     pub states_not_sent: u64,
 }
 
@@ -117,11 +117,12 @@ impl<'a> RealSession<'a> {
         })?;
         let figures = self.fly(plant, rate_hz)?;
         self.send(&Stop { reserved: 0 })?;
+        // Without `Final` the run's figures stand; the report says it is missing.
         let f = self.wait("Final", |f| match f {
             Arrived::Final(f) => Some(f),
             _ => None,
-        })?;
-        self.rec.final_record = Some(FinalFields::from(&f));
+        });
+        self.rec.final_record = f.ok().map(|f| FinalFields::from(&f));
         self.rec.host_decoder = DecoderFields::from(self.link.counts());
         Ok((self.rec, figures))
     }
@@ -135,6 +136,8 @@ impl<'a> RealSession<'a> {
         let mut pending: Option<(State, Instant)> = None;
         let mut last_solve = 0;
         let mut not_sent = 0u64;
+        let mut in_flight: Option<u64> = None;
+        let mut sent_at = std::collections::HashMap::new();
         for k in 0..=self.spec.ticks {
             let due = t0 + period * k as u32;
             let woke = wait_until(due);
@@ -143,6 +146,12 @@ impl<'a> RealSession<'a> {
             while let Some(f) = self.link.try_next() {
                 if let Arrived::Command(c, at) = f {
                     clocks.push((c.irq_clock_ns, at));
+                    if in_flight == Some(c.tick) {
+                        in_flight = None;
+                    }
+                    if let Some(sent) = sent_at.remove(&c.tick) {
+                        round_trip.push(at.duration_since(sent).as_secs_f64() * 1e6);
+                    }
                     if c.gain.solves != last_solve {
                         last_solve = c.gain.solves;
                         self.rec.solves.push(SolveRecord::of(&c.gain, 1, 0));
@@ -158,11 +167,8 @@ impl<'a> RealSession<'a> {
                     }
                 }
             }
-            if let Some((s, sent)) = pending.take() {
+            if let Some((s, _)) = pending.take() {
                 let on_time = answer.is_some_and(|(_, at)| at <= due);
-                if let Some((_, at)) = answer {
-                    round_trip.push(at.duration_since(sent).as_secs_f64() * 1e6);
-                }
                 let a = match answer {
                     Some((c, _))
                         if on_time && c.status == SMS20_OK && c.check == crate::link::check::OK =>
@@ -193,12 +199,14 @@ impl<'a> RealSession<'a> {
             let p = plant.state();
             let mut st: State = zeroed();
             (st.tick, st.t, st.x) = (p.tick, p.t, p.x);
-            if self.link.queued() > 0 {
+            if in_flight.is_some() {
                 not_sent += 1;
                 pending = Some((st, Instant::now()));
                 continue;
             }
             self.send(&st)?;
+            sent_at.insert(st.tick, Instant::now());
+            in_flight = Some(st.tick);
             pending = Some((st, Instant::now()));
         }
         let mut f = figures(&clocks, &round_trip, &lateness, &self.rec);

@@ -105,19 +105,6 @@ impl UartLink {
         })
     }
 
-    /// Bytes written to the socket that QEMU has not read yet (SIOCOUTQ).
-    pub fn queued(&self) -> usize {
-        use std::os::fd::AsRawFd;
-        let mut n: libc::c_int = 0;
-        // SAFETY: SIOCOUTQ (= TIOCOUTQ) writes one int.
-        let r = unsafe { libc::ioctl(self.stream.as_raw_fd(), libc::TIOCOUTQ, &mut n) };
-        if r == 0 {
-            n.max(0) as usize
-        } else {
-            0
-        }
-    }
-
     pub fn send(&mut self, bytes: &[u8]) -> Result<(), String> {
         self.stream
             .write_all(bytes)

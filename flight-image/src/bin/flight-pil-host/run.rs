@@ -242,6 +242,9 @@ fn plant_final(plant: &SimPlant, ticks: u64) -> Result<[f64; SMS20_STATES], Stri
 /// (`misses_not_injected` counts those).
 fn checks(s: &Summary, f: &FinalError, no_faults: bool, real: bool) -> Vec<String> {
     let mut out = Vec::new();
+    if s.final_record.is_none() {
+        out.push("the image sent no Final (its stacks and counters are missing)".into());
+    }
     let d = &s.deadlines;
     if d.late > 0 && !real {
         out.push(format!("{} commands sent after their deadline", d.late));

@@ -189,10 +189,13 @@ pub extern "C" fn irq_dispatch() {
             }
         }
         INTID_UART => {
+            // Cleared first, then drained: QEMU's PL011 raises its receive interrupt when the
+            // FIFO fills to its trigger level, so a clear after the drain could drop the
+            // interrupt of bytes that came during it, and the link would stall.
+            uart::clear_interrupt();
             while let Some(b) = uart::read_byte() {
                 crate::command::on_rx(b);
             }
-            uart::clear_interrupt();
         }
         1023 => return,
         _ => {}
