@@ -256,3 +256,109 @@ fn outcome(fault: &Fault, rec: &RunRecord, r: Rules) -> FaultOutcome {
 pub fn outcomes(plan: &FaultPlan, rec: &RunRecord, rules: Rules) -> Vec<FaultOutcome> {
     plan.faults.iter().map(|f| outcome(f, rec, rules)).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pil::evidence::{CommandFields, LinkFields, TickRecord};
+    use crate::pil::faults::{RxFault, TxFault};
+
+    fn command(k: u64, chk: u32, u: f64) -> CommandFields {
+        CommandFields {
+            tick: k,
+            check: chk,
+            check_index: -1,
+            status: if chk == check::OK {
+                SMS20_OK
+            } else {
+                SMS20_ERR_STEP
+            },
+            mode: if chk == check::OK { 0 } else { SMS20_MODE_SAFE },
+            error: 0,
+            error_index: -1,
+            gain_state: SMS20_GAIN_FRESH,
+            gain_age_ticks: 2,
+            instructions_to_seal: 9_000,
+            previous_instructions: 12_000,
+            link: LinkFields::default(),
+            max_abs_u: u,
+        }
+    }
+
+    /// Ticks 0-19; the link down over 5-14 (timeout 3: the image's safe command from tick 8);
+    /// the plant holding `held` ticks after tick 5, then safe.
+    fn link_loss_run(held: usize, safe_from: u64) -> RunRecord {
+        let ticks = (0..20u64)
+            .map(|k| {
+                let cut = (5..15).contains(&k);
+                let c = if !cut {
+                    Some(command(k, check::OK, 1.0))
+                } else if k >= safe_from {
+                    Some(command(4, check::LINK_LOST, 0.0))
+                } else {
+                    None
+                };
+                let applied = match k {
+                    _ if !cut => Applied::Command,
+                    _ if ((k - 5) as usize) < held => Applied::Held,
+                    _ => Applied::Safe,
+                };
+                TickRecord {
+                    tick: k,
+                    t: k as f64 * 1e-3,
+                    rx_fault: if cut { RxFault::Cut } else { RxFault::None },
+                    tx_fault: if cut { TxFault::Cut } else { TxFault::None },
+                    deadline_ns: Some(k * 1_000_000),
+                    sent_ns: Some(k * 1_000_000 + 1),
+                    on_time: Some(true),
+                    command: c,
+                    delivered: !cut,
+                    applied,
+                }
+            })
+            .collect();
+        RunRecord {
+            ticks,
+            ..RunRecord::default()
+        }
+    }
+
+    #[test]
+    fn a_lost_link_is_checked_against_the_rules() {
+        let plan = FaultPlan {
+            faults: vec![Fault::parse("link-lost@0.005:0.010", 1000.0).unwrap()],
+        };
+        let rules = Rules {
+            link_timeout_ticks: 3,
+            hold_ticks: 3,
+        };
+        let ok = outcomes(&plan, &link_loss_run(3, 8), rules);
+        assert_eq!(ok[0].failures, Vec::<String>::new(), "{:?}", ok[0].facts);
+        assert_eq!(ok[0].facts["reaction_ticks"], 3);
+        // The image late with its safe command, or the plant holding too long: both caught.
+        let late = outcomes(&plan, &link_loss_run(3, 10), rules);
+        assert_eq!(late[0].failures.len(), 2, "{:?}", late[0].failures);
+        let held = outcomes(&plan, &link_loss_run(4, 8), rules);
+        assert_eq!(held[0].failures.len(), 1, "{:?}", held[0].failures);
+    }
+
+    #[test]
+    fn a_bad_state_needs_the_safe_command_with_its_entry() {
+        let plan = FaultPlan {
+            faults: vec![Fault::parse("range-state@0.002", 1000.0).unwrap()],
+        };
+        let rules = Rules {
+            link_timeout_ticks: 3,
+            hold_ticks: 3,
+        };
+        let mut rec = link_loss_run(0, 99);
+        rec.ticks.truncate(5);
+        let mut c = command(2, check::OUT_OF_RANGE, 0.0);
+        c.check_index = RANGE_ENTRY as i32;
+        rec.ticks[2].command = Some(c);
+        assert!(outcomes(&plan, &rec, rules)[0].failures.is_empty());
+        c.max_abs_u = 0.5;
+        rec.ticks[2].command = Some(c);
+        assert_eq!(outcomes(&plan, &rec, rules)[0].failures.len(), 1);
+    }
+}

@@ -279,3 +279,119 @@ pub fn two_rate_of(g: &GainSummary, rate_hz: f64) -> (u64, u64) {
     let latency = (mean_age - (period as f64 - 1.0) / 2.0).round().max(0.0) as u64;
     (period, latency)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pil::evidence::{CommandFields, LinkFields};
+
+    fn tick(
+        k: u64,
+        rx: RxFault,
+        tx: TxFault,
+        on_time: Option<bool>,
+        delivered: bool,
+    ) -> TickRecord {
+        TickRecord {
+            tick: k,
+            t: k as f64 * 1e-3,
+            rx_fault: rx,
+            tx_fault: tx,
+            deadline_ns: on_time.map(|_| k * 1_000_000),
+            sent_ns: on_time.map(|_| k * 1_000_000 + 10_000),
+            on_time,
+            command: Some(CommandFields {
+                tick: k,
+                check: 0,
+                check_index: -1,
+                status: 0,
+                mode: 0,
+                error: 0,
+                error_index: -1,
+                gain_state: SMS20_GAIN_FRESH,
+                gain_age_ticks: 3,
+                instructions_to_seal: 9_000,
+                previous_instructions: 12_000,
+                link: LinkFields::default(),
+                max_abs_u: 1.0,
+            }),
+            delivered,
+            applied: if delivered {
+                Applied::Command
+            } else {
+                Applied::Held
+            },
+        }
+    }
+
+    /// Each tick without a valid answer gets the cause its record shows, rule by rule; only
+    /// the ones no injected fault explains count against the image.
+    #[test]
+    fn misses_are_attributed_rule_by_rule() {
+        let ticks = [
+            tick(0, RxFault::None, TxFault::None, Some(true), true),
+            tick(1, RxFault::Cut, TxFault::Cut, Some(true), false),
+            tick(2, RxFault::Corrupt(100), TxFault::None, Some(true), false),
+            tick(3, RxFault::None, TxFault::Corrupt(100), Some(true), false),
+            tick(
+                4,
+                RxFault::Inject(crate::link::inject::RESET),
+                TxFault::None,
+                Some(true),
+                false,
+            ),
+            tick(5, RxFault::None, TxFault::None, None, false),
+            tick(6, RxFault::None, TxFault::None, Some(false), false),
+            tick(7, RxFault::None, TxFault::None, Some(true), false),
+        ];
+        let d = deadlines(&ticks, None);
+        let causes: Vec<_> = d.misses.iter().map(|m| (m.tick, m.cause)).collect();
+        assert_eq!(
+            causes,
+            [
+                (1, MissCause::LinkCut),
+                (2, MissCause::StateCorrupted),
+                (3, MissCause::CommandCorrupted),
+                (4, MissCause::ImageReset),
+                (5, MissCause::ImageReset),
+                (6, MissCause::Compute),
+                (7, MissCause::Unexplained),
+            ]
+        );
+        assert_eq!(d.misses_not_injected, 2);
+        assert_eq!((d.states, d.answered_on_time, d.late), (7, 1, 1));
+        // Real time base: a late answer is the image's only when its own instructions at the
+        // effective rate exceed the budget (9,000 instructions at 10 MIPS: 900 us > 500 us).
+        let slow = RealBudget {
+            effective_mips: 10.0,
+            budget_us: 500.0,
+        };
+        let fast = RealBudget {
+            effective_mips: 100.0,
+            ..slow
+        };
+        assert_eq!(cause(&ticks[6], Some(slow)), MissCause::Compute);
+        assert_eq!(cause(&ticks[6], Some(fast)), MissCause::HostLateness);
+    }
+
+    /// The bridge's matching of P and L: P = rate / gains per s, L = mean age - (P - 1) / 2.
+    #[test]
+    fn two_rate_schedule_is_matched_as_the_bridge_matches_it() {
+        let mut g = GainSummary {
+            solves: 0,
+            published: 0,
+            failed: 0,
+            instructions: None,
+            duration_ticks: None,
+            gains_per_s: 100.0,
+            age_ticks: Percentiles::of(&[10.0, 14.0]),
+            fresh_commands: 0,
+            held_commands: 0,
+            fallback_commands: 0,
+            safe_commands: 0,
+        };
+        assert_eq!(two_rate_of(&g, 1000.0), (10, 8));
+        g.gains_per_s = 0.0;
+        assert_eq!(two_rate_of(&g, 1000.0), (1, 12));
+    }
+}
