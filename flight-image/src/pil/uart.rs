@@ -16,8 +16,10 @@ use std::time::{Duration, Instant};
 /// The socket's name in the working directory.
 pub const SOCKET: &str = "uart.sock";
 
-/// A frame from the image and when its last byte arrived.
+/// A frame from the image and when its last byte arrived (a few per tick: their size does not
+/// matter).
 #[derive(Clone, Copy, Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum Arrived {
     Hello(Hello),
     Ready(Ready),

@@ -1,11 +1,12 @@
 //! `flight-pil-host run`: one closed-loop run on the virtual time base, its report and checks.
 
+use flight_image::pil::evidence::RunRecord;
 use flight_image::pil::fault_check::{self, Rules};
 use flight_image::pil::faults::{Fault, FaultPlan};
 use flight_image::pil::fifo::FifoLink;
 use flight_image::pil::plant::{Applied, SimPlant};
 use flight_image::pil::qemu::{self, Qemu, Target, TimeBase};
-use flight_image::pil::realtime::RealSession;
+use flight_image::pil::realtime::{RealFigures, RealSession};
 use flight_image::pil::report::{self, FinalError, RealBudget, Summary};
 use flight_image::pil::scenario::{max_abs_q_error, PilScenario};
 use flight_image::pil::session::{Spec, VirtualSession};
@@ -44,18 +45,30 @@ fn number<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Resu
     }
 }
 
-pub fn run(args: &[String]) -> Result<bool, String> {
+/// What `run` was asked to do.
+struct Options {
+    target: Target,
+    elf: PathBuf,
+    scenario_path: PathBuf,
+    out: PathBuf,
+    mips: f64,
+    duration: f64,
+    time_base: TimeBase,
+    hold_ticks: u32,
+    spec: Spec,
+    sc: PilScenario,
+}
+
+fn options(args: &[String]) -> Result<Options, String> {
     let target = Target::parse(required(args, "--target")?)?;
-    let elf = PathBuf::from(required(args, "--elf")?);
-    let scenario_path = PathBuf::from(required(args, "--scenario")?);
-    let out = PathBuf::from(required(args, "--out")?);
     let mips: f64 = number(args, "--mips", 500.0)?;
+    let scenario_path = PathBuf::from(required(args, "--scenario")?);
     let sc = PilScenario::load(&scenario_path)?;
     let rate = sc.rate_hz();
     let duration: f64 = number(args, "--duration", sc.scenario.duration)?;
-    let period_ns = (mips * 1e6 / rate).round() as u64;
     let unit = target.timer_unit_ns();
-    if !(mips.is_finite() && mips > 0.0) || !period_ns.is_multiple_of(unit) {
+    let mut period_ns = (mips * 1e6 / rate).round() as u64;
+    if !(mips.is_finite() && mips > 0.0 && period_ns.is_multiple_of(unit)) {
         return Err(format!(
             "--mips {mips}: the tick of {period_ns} instructions is not a multiple of the {}'s timer unit ({unit} ns)",
             target.name()
@@ -67,7 +80,17 @@ pub fn run(args: &[String]) -> Result<bool, String> {
             .map(|s| Fault::parse(s, rate))
             .collect::<Result<_, _>>()?,
     };
-    let mut spec = Spec {
+    let time_base = match flag(args, "--time-base").unwrap_or("virtual") {
+        "virtual" => TimeBase::Virtual,
+        "real" if faults.faults.is_empty() => TimeBase::Real,
+        "real" => return Err("--fault: the faults run on the virtual time base".into()),
+        other => return Err(format!("--time-base {other:?}: virtual or real")),
+    };
+    if time_base == TimeBase::Real {
+        // The image's watchdog tick: 1 ms of its clock (its instructions, while it runs).
+        period_ns = (1e9 / rate).round() as u64;
+    }
+    let spec = Spec {
         config: sc.config,
         period_ns,
         timer_unit_ns: unit,
@@ -78,61 +101,65 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         faults,
         chunk_timeout: Duration::from_secs(120),
     };
-    let hold_ticks: u32 = number(args, "--hold-ticks", 3)?;
-    let time_base = match flag(args, "--time-base").unwrap_or("virtual") {
-        "virtual" => TimeBase::Virtual,
-        "real" if spec.faults.faults.is_empty() => TimeBase::Real,
-        "real" => return Err("--fault: the faults run on the virtual time base".into()),
-        other => return Err(format!("--time-base {other:?}: virtual or real")),
-    };
-    if time_base == TimeBase::Real {
-        // The image's watchdog tick: 1 ms of its clock (its instructions, while it runs).
-        spec.period_ns = (1e9 / rate).round() as u64;
-    }
-    let work = out.join("work");
+    Ok(Options {
+        target,
+        elf: PathBuf::from(required(args, "--elf")?),
+        scenario_path,
+        out: PathBuf::from(required(args, "--out")?),
+        mips,
+        duration,
+        time_base,
+        hold_ticks: number(args, "--hold-ticks", 3)?,
+        spec,
+        sc,
+    })
+}
+
+/// QEMU started, the run flown on its time base: the record, the real time base's figures,
+/// the plant, the host's seconds.
+fn fly(o: &Options) -> Result<(RunRecord, Option<RealFigures>, SimPlant, f64), String> {
+    let work = o.out.join("work");
     let _ = std::fs::remove_dir_all(&work);
     std::fs::create_dir_all(&work).map_err(|e| format!("{}: {e}", work.display()))?;
-
-    let (dynamics, x0) = sc.plant()?;
-    let mut plant = SimPlant::new(dynamics, x0, hold_ticks);
+    let (dynamics, x0) = o.sc.plant()?;
+    let mut plant = SimPlant::new(dynamics, x0, o.hold_ticks);
     let wall = Instant::now();
-    let (rec, real) = match time_base {
+    let (rec, real) = match o.time_base {
         TimeBase::Virtual => {
             let mut link = FifoLink::create(&work)?;
-            let mut qemu = Qemu(qemu::spawn(target, time_base, &elf, &work, "none")?);
-            let rec = VirtualSession::new(&mut link, &mut qemu.0, &spec).run(&mut plant)?;
+            let mut qemu = Qemu(qemu::spawn(o.target, o.time_base, &o.elf, &work, "none")?);
+            let rec = VirtualSession::new(&mut link, &mut qemu.0, &o.spec).run(&mut plant)?;
             (rec, None)
         }
         TimeBase::Real => {
             let (listener, serial) = uart::listen(&work)?;
-            let mut qemu = Qemu(qemu::spawn(target, time_base, &elf, &work, &serial)?);
+            let mut qemu = Qemu(qemu::spawn(o.target, o.time_base, &o.elf, &work, &serial)?);
             let mut link = UartLink::accept(&listener, &mut qemu.0, Duration::from_secs(30))?;
-            let (rec, fig) = RealSession::new(&mut link, &spec).run(&mut plant, rate)?;
+            let (rec, fig) =
+                RealSession::new(&mut link, &o.spec).run(&mut plant, o.sc.rate_hz())?;
             (rec, Some(fig))
         }
     };
-    let host_s = wall.elapsed().as_secs_f64();
+    Ok((rec, real, plant, wall.elapsed().as_secs_f64()))
+}
 
-    let (summary_period, budget) = match &real {
-        // A tick of host time is this many of the image's instructions.
-        Some(f) => (
-            (f.effective_mips * 1e6 / rate).max(1.0) as u64,
-            Some(RealBudget {
-                effective_mips: f.effective_mips,
-                budget_us: 0.5e6 / rate,
-            }),
-        ),
-        None => (period_ns, None),
-    };
-    let summary = report::summarize(&rec, summary_period, rate, budget);
-    let (p, l) = report::two_rate_of(&summary.gain, rate);
-    let reference = sc.two_rate_reference(p, l, spec.ticks)?;
-    let last_image = plant_final(&plant, spec.ticks)?;
+/// The image's final error beside the in-process two-task law: on the image's own schedule
+/// (virtual time base, one boot) and at one matched P and L.
+fn final_error(
+    o: &Options,
+    rec: &RunRecord,
+    plant: &SimPlant,
+    summary: &Summary,
+) -> Result<FinalError, String> {
+    let (sc, ticks) = (&o.sc, o.spec.ticks);
+    let (p, l) = report::two_rate_of(&summary.gain, sc.rate_hz());
+    let reference = sc.two_rate_reference(p, l, ticks)?;
+    let last_image = plant_final(plant, ticks)?;
     let image_err = max_abs_q_error(&last_image, &sc.target_q);
     let ref_err = max_abs_q_error(reference.last().ok_or("no reference")?, &sc.target_q);
-    let scheduled = match (time_base, rec.schedule()) {
+    let scheduled = match (o.time_base, rec.schedule()) {
         (TimeBase::Virtual, Some(sched)) => {
-            let xs = sc.schedule_reference(&sched, spec.ticks)?;
+            let xs = sc.schedule_reference(&sched, ticks)?;
             let mut states: Vec<[f64; SMS20_STATES]> =
                 plant.trajectory.iter().map(|r| r.x).collect();
             states.push(last_image);
@@ -146,7 +173,7 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         }
         _ => None,
     };
-    let final_error = FinalError {
+    Ok(FinalError {
         image: image_err,
         schedule_reference: scheduled.map(|s| s.0),
         schedule_difference: scheduled.map(|s| (image_err - s.0).abs() / s.0),
@@ -157,40 +184,60 @@ pub fn run(args: &[String]) -> Result<bool, String> {
         reference_latency_ticks: l,
         relative_difference: (image_err - ref_err).abs() / ref_err,
         limit: FINAL_ERROR_LIMIT,
+    })
+}
+
+pub fn run(args: &[String]) -> Result<bool, String> {
+    let o = options(args)?;
+    let rate = o.sc.rate_hz();
+    let (rec, real, plant, host_s) = fly(&o)?;
+    let (summary_period, budget) = match &real {
+        // A tick of host time is this many of the image's instructions.
+        Some(f) => (
+            (f.effective_mips * 1e6 / rate).max(1.0) as u64,
+            Some(RealBudget {
+                effective_mips: f.effective_mips,
+                budget_us: 0.5e6 / rate,
+            }),
+        ),
+        None => (o.spec.period_ns, None),
     };
+    let summary = report::summarize(&rec, summary_period, rate, budget);
+    let final_error = final_error(&o, &rec, &plant, &summary)?;
     let rules = Rules {
-        link_timeout_ticks: spec.link_timeout_ticks,
-        hold_ticks,
+        link_timeout_ticks: o.spec.link_timeout_ticks,
+        hold_ticks: o.hold_ticks,
     };
-    let fault_outcomes = fault_check::outcomes(&spec.faults, &rec, rules);
+    let fault_outcomes = fault_check::outcomes(&o.spec.faults, &rec, rules);
     let mut failures = checks(
         &summary,
         &final_error,
-        spec.faults.faults.is_empty(),
-        time_base == TimeBase::Real,
+        o.spec.faults.faults.is_empty(),
+        o.time_base == TimeBase::Real,
     );
-    for o in &fault_outcomes {
-        failures.extend(o.failures.iter().map(|e| format!("{}: {e}", o.fault)));
+    for f in &fault_outcomes {
+        failures.extend(f.failures.iter().map(|e| format!("{}: {e}", f.fault)));
     }
+    let out = &o.out;
     write_trajectory(&out.join("trajectory.csv"), &plant)?;
     write_solves(&out.join("solves.csv"), &rec)?;
     write_ticks(&out.join("ticks.csv"), &rec)?;
     let report = json!({
-        "target": target.name(),
-        "cpu": target.description(),
-        "time_base": match time_base {
+        "target": o.target.name(),
+        "cpu": o.target.description(),
+        "time_base": match o.time_base {
             TimeBase::Virtual => "virtual: QEMU -icount shift=0,sleep=off (1 instruction per ns of virtual time); the plant in lock-step",
             TimeBase::Real => "real: QEMU -icount shift=0,sleep=on as fast as the host emulates; the plant at its rate in host time; the link the UART on a Unix socket",
         },
         "real_time": real,
         "host_load": load_average(),
-        "modelled_mips": mips,
-        "tick_period_instructions": period_ns,
-        "scenario": scenario_path.display().to_string(),
-        "duration_s": duration,
-        "ticks": spec.ticks,
+        "modelled_mips": o.mips,
+        "tick_period_instructions": o.spec.period_ns,
+        "scenario": o.scenario_path.display().to_string(),
+        "duration_s": o.duration,
+        "ticks": o.spec.ticks,
         "host_seconds": host_s,
-        "faults": spec.faults,
+        "faults": o.spec.faults,
         "fault_outcomes": fault_outcomes,
         "summary": summary,
         "final_error": final_error,
@@ -200,8 +247,8 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("report.json"), text + "\n")
         .map_err(|e| format!("{}: {e}", out.display()))?;
-    for o in &fault_outcomes {
-        println!("  fault {}: {}", o.fault, o.facts);
+    for f in &fault_outcomes {
+        println!("  fault {}: {}", f.fault, f.facts);
     }
     if let Some(f) = &real {
         println!(
@@ -212,11 +259,11 @@ pub fn run(args: &[String]) -> Result<bool, String> {
             load_average()
         );
     }
-    let base = match time_base {
-        TimeBase::Virtual => format!("{mips} MIPS (virtual time)"),
+    let base = match o.time_base {
+        TimeBase::Virtual => format!("{} MIPS (virtual time)", o.mips),
         TimeBase::Real => "the host's emulation speed (real time)".to_string(),
     };
-    print_summary(target, &base, &summary, &final_error, host_s, &failures);
+    print_summary(o.target, &base, &summary, &final_error, host_s, &failures);
     Ok(failures.is_empty())
 }
 
