@@ -16,7 +16,7 @@ use crate::messages::{health, Health, DOF};
 use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
 use flight_image::link::{encode, frame_len, Arm, Payload, Start, State, Stop, TIME_BASE_REAL};
-use flight_image::link::{Command, LinkConfig};
+use flight_image::link::{Command, LinkConfig, Ready};
 use flight_image::pil::qemu::{self, Qemu, Target, TimeBase};
 use flight_image::pil::uart::{self, Arrived, UartLink};
 use flight_image::record::zeroed;
@@ -95,7 +95,7 @@ impl PilLaw {
     }
 
     /// Start QEMU, boot and arm the image on the state `x0` at `t0`.
-    fn boot(&mut self, t0: f64, x0: [f64; 2 * DOF]) -> Result<Running, String> {
+    fn boot(&mut self, t0: f64, x0: [f64; 2 * DOF]) -> Result<(Running, Ready), String> {
         let p = &self.plan;
         let _ = std::fs::remove_dir_all(&p.work);
         std::fs::create_dir_all(&p.work).map_err(|e| format!("{}: {e}", p.work.display()))?;
@@ -145,7 +145,7 @@ impl PilLaw {
                 first_tick_clock_ns: 0,
             },
         )?;
-        Ok(r)
+        Ok((r, ready))
     }
 
     fn tick_of(&self, t: f64) -> u64 {
@@ -240,20 +240,30 @@ fn state_vector(q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; 2 * DOF] {
 }
 
 impl FlightLaw for PilLaw {
-    /// Arming, before the clock runs: QEMU started, the image booted and armed on this state.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
+    /// Arming, before the clock runs: QEMU started, the image booted and armed on this state
+    /// (`sms20_two_task_arm`: the LQR fallback, then the first gain). An image that booted but
+    /// whose arming failed flies on (its fallback or its held gain), and the error says so.
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
         if self.run.is_some() {
-            return;
+            return Ok(());
         }
-        match self.boot(t, state_vector(q, qd)) {
-            Ok(r) => self.run = Some(r),
-            Err(e) => eprintln!("sms-flight: the flight image did not arm: {e}"),
+        let (run, ready) = self
+            .boot(t, state_vector(q, qd))
+            .map_err(|e| format!("the flight image did not arm: {e}"))?;
+        self.run = Some(run);
+        match ready.arm_status {
+            SMS20_OK => Ok(()),
+            s => Err(format!(
+                "the flight image's sms20_two_task_arm failed (status {s}): no fallback or no first gain"
+            )),
         }
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
         if self.run.is_none() {
-            self.prepare(t, q, qd);
+            if let Err(e) = self.prepare(t, q, qd) {
+                eprintln!("sms-flight: {e}");
+            }
         }
         let tick = self.tick_of(t);
         let mut s: State = zeroed();

@@ -35,7 +35,7 @@ pub use records::*;
 /// The sync word that starts every frame.
 pub const SYNC: [u8; 4] = [0x1A, 0xCF, 0xFC, 0x1D];
 /// The frame layout and the records of this module; a receiver refuses other versions.
-pub const LINK_VERSION: u8 = 1;
+pub const LINK_VERSION: u8 = 2;
 /// Bytes before the payload, and after it.
 pub const HEADER: usize = 12;
 pub const TRAILER: usize = 4;

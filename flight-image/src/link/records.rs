@@ -142,8 +142,8 @@ pub struct Hello {
     pub static_bytes: u64,
 }
 
-/// Image -> host: the outcome of arming (`sms20_two_task_init`, `sms20_two_task_arm`, the
-/// first gain solve of the arming state).
+/// Image -> host: the outcome of arming (`sms20_two_task_init`, then `sms20_two_task_arm`: the
+/// LQR fallback and the first gain, the cold solve of the arming state).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ready {
@@ -152,17 +152,13 @@ pub struct Ready {
     pub config_error: i32,
     pub config_error_index: i32,
     pub arm_status: i32,
-    pub solve_status: i32,
-    pub reserved: u32,
     pub clock_ns: u64,
     pub init_instructions: u64,
     pub arm_instructions: u64,
-    pub solve_instructions: u64,
-    /// Stack high-water marks (painting) of the boot exchange and `sms20_two_task_init`, of
-    /// `sms20_two_task_arm`, of the first `sms20_gain_solve`, bytes from the stack's top.
+    /// Stack high-water marks (painting) of the boot exchange and `sms20_two_task_init`, and
+    /// of `sms20_two_task_arm`, bytes from the stack's top.
     pub init_stack_bytes: u64,
     pub arm_stack_bytes: u64,
-    pub solve_stack_bytes: u64,
 }
 
 /// `Command::check`: what the command task made of the state.
@@ -295,7 +291,7 @@ const _: () = assert!(size_of::<Start>() == 16);
 const _: () = assert!(size_of::<State>() == 16 + 8 * SMS20_STATES + 8);
 const _: () = assert!(size_of::<Stop>() == 8);
 const _: () = assert!(size_of::<Hello>() == 32);
-const _: () = assert!(size_of::<Ready>() == 80);
+const _: () = assert!(size_of::<Ready>() == 56);
 const _: () = assert!(size_of::<LinkCounters>() == 32);
 const _: () = assert!(size_of::<GainReport>() == 72);
 const _: () = assert!(size_of::<Command>() == 8 + 8 * SMS20_DOF + 112 + 16 + 16 + 32 + 72);

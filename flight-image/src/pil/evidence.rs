@@ -170,13 +170,11 @@ pub struct BootRecord {
     pub init_status: i32,
     pub config_error: i32,
     pub arm_status: i32,
-    pub solve_status: i32,
     pub init_instructions: u64,
+    /// `sms20_two_task_arm`: the LQR fallback and the first (cold) gain.
     pub arm_instructions: u64,
-    pub solve_instructions: u64,
     pub init_stack_bytes: u64,
     pub arm_stack_bytes: u64,
-    pub solve_stack_bytes: u64,
 }
 
 impl BootRecord {
@@ -191,13 +189,10 @@ impl BootRecord {
             init_status: ready.init_status,
             config_error: ready.config_error,
             arm_status: ready.arm_status,
-            solve_status: ready.solve_status,
             init_instructions: ready.init_instructions,
             arm_instructions: ready.arm_instructions,
-            solve_instructions: ready.solve_instructions,
             init_stack_bytes: ready.init_stack_bytes,
             arm_stack_bytes: ready.arm_stack_bytes,
-            solve_stack_bytes: ready.solve_stack_bytes,
         }
     }
 }

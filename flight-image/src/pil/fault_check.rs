@@ -135,10 +135,10 @@ fn reset(rec: &RunRecord, a: u64, r: Rules, f: &mut Vec<String>) -> Value {
         f.push("no boot after the reset".into());
         return Value::Null;
     };
-    if [b.init_status, b.arm_status, b.solve_status] != [SMS20_OK; 3] {
+    if [b.init_status, b.arm_status] != [SMS20_OK; 2] {
         f.push(format!(
-            "re-arming failed: init {}, arm {}, solve {}",
-            b.init_status, b.arm_status, b.solve_status
+            "re-arming failed: init {}, arm {}",
+            b.init_status, b.arm_status
         ));
     }
     let back = resumed(rec, a + 1);
@@ -151,8 +151,7 @@ fn reset(rec: &RunRecord, a: u64, r: Rules, f: &mut Vec<String>) -> Value {
     let plant = plant_held_then_safe(rec, a, b.first_tick, r.hold_ticks, f);
     json!({ "boot": b.boot, "arm_tick": b.arm_tick, "rejoin_tick": b.first_tick,
             "gap_ticks": b.first_tick - a, "reset_to_rejoin_ns": b.reset_to_first_tick_ns,
-            "arm_instructions": b.arm_instructions, "solve_instructions": b.solve_instructions,
-            "plant": plant })
+            "arm_instructions": b.arm_instructions, "plant": plant })
 }
 
 /// Failed solves: from the first failure's report until a solve succeeds again, the command

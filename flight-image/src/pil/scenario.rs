@@ -113,14 +113,13 @@ impl PilScenario {
         )?;
         let (mut plant, mut x) = self.plant()?;
         let dt = plant.period();
-        let xs = |x: &State<SMS20_DOF>| SVector::<f64, SMS20_STATES>::from(stacked(x));
-        law.arm(0.0, &xs(&x))
+        law.arm(0.0, &x)
             .map_err(|e| format!("reference arming: {e:?}"))?;
         let mut out = Vec::with_capacity(ticks as usize + 1);
         let mut u = SVector::<f64, SMS20_DOF>::zeros();
         for k in 0..ticks {
             out.push(stacked(&x));
-            law.step(k as f64 * dt, &xs(&x), &mut u);
+            law.step(k as f64 * dt, &x, &mut u);
             x = plant
                 .step(&x, &u, dt)
                 .map_err(|e| format!("reference plant at tick {k}: {e}"))?;
@@ -150,6 +149,7 @@ impl PilScenario {
         schedule: &[Delivery],
         ticks: u64,
     ) -> Result<Vec<[f64; SMS20_STATES]>, String> {
+        use controller::control::arming;
         use controller::control::command::CommandLaw;
         use controller::control::gain::Stamp;
         use controller::control::gain_solver::GainSolver;
@@ -163,16 +163,12 @@ impl PilScenario {
             .map_err(|e| format!("reference: {e:?}"))?;
         let (mut plant, mut x) = self.plant()?;
         let dt = plant.period();
-        let xs = |x: &[f64; SMS20_STATES]| SVector::<f64, SMS20_STATES>::from(*x);
-        let x0 = stacked(&x);
-        let at0 = Stamp { tick: 0, t: 0.0 };
-        if let Ok(lqr) = solver.arm(at0, &xs(&x0)) {
-            law.set_fallback(lqr);
-        }
-        if solver.solve(at0, &xs(&x0)).is_ok() {
-            if let Some(g) = solver.gain() {
-                law.accept(g);
-            }
+        let xs = |x: &[f64; SMS20_STATES]| {
+            State::<SMS20_DOF>::from_vector(&SVector::<f64, SMS20_STATES>::from(*x))
+        };
+        // As the image arms (`sms20_two_task_arm`); a failure leaves what it got, as there.
+        if let Ok(state) = x.check(Stamp { tick: 0, t: 0.0 }) {
+            let _ = arming::arm(&mut solver, &mut law, state);
         }
         let mut states: Vec<[f64; SMS20_STATES]> = Vec::with_capacity(ticks as usize + 1);
         let mut next = 0;
@@ -190,20 +186,22 @@ impl PilScenario {
                 };
                 // A failed solve of the image left the solver as it was (its state check failed
                 // first): it is only noted here.
-                let solved = d.published && solver.solve(at, &xs(snap)).is_ok();
+                let snap = xs(snap);
+                let solved =
+                    d.published && snap.check(at).and_then(|state| solver.solve(state)).is_ok();
                 match solver.gain().filter(|_| solved) {
                     Some(g) => law.accept(g),
                     None => law.note_failed_solve(),
                 }
             }
-            law.command(
-                Stamp {
-                    tick: k,
-                    t: k as f64 * dt,
-                },
-                &xs(&xk),
-                &mut u,
-            );
+            let now = Stamp {
+                tick: k,
+                t: k as f64 * dt,
+            };
+            let _ = match x.check(now) {
+                Ok(state) => law.command(state, &mut u),
+                Err(e) => law.safe_command(now, e, &mut u),
+            };
             x = plant
                 .step(&x, &u, dt)
                 .map_err(|e| format!("reference plant at tick {k}: {e}"))?;

@@ -5,8 +5,8 @@
 //! - Boot (thread mode, interrupts off): the clock from the reset vector, the stacks painted,
 //!   the link opened (`transport.rs`: the virtual time base's pipes, else the UART), `Hello`;
 //!   `Arm` (the configuration, the arming state, the limits) -> `sms20_two_task_init` into the
-//!   static slot, `sms20_two_task_arm` (the LQR fallback at the arming state) and the first
-//!   `sms20_gain_solve` (the cold solve of the arming state, published) -> `Ready`; `Start`
+//!   static slot, `sms20_two_task_arm` (the controller's one arming: the LQR fallback at the
+//!   arming state, then its cold solve, the command's first gain) -> `Ready`; `Start`
 //!   -> the command task's interrupts on.
 //! - The command task (`command.rs`): interrupt handlers, one priority above thread mode.
 //! - The gain task (`gain.rs`): thread mode, solving continuously from the newest snapshot.
@@ -43,8 +43,8 @@ mod transport;
 use core::mem::MaybeUninit;
 use flight_image::link::{Arm, Final, FrameReader, Hello, Ready, Start, LINK_VERSION, MAX_FRAME};
 use flight_image::{
-    sms20_gain_solve, sms20_two_task_arm, sms20_two_task_init, Sms20Config, Sms20ConfigError,
-    Sms20GainHealth, Sms20TwoTask, SMS20_OK,
+    sms20_two_task_arm, sms20_two_task_init, Sms20Config, Sms20ConfigError, Sms20GainHealth,
+    Sms20TwoTask, SMS20_OK,
 };
 
 /// The two-task controller's slot: a static section, as a flight framework would place it.
@@ -108,15 +108,11 @@ fn boot() -> Result<(u64, u64), &'static [u8]> {
         config_error: 0,
         config_error_index: -1,
         arm_status: -1,
-        solve_status: -1,
-        reserved: 0,
         clock_ns: 0,
         init_instructions: 0,
         arm_instructions: 0,
-        solve_instructions: 0,
         init_stack_bytes: 0,
         arm_stack_bytes: 0,
-        solve_stack_bytes: 0,
     };
     let mut armed = Armed {
         x0: [0.0; flight_image::SMS20_STATES],
@@ -127,7 +123,7 @@ fn boot() -> Result<(u64, u64), &'static [u8]> {
     configure(time_base, &mut ready, &mut armed)?;
     ready.init_stack_bytes = stack::thread_high_water();
     if ready.init_status == SMS20_OK {
-        arm_and_solve(&armed, &mut ready);
+        arm(&armed, &mut ready);
     }
     ready.clock_ns = platform::clock_ns();
     transport::send_frame(2, &ready)?;
@@ -190,25 +186,17 @@ fn receive_arm(
     Ok(())
 }
 
-/// The LQR fallback and the first gain (the cold solve of the arming state), each counted.
+/// Arming (the LQR fallback and the first gain, the cold solve of the arming state), counted.
 #[inline(never)]
-fn arm_and_solve(a: &Armed, ready: &mut Ready) {
+fn arm(a: &Armed, ready: &mut Ready) {
     // SAFETY: every field is an integer or a float: zero is a value of each.
     let mut gh: Sms20GainHealth = unsafe { core::mem::zeroed() };
-    let x = a.x0.as_ptr();
     stack::repaint_thread();
     let i1 = platform::instructions();
     // SAFETY: the slot was initialised; no task runs yet; x0 and gh are live.
-    ready.arm_status = unsafe { sms20_two_task_arm(slot(), a.tick0, a.t0, x, &mut gh) };
-    let i2 = platform::instructions();
+    ready.arm_status = unsafe { sms20_two_task_arm(slot(), a.tick0, a.t0, a.x0.as_ptr(), &mut gh) };
+    ready.arm_instructions = platform::instructions() - i1;
     ready.arm_stack_bytes = stack::thread_high_water();
-    stack::repaint_thread();
-    let i3 = platform::instructions();
-    // SAFETY: as above.
-    ready.solve_status = unsafe { sms20_gain_solve(slot(), a.tick0, a.t0, x, &mut gh) };
-    ready.solve_instructions = platform::instructions() - i3;
-    ready.solve_stack_bytes = stack::thread_high_water();
-    ready.arm_instructions = i2 - i1;
 }
 
 /// The host's `Start`.
