@@ -4,8 +4,8 @@
 # two-rate law, then flies every fault on each target (scripts/pil-targets.sh). Virtual time
 # (QEMU -icount): the checks do not depend on the machine's speed or load. QEMU runs are its
 # own children, stopped by the harness.
-# Wall time on the 2-core development VM (loaded): about 1 min once the flight-targets step has
-# built the controller for both targets.
+# Wall time on the 2-core development VM: 2 min 5 s with the images rebuilt (load about 8),
+# 1 min 16 s with everything built (load about 6).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source .ci/lib.sh
