@@ -12,37 +12,14 @@
 //! | `nan-state@T`, `inf-state@T`, `range-state@T` | the plant publishes one corrupted state at T |
 
 use crate::messages::StateMsg;
+use crate::records::Corruption;
 
-/// Ways to corrupt one published state (fault injection; the plant's own state is untouched).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Corruption {
-    /// A NaN in a position.
-    Nan,
-    /// An infinity in a velocity.
-    Inf,
-    /// A position far outside the controller's accepted range.
-    #[serde(rename = "range")]
-    OutOfRange,
-}
-
-impl Corruption {
-    /// Name used on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Corruption::Nan => "nan",
-            Corruption::Inf => "inf",
-            Corruption::OutOfRange => "range",
-        }
-    }
-
-    /// Corrupts the published copy of a state.
-    pub fn apply(self, m: &mut StateMsg) {
-        match self {
-            Corruption::Nan => m.q[3] = f64::NAN,
-            Corruption::Inf => m.qd[7] = f64::INFINITY,
-            Corruption::OutOfRange => m.q[0] = 1.0e9,
-        }
+/// Corrupts the published copy of a state (the plant's own state is untouched).
+pub fn corrupt(m: &mut StateMsg, kind: Corruption) {
+    match kind {
+        Corruption::Nan => m.q[3] = f64::NAN,
+        Corruption::Inf => m.qd[7] = f64::INFINITY,
+        Corruption::OutOfRange => m.q[0] = 1.0e9,
     }
 }
 

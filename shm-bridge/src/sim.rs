@@ -1,62 +1,15 @@
 //! The in-process reference: the same plant and the same law, called in the same order as over
-//! the bridge, without processes or clocks. Also the trajectory file both sides write.
+//! the bridge, without processes or clocks, and the comparison of a bridge trajectory with it.
 //!
-//! Tick semantics (shared by `sms-plant` and [`simulate`]): state `x_k` at `t_k = k dt` is
+//! Tick semantics (shared by `sms-plant` and [`simulate`]; the rows are
+//! [`crate::records::TrajectoryRow`]): state `x_k` at `t_k = k dt` is
 //! published; the command `u_k` computed from it is held over `[t_k, t_{k+1})`; the plant applies
 //! it at tick `k + 1` (the command "answers the previous tick"), producing `x_{k+1}`. A run of
 //! `ticks` steps has `ticks + 1` states and `ticks` commands.
 
 use crate::messages::{Health, DOF};
 use crate::model::{guarded_step, FlightLaw, PlantModel, SafeCommand, StateLimits};
-use std::fmt::Write as _;
-use std::path::Path;
-
-/// Where the command applied over a step came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum CommandSource {
-    /// The controller's answer to the previous state, in time and valid.
-    Fresh = 0,
-    /// No answer in time; the last valid command was held (`--hold-ticks`).
-    Hold = 1,
-    /// No answer in time; the safe command was applied.
-    SafeMissing = 2,
-    /// The answer withheld its command (rejected state, law error); the safe command was applied.
-    SafeInvalid = 3,
-    /// No command applied after this state (last state of the run).
-    Final = 4,
-}
-
-impl CommandSource {
-    /// From the numeric code in the trajectory and timing files.
-    pub fn from_code(c: u8) -> Option<CommandSource> {
-        Some(match c {
-            0 => CommandSource::Fresh,
-            1 => CommandSource::Hold,
-            2 => CommandSource::SafeMissing,
-            3 => CommandSource::SafeInvalid,
-            4 => CommandSource::Final,
-            _ => return None,
-        })
-    }
-}
-
-/// One state of a trajectory and the command held after it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrajectoryRow {
-    /// Simulated time, `k as f64 * dt`.
-    pub t: f64,
-    /// Positions.
-    pub q: [f64; DOF],
-    /// Velocities.
-    pub qd: [f64; DOF],
-    /// Command applied over the following step (zeros on the last row).
-    pub u: [f64; DOF],
-    /// Where `u` came from.
-    pub source: CommandSource,
-    /// Health flags of the controller step that produced `u` (0 if none).
-    pub health: u32,
-}
+use crate::records::{CommandSource, Comparison, TrajectoryRow};
 
 /// Runs `ticks` steps of plant and law in process, with the bridge's rules: the law runs through
 /// [`guarded_step`]; a withheld command is replaced by `safe`.
@@ -176,89 +129,6 @@ pub fn replay(
     Ok(rows)
 }
 
-/// Writes a trajectory as CSV: `t, q0.., qd0.., u0.., source, health`. Numbers are written in
-/// Rust's shortest round-trip form, so reading the file back gives the same bits.
-pub fn write_trajectory_csv(path: &Path, rows: &[TrajectoryRow]) -> std::io::Result<()> {
-    let mut s = String::with_capacity(rows.len() * 1300 + 1000);
-    s.push('t');
-    for p in ["q", "qd", "u"] {
-        for i in 0..DOF {
-            let _ = write!(s, ",{p}{i}");
-        }
-    }
-    s.push_str(",source,health\n");
-    for r in rows {
-        let _ = write!(s, "{:?}", r.t);
-        for v in r.q.iter().chain(r.qd.iter()).chain(r.u.iter()) {
-            let _ = write!(s, ",{v:?}");
-        }
-        let _ = writeln!(s, ",{},{}", r.source as u8, r.health);
-    }
-    std::fs::write(path, s)
-}
-
-/// Reads a file written by [`write_trajectory_csv`].
-pub fn read_trajectory_csv(path: &Path) -> Result<Vec<TrajectoryRow>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut rows = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 1 + 3 * DOF + 2 {
-            return Err(format!(
-                "{}:{}: expected {} fields",
-                path.display(),
-                n + 1,
-                3 * DOF + 3
-            ));
-        }
-        let num = |s: &str| -> Result<f64, String> {
-            s.parse::<f64>()
-                .map_err(|e| format!("{}:{}: `{s}`: {e}", path.display(), n + 1))
-        };
-        let mut q = [0.0; DOF];
-        let mut qd = [0.0; DOF];
-        let mut u = [0.0; DOF];
-        for i in 0..DOF {
-            q[i] = num(f[1 + i])?;
-            qd[i] = num(f[1 + DOF + i])?;
-            u[i] = num(f[1 + 2 * DOF + i])?;
-        }
-        let code: u8 = f[1 + 3 * DOF]
-            .parse()
-            .map_err(|e| format!("{}:{}: source: {e}", path.display(), n + 1))?;
-        rows.push(TrajectoryRow {
-            t: num(f[0])?,
-            q,
-            qd,
-            u,
-            source: CommandSource::from_code(code)
-                .ok_or_else(|| format!("{}:{}: bad source {code}", path.display(), n + 1))?,
-            health: f[2 + 3 * DOF]
-                .parse()
-                .map_err(|e| format!("{}:{}: health: {e}", path.display(), n + 1))?,
-        });
-    }
-    Ok(rows)
-}
-
-/// Result of comparing a bridge trajectory with the in-process one.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Comparison {
-    /// Rows compared: up to and including the first row whose command was not `Fresh` in the
-    /// bridge run (after it the two runs legitimately differ), or all rows.
-    pub compared_rows: usize,
-    /// Rows in the bridge trajectory.
-    pub bridge_rows: usize,
-    /// Whether every bridge command was `Fresh` (then the whole run must match).
-    pub all_fresh: bool,
-    /// First compared row where any number differs in its bits.
-    pub first_difference_row: Option<usize>,
-    /// Largest absolute difference over the compared rows (q, qd and the commands).
-    pub max_abs_diff: f64,
-    /// No bit differs over the compared rows.
-    pub bitwise_equal: bool,
-}
-
 /// Compares a bridge trajectory with the in-process one (see [`Comparison`]). The last compared
 /// row's command is skipped when it was not `Fresh` (the in-process run had a fresh one).
 pub fn compare(bridge: &[TrajectoryRow], reference: &[TrajectoryRow]) -> Comparison {
@@ -340,6 +210,7 @@ fn compare_rows(
 mod tests {
     use super::*;
     use crate::model::{DoubleIntegrators, PdLaw};
+    use crate::records::{read_trajectory_csv, write_trajectory_csv};
 
     /// The PD loop on unit-mass double integrators under exact zero-order hold is the linear
     /// recursion x_{k+1} = Phi x_k, Phi = [[1 - kp dt^2/2, dt - kd dt^2/2], [-kp dt, 1 - kd dt]].

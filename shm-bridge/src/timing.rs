@@ -4,7 +4,7 @@
 //! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, so a late wake-up does not shift the grid
 //! (iceoryx2's WaitSet interval would round the period up to whole milliseconds).
 
-use serde::{Deserialize, Serialize};
+use crate::records::RtReport;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Current `CLOCK_MONOTONIC` time in nanoseconds.
@@ -90,27 +90,6 @@ pub struct RtRequest {
     pub lock_memory: bool,
     /// Pin the process to this CPU.
     pub cpu: Option<usize>,
-}
-
-/// What the real-time set-up achieved; each entry is "ok", "not requested" or the error.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RtReport {
-    /// Scheduling policy result.
-    pub sched_fifo: String,
-    /// mlockall result.
-    pub mlockall: String,
-    /// CPU affinity result.
-    pub cpu_affinity: String,
-}
-
-impl RtReport {
-    /// A one-line summary for stderr.
-    pub fn summary(&self) -> String {
-        format!(
-            "SCHED_FIFO: {}; mlockall: {}; CPU pinning: {}",
-            self.sched_fifo, self.mlockall, self.cpu_affinity
-        )
-    }
 }
 
 fn errno_string() -> String {

@@ -10,9 +10,9 @@ use crate::messages::{
     command_service_name, flight_node_name, plant_node_name, state_ready_event_name,
     state_service_name, CommandMsg, StateMsg,
 };
+use crate::records::{CleanupReport, NodeEntry};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// The iceoryx2 service variant used: inter-process, single-threaded ports.
 pub type Svc = ipc::Service;
@@ -217,17 +217,6 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
     })
 }
 
-/// One node seen in iceoryx2's node list.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NodeEntry {
-    /// Node name ("" when its details are unreadable).
-    pub name: String,
-    /// Process id recorded by the node.
-    pub pid: i64,
-    /// "alive", "dead", "inaccessible" or "undefined".
-    pub state: String,
-}
-
 /// Lists all iceoryx2 nodes on this machine (default configuration).
 pub fn list_nodes() -> Result<Vec<NodeEntry>, String> {
     let mut out = Vec::new();
@@ -261,23 +250,6 @@ fn details(
         ),
         None => (String::new(), -1, state),
     }
-}
-
-/// What the start-up cleanup found and did.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct CleanupReport {
-    /// Dead nodes found (any owner).
-    pub dead_nodes_found: usize,
-    /// Of those, nodes of this rehearsal's prefix.
-    pub dead_nodes_with_prefix: usize,
-    /// Dead nodes whose resources were removed.
-    pub removed: usize,
-    /// Dead nodes whose removal failed (reason in `errors`).
-    pub failed: usize,
-    /// Names of the removed nodes of this prefix.
-    pub removed_names: Vec<String>,
-    /// Failure messages.
-    pub errors: Vec<String>,
 }
 
 /// Removes the stale resources of every dead iceoryx2 node (`Node::list` +

@@ -6,10 +6,9 @@
 //! machine has two cores.
 
 use serde_json::Value;
+use shm_bridge::records::{read_trajectory_csv, CommandSource};
 use shm_bridge::rig::{build, RigArgs};
-use shm_bridge::sim::{
-    compare, compare_full, read_trajectory_csv, replay, simulate, CommandSource,
-};
+use shm_bridge::sim::{compare, compare_full, replay, simulate};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Mutex;

@@ -11,9 +11,12 @@
 
 use serde_json::Value;
 use shm_bridge::messages::robot_bits as bits;
-use shm_bridge::records::{read_json, read_timing_csv, FlightStats, HilReport};
+use shm_bridge::records::{
+    read_json, read_timing_csv, read_trajectory_csv, CommandSource, FlightStats, HilReport,
+    TrajectoryRow,
+};
 use shm_bridge::rig::{build, build_two_rate, RigArgs};
-use shm_bridge::sim::{read_trajectory_csv, simulate, CommandSource};
+use shm_bridge::sim::simulate;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
@@ -252,6 +255,6 @@ fn two_rate_law_at_every_tick_is_the_per_tick_law() {
     assert!(worst < 1e-9, "largest difference {worst}");
     // And a slower renewal is a different law: the comparison can fail.
     let slow = run(build_two_rate(&args, 20, 5).unwrap());
-    let last = |t: &[shm_bridge::sim::TrajectoryRow]| t.last().unwrap().qd[0];
+    let last = |t: &[TrajectoryRow]| t.last().unwrap().qd[0];
     assert_ne!(last(&per_tick), last(&slow));
 }

@@ -9,9 +9,9 @@ use super::{FlightArgs, WaitMode};
 use crate::messages::{health, status, CommandMsg, Health, StateMsg, DOF};
 use crate::model::{guarded_step, FlightLaw, StateLimits};
 use crate::records::{
-    FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState,
+    FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState, RtReport,
 };
-use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, thread_cpu_ns, RtReport};
+use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, thread_cpu_ns};
 use crate::transport::{FlightPorts, StateListener};
 
 /// Poll interval once a state is overdue.

@@ -113,7 +113,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
         rec.rejected.len()
     );
     if let Some(path) = &args.stats {
-        write_json(path, &control.stats(&args, rt, exit, gain_task))?;
+        write_json(path, &control.stats(&args, rt, exit, gain_task)).map_err(|e| e.to_string())?;
     }
     drop(control);
     drop(ports);

@@ -3,8 +3,8 @@
 
 use crate::records::{
     FlightExit, FlightStats, GainTaskStats, LawTasks, PlantLost, PlantRecovered, RejectedState,
+    RtReport,
 };
-use crate::timing::RtReport;
 use plant_sim::stats::Percentiles;
 
 /// A loop iteration that starts this much later than planned is recorded as a stall.

@@ -10,15 +10,15 @@ use crate::flight::WaitMode;
 use crate::messages::DOF;
 use crate::model::SafeCommand;
 use crate::records::{
-    read_json_if_present, read_timing_csv, FlightStats, GainTaskStats, PlantStats,
+    read_json_if_present, read_timing_csv, read_trajectory_csv, CleanupReport, FlightStats,
+    GainTaskStats, NodeEntry, PlantStats, TrajectoryRow,
 };
 use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
 use crate::rig::{build, build_two_rate, Rig, RigArgs};
-use crate::sim::{read_trajectory_csv, simulate, TrajectoryRow};
+use crate::sim::simulate;
 use crate::timing::{now_ns, sleep_ns};
 use crate::transport::{
     alive_nodes_with_prefix, cleanup_dead_nodes, nodes_with_prefix, quiet_iceoryx_logs,
-    CleanupReport, NodeEntry,
 };
 use procs::{parse_cpus, Launcher, Proc, Procs};
 use std::path::{Path, PathBuf};
@@ -513,12 +513,12 @@ fn collect(
     }
     let plant_stats: Option<PlantStats> = read_stats(&a.out.join("plant-stats.json"));
     let timing = if a.out.join("timing.csv").exists() {
-        read_timing_csv(&a.out.join("timing.csv"))?
+        read_timing_csv(&a.out.join("timing.csv")).map_err(|e| e.to_string())?
     } else {
         vec![]
     };
     let traj = if a.out.join("trajectory.csv").exists() {
-        read_trajectory_csv(&a.out.join("trajectory.csv"))?
+        read_trajectory_csv(&a.out.join("trajectory.csv")).map_err(|e| e.to_string())?
     } else {
         vec![]
     };

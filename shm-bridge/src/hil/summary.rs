@@ -17,7 +17,7 @@ pub(super) fn write_and_print(
     an: &Analysis,
 ) -> Result<(), String> {
     let report_path = a.out.join("hil-report.json");
-    an.report.write(&report_path)?;
+    an.report.write(&report_path).map_err(|e| e.to_string())?;
     let png = a.out.join("latency.png");
     if !a.no_plot {
         let title = format!(

@@ -19,12 +19,12 @@
 mod inbox;
 mod ticks;
 
-use crate::faults::Corruption;
 use crate::messages::{health, status, StateMsg};
 use crate::model::SafeCommand;
-use crate::records::{write_json, write_timing_csv, PlantExit, PlantStats};
+use crate::records::{
+    write_json, write_timing_csv, write_trajectory_csv, Corruption, PlantExit, PlantStats,
+};
 use crate::rig::{build, RigArgs};
-use crate::sim::write_trajectory_csv;
 use crate::timing::{
     install_stop_handler, now_ns, setup_realtime, sleep_ns, stop_requested, RtRequest,
 };
@@ -290,9 +290,8 @@ fn connect_and_arm(
 }
 
 fn write_outputs(args: &PlantArgs, run: &TickLoop, stats: &PlantStats) -> Result<(), String> {
-    let traj_path = args.out.join("trajectory.csv");
-    write_trajectory_csv(&traj_path, run.trajectory())
-        .map_err(|e| format!("{}: {e}", traj_path.display()))?;
-    write_timing_csv(&args.out.join("timing.csv"), run.timing())?;
-    write_json(&args.out.join("plant-stats.json"), stats)
+    write_trajectory_csv(&args.out.join("trajectory.csv"), run.trajectory())
+        .map_err(|e| e.to_string())?;
+    write_timing_csv(&args.out.join("timing.csv"), run.timing()).map_err(|e| e.to_string())?;
+    write_json(&args.out.join("plant-stats.json"), stats).map_err(|e| e.to_string())
 }

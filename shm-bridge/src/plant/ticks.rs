@@ -5,12 +5,14 @@
 
 use super::inbox::{Inbox, Pending};
 use super::{publish, PlantArgs};
-use crate::faults::Corruption;
+use crate::faults::corrupt;
 use crate::messages::{all_finite, status, StateMsg, DOF};
 use crate::model::{PlantModel, SafeCommand};
-use crate::records::{CorruptionRecord, PlantExit, PlantStats, SmallestMargins, TimingRow};
-use crate::sim::{CommandSource, TrajectoryRow};
-use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, RtReport};
+use crate::records::{
+    CommandSource, Corruption, CorruptionRecord, PlantExit, PlantStats, RtReport, SmallestMargins,
+    TimingRow, TrajectoryRow,
+};
+use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested};
 use crate::transport::PlantPorts;
 
 /// The fixed numbers of the clock.
@@ -297,7 +299,7 @@ impl TickLoop {
             pub_ns: 0,
         };
         if let Some(&(_, c)) = self.corrupt.iter().find(|(tick, _)| *tick == k) {
-            c.apply(&mut msg);
+            corrupt(&mut msg, c);
             self.corruptions.push(CorruptionRecord { tick: k, kind: c });
         }
         let pub_ns = publish(ports, msg)?;

@@ -1,6 +1,6 @@
 //! `flight-N.json`: what one `sms-flight` process recorded, written at its exit.
 
-use crate::timing::RtReport;
+use super::RtReport;
 use plant_sim::stats::Percentiles;
 use serde::{Deserialize, Serialize};
 

@@ -2,10 +2,7 @@
 //! [`crate::report`] for how each number is found) and read by its summary, the tests and
 //! scripts. The key names are the file's interface: `README.md` and the tests name them.
 
-use super::GainTaskStats;
-use crate::sim::Comparison;
-use crate::timing::RtReport;
-use crate::transport::{CleanupReport, NodeEntry};
+use super::{GainTaskStats, RecordError, RtReport};
 use plant_sim::stats::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -471,6 +468,52 @@ pub struct HilReport {
     pub verdict: Vec<String>,
 }
 
+/// Result of comparing a bridge trajectory with the in-process one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Rows compared: up to and including the first row whose command was not `Fresh` in the
+    /// bridge run (after it the two runs legitimately differ), or all rows.
+    pub compared_rows: usize,
+    /// Rows in the bridge trajectory.
+    pub bridge_rows: usize,
+    /// Whether every bridge command was `Fresh` (then the whole run must match).
+    pub all_fresh: bool,
+    /// First compared row where any number differs in its bits.
+    pub first_difference_row: Option<usize>,
+    /// Largest absolute difference over the compared rows (q, qd and the commands).
+    pub max_abs_diff: f64,
+    /// No bit differs over the compared rows.
+    pub bitwise_equal: bool,
+}
+
+/// One node seen in iceoryx2's node list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NodeEntry {
+    /// Node name ("" when its details are unreadable).
+    pub name: String,
+    /// Process id recorded by the node.
+    pub pid: i64,
+    /// "alive", "dead", "inaccessible" or "undefined".
+    pub state: String,
+}
+
+/// What the start-up cleanup found and did.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CleanupReport {
+    /// Dead nodes found (any owner).
+    pub dead_nodes_found: usize,
+    /// Of those, nodes of this rehearsal's prefix.
+    pub dead_nodes_with_prefix: usize,
+    /// Dead nodes whose resources were removed.
+    pub removed: usize,
+    /// Dead nodes whose removal failed (reason in `errors`).
+    pub failed: usize,
+    /// Names of the removed nodes of this prefix.
+    pub removed_names: Vec<String>,
+    /// Failure messages.
+    pub errors: Vec<String>,
+}
+
 /// The final error of a two-task run beside the in-process run of the same law at two rates:
 /// the gain renewed every `gain_period_ticks` from the state `gain_latency_ticks` earlier, both
 /// chosen from the bridge's own gain record. The gain's age over the bridge depends on
@@ -493,12 +536,12 @@ pub struct TwoRateComparison {
 
 impl HilReport {
     /// Reads `hil-report.json`.
-    pub fn read(path: &Path) -> Result<HilReport, String> {
+    pub fn read(path: &Path) -> Result<HilReport, RecordError> {
         super::read_json(path)
     }
 
     /// Writes `hil-report.json`.
-    pub fn write(&self, path: &Path) -> Result<(), String> {
+    pub fn write(&self, path: &Path) -> Result<(), RecordError> {
         super::write_json(path, self)
     }
 }

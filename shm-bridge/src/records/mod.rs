@@ -7,47 +7,56 @@
 //! | `flight-N.json` | `sms-flight` | `sms-hil`'s report, tests | [`FlightStats`] |
 //! | `timing.csv` | `sms-plant` | `sms-hil`'s report, tests | [`TimingRow`] |
 //! | `hil-report.json` | `sms-hil` | its summary, tests, scripts | [`HilReport`] |
+//! | `trajectory.csv` | `sms-plant`, `sms-hil` (in-process runs) | `sms-hil`'s report, tests | [`TrajectoryRow`] |
 //!
-//! `trajectory.csv` is [`crate::sim::TrajectoryRow`] (shared with the in-process reference run).
+//! This folder is the ground floor: it imports nothing of the bridge but the message size
+//! [`crate::messages::DOF`], and every other room reads and writes through it.
 
+mod error;
 mod flight_stats;
 mod hil_report;
 mod plant_stats;
+mod realtime;
 mod timing_csv;
+mod trajectory_csv;
 
+pub use error::{RecordError, RowProblem};
 pub use flight_stats::{
     FlightExit, FlightStats, GainTaskStats, LawTasks, PlantLost, PlantRecovered, RejectedState,
     WaitMode,
 };
 pub use hil_report::{
-    AnswerTiming, ControllerEntry, ControllerFaultOutcome, CorruptStateOutcome, FaultOutcome,
-    FaultReport, FinalError, HilReport, KillAllOutcome, MissCause, MissCounts, MissDetail,
-    MissReason, MissingCommands, PlantKillOutcome, PlantOverruns, RealtimeSummary, ResumeOutcome,
-    SafeCommands, TwoRateComparison,
+    AnswerTiming, CleanupReport, Comparison, ControllerEntry, ControllerFaultOutcome,
+    CorruptStateOutcome, FaultOutcome, FaultReport, FinalError, HilReport, KillAllOutcome,
+    MissCause, MissCounts, MissDetail, MissReason, MissingCommands, NodeEntry, PlantKillOutcome,
+    PlantOverruns, RealtimeSummary, ResumeOutcome, SafeCommands, TwoRateComparison,
 };
-pub use plant_stats::{CorruptionRecord, LateCommand, PlantExit, PlantStats, SmallestMargins};
+pub use plant_stats::{
+    Corruption, CorruptionRecord, LateCommand, PlantExit, PlantStats, SmallestMargins,
+};
+pub use realtime::RtReport;
 pub use timing_csv::{read_timing_csv, write_timing_csv, TimingRow};
+pub use trajectory_csv::{read_trajectory_csv, write_trajectory_csv, CommandSource, TrajectoryRow};
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::Path;
 
 /// Writes `value` as pretty JSON to `path`.
-pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), String> {
-    let text =
-        serde_json::to_string_pretty(value).map_err(|e| format!("{}: {e}", path.display()))?;
-    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), RecordError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| RecordError::json(path, e))?;
+    std::fs::write(path, text).map_err(|e| RecordError::io(path, e))
 }
 
 /// Reads a JSON file written by [`write_json`]; the error names the file and the field.
-pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, RecordError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RecordError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| RecordError::json(path, e))
 }
 
 /// Reads a JSON file that may legitimately be absent (a killed process writes none); a file that
 /// exists but does not parse is an error.
-pub fn read_json_if_present<T: DeserializeOwned>(path: &Path) -> Result<Option<T>, String> {
+pub fn read_json_if_present<T: DeserializeOwned>(path: &Path) -> Result<Option<T>, RecordError> {
     if path.exists() {
         read_json(path).map(Some)
     } else {
@@ -58,8 +67,6 @@ pub fn read_json_if_present<T: DeserializeOwned>(path: &Path) -> Result<Option<T
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::faults::Corruption;
-    use crate::timing::RtReport;
     use plant_sim::stats::Percentiles;
 
     /// A scratch directory of this test process.
@@ -231,8 +238,10 @@ pub(crate) mod tests {
             None
         );
         std::fs::write(dir.join("cut.json"), "{\"pid\": 77, \"pre").unwrap();
-        let e = read_json::<FlightStats>(&dir.join("cut.json")).unwrap_err();
-        assert!(e.contains("cut.json"), "{e}");
+        let e = read_json::<FlightStats>(&dir.join("cut.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cut.json") && e.contains("EOF"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

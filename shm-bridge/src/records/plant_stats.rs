@@ -1,8 +1,31 @@
 //! `plant-stats.json`: what `sms-plant` recorded besides its per-tick rows.
 
-use crate::faults::Corruption;
-use crate::timing::RtReport;
+use super::RtReport;
 use serde::{Deserialize, Serialize};
+
+/// Ways to corrupt one published state (fault injection; the plant's own state is untouched).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Corruption {
+    /// A NaN in a position.
+    Nan,
+    /// An infinity in a velocity.
+    Inf,
+    /// A position far outside the controller's accepted range.
+    #[serde(rename = "range")]
+    OutOfRange,
+}
+
+impl Corruption {
+    /// Name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Corruption::Nan => "nan",
+            Corruption::Inf => "inf",
+            Corruption::OutOfRange => "range",
+        }
+    }
+}
 
 /// Why the plant's tick loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

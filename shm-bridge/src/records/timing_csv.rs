@@ -1,12 +1,12 @@
 //! `timing.csv`: one row per plant tick, written by `sms-plant` after its run and read back by
 //! `sms-hil`'s report. Absent values are `-1` in the signed columns.
 
-use crate::sim::CommandSource;
+use super::error::{RecordError, RowReader};
+use super::CommandSource;
 use std::fmt::Write as _;
 use std::path::Path;
 
 const HEADER: &str = "tick,sched_ns,wake_ns,pub_ns,source,cmd_pid,rt_ns,rt_exact,compute_ns,compute_cpu_ns,flight_rx_delay_ns,health,late_drained,skipped_periods";
-const COLUMNS: usize = 14;
 
 /// One row of timing.csv.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,7 +65,7 @@ impl TimingRow {
 }
 
 /// Writes timing.csv.
-pub fn write_timing_csv(path: &Path, rows: &[TimingRow]) -> Result<(), String> {
+pub fn write_timing_csv(path: &Path, rows: &[TimingRow]) -> Result<(), RecordError> {
     let mut s = String::with_capacity(rows.len() * 120 + 200);
     s.push_str(HEADER);
     s.push('\n');
@@ -89,41 +89,31 @@ pub fn write_timing_csv(path: &Path, rows: &[TimingRow]) -> Result<(), String> {
             r.skipped_periods
         );
     }
-    std::fs::write(path, s).map_err(|e| format!("{}: {e}", path.display()))
+    std::fs::write(path, s).map_err(|e| RecordError::io(path, e))
 }
 
-/// Reads timing.csv.
-pub fn read_timing_csv(path: &Path) -> Result<Vec<TimingRow>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+/// Reads timing.csv; an error names the line and the column.
+pub fn read_timing_csv(path: &Path) -> Result<Vec<TimingRow>, RecordError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RecordError::io(path, e))?;
+    let header: Vec<String> = HEADER.split(',').map(str::to_string).collect();
     let mut rows = Vec::new();
     for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = || format!("{}:{}: malformed row", path.display(), n + 1);
-        if f.len() != COLUMNS {
-            return Err(bad());
-        }
-        let u = |i: usize| f[i].parse::<u64>().map_err(|_| bad());
-        let i = |j: usize| f[j].parse::<i64>().map_err(|_| bad());
-        let small = |j: usize| f[j].parse::<u32>().map_err(|_| bad());
+        let f = RowReader::new(path, n + 1, &header, line)?;
         rows.push(TimingRow {
-            tick: u(0)?,
-            sched_ns: u(1)?,
-            wake_ns: u(2)?,
-            pub_ns: u(3)?,
-            source: f[4]
-                .parse::<u8>()
-                .ok()
-                .and_then(CommandSource::from_code)
-                .ok_or_else(bad)?,
-            cmd_pid: u(5)?,
-            rt_ns: i(6)?,
-            rt_exact: u(7)? != 0,
-            compute_ns: i(8)?,
-            compute_cpu_ns: i(9)?,
-            flight_rx_delay_ns: i(10)?,
-            health: small(11)?,
-            late_drained: small(12)?,
-            skipped_periods: small(13)?,
+            tick: f.parse(0)?,
+            sched_ns: f.parse(1)?,
+            wake_ns: f.parse(2)?,
+            pub_ns: f.parse(3)?,
+            source: f.source(4)?,
+            cmd_pid: f.parse(5)?,
+            rt_ns: f.parse(6)?,
+            rt_exact: f.parse::<u8>(7)? != 0,
+            compute_ns: f.parse(8)?,
+            compute_cpu_ns: f.parse(9)?,
+            flight_rx_delay_ns: f.parse(10)?,
+            health: f.parse(11)?,
+            late_drained: f.parse(12)?,
+            skipped_periods: f.parse(13)?,
         });
     }
     Ok(rows)
@@ -154,8 +144,18 @@ mod tests {
         write_timing_csv(&path, &[a, b]).unwrap();
         assert_eq!(read_timing_csv(&path).unwrap(), vec![a, b]);
         std::fs::write(&path, format!("{HEADER}\n1,2,3\n")).unwrap();
-        let e = read_timing_csv(&path).unwrap_err();
-        assert!(e.contains("timing.csv:2"), "{e}");
+        let e = read_timing_csv(&path).unwrap_err().to_string();
+        assert!(
+            e.ends_with("timing.csv:2: expected 14 fields, found 3"),
+            "{e}"
+        );
+        std::fs::write(
+            &path,
+            format!("{HEADER}\n1,2,3,4,0,5,-6,1,7,8,-9,10,11,x\n"),
+        )
+        .unwrap();
+        let e = read_timing_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("timing.csv:2: skipped_periods: `x`"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

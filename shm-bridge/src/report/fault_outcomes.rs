@@ -4,13 +4,12 @@
 //! tick that applied the safe command, both counted (1 = the very next tick).
 
 use super::RunData;
-use crate::faults::{Corruption, FaultKind, InjectedFault};
+use crate::faults::{FaultKind, InjectedFault};
 use crate::messages::health;
 use crate::records::{
-    ControllerFaultOutcome, CorruptStateOutcome, FaultOutcome, FaultReport, KillAllOutcome,
-    LateCommand, PlantExit, PlantKillOutcome, ResumeOutcome,
+    CommandSource, ControllerFaultOutcome, CorruptStateOutcome, Corruption, FaultOutcome,
+    FaultReport, KillAllOutcome, LateCommand, PlantExit, PlantKillOutcome, ResumeOutcome,
 };
-use crate::sim::CommandSource;
 
 /// The outcome of fault `f` and whether it was handled.
 pub fn fault_report(d: &RunData, f: &InjectedFault, late: &[LateCommand]) -> FaultReport {

@@ -7,10 +7,9 @@
 use super::RunData;
 use crate::faults::FaultKind;
 use crate::records::{
-    AnswerTiming, LateCommand, MissCounts, MissDetail, MissReason, MissingCommands, SafeCommands,
-    TimingRow,
+    AnswerTiming, CommandSource, LateCommand, MissCounts, MissDetail, MissReason, MissingCommands,
+    SafeCommands, TimingRow,
 };
-use crate::sim::CommandSource;
 use std::collections::HashSet;
 
 /// Details kept in the report.

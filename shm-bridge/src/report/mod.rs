@@ -22,11 +22,11 @@ mod verdict;
 use crate::faults::InjectedFault;
 use crate::messages::DOF;
 use crate::records::{
-    ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand, PlantOverruns,
-    PlantStats, RealtimeSummary, TimingRow, TwoRateComparison,
+    CleanupReport, ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand,
+    NodeEntry, PlantOverruns, PlantStats, RealtimeSummary, TimingRow, TrajectoryRow,
+    TwoRateComparison,
 };
-use crate::sim::{compare, TrajectoryRow};
-use crate::transport::{CleanupReport, NodeEntry};
+use crate::sim::compare;
 use plant_sim::stats::Percentiles;
 
 /// One controller process of the run.
@@ -320,14 +320,14 @@ pub fn analyze(d: &RunData) -> Analysis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::{Corruption, FaultKind, FaultSpec};
+    use crate::faults::{FaultKind, FaultSpec};
     use crate::messages::health;
     use crate::records::tests::{flight_stats, plant_stats, scratch};
+    use crate::records::{CommandSource, Corruption};
     use crate::records::{
         ControllerFaultOutcome, FaultOutcome, FaultReport, KillAllOutcome, MissCause, MissReason,
         PlantKillOutcome, ResumeOutcome,
     };
-    use crate::sim::CommandSource;
 
     const T: u64 = 1_000_000;
 

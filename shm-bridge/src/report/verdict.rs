@@ -2,8 +2,7 @@
 
 use super::RunData;
 use crate::faults::FaultKind;
-use crate::records::{HilReport, PlantExit, TwoRateComparison};
-use crate::sim::Comparison;
+use crate::records::{Comparison, HilReport, PlantExit, TwoRateComparison};
 use std::collections::BTreeSet;
 
 /// The verdict's lines, and whether any failed.
