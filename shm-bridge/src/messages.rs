@@ -55,6 +55,12 @@ pub mod health {
     /// `Health::controllability_margin` and `observability_margin` hold this step's margins
     /// (read them with `Health::margins`).
     pub const MARGINS: u32 = 1 << 9;
+    /// `Health::lyapunov_residual` holds this step's finite-time Lyapunov residual (read it
+    /// with `Health::lyapunov_residual`).
+    pub const LYAPUNOV_RESIDUAL: u32 = 1 << 10;
+    /// `Health::gain_age_ticks` holds the age of the gain this command used (read it with
+    /// `Health::gain_age_ticks`).
+    pub const GAIN_AGE: u32 = 1 << 11;
     /// First bit the law may use for its own flags.
     pub const LAW_SPECIFIC_SHIFT: u32 = 16;
 }
@@ -87,8 +93,11 @@ pub struct StateMsg {
 }
 
 /// The controller's health summary, returned by every law step.
+///
+/// v3 (was v2): the spare `aux`, which held the Lyapunov residual for the single-task law and
+/// the gain's age in ticks for the two-task law, is two named fields, each valid with its bit.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("sms_bridge::Health/v2")]
+#[type_name("sms_bridge::Health/v3")]
 #[repr(C)]
 pub struct Health {
     /// [`health`] bits; zero is nominal.
@@ -99,8 +108,12 @@ pub struct Health {
     pub residual: f64,
     /// Time to go of a finite-horizon law, seconds (NaN when not meaningful).
     pub time_to_go: f64,
-    /// A spare figure of merit the law may fill (for example a condition estimate).
-    pub aux: f64,
+    /// The finite-time solve's Lyapunov residual, valid with the
+    /// [`health::LYAPUNOV_RESIDUAL`] bit (the single-task law solves in every step).
+    pub lyapunov_residual: f64,
+    /// Ticks from the state the command's gain was solved from to this command, valid with the
+    /// [`health::GAIN_AGE`] bit (the two-task law; the single-task law's gain is always 0 old).
+    pub gain_age_ticks: u64,
     /// The law's controllability margin (the paper's section 4.1,
     /// `controller::control::health::Margins`), valid with the [`health::MARGINS`] bit.
     pub controllability_margin: f64,
@@ -115,7 +128,8 @@ impl Health {
         iterations: 0,
         residual: 0.0,
         time_to_go: f64::NAN,
-        aux: 0.0,
+        lyapunov_residual: 0.0,
+        gain_age_ticks: 0,
         controllability_margin: 0.0,
         observability_margin: 0.0,
     };
@@ -144,6 +158,30 @@ impl Health {
         })
     }
 
+    /// This health with the law's Lyapunov residual (`None`: none this step; the bit cleared).
+    pub fn with_lyapunov_residual(mut self, r: Option<f64>) -> Health {
+        self.lyapunov_residual = r.unwrap_or(0.0);
+        self.flags = with_bit(self.flags, health::LYAPUNOV_RESIDUAL, r.is_some());
+        self
+    }
+
+    /// The Lyapunov residual this health carries (`None` without its bit).
+    pub fn lyapunov_residual(&self) -> Option<f64> {
+        (self.flags & health::LYAPUNOV_RESIDUAL != 0).then_some(self.lyapunov_residual)
+    }
+
+    /// This health with the age of the command's gain (`None`: no gain; the bit cleared).
+    pub fn with_gain_age_ticks(mut self, ticks: Option<u64>) -> Health {
+        self.gain_age_ticks = ticks.unwrap_or(0);
+        self.flags = with_bit(self.flags, health::GAIN_AGE, ticks.is_some());
+        self
+    }
+
+    /// The age of the command's gain in ticks (`None` without its bit).
+    pub fn gain_age_ticks(&self) -> Option<u64> {
+        (self.flags & health::GAIN_AGE != 0).then_some(self.gain_age_ticks)
+    }
+
     /// A health word that withholds the command for `reason` (one of the [`health`] bits).
     pub fn invalid(reason: u32) -> Health {
         Health {
@@ -158,9 +196,18 @@ impl Health {
     }
 }
 
-/// The controller's answer to one state.
+/// `flags` with `bit` set or cleared.
+fn with_bit(flags: u32, bit: u32, set: bool) -> u32 {
+    if set {
+        flags | bit
+    } else {
+        flags & !bit
+    }
+}
+
+/// The controller's answer to one state (v3: its [`Health`] is v3).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("sms_bridge::CommandMsg/v2")]
+#[type_name("sms_bridge::CommandMsg/v3")]
 #[repr(C)]
 pub struct CommandMsg {
     /// `StateMsg::seq` of the state this command answers.
@@ -231,9 +278,10 @@ mod tests {
     fn layouts_are_plain_and_stable() {
         // 8 (seq) + 8 + 8 + 160 + 160 + 4 + 4 + 8 + 8 + 8
         assert_eq!(core::mem::size_of::<StateMsg>(), 376);
-        assert_eq!(core::mem::size_of::<Health>(), 48);
-        // 8 + 8 + 160 + 48 + 8 * 8
-        assert_eq!(core::mem::size_of::<CommandMsg>(), 288);
+        // 4 + 4 + 8 * 6
+        assert_eq!(core::mem::size_of::<Health>(), 56);
+        // 8 + 8 + 160 + 56 + 8 * 8
+        assert_eq!(core::mem::size_of::<CommandMsg>(), 296);
         assert_eq!(core::mem::align_of::<StateMsg>(), 8);
     }
 
@@ -260,12 +308,60 @@ mod tests {
         assert_eq!(cleared.margins(), None);
         assert_eq!(cleared.flags, health::COMMAND_INVALID | health::LAW_ERROR);
     }
+
+    /// The Lyapunov residual and the gain age are two figures with a bit each: either can be
+    /// present without the other, a zero is a value (not "none"), and clearing one keeps the
+    /// other and the remaining flags.
+    #[test]
+    fn residual_and_gain_age_are_separate_named_figures() {
+        let h = Health::NOMINAL
+            .with_lyapunov_residual(Some(2.5e-13))
+            .with_gain_age_ticks(Some(0));
+        assert_eq!(h.lyapunov_residual(), Some(2.5e-13));
+        assert_eq!(h.gain_age_ticks(), Some(0));
+        assert_eq!(Health::NOMINAL.gain_age_ticks(), None);
+        assert_eq!(Health::NOMINAL.lyapunov_residual(), None);
+        let aged = Health::invalid(health::LAW_ERROR)
+            .with_gain_age_ticks(Some(42))
+            .with_lyapunov_residual(None);
+        assert_eq!(aged.gain_age_ticks(), Some(42));
+        assert_eq!(aged.lyapunov_residual(), None);
+        assert_eq!(
+            aged.flags,
+            health::COMMAND_INVALID | health::LAW_ERROR | health::GAIN_AGE
+        );
+        let cleared = aged.with_gain_age_ticks(None);
+        assert_eq!(cleared.gain_age_ticks(), None);
+        assert_eq!(cleared.flags, health::COMMAND_INVALID | health::LAW_ERROR);
+    }
+
+    /// Each mode has its own bit, none of the bridge's own flags, and the safe mode withholds.
+    #[test]
+    fn each_mode_has_one_bit_and_the_safe_mode_withholds() {
+        use controller::control::health::Mode;
+        let modes = [
+            Mode::FiniteTime,
+            Mode::StationKeeping,
+            Mode::InfiniteHorizon,
+            Mode::Lqr,
+        ];
+        let mut seen = 0;
+        for m in modes {
+            let b = robot_bits::of_mode(m);
+            assert_eq!(b.count_ones(), 1, "{m:?}");
+            assert!(b >= 1 << health::LAW_SPECIFIC_SHIFT, "{m:?}");
+            assert_eq!(seen & b, 0, "{m:?} shares a bit");
+            seen |= b;
+        }
+        assert_eq!(robot_bits::of_mode(Mode::Safe), health::LAW_ERROR);
+    }
 }
 
 /// Law-specific health bits of the scenario's regulator (above `health::LAW_SPECIFIC_SHIFT`):
 /// its mode, Riccati path and, with two tasks, the gain's state.
 pub mod robot_bits {
-    use crate::messages::health::LAW_SPECIFIC_SHIFT;
+    use crate::messages::health::{LAW_ERROR, LAW_SPECIFIC_SHIFT};
+    use controller::control::health::Mode;
     pub const MODE_FINITE_TIME: u32 = 1 << LAW_SPECIFIC_SHIFT;
     pub const MODE_STATION_KEEPING: u32 = 1 << (LAW_SPECIFIC_SHIFT + 1);
     pub const MODE_INFINITE_HORIZON: u32 = 1 << (LAW_SPECIFIC_SHIFT + 2);
@@ -275,4 +371,16 @@ pub mod robot_bits {
     pub const GAIN_HELD: u32 = 1 << (LAW_SPECIFIC_SHIFT + 5);
     /// Two tasks: the newest gain was too old; the command used the arming LQR gain.
     pub const GAIN_FALLBACK: u32 = 1 << (LAW_SPECIFIC_SHIFT + 6);
+
+    /// The health bits of the regulator's mode: its mode bit; the safe mode is `LAW_ERROR`
+    /// (the command is withheld and the plant applies its safe command).
+    pub fn of_mode(mode: Mode) -> u32 {
+        match mode {
+            Mode::FiniteTime => MODE_FINITE_TIME,
+            Mode::StationKeeping => MODE_STATION_KEEPING,
+            Mode::InfiniteHorizon => MODE_INFINITE_HORIZON,
+            Mode::Lqr => MODE_LQR,
+            Mode::Safe => LAW_ERROR,
+        }
+    }
 }

@@ -9,7 +9,7 @@ use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain_solver::GainSolver;
 use controller::linalg::CarePath;
 use controller::models::SMS20;
-use controller::regulator::{Mode, Sms20Controller};
+use controller::regulator::Sms20Controller;
 use controller::JointKind;
 use nalgebra::SVector;
 use plant_sim::integrate::State;
@@ -75,13 +75,7 @@ impl FlightLaw for RobotLaw {
                 u[i] = u[i].clamp(-lim[i], lim[i]);
             }
         }
-        let mut flags = match h.mode {
-            Mode::FiniteTime => bits::MODE_FINITE_TIME,
-            Mode::StationKeeping => bits::MODE_STATION_KEEPING,
-            Mode::InfiniteHorizon => bits::MODE_INFINITE_HORIZON,
-            Mode::Lqr => bits::MODE_LQR,
-            Mode::Safe => health::LAW_ERROR,
-        };
+        let mut flags = bits::of_mode(h.mode);
         let (mut iterations, mut residual) = (0, 0.0);
         if let Some(c) = h.care {
             if c.path == CarePath::Cold {
@@ -100,9 +94,9 @@ impl FlightLaw for RobotLaw {
             iterations,
             residual,
             time_to_go: h.time_to_go,
-            aux: h.lyapunov_residual.unwrap_or(0.0),
             ..Health::NOMINAL
         }
+        .with_lyapunov_residual(h.lyapunov_residual)
         .with_margins(h.margins)
     }
 }

@@ -30,7 +30,7 @@ use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
-use controller::control::health::{CommandHealth, GainSource, Mode};
+use controller::control::health::{CommandHealth, GainSource};
 use nalgebra::SVector;
 use plant_sim::stats::Percentiles;
 use std::sync::atomic::{fence, AtomicBool, AtomicU64, Ordering};
@@ -394,16 +394,10 @@ impl FlightLaw for TwoRateLaw {
     }
 }
 
-/// The bridge's health word of one command: the mode's bit, the gain's source, its age in ticks
-/// in `aux`; the safe command withholds (`LAW_ERROR`).
+/// The bridge's health word of one command: the mode's bit, the gain's source and its age in
+/// ticks; the safe command withholds (`LAW_ERROR`).
 pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
-    let mut flags = match h.mode {
-        Mode::FiniteTime => bits::MODE_FINITE_TIME,
-        Mode::StationKeeping => bits::MODE_STATION_KEEPING,
-        Mode::InfiniteHorizon => bits::MODE_INFINITE_HORIZON,
-        Mode::Lqr => bits::MODE_LQR,
-        Mode::Safe => health::LAW_ERROR,
-    };
+    let mut flags = bits::of_mode(h.mode);
     match h.source {
         Some(GainSource::Held { .. }) => flags |= bits::GAIN_HELD,
         Some(GainSource::Fallback) => flags |= bits::GAIN_FALLBACK | health::LAW_FALLBACK,
@@ -414,9 +408,9 @@ pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
         iterations: 0,
         residual: 0.0,
         time_to_go,
-        aux: h.gain_age.map_or(f64::NAN, |a| a.ticks as f64),
         ..Health::NOMINAL
     }
+    .with_gain_age_ticks(h.gain_age.map(|a| a.ticks))
 }
 
 pub fn state_vector(q: &[f64; DOF], qd: &[f64; DOF]) -> SVector<f64, NX> {
