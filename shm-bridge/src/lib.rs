@@ -11,16 +11,17 @@
 //! * [`sim`]: the in-process reference run and the trajectory file.
 //! * [`records`]: every file that crosses a process boundary, one typed definition each
 //!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
-//! * [`report`], [`plot`]: from the records to `hil-report.json`, the verdict and the figure.
+//! * [`report`], [`latency_figure`]: from the records to `hil-report.json`, the verdict and
+//!   `latency.png`.
 //! * [`timing`], [`transport`]: clocks and real-time set-up; iceoryx2 plumbing and cleanup.
 
 pub mod faults;
 pub mod flight;
 pub mod hil;
+pub mod latency_figure;
 pub mod messages;
 pub mod model;
 pub mod plant;
-pub mod plot;
 pub mod records;
 pub mod report;
 pub mod rig;

@@ -18,7 +18,9 @@ use std::sync::OnceLock;
 /// DejaVu Sans (Bitstream Vera license, `assets/DejaVuSans-LICENSE.txt`).
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
-fn register_font() -> Result<(), String> {
+/// Makes the bundled font the `"sans-serif"` of every plotters figure of the process (once;
+/// later calls return the first result). Also used by the bridge's latency figure.
+pub fn register_font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)

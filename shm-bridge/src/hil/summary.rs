@@ -2,7 +2,7 @@
 //! and the verdict.
 
 use super::HilArgs;
-use crate::plot::{latency_figure, Panel};
+use crate::latency_figure::{latency_figure, Panel};
 use crate::records::HilReport;
 use crate::report::Analysis;
 use plant_sim::stats::Percentiles;
@@ -21,7 +21,7 @@ pub(super) fn write_and_print(
     let png = a.out.join("latency.png");
     if !a.no_plot {
         let title = format!(
-            "SMS-HIL  {} HZ  {} TICKS  PREFIX {}",
+            "sms-hil: {} Hz, {} ticks, prefix {}",
             a.rate_hz, ticks, a.prefix
         );
         let s = &an.samples;
@@ -30,27 +30,28 @@ pub(super) fn write_and_print(
             &title,
             &[
                 Panel {
-                    title: "CONTROLLER COMPUTE TIME",
+                    title: "controller compute time",
                     values_ns: &s.compute_ns,
-                    reference: Some(("BUDGET", budget_ns as f64 * 1e-3)),
+                    reference: Some(("budget", budget_ns as f64 * 1e-3)),
                 },
                 Panel {
-                    title: "ROUND TRIP STATE TO COMMAND",
+                    title: "round trip, state to command",
                     values_ns: &s.round_trip_ns,
-                    reference: Some(("PERIOD", period_ns as f64 * 1e-3)),
+                    reference: Some(("period", period_ns as f64 * 1e-3)),
                 },
                 Panel {
-                    title: "PLANT WAKE-UP LATENESS",
+                    title: "plant wake-up lateness",
                     values_ns: &s.lateness_ns,
                     reference: None,
                 },
                 Panel {
-                    title: "PERIOD JITTER |PERIOD - T|",
+                    title: "period jitter |period - T|",
                     values_ns: &s.jitter_ns,
                     reference: None,
                 },
             ],
-        )?;
+        )
+        .map_err(|e| e.to_string())?;
     }
     print_summary(
         &an.report,
