@@ -210,16 +210,25 @@ pub struct ComputeSpike<L> {
     pub calls: u64,
 }
 
+/// Health bit of a [`ComputeSpike`] step that burned its CPU time (a law-specific bit): the
+/// overrun is known by the command itself, so a test can tell it from the host's doing.
+pub const SPIKED: u32 = 1 << health::LAW_SPECIFIC_SHIFT;
+
 impl<L: FlightLaw> FlightLaw for ComputeSpike<L> {
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
         self.calls += 1;
-        if self.every > 0 && self.calls.is_multiple_of(self.every) {
+        let spike = self.every > 0 && self.calls.is_multiple_of(self.every);
+        if spike {
             let start = crate::timing::thread_cpu_ns();
             while crate::timing::thread_cpu_ns() - start < self.spin_ns {
                 std::hint::spin_loop();
             }
         }
-        self.inner.step(t, q, qd, u)
+        let mut h = self.inner.step(t, q, qd, u);
+        if spike {
+            h.flags |= SPIKED;
+        }
+        h
     }
 }
 

@@ -61,12 +61,13 @@ pub fn simulate(
     Ok(rows)
 }
 
-/// Re-runs a bridge run in process with the bridge's own command sources: where the bridge
-/// applied a fresh command the law runs, where it held or applied the safe command the same is
-/// done. For a law whose output depends only on `(t, q, qd)` (the demonstration PD law) the result
-/// equals the bridge trajectory bit for bit even when deadlines were missed; a law with internal
-/// state (warm starts) may differ in the last bits after a miss, since over the bridge it also
-/// ran on states whose answers came too late.
+/// Re-runs a bridge run in process on the bridge's own schedule: where the bridge applied a
+/// fresh command the law runs and its command is applied; where it held or applied the safe
+/// command the same is done, and the law still steps the state (its command discarded) unless
+/// the controller never took that state (`skipped`, `flight-N.json`'s `skipped_seqs`): over the
+/// bridge the controller ran the law on every state it took, and only the answer came too late.
+/// So a law with internal state (warm starts) evolves as it did over the bridge, and the replay
+/// equals a bridge run without controller faults bit for bit, deadline misses included.
 pub fn replay(
     plant: &mut dyn PlantModel,
     law: &mut dyn FlightLaw,
@@ -74,6 +75,7 @@ pub fn replay(
     safe: &SafeCommand,
     dt: f64,
     sources: &[CommandSource],
+    skipped: &[u64],
 ) -> Result<Vec<TrajectoryRow>, String> {
     let mut rows = Vec::with_capacity(sources.len() + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
@@ -107,13 +109,17 @@ pub fn replay(
                     CommandSource::SafeInvalid
                 }
             }
-            CommandSource::Hold => {
-                u = last_valid.unwrap_or([0.0; DOF]);
-                CommandSource::Hold
-            }
-            CommandSource::SafeMissing => {
-                u = safe.command(last_valid.as_ref());
-                CommandSource::SafeMissing
+            CommandSource::Hold | CommandSource::SafeMissing => {
+                if !skipped.contains(&(k as u64)) {
+                    let mut late = [0.0; DOF];
+                    let _ = guarded_step(law, limits, t, &q, &qd, &mut late);
+                }
+                if src == CommandSource::Hold {
+                    u = last_valid.unwrap_or([0.0; DOF]);
+                } else {
+                    u = safe.command(last_valid.as_ref());
+                }
+                src
             }
         };
         rows.push(TrajectoryRow {
@@ -273,6 +279,85 @@ mod tests {
             let qc = q0[i] * (1.0 + w * t) * (-w * t).exp();
             assert!((last.q[i] - qc).abs() < 1e-2 * q0[i].abs() + 1e-9);
         }
+    }
+
+    /// A law with internal state: its command depends on how many states it has stepped.
+    struct Counting {
+        steps: u32,
+    }
+    impl FlightLaw for Counting {
+        fn step(
+            &mut self,
+            _t: f64,
+            q: &[f64; DOF],
+            _qd: &[f64; DOF],
+            u: &mut [f64; DOF],
+        ) -> Health {
+            self.steps += 1;
+            for (u, q) in u.iter_mut().zip(q) {
+                *u = -q * (1.0 + f64::from(self.steps) * 1e-3);
+            }
+            Health::NOMINAL
+        }
+    }
+
+    fn plant() -> DoubleIntegrators {
+        DoubleIntegrators {
+            q: [0.25; DOF],
+            qd: [0.0; DOF],
+        }
+    }
+
+    /// With every command fresh, the replay is the plain run, bit for bit. With held and safe
+    /// commands it applies them, and the law still steps every state but the skipped ones (as
+    /// the controller did over the bridge, its late answers discarded).
+    #[test]
+    fn replay_of_an_all_fresh_schedule_is_the_plain_run() {
+        let limits = StateLimits::uniform(1e3, 1e3);
+        let (dt, ticks) = (1e-2, 12u64);
+        let plain = simulate(
+            &mut plant(),
+            &mut Counting { steps: 0 },
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            ticks,
+        )
+        .unwrap();
+        let sources: Vec<CommandSource> = plain.iter().map(|r| r.source).collect();
+        let replayed = replay(
+            &mut plant(),
+            &mut Counting { steps: 0 },
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            &sources,
+            &[],
+        )
+        .unwrap();
+        let c = compare_full(&replayed, &plain);
+        assert!(c.bitwise_equal && c.all_fresh, "{c:?}");
+
+        use CommandSource::*;
+        let schedule = [Fresh, Hold, Hold, SafeMissing, Fresh, Fresh, Final];
+        let mut law = Counting { steps: 0 };
+        let rows = replay(
+            &mut plant(),
+            &mut law,
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            &schedule,
+            &[2],
+        )
+        .unwrap();
+        // Six states answered or late, one of them never taken by the controller.
+        assert_eq!(law.steps, 5);
+        assert_eq!(rows.iter().map(|r| r.source).collect::<Vec<_>>(), schedule);
+        assert_eq!(rows[1].u, rows[0].u, "held");
+        assert_eq!(rows[3].u, [0.0; DOF], "safe");
+        // Row 4's command is the law's 4th step (states 0, 1, 3 before it; 2 skipped).
+        assert_eq!(rows[4].u[0], -rows[4].q[0] * (1.0 + 4e-3));
     }
 
     #[test]

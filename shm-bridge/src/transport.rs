@@ -2,16 +2,23 @@
 //!
 //! Each rehearsal uses two services, `<prefix>/sms-bridge/state` and `<prefix>/sms-bridge/command`
 //! (see [`crate::messages`]), each with at most one publisher and one subscriber: a second
-//! controller or plant on the same prefix cannot attach, and rehearsals with different prefixes
-//! share nothing. Subscribers keep the newest few samples (safe overflow), so a stalled
-//! controller never blocks the plant.
+//! controller or plant on the same prefix cannot attach. Subscribers keep the newest few samples
+//! (safe overflow), so a stalled controller never blocks the plant.
+//!
+//! Rehearsals with different prefixes share nothing, not even iceoryx2's node directory: each
+//! prefix is its own iceoryx2 namespace ([`namespace`]: the global configuration with its own
+//! `global.prefix`). Why: iceoryx2 lists and cleans dead nodes per namespace, and every node
+//! creation removes the dead nodes it can see (`cleanup_dead_nodes_on_creation`). In a shared
+//! namespace any other iceoryx2 process on the machine could remove a killed rehearsal's nodes
+//! while its next start was listing them, so what that start found and cleaned depended on the
+//! neighbours' timing.
 
 use crate::messages::{
     command_service_name, flight_node_name, plant_node_name, state_ready_event_name,
     state_service_name, CommandMsg, StateMsg,
 };
 use crate::records::{CleanupReport, NodeEntry};
-use iceoryx2::node::NodeView;
+use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::prelude::*;
 
 /// The iceoryx2 service variant used: inter-process, single-threaded ports.
@@ -38,12 +45,28 @@ pub fn quiet_iceoryx_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
-/// Creates a node named `name`. Signal handling stays with the bridge (see
-/// [`crate::timing::install_stop_handler`]). Creating a node also removes the resources of dead
-/// nodes (iceoryx2's default `cleanup_dead_nodes_on_creation`).
-pub fn make_node(name: &str) -> Result<Node<Svc>, String> {
+/// The iceoryx2 configuration of the rehearsal `prefix`: the global one (a user's config file
+/// still applies) with the file prefix `iox2_sms_<hash of prefix>_`, a fixed-length name so
+/// that no namespace's prefix is the start of another's.
+pub fn namespace(prefix: &str) -> Config {
+    // FNV-1a, 64 bits: stable across builds and platforms (std's hasher is not).
+    let hash = prefix.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    let mut config = Config::global_config().clone();
+    let name = format!("iox2_sms_{hash:016x}_");
+    // 26 characters of [a-z0-9_]: always a valid file name.
+    config.global.prefix = FileName::new(name.as_bytes()).expect("a valid file name");
+    config
+}
+
+/// Creates the node `name` in the namespace `config`. Signal handling stays with the bridge
+/// (see [`crate::timing::install_stop_handler`]). Creating a node also removes the resources of
+/// the namespace's dead nodes (iceoryx2's default `cleanup_dead_nodes_on_creation`).
+pub fn make_node(config: &Config, name: &str) -> Result<Node<Svc>, String> {
     let node_name = NodeName::new(name).map_err(|e| format!("node name `{name}`: {e:?}"))?;
     NodeBuilder::new()
+        .config(config)
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Svc>()
@@ -152,7 +175,7 @@ fn with_retry<T>(
 
 /// Opens the plant's node, services and ports for `prefix`.
 pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
-    let node = make_node(&plant_node_name(prefix))?;
+    let node = make_node(&namespace(prefix), &plant_node_name(prefix))?;
     let state_service = open_pubsub::<StateMsg>(&node, &state_service_name(prefix))?;
     let command_service = open_pubsub::<CommandMsg>(&node, &command_service_name(prefix))?;
     let states = with_retry(&node, 2000, || {
@@ -187,7 +210,7 @@ pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
 
 /// Opens the controller's node, services and ports for `prefix`.
 pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
-    let node = make_node(&flight_node_name(prefix))?;
+    let node = make_node(&namespace(prefix), &flight_node_name(prefix))?;
     let state_service = open_pubsub::<StateMsg>(&node, &state_service_name(prefix))?;
     let command_service = open_pubsub::<CommandMsg>(&node, &command_service_name(prefix))?;
     let states = with_retry(&node, 2000, || {
@@ -217,10 +240,10 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
     })
 }
 
-/// Lists all iceoryx2 nodes on this machine (default configuration).
-pub fn list_nodes() -> Result<Vec<NodeEntry>, String> {
+/// Lists the iceoryx2 nodes of the rehearsal `prefix`'s namespace.
+pub fn list_nodes(prefix: &str) -> Result<Vec<NodeEntry>, String> {
     let mut out = Vec::new();
-    Node::<Svc>::list(Config::global_config(), |state| {
+    Node::<Svc>::list(&namespace(prefix), |state| {
         let (name, pid, s) = match &state {
             NodeState::Alive(v) => details(v.details(), "alive"),
             NodeState::Dead(v) => details(v.details(), "dead"),
@@ -252,13 +275,15 @@ fn details(
     }
 }
 
-/// Removes the stale resources of every dead iceoryx2 node (`Node::list` +
-/// `DeadNodeView::try_remove_stale_resources`): a rehearsal killed with `kill -9` leaves its
-/// nodes, ports and shared memory behind, and the next start cleans them with no manual step.
+/// Removes the stale resources of every dead iceoryx2 node of the prefix's namespace
+/// (`Node::list` + `DeadNodeView::try_remove_stale_resources`): a rehearsal killed with
+/// `kill -9` leaves its nodes, ports and shared memory behind, and the next start cleans them
+/// with no manual step. Resources another process removed first count as removed (they are
+/// gone, which is what removal is for; iceoryx2's own cleanup treats them so).
 pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
     let mut dead = Vec::new();
-    Node::<Svc>::list(Config::global_config(), |state| {
+    Node::<Svc>::list(&namespace(prefix), |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }
@@ -280,7 +305,7 @@ pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
             report.dead_nodes_with_prefix += 1;
         }
         match view.try_remove_stale_resources() {
-            Ok(()) => {
+            Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => {
                 report.removed += 1;
                 if is_ours {
                     report.removed_names.push(name);
@@ -298,7 +323,7 @@ pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
 /// Nodes of this prefix that are alive (another rehearsal using the same prefix).
 pub fn alive_nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
-    Ok(list_nodes()?
+    Ok(list_nodes(prefix)?
         .into_iter()
         .filter(|n| n.state == "alive" && ours.contains(&n.name))
         .collect())
@@ -307,7 +332,7 @@ pub fn alive_nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
 /// Nodes of this prefix in any state.
 pub fn nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
-    Ok(list_nodes()?
+    Ok(list_nodes(prefix)?
         .into_iter()
         .filter(|n| ours.contains(&n.name))
         .collect())

@@ -405,51 +405,54 @@ fn supervise(
 }
 
 /// Carries out one action; `true` when it ended the run (`kill-all`).
+///
+/// Each time recorded is taken after the signal was sent: sms-hil is an ordinary process on a
+/// shared machine and can be preempted at any point, and a time taken before the signal would
+/// move the fault earlier than it happened by however long that took (a stall of one period
+/// there made a handled fault look one tick too slow).
 fn act(
     act: Act,
     launcher: &Launcher,
     procs: &mut Procs,
     injected: &mut [InjectedFault],
 ) -> Result<bool, String> {
-    let t = now_ns();
     match act {
         Act::KillFlight(i) => {
             let f = last_flight(procs)?;
             injected[i].old_pid = Some(f.pid);
-            injected[i].inject_ns = Some(t);
             f.signal(libc::SIGKILL);
+            injected[i].inject_ns = Some(now_ns());
         }
         Act::StopFlight(i) => {
             let f = last_flight(procs)?;
             injected[i].old_pid = Some(f.pid);
-            injected[i].inject_ns = Some(t);
             f.signal(libc::SIGSTOP);
+            injected[i].inject_ns = Some(now_ns());
             f.stopped = true;
         }
         Act::ContFlight(i) => {
             let f = last_flight(procs)?;
-            injected[i].resume_ns = Some(t);
             f.signal(libc::SIGCONT);
+            injected[i].resume_ns = Some(now_ns());
             f.stopped = false;
         }
         Act::RestartFlight(i) => {
             if let Some(f) = procs.flights.last_mut() {
                 f.wait_for(200_000_000);
             }
-            injected[i].resume_ns = Some(t);
             let n = procs.flights.len();
             let f = launcher.spawn_flight(n)?;
+            injected[i].resume_ns = Some(now_ns());
             injected[i].new_pid = Some(f.pid);
             procs.flights.push(f);
         }
         Act::KillPlant(i) => {
-            injected[i].inject_ns = Some(t);
             if let Some(p) = procs.plant.as_ref() {
                 p.signal(libc::SIGKILL);
             }
+            injected[i].inject_ns = Some(now_ns());
         }
         Act::KillAll(i) => {
-            injected[i].inject_ns = Some(t);
             injected[i].old_pid = procs.flights.last().map(|f| f.pid);
             if let Some(p) = procs.plant.as_ref() {
                 p.signal(libc::SIGKILL);
@@ -457,6 +460,7 @@ fn act(
             for f in &procs.flights {
                 f.signal(libc::SIGKILL);
             }
+            injected[i].inject_ns = Some(now_ns());
             return Ok(true);
         }
     }

@@ -307,13 +307,13 @@ pub struct CorruptStateOutcome {
     /// The next tick (the one that applied the answer).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub safe_command_tick: Option<u64>,
-    /// Its command source (`SafeInvalid` in time, `SafeMissing` if the answer was late).
+    /// Its command source (`SafeInvalid` in time; `Hold` or `SafeMissing` if the answer was late).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub applied: Option<String>,
     /// The answer came in time.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub answer_in_time: Option<bool>,
-    /// 1 when the next tick applied the safe command.
+    /// 1 when the next tick flew nothing computed from the bad state.
     pub reaction_ticks: Option<u64>,
 }
 

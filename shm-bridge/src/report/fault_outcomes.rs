@@ -206,8 +206,10 @@ fn kill_all(d: &RunData) -> KillAllOutcome {
     }
 }
 
-/// One corrupted state: the controller must reject it with the right reason and the next tick
-/// must apply the safe command.
+/// One corrupted state: the controller must reject it with the right reason, and the next tick
+/// must fly nothing computed from it: the safe command for the rejection in time, and when the
+/// rejection came too late the plant's rule for a missing answer (the last valid command, from
+/// the state before, held for `--hold-ticks`, or the safe command).
 fn corrupt_state(d: &RunData, c: Corruption, late: &[LateCommand]) -> (CorruptStateOutcome, bool) {
     let tick = d
         .plant_stats
@@ -251,11 +253,11 @@ fn corrupt_state(d: &RunData, c: Corruption, late: &[LateCommand]) -> (CorruptSt
         return (o, false);
     };
     // In time, the answer withholds its command (SafeInvalid); if the answer missed the deadline
-    // the plant applied the safe command anyway (SafeMissing). Either way nothing computed from
-    // the bad state flew.
+    // the plant held the last valid command (Hold) or applied the safe one (SafeMissing). Either
+    // way nothing computed from the bad state flew.
     let good = matches!(
         r.source,
-        CommandSource::SafeInvalid | CommandSource::SafeMissing
+        CommandSource::SafeInvalid | CommandSource::SafeMissing | CommandSource::Hold
     );
     o.safe_command_tick = Some(r.tick);
     o.applied = Some(format!("{:?}", r.source));
