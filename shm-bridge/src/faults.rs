@@ -67,23 +67,52 @@ pub struct FaultSpec {
     pub duration_s: f64,
 }
 
+/// A `--fault` value that is not `KIND@T` or `KIND@T:D`: the value and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--fault `{spec}`: {problem}")]
+pub struct FaultSpecError {
+    pub spec: String,
+    pub problem: FaultSpecProblem,
+}
+
+/// What is wrong with a `--fault` value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FaultSpecProblem {
+    #[error("expected KIND@SECONDS[:SECONDS]")]
+    Shape,
+    #[error("{what} `{text}` is not a number")]
+    NotANumber { what: &'static str, text: String },
+    #[error("{what} must be a finite number >= 0")]
+    Negative { what: &'static str },
+    #[error("unknown fault kind `{0}`")]
+    UnknownKind(String),
+    #[error("this fault needs a duration: KIND@T:D")]
+    NeedsDuration,
+    #[error("this fault takes no duration")]
+    TakesNoDuration,
+}
+
 impl FaultSpec {
     /// Parses `KIND@T` or `KIND@T:D`.
-    pub fn parse(s: &str) -> Result<FaultSpec, String> {
-        let err = |m: &str| format!("--fault `{s}`: {m}");
-        let (kind, rest) = s
-            .split_once('@')
-            .ok_or_else(|| err("expected KIND@SECONDS[:SECONDS]"))?;
+    pub fn parse(s: &str) -> Result<FaultSpec, FaultSpecError> {
+        let err = |problem| FaultSpecError {
+            spec: s.to_string(),
+            problem,
+        };
+        let (kind, rest) = s.split_once('@').ok_or(err(FaultSpecProblem::Shape))?;
         let (at, dur) = match rest.split_once(':') {
             Some((a, d)) => (a, Some(d)),
             None => (rest, None),
         };
-        let num = |x: &str, what: &str| -> Result<f64, String> {
-            let v: f64 = x
-                .parse()
-                .map_err(|_| err(&format!("{what} `{x}` is not a number")))?;
+        let num = |x: &str, what: &'static str| -> Result<f64, FaultSpecError> {
+            let v: f64 = x.parse().map_err(|_| {
+                err(FaultSpecProblem::NotANumber {
+                    what,
+                    text: x.to_string(),
+                })
+            })?;
             if !v.is_finite() || v < 0.0 {
-                return Err(err(&format!("{what} must be a finite number >= 0")));
+                return Err(err(FaultSpecProblem::Negative { what }));
             }
             Ok(v)
         };
@@ -97,7 +126,7 @@ impl FaultSpec {
             "nan-state" => FaultKind::CorruptState(Corruption::Nan),
             "inf-state" => FaultKind::CorruptState(Corruption::Inf),
             "range-state" => FaultKind::CorruptState(Corruption::OutOfRange),
-            other => return Err(err(&format!("unknown fault kind `{other}`"))),
+            other => return Err(err(FaultSpecProblem::UnknownKind(other.to_string()))),
         };
         let needs_duration = matches!(
             kind,
@@ -105,8 +134,8 @@ impl FaultSpec {
         );
         let duration_s = match (needs_duration, dur) {
             (true, Some(d)) => num(d, "duration")?,
-            (true, None) => return Err(err("this fault needs a duration: KIND@T:D")),
-            (false, Some(_)) => return Err(err("this fault takes no duration")),
+            (true, None) => return Err(err(FaultSpecProblem::NeedsDuration)),
+            (false, Some(_)) => return Err(err(FaultSpecProblem::TakesNoDuration)),
             (false, None) => 0.0,
         };
         Ok(FaultSpec {
@@ -147,7 +176,19 @@ mod tests {
             FaultSpec::parse("nan-state@1").unwrap().kind,
             FaultKind::CorruptState(Corruption::Nan)
         );
-        assert!(FaultSpec::parse("stall-controller@0.5").is_err());
+        assert_eq!(
+            FaultSpec::parse("stall-controller@0.5")
+                .unwrap_err()
+                .to_string(),
+            "--fault `stall-controller@0.5`: this fault needs a duration: KIND@T:D"
+        );
+        assert_eq!(
+            FaultSpec::parse("kill-plant@x").unwrap_err().problem,
+            FaultSpecProblem::NotANumber {
+                what: "time",
+                text: "x".into()
+            }
+        );
         assert!(FaultSpec::parse("kill-plant@0.5:1").is_err());
         assert!(FaultSpec::parse("explode@1").is_err());
         assert!(FaultSpec::parse("kill-plant@-1").is_err());

@@ -49,15 +49,21 @@ pub fn latency_figure(path: &Path, title: &str, panels: &[Panel]) -> Result<(), 
         .titled(title, ("sans-serif", 26))
         .map_err(|e| fail(e.to_string()))?;
     for (cell, p) in root.split_evenly((2, 2)).iter().zip(panels) {
-        draw_panel(cell, p).map_err(fail)?;
+        draw_panel(cell, p).map_err(|e| fail(e.0))?;
     }
     root.present().map_err(|e| fail(e.to_string()))
 }
 
 type Cell<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-fn draw_panel(area: &Cell, p: &Panel) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| e.to_string();
+/// plotters' message of a failed drawing call (named with the file by [`latency_figure`]).
+struct Drawing(String);
+
+fn err(e: &dyn std::fmt::Display) -> Drawing {
+    Drawing(e.to_string())
+}
+
+fn draw_panel(area: &Cell, p: &Panel) -> Result<(), Drawing> {
     let Some(s) = percentiles_us(p.values_ns) else {
         area.titled(&format!("{}: no sample", p.title), ("sans-serif", 20))
             .map_err(|e| err(&e))?;
@@ -135,8 +141,7 @@ fn draw_markers<'a>(
     reference: Option<(&str, f64)>,
     xmax: f64,
     ytop: f64,
-) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| e.to_string();
+) -> Result<(), Drawing> {
     for (name, v, color) in [
         ("p50", s.p50, GREEN),
         ("p99", s.p99, ORANGE),

@@ -21,6 +21,7 @@ pub mod hil;
 pub mod latency_figure;
 pub mod messages;
 pub mod model;
+pub mod option_error;
 pub mod plant;
 pub mod records;
 pub mod report;

@@ -13,7 +13,18 @@ pub trait PlantModel {
     fn state(&self) -> ([f64; DOF], [f64; DOF]);
     /// Advances the state by `dt` seconds with the generalized force `u` held constant.
     /// An error stops the rehearsal (the plant publishes a final state flagged `PLANT_FAULT`).
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String>;
+    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError>;
+}
+
+/// A plant step that could not be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A non-finite command or a step that is not a positive finite time.
+    #[error("{plant}: bad input (dt = {dt})")]
+    BadInput { plant: &'static str, dt: f64 },
+    /// The simulator's own plant refused the step (its message: integrator, dynamics).
+    #[error("{0}")]
+    Simulator(String),
 }
 
 /// One step of the flight law: state in, generalized forces and health out.
@@ -115,7 +126,7 @@ impl SafeCommand {
     }
 
     /// Parses `zero`, `hold-last` or 20 comma-separated numbers.
-    pub fn parse(s: &str) -> Result<SafeCommand, String> {
+    pub fn parse(s: &str) -> Result<SafeCommand, SafeCommandError> {
         match s {
             "zero" => Ok(SafeCommand::Zero),
             "hold-last" => Ok(SafeCommand::HoldLast),
@@ -128,9 +139,7 @@ impl SafeCommand {
                         a.copy_from_slice(&v);
                         Ok(SafeCommand::Fixed(a))
                     }
-                    _ => Err(format!(
-                        "--safe: expected `zero`, `hold-last` or {DOF} finite comma-separated numbers, got `{s}`"
-                    )),
+                    _ => Err(SafeCommandError(s.to_string())),
                 }
             }
         }
@@ -150,6 +159,11 @@ impl SafeCommand {
     }
 }
 
+/// A `--safe` value that is none of the three forms.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--safe: expected `zero`, `hold-last` or {DOF} finite comma-separated numbers, got `{0}`")]
+pub struct SafeCommandError(pub String);
+
 /// Test and demonstration plant: 20 decoupled unit-mass double integrators, integrated exactly
 /// under zero-order hold: `q += qd dt + u dt^2 / 2`, `qd += u dt`.
 #[derive(Debug, Clone)]
@@ -166,9 +180,12 @@ impl PlantModel for DoubleIntegrators {
     }
 
     #[allow(clippy::needless_range_loop)]
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String> {
+    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError> {
         if !all_finite(u) || !dt.is_finite() || dt <= 0.0 {
-            return Err(format!("double integrators: bad input (dt = {dt})"));
+            return Err(PlantError::BadInput {
+                plant: "double integrators",
+                dt,
+            });
         }
         for i in 0..DOF {
             self.q[i] += self.qd[i] * dt + 0.5 * u[i] * dt * dt;
@@ -290,7 +307,10 @@ mod tests {
             SafeCommand::parse(&s).unwrap(),
             SafeCommand::Fixed([0.5; DOF])
         );
-        assert!(SafeCommand::parse("1,2").is_err());
+        assert_eq!(
+            SafeCommand::parse("1,2").unwrap_err().to_string(),
+            "--safe: expected `zero`, `hold-last` or 20 finite comma-separated numbers, got `1,2`"
+        );
         let f = SafeCommand::Fixed([0.25; DOF]);
         assert_eq!(SafeCommand::parse(&f.to_arg()).unwrap(), f);
         assert_eq!(SafeCommand::HoldLast.command(Some(&[1.0; DOF])), [1.0; DOF]);

@@ -7,8 +7,37 @@
 
 use crate::messages::DOF;
 use crate::model::{ComputeSpike, DoubleIntegrators, FlightLaw, PdLaw, PlantModel, StateLimits};
+use crate::option_error::OptionError;
 use crate::records::LawTasks;
 use crate::robot::LawPlan;
+use std::path::PathBuf;
+
+/// A plant and law that cannot be built: a bad option, or a scenario the bridge cannot fly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RigError {
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    #[error("the two-rate reference needs a scenario")]
+    NoScenario,
+    /// The scenario file does not load (plant-sim's message names the file and the field).
+    #[error("{0}")]
+    Scenario(String),
+    #[error("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display())]
+    OpenLoop { path: PathBuf },
+    #[error("{}: model: the bridge flies the built-in 20-DoF robot only", path.display())]
+    OwnModel { path: PathBuf },
+    /// The scenario's plant or controller model, or its integrator, cannot be built.
+    #[error("{}: {message}", path.display())]
+    Models { path: PathBuf, message: String },
+    /// The controller refused the scenario's configuration (`what`: `command law`,
+    /// `controller`).
+    #[error("{}: {what}: {detail}", path.display())]
+    Controller {
+        path: PathBuf,
+        what: &'static str,
+        detail: String,
+    },
+}
 
 /// Command-line options that select and parameterise the plant and the law.
 #[derive(clap::Args, Debug, Clone, PartialEq)]
@@ -126,11 +155,8 @@ impl RigArgs {
 
 /// The rig of `args` with its scenario's controller run as the two-rate law in one thread (the
 /// in-process reference of a two-task run: see [`crate::two_task::TwoRateLaw`]).
-pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, String> {
-    let path = args
-        .scenario
-        .as_ref()
-        .ok_or("the two-rate reference needs a scenario")?;
+pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, RigError> {
+    let path = args.scenario.as_ref().ok_or(RigError::NoScenario)?;
     let r = crate::robot::build_robot(path, LawPlan::TwoRate { period, latency })?;
     Ok(Rig {
         plant: Box::new(r.plant),
@@ -145,7 +171,7 @@ pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, 
 
 /// Builds the plant and the law of a rehearsal. Swap this function's body for the real plant
 /// (plant-sim) and the real controller.
-pub fn build(args: &RigArgs) -> Result<Rig, String> {
+pub fn build(args: &RigArgs) -> Result<Rig, RigError> {
     for (name, v) in [
         ("--kp", args.kp),
         ("--kd", args.kd),
@@ -155,14 +181,11 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
         ("--gain-min-ms", args.gain_min_ms),
     ] {
         if !v.is_finite() {
-            return Err(format!("{name}: must be finite, got {v}"));
+            return Err(OptionError::new(name, "finite", v).into());
         }
     }
-    if !(args.gain_min_ms >= 0.0 && args.gain_min_ms <= 1000.0) {
-        return Err(format!(
-            "--gain-min-ms: must be in [0, 1000], got {}",
-            args.gain_min_ms
-        ));
+    if !(0.0..=1000.0).contains(&args.gain_min_ms) {
+        return Err(OptionError::new("--gain-min-ms", "in [0, 1000]", args.gain_min_ms).into());
     }
     if let Some(path) = &args.scenario {
         let r = crate::robot::build_robot(path, args.plan())?;

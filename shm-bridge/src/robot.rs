@@ -3,7 +3,8 @@
 
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::{FlightLaw, PlantModel};
+use crate::model::{FlightLaw, PlantError, PlantModel};
+use crate::rig::RigError;
 use crate::two_task::{TwoRateLaw, TwoTaskLaw};
 use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain_solver::GainSolver;
@@ -41,11 +42,11 @@ impl PlantModel for RobotPlant {
     fn state(&self) -> ([f64; DOF], [f64; DOF]) {
         (self.x.q.into(), self.x.qd.into())
     }
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String> {
+    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError> {
         self.x = self
             .plant
             .step(&self.x, &SVector::from(*u), dt)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| PlantError::Simulator(e.to_string()))?;
         Ok(())
     }
 }
@@ -111,24 +112,26 @@ pub struct RobotRig {
 }
 
 /// Build the rig of the scenario file at `path`, its controller run as `plan` says.
-pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
+pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, RigError> {
     let revolute: Vec<bool> = SMS20
         .joints
         .iter()
         .map(|j| j.kind == JointKind::Revolute)
         .collect();
-    let s = Scenario::load(path, &revolute).map_err(|e| e.to_string())?;
+    let s = Scenario::load(path, &revolute).map_err(|e| RigError::Scenario(e.to_string()))?;
+    let path_buf = || path.to_path_buf();
     if s.law == LawChoice::OpenLoopFl {
-        return Err(format!("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display()));
+        return Err(RigError::OpenLoop { path: path_buf() });
     }
     if s.model.is_some() {
-        return Err(format!(
-            "{}: model: the bridge flies the built-in 20-DoF robot only",
-            path.display()
-        ));
+        return Err(RigError::OwnModel { path: path_buf() });
     }
-    let (plant_model, ctrl_model) = build_models(&SMS20, &s)?;
-    let plant = build_plant(plant_model, &s)?;
+    let models = |message: String| RigError::Models {
+        path: path_buf(),
+        message,
+    };
+    let (plant_model, ctrl_model) = build_models(&SMS20, &s).map_err(models)?;
+    let plant = build_plant(plant_model, &s).map_err(models)?;
     let x = State::new(
         SVector::from_column_slice(&s.q0),
         SVector::from_column_slice(&s.qd0),
@@ -171,8 +174,17 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
 }
 
 /// The command law with the scenario's options (its gain-age limit).
-fn command_law(path: &Path, options: CommandOptions) -> Result<CommandLaw<DOF, 40>, String> {
-    CommandLaw::new(options).map_err(|e| format!("{}: command law: {e:?}", path.display()))
+fn command_law(path: &Path, options: CommandOptions) -> Result<CommandLaw<DOF, 40>, RigError> {
+    CommandLaw::new(options).map_err(|e| controller_error(path, "command law", e))
+}
+
+/// The controller crate refused a configuration (its errors are `Debug` values).
+fn controller_error(path: &Path, what: &'static str, e: impl std::fmt::Debug) -> RigError {
+    RigError::Controller {
+        path: path.to_path_buf(),
+        what,
+        detail: format!("{e:?}"),
+    }
 }
 
 /// The single-task controller, boxed. Apart from [`gain_solver`] (and not inlined) so that the
@@ -183,10 +195,10 @@ fn one_task_controller(
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
     options: CommandOptions,
-) -> Result<Box<Sms20Controller>, String> {
+) -> Result<Box<Sms20Controller>, RigError> {
     Sms20Controller::with_options(model, config, options)
         .map(Box::new)
-        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
+        .map_err(|e| controller_error(path, "controller", e))
 }
 
 /// The gain solver of the two-task and two-rate laws, boxed (see [`one_task_controller`]).
@@ -195,8 +207,8 @@ fn gain_solver(
     path: &Path,
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
-) -> Result<Box<crate::two_task::Solver>, String> {
+) -> Result<Box<crate::two_task::Solver>, RigError> {
     GainSolver::new(model, config)
         .map(Box::new)
-        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
+        .map_err(|e| controller_error(path, "controller", e))
 }

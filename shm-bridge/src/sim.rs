@@ -8,7 +8,7 @@
 //! `ticks` steps has `ticks + 1` states and `ticks` commands.
 
 use crate::messages::{Health, DOF};
-use crate::model::{guarded_step, FlightLaw, PlantModel, SafeCommand, StateLimits};
+use crate::model::{guarded_step, FlightLaw, PlantError, PlantModel, SafeCommand, StateLimits};
 use crate::records::{CommandSource, Comparison, TrajectoryRow};
 
 /// Runs `ticks` steps of plant and law in process, with the bridge's rules: the law runs through
@@ -20,7 +20,7 @@ pub fn simulate(
     safe: &SafeCommand,
     dt: f64,
     ticks: u64,
-) -> Result<Vec<TrajectoryRow>, String> {
+) -> Result<Vec<TrajectoryRow>, PlantError> {
     let mut rows = Vec::with_capacity(ticks as usize + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();
@@ -76,7 +76,7 @@ pub fn replay(
     dt: f64,
     sources: &[CommandSource],
     skipped: &[u64],
-) -> Result<Vec<TrajectoryRow>, String> {
+) -> Result<Vec<TrajectoryRow>, PlantError> {
     let mut rows = Vec::with_capacity(sources.len() + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();

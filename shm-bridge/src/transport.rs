@@ -37,6 +37,43 @@ pub type StateNotifier = iceoryx2::port::notifier::Notifier<Svc>;
 /// Wakes the controller's command thread when a state was published.
 pub type StateListener = iceoryx2::port::listener::Listener<Svc>;
 
+/// An iceoryx2 operation of the bridge that failed: which one, on what, and iceoryx2's own
+/// error (its types differ per operation; their `Debug` text is kept).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransportError {
+    #[error("node name `{name}`: {detail}")]
+    NodeName { name: String, detail: String },
+    #[error("cannot create iceoryx2 node `{name}`: {detail}")]
+    CreateNode { name: String, detail: String },
+    #[error("service name `{name}`: {detail}")]
+    ServiceName { name: String, detail: String },
+    #[error("cannot open service `{name}`: {detail}")]
+    OpenService { name: String, detail: String },
+    #[error("cannot open event service `{name}`: {detail}")]
+    OpenEvent { name: String, detail: String },
+    /// A port the rehearsal needs is taken or cannot be made.
+    #[error("{port}: {detail} (another {side} on this prefix?)")]
+    Port {
+        port: &'static str,
+        side: &'static str,
+        detail: String,
+    },
+    #[error("cannot list iceoryx2 nodes: {detail}")]
+    ListNodes { detail: String },
+    /// A sample could not be loaned or sent (`loan state sample`, `send command`, ..).
+    #[error("{what}: {detail}")]
+    Send { what: &'static str, detail: String },
+}
+
+/// `TransportError::Port` of the plant's or the controller's side.
+fn port_error(port: &'static str, side: &'static str, e: impl core::fmt::Debug) -> TransportError {
+    TransportError::Port {
+        port,
+        side,
+        detail: format!("{e:?}"),
+    }
+}
+
 /// Samples a subscriber keeps when its reader falls behind (older ones are overwritten).
 pub const SUBSCRIBER_BUFFER: usize = 4;
 
@@ -63,22 +100,30 @@ pub fn namespace(prefix: &str) -> Config {
 /// Creates the node `name` in the namespace `config`. Signal handling stays with the bridge
 /// (see [`crate::timing::install_stop_handler`]). Creating a node also removes the resources of
 /// the namespace's dead nodes (iceoryx2's default `cleanup_dead_nodes_on_creation`).
-pub fn make_node(config: &Config, name: &str) -> Result<Node<Svc>, String> {
-    let node_name = NodeName::new(name).map_err(|e| format!("node name `{name}`: {e:?}"))?;
+pub fn make_node(config: &Config, name: &str) -> Result<Node<Svc>, TransportError> {
+    let node_name = NodeName::new(name).map_err(|e| TransportError::NodeName {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })?;
     NodeBuilder::new()
         .config(config)
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Svc>()
-        .map_err(|e| format!("cannot create iceoryx2 node `{name}`: {e:?}"))
+        .map_err(|e| TransportError::CreateNode {
+            name: name.to_string(),
+            detail: format!("{e:?}"),
+        })
 }
 
 fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
     node: &Node<Svc>,
     name: &str,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, String> {
-    let service_name =
-        ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>,
+    TransportError,
+> {
+    let service_name = service_name(name)?;
     node.service_builder(&service_name)
         .publish_subscribe::<T>()
         .max_publishers(1)
@@ -89,7 +134,10 @@ fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| format!("cannot open service `{name}`: {e:?}"))
+        .map_err(|e| TransportError::OpenService {
+            name: name.to_string(),
+            detail: format!("{e:?}"),
+        })
 }
 
 /// The state-ready event service: one notifier (the plant), one listener (the controller); no
@@ -97,9 +145,8 @@ fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
 fn open_event(
     node: &Node<Svc>,
     name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, String> {
-    let service_name =
-        ServiceName::new(name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, TransportError> {
+    let service_name = service_name(name)?;
     node.service_builder(&service_name)
         .event()
         .max_notifiers(1)
@@ -109,7 +156,17 @@ fn open_event(
         .disable_notifier_dropped_event()
         .disable_notifier_dead_event()
         .open_or_create()
-        .map_err(|e| format!("cannot open event service `{name}`: {e:?}"))
+        .map_err(|e| TransportError::OpenEvent {
+            name: name.to_string(),
+            detail: format!("{e:?}"),
+        })
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(|e| TransportError::ServiceName {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })
 }
 
 /// The ports of the plant side.
@@ -156,8 +213,8 @@ pub struct FlightPorts {
 fn with_retry<T>(
     node: &Node<Svc>,
     timeout_ms: u64,
-    mut f: impl FnMut() -> Result<T, String>,
-) -> Result<T, String> {
+    mut f: impl FnMut() -> Result<T, TransportError>,
+) -> Result<T, TransportError> {
     let start = crate::timing::now_ns();
     loop {
         match f() {
@@ -174,7 +231,7 @@ fn with_retry<T>(
 }
 
 /// Opens the plant's node, services and ports for `prefix`.
-pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
+pub fn open_plant(prefix: &str) -> Result<PlantPorts, TransportError> {
     let node = make_node(&namespace(prefix), &plant_node_name(prefix))?;
     let state_service = open_pubsub::<StateMsg>(&node, &state_service_name(prefix))?;
     let command_service = open_pubsub::<CommandMsg>(&node, &command_service_name(prefix))?;
@@ -182,21 +239,21 @@ pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
         state_service
             .publisher_builder()
             .create()
-            .map_err(|e| format!("state publisher: {e:?} (another plant on this prefix?)"))
+            .map_err(|e| port_error("state publisher", "plant", e))
     })?;
     let commands = with_retry(&node, 2000, || {
         command_service
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
             .create()
-            .map_err(|e| format!("command subscriber: {e:?} (another plant on this prefix?)"))
+            .map_err(|e| port_error("command subscriber", "plant", e))
     })?;
     let event = open_event(&node, &state_ready_event_name(prefix))?;
     let state_ready = with_retry(&node, 2000, || {
         event
             .notifier_builder()
             .create()
-            .map_err(|e| format!("state-ready notifier: {e:?} (another plant on this prefix?)"))
+            .map_err(|e| port_error("state-ready notifier", "plant", e))
     })?;
     Ok(PlantPorts {
         node,
@@ -209,7 +266,7 @@ pub fn open_plant(prefix: &str) -> Result<PlantPorts, String> {
 }
 
 /// Opens the controller's node, services and ports for `prefix`.
-pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
+pub fn open_flight(prefix: &str) -> Result<FlightPorts, TransportError> {
     let node = make_node(&namespace(prefix), &flight_node_name(prefix))?;
     let state_service = open_pubsub::<StateMsg>(&node, &state_service_name(prefix))?;
     let command_service = open_pubsub::<CommandMsg>(&node, &command_service_name(prefix))?;
@@ -218,19 +275,20 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
             .create()
-            .map_err(|e| format!("state subscriber: {e:?} (another controller on this prefix?)"))
+            .map_err(|e| port_error("state subscriber", "controller", e))
     })?;
     let commands = with_retry(&node, 2000, || {
         command_service
             .publisher_builder()
             .create()
-            .map_err(|e| format!("command publisher: {e:?} (another controller on this prefix?)"))
+            .map_err(|e| port_error("command publisher", "controller", e))
     })?;
     let event = open_event(&node, &state_ready_event_name(prefix))?;
     let state_ready = with_retry(&node, 2000, || {
-        event.listener_builder().create().map_err(|e| {
-            format!("state-ready listener: {e:?} (another controller on this prefix?)")
-        })
+        event
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("state-ready listener", "controller", e))
     })?;
     Ok(FlightPorts {
         node,
@@ -241,7 +299,7 @@ pub fn open_flight(prefix: &str) -> Result<FlightPorts, String> {
 }
 
 /// Lists the iceoryx2 nodes of the rehearsal `prefix`'s namespace.
-pub fn list_nodes(prefix: &str) -> Result<Vec<NodeEntry>, String> {
+pub fn list_nodes(prefix: &str) -> Result<Vec<NodeEntry>, TransportError> {
     let mut out = Vec::new();
     Node::<Svc>::list(&namespace(prefix), |state| {
         let (name, pid, s) = match &state {
@@ -257,7 +315,9 @@ pub fn list_nodes(prefix: &str) -> Result<Vec<NodeEntry>, String> {
         });
         CallbackProgression::Continue
     })
-    .map_err(|e| format!("cannot list iceoryx2 nodes: {e:?}"))?;
+    .map_err(|e| TransportError::ListNodes {
+        detail: format!("{e:?}"),
+    })?;
     Ok(out)
 }
 
@@ -280,7 +340,7 @@ fn details(
 /// `kill -9` leaves its nodes, ports and shared memory behind, and the next start cleans them
 /// with no manual step. Resources another process removed first count as removed (they are
 /// gone, which is what removal is for; iceoryx2's own cleanup treats them so).
-pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
+pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, TransportError> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
     let mut dead = Vec::new();
     Node::<Svc>::list(&namespace(prefix), |state| {
@@ -289,7 +349,9 @@ pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| format!("cannot list iceoryx2 nodes: {e:?}"))?;
+    .map_err(|e| TransportError::ListNodes {
+        detail: format!("{e:?}"),
+    })?;
     let mut report = CleanupReport {
         dead_nodes_found: dead.len(),
         ..Default::default()
@@ -321,7 +383,7 @@ pub fn cleanup_dead_nodes(prefix: &str) -> Result<CleanupReport, String> {
 }
 
 /// Nodes of this prefix that are alive (another rehearsal using the same prefix).
-pub fn alive_nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
+pub fn alive_nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, TransportError> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
     Ok(list_nodes(prefix)?
         .into_iter()
@@ -330,7 +392,7 @@ pub fn alive_nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
 }
 
 /// Nodes of this prefix in any state.
-pub fn nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, String> {
+pub fn nodes_with_prefix(prefix: &str) -> Result<Vec<NodeEntry>, TransportError> {
     let ours = [plant_node_name(prefix), flight_node_name(prefix)];
     Ok(list_nodes(prefix)?
         .into_iter()

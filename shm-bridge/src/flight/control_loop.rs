@@ -12,7 +12,7 @@ use crate::records::{
     FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState, RtReport,
 };
 use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested, thread_cpu_ns};
-use crate::transport::{FlightPorts, StateListener};
+use crate::transport::{FlightPorts, StateListener, TransportError};
 
 /// Poll interval once a state is overdue.
 const SLOW_POLL_NS: u64 = 50_000;
@@ -98,7 +98,7 @@ impl<'a> ControlLoop<'a> {
     }
 
     /// Runs until the final state, plant loss, start-up timeout or a stop signal.
-    pub fn run(&mut self) -> Result<FlightExit, String> {
+    pub fn run(&mut self) -> Result<FlightExit, TransportError> {
         loop {
             // `now` is taken before draining: a state published before it is seen by this
             // drain, so silence up to `now` is real silence (no false "plant lost" after our own
@@ -200,7 +200,7 @@ impl<'a> ControlLoop<'a> {
 
     /// The arming state: prepare the law on the first one (its cold start, before the clock
     /// runs) and acknowledge it.
-    fn acknowledge_arming(&mut self, t: &Taken) -> Result<(), String> {
+    fn acknowledge_arming(&mut self, t: &Taken) -> Result<(), TransportError> {
         let m = &t.state;
         if self.rec.arming_acks == 0 {
             self.law.prepare(m.t, &m.q, &m.qd);
@@ -212,7 +212,7 @@ impl<'a> ControlLoop<'a> {
     }
 
     /// A running state: check it, run the law, publish the command with its timing.
-    fn answer(&mut self, t: &Taken) -> Result<(), String> {
+    fn answer(&mut self, t: &Taken) -> Result<(), TransportError> {
         let m = &t.state;
         if let Mode::Lost { since_ns } = self.mode {
             eprintln!("sms-flight: plant back (state {}), resuming", m.seq);
@@ -376,17 +376,23 @@ impl<'a> ControlLoop<'a> {
     }
 }
 
-fn send(ports: &FlightPorts, mut cmd: CommandMsg) -> Result<u64, String> {
+fn send(ports: &FlightPorts, mut cmd: CommandMsg) -> Result<u64, TransportError> {
     let sample = ports
         .commands
         .loan_uninit()
-        .map_err(|e| format!("loan command sample: {e:?}"))?;
+        .map_err(|e| TransportError::Send {
+            what: "loan command sample",
+            detail: format!("{e:?}"),
+        })?;
     let tx = now_ns();
     cmd.tx_ns = tx;
     sample
         .write_payload(cmd)
         .send()
-        .map_err(|e| format!("send command: {e:?}"))?;
+        .map_err(|e| TransportError::Send {
+            what: "send command",
+            detail: format!("{e:?}"),
+        })?;
     Ok(tx)
 }
 

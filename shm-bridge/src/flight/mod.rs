@@ -21,11 +21,11 @@
 mod control_loop;
 mod recorder;
 
-use crate::records::write_json;
 pub use crate::records::WaitMode;
-use crate::rig::{build, RigArgs};
+use crate::records::{write_json, RecordError};
+use crate::rig::{build, RigArgs, RigError};
 use crate::timing::{install_stop_handler, setup_realtime, RtRequest};
-use crate::transport::{open_flight, quiet_iceoryx_logs};
+use crate::transport::{open_flight, quiet_iceoryx_logs, TransportError};
 use control_loop::ControlLoop;
 use std::path::PathBuf;
 
@@ -88,7 +88,18 @@ pub fn run(args: FlightArgs) -> i32 {
     }
 }
 
-fn run_inner(args: FlightArgs) -> Result<i32, String> {
+/// Why `sms-flight` could not run (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum FlightProcessError {
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Records(#[from] RecordError),
+}
+
+fn run_inner(args: FlightArgs) -> Result<i32, FlightProcessError> {
     install_stop_handler();
     quiet_iceoryx_logs();
     let rt = setup_realtime(&RtRequest {
@@ -113,7 +124,7 @@ fn run_inner(args: FlightArgs) -> Result<i32, String> {
         rec.rejected.len()
     );
     if let Some(path) = &args.stats {
-        write_json(path, &control.stats(&args, rt, exit, gain_task)).map_err(|e| e.to_string())?;
+        write_json(path, &control.stats(&args, rt, exit, gain_task))?;
     }
     drop(control);
     drop(ports);

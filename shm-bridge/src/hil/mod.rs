@@ -7,18 +7,22 @@ mod summary;
 
 use crate::faults::{FaultKind, FaultSpec, InjectedFault};
 use crate::flight::WaitMode;
+use crate::latency_figure::FigureError;
 use crate::messages::DOF;
-use crate::model::SafeCommand;
+use crate::model::{PlantError, SafeCommand, SafeCommandError};
+use crate::option_error::OptionError;
+use crate::plant::check_rate;
 use crate::records::{
     read_json_if_present, read_timing_csv, read_trajectory_csv, CleanupReport, FlightStats,
-    GainTaskStats, NodeEntry, PlantStats, TrajectoryRow,
+    GainTaskStats, NodeEntry, PlantStats, RecordError, TrajectoryRow,
 };
 use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
-use crate::rig::{build, build_two_rate, Rig, RigArgs};
+use crate::rig::{build, build_two_rate, Rig, RigArgs, RigError};
 use crate::sim::simulate;
 use crate::timing::{now_ns, sleep_ns};
 use crate::transport::{
     alive_nodes_with_prefix, cleanup_dead_nodes, nodes_with_prefix, quiet_iceoryx_logs,
+    TransportError,
 };
 use procs::{parse_cpus, Launcher, Proc, Procs};
 use std::path::{Path, PathBuf};
@@ -127,6 +131,63 @@ struct Ending {
     timed_out: bool,
 }
 
+/// Why a rehearsal could not run (`sms-hil` exits with 2; a rehearsal that ran and failed a
+/// check exits with 1 and has its report).
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    #[error(transparent)]
+    SafeCommand(#[from] SafeCommandError),
+    #[error("give the scenario once: as SCENARIO or as --scenario")]
+    ScenarioTwice,
+    #[error("--fault {kind}@{at_s}: must end before the run does (--duration-s {duration_s})")]
+    FaultAfterEnd {
+        kind: &'static str,
+        at_s: f64,
+        duration_s: f64,
+    },
+    #[error("--cpus: expected PLANT,FLIGHT or none, got `{0}`")]
+    Cpus(String),
+    #[error("--cpus: expected two CPU numbers below {ncpu}, got `{text}`")]
+    CpusAvailable { text: String, ncpu: usize },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot locate the directory of sms-hil: {0}")]
+    BinDir(String),
+    #[error("cannot start {}: {source}", program.display())]
+    Start {
+        program: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("prefix `{prefix}` is in use by running processes {pids:?}; choose another --prefix")]
+    PrefixInUse { prefix: String, pids: Vec<i64> },
+    #[error("sms-plant ended before its clock started (see {})", log.display())]
+    PlantEndedBeforeClock { log: PathBuf },
+    #[error("sms-plant did not start its clock within 20 s")]
+    ClockTimeout,
+    #[error("no controller was started")]
+    NoController,
+    #[error("the plant was not started")]
+    NoPlant,
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Records(#[from] RecordError),
+    #[error(transparent)]
+    Figure(#[from] FigureError),
+    /// The in-process reference run's plant failed.
+    #[error("in-process reference run: {0}")]
+    Reference(#[from] PlantError),
+}
+
 /// Runs `sms-hil`; returns its exit code (0: every check passed, 1: a check failed, 2: error).
 pub fn run(args: HilArgs) -> i32 {
     match run_inner(args) {
@@ -138,7 +199,7 @@ pub fn run(args: HilArgs) -> i32 {
     }
 }
 
-fn run_inner(args: HilArgs) -> Result<i32, String> {
+fn run_inner(args: HilArgs) -> Result<i32, HilError> {
     quiet_iceoryx_logs();
     let plan = plan(args)?;
     let a = &plan.args;
@@ -171,33 +232,30 @@ fn run_inner(args: HilArgs) -> Result<i32, String> {
 
 /// Checks the options, builds the rig once (a bad scenario fails here, before any process
 /// starts) and clears the files of a previous run from the output directory.
-fn plan(mut a: HilArgs) -> Result<Plan, String> {
+fn plan(mut a: HilArgs) -> Result<Plan, HilError> {
     if let Some(path) = a.scenario_file.take() {
         if a.rig.scenario.as_ref().is_some_and(|s| *s != path) {
-            return Err("give the scenario once: as SCENARIO or as --scenario".into());
+            return Err(HilError::ScenarioTwice);
         }
         // Children run from the same working directory, but an absolute path survives any change.
-        a.rig.scenario =
-            Some(std::fs::canonicalize(&path).map_err(|e| format!("{}: {e}", path.display()))?);
+        let canonical = std::fs::canonicalize(&path).map_err(|e| HilError::Io {
+            path: path.clone(),
+            source: e,
+        })?;
+        a.rig.scenario = Some(canonical);
     }
-    if !(a.rate_hz.is_finite() && (1.0..=100_000.0).contains(&a.rate_hz)) {
-        return Err(format!(
-            "--rate-hz: must be in [1, 100000], got {}",
-            a.rate_hz
-        ));
-    }
+    check_rate(a.rate_hz)?;
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
-        return Err(format!("--duration-s: must be > 0, got {}", a.duration_s));
+        return Err(OptionError::new("--duration-s", "> 0", a.duration_s).into());
     }
     let safe = SafeCommand::parse(&a.safe)?;
     for f in &a.faults {
         if f.at_s + f.duration_s >= a.duration_s {
-            return Err(format!(
-                "--fault {}@{}: must end before the run does (--duration-s {})",
-                f.kind.name(),
-                f.at_s,
-                a.duration_s
-            ));
+            return Err(HilError::FaultAfterEnd {
+                kind: f.kind.name(),
+                at_s: f.at_s,
+                duration_s: a.duration_s,
+            });
         }
     }
     let rig = build(&a.rig)?;
@@ -208,14 +266,17 @@ fn plan(mut a: HilArgs) -> Result<Plan, String> {
     } else {
         period_ns / 2
     };
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| HilError::Io {
+        path: a.out.clone(),
+        source: e,
+    })?;
     remove_previous_outputs(&a.out);
     let bin_dir = match &a.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()
-            .map_err(|e| e.to_string())?
+            .map_err(|e| HilError::BinDir(e.to_string()))?
             .parent()
-            .ok_or("cannot locate the directory of sms-hil")?
+            .ok_or_else(|| HilError::BinDir("it has no parent directory".into()))?
             .to_path_buf(),
     };
     Ok(Plan {
@@ -252,7 +313,7 @@ fn remove_previous_outputs(out: &Path) {
 }
 
 /// Phase 1: removes the stale resources of killed runs; refuses a prefix in use.
-fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, String> {
+fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, HilError> {
     let cleanup = cleanup_dead_nodes(prefix)?;
     if cleanup.dead_nodes_found > 0 {
         eprintln!(
@@ -269,10 +330,10 @@ fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, String> {
     }
     let alive = alive_nodes_with_prefix(prefix)?;
     if !alive.is_empty() {
-        return Err(format!(
-            "prefix `{prefix}` is in use by running processes {:?}; choose another --prefix",
-            alive.iter().map(|n| n.pid).collect::<Vec<_>>()
-        ));
+        return Err(HilError::PrefixInUse {
+            prefix: prefix.to_string(),
+            pids: alive.iter().map(|n| n.pid).collect(),
+        });
     }
     Ok(cleanup)
 }
@@ -305,7 +366,7 @@ fn injected_faults(a: &HilArgs, ticks: u64) -> (Vec<InjectedFault>, Vec<(u64, &'
 }
 
 /// Phase 3: waits for the plant's clock to start (`t0_ns=` on its stdout).
-fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, String> {
+fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, HilError> {
     let start_deadline = now_ns() + 20_000_000_000;
     loop {
         match lines.recv_timeout(std::time::Duration::from_millis(10)) {
@@ -320,14 +381,13 @@ fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, Str
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(format!(
-                    "sms-plant ended before its clock started (see {})",
-                    out.join("plant.log").display()
-                ));
+                return Err(HilError::PlantEndedBeforeClock {
+                    log: out.join("plant.log"),
+                });
             }
         }
         if now_ns() > start_deadline {
-            return Err("sms-plant did not start its clock within 20 s".into());
+            return Err(HilError::ClockTimeout);
         }
     }
 }
@@ -365,7 +425,7 @@ fn supervise(
     procs: &mut Procs,
     injected: &mut [InjectedFault],
     t0: u64,
-) -> Result<Ending, String> {
+) -> Result<Ending, HilError> {
     let actions = schedule(injected, t0);
     let mut next_action = 0;
     let run_end = t0 + (plan.ticks + 1) * plan.period_ns + 15_000_000_000;
@@ -415,7 +475,7 @@ fn act(
     launcher: &Launcher,
     procs: &mut Procs,
     injected: &mut [InjectedFault],
-) -> Result<bool, String> {
+) -> Result<bool, HilError> {
     match act {
         Act::KillFlight(i) => {
             let f = last_flight(procs)?;
@@ -467,11 +527,8 @@ fn act(
     Ok(false)
 }
 
-fn last_flight(procs: &mut Procs) -> Result<&mut Proc, String> {
-    procs
-        .flights
-        .last_mut()
-        .ok_or_else(|| "no controller was started".to_string())
+fn last_flight(procs: &mut Procs) -> Result<&mut Proc, HilError> {
+    procs.flights.last_mut().ok_or(HilError::NoController)
 }
 
 /// Phase 5: lets the controllers end by themselves (final state or plant loss), then stops
@@ -507,9 +564,9 @@ fn collect(
     injected: Vec<InjectedFault>,
     cleanup: CleanupReport,
     ending: Ending,
-) -> Result<RunData, String> {
+) -> Result<RunData, HilError> {
     let a = &plan.args;
-    let plant_proc = procs.plant.as_mut().ok_or("the plant was not started")?;
+    let plant_proc = procs.plant.as_mut().ok_or(HilError::NoPlant)?;
     plant_proc.poll();
     let mut plant_exit = plant_proc.exit.clone().unwrap_or_else(|| "running".into());
     if ending.timed_out {
@@ -517,12 +574,12 @@ fn collect(
     }
     let plant_stats: Option<PlantStats> = read_stats(&a.out.join("plant-stats.json"));
     let timing = if a.out.join("timing.csv").exists() {
-        read_timing_csv(&a.out.join("timing.csv")).map_err(|e| e.to_string())?
+        read_timing_csv(&a.out.join("timing.csv"))?
     } else {
         vec![]
     };
     let traj = if a.out.join("trajectory.csv").exists() {
-        read_trajectory_csv(&a.out.join("trajectory.csv")).map_err(|e| e.to_string())?
+        read_trajectory_csv(&a.out.join("trajectory.csv"))?
     } else {
         vec![]
     };
@@ -587,21 +644,21 @@ fn read_stats<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 }
 
 /// The same rig in process, without clocks: what the bridge must equal bit for bit.
-fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, String> {
+fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, HilError> {
     let mut r = build(&plan.args.rig)?;
-    simulate(
+    Ok(simulate(
         r.plant.as_mut(),
         r.law.as_mut(),
         &r.limits,
         &plan.safe,
         1.0 / plan.args.rate_hz,
         plan.ticks,
-    )
+    )?)
 }
 
 /// The in-process run of the two-task law at two rates, P and L matched to the bridge's gain
 /// record ([`crate::report::two_rate_of`]).
-fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, String> {
+fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, HilError> {
     let (period, latency) = two_rate_of(g, plan.args.rate_hz);
     let mut r = build_two_rate(&plan.args.rig, period, latency)?;
     let traj = simulate(

@@ -1,7 +1,7 @@
 //! The children of a rehearsal: starting `sms-plant` and `sms-flight` with the rehearsal's
 //! options, signalling them, and reaping them (killed if the run is abandoned).
 
-use super::HilArgs;
+use super::{HilArgs, HilError};
 use crate::flight::WaitMode;
 use crate::timing::{now_ns, sleep_ns};
 use std::io::BufRead;
@@ -96,7 +96,7 @@ pub(super) struct Launcher {
     pub cpus: Option<[usize; 2]>,
 }
 
-pub(super) fn parse_cpus(s: &str, ncpu: usize) -> Result<Option<[usize; 2]>, String> {
+pub(super) fn parse_cpus(s: &str, ncpu: usize) -> Result<Option<[usize; 2]>, HilError> {
     if s == "none" || ncpu < 2 {
         return Ok(None);
     }
@@ -104,12 +104,13 @@ pub(super) fn parse_cpus(s: &str, ncpu: usize) -> Result<Option<[usize; 2]>, Str
         .split(',')
         .map(|x| x.trim().parse::<usize>())
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("--cpus: expected PLANT,FLIGHT or none, got `{s}`"))?;
+        .map_err(|_| HilError::Cpus(s.to_string()))?;
     match v.as_slice() {
         [p, f] if *p < ncpu && *f < ncpu => Ok(Some([*p, *f])),
-        _ => Err(format!(
-            "--cpus: expected two CPU numbers below {ncpu}, got `{s}`"
-        )),
+        _ => Err(HilError::CpusAvailable {
+            text: s.to_string(),
+            ncpu,
+        }),
     }
 }
 
@@ -131,16 +132,24 @@ impl Launcher {
         v
     }
 
-    fn log(&self, name: &str) -> Result<std::fs::File, String> {
+    fn log(&self, name: &str) -> Result<std::fs::File, HilError> {
         let p = self.out.join(name);
-        std::fs::File::create(&p).map_err(|e| format!("{}: {e}", p.display()))
+        std::fs::File::create(&p).map_err(|e| HilError::Io { path: p, source: e })
+    }
+
+    /// `program` (next to sms-hil, or in `--bin-dir`) could not be started.
+    fn spawn_error(&self, program: &str, source: std::io::Error) -> HilError {
+        HilError::Start {
+            program: self.bin_dir.join(program),
+            source,
+        }
     }
 
     pub fn spawn_plant(
         &self,
         ticks: u64,
         corrupt: &[(u64, &'static str)],
-    ) -> Result<(Proc, mpsc::Receiver<String>), String> {
+    ) -> Result<(Proc, mpsc::Receiver<String>), HilError> {
         let a = &self.args;
         let mut cmd = Command::new(self.bin_dir.join("sms-plant"));
         cmd.arg("--prefix")
@@ -165,12 +174,7 @@ impl Launcher {
         cmd.stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(self.log("plant.log")?);
-        let mut child = cmd.spawn().map_err(|e| {
-            format!(
-                "cannot start {}: {e}",
-                self.bin_dir.join("sms-plant").display()
-            )
-        })?;
+        let mut child = cmd.spawn().map_err(|e| self.spawn_error("sms-plant", e))?;
         let stdout = child.stdout.take().expect("stdout is piped");
         let (tx, rx) = mpsc::channel();
         std::thread::spawn(move || {
@@ -196,7 +200,7 @@ impl Launcher {
         ))
     }
 
-    pub fn spawn_flight(&self, index: usize) -> Result<Proc, String> {
+    pub fn spawn_flight(&self, index: usize) -> Result<Proc, HilError> {
         let a = &self.args;
         let stats = self.out.join(format!("flight-{index}.json"));
         let mut cmd = Command::new(self.bin_dir.join("sms-flight"));
@@ -225,12 +229,7 @@ impl Launcher {
         cmd.stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(self.log(&format!("flight-{index}.log"))?);
-        let child = cmd.spawn().map_err(|e| {
-            format!(
-                "cannot start {}: {e}",
-                self.bin_dir.join("sms-flight").display()
-            )
-        })?;
+        let child = cmd.spawn().map_err(|e| self.spawn_error("sms-flight", e))?;
         let pid = child.id();
         Ok(Proc {
             child,

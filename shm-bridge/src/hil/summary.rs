@@ -1,7 +1,7 @@
 //! What `sms-hil` leaves behind and prints: `hil-report.json`, the latency figure, the table
 //! and the verdict.
 
-use super::HilArgs;
+use super::{HilArgs, HilError};
 use crate::latency_figure::{latency_figure, Panel};
 use crate::records::HilReport;
 use crate::report::Analysis;
@@ -15,9 +15,9 @@ pub(super) fn write_and_print(
     period_ns: u64,
     budget_ns: u64,
     an: &Analysis,
-) -> Result<(), String> {
+) -> Result<(), HilError> {
     let report_path = a.out.join("hil-report.json");
-    an.report.write(&report_path).map_err(|e| e.to_string())?;
+    an.report.write(&report_path)?;
     let png = a.out.join("latency.png");
     if !a.no_plot {
         let title = format!(
@@ -50,8 +50,7 @@ pub(super) fn write_and_print(
                     reference: None,
                 },
             ],
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
     }
     print_summary(
         &an.report,

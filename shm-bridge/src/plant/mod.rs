@@ -6,7 +6,7 @@
 //!    step per executed tick; simulated time never jumps).
 //! 2. Take the command that answers the previous tick's state (`seq_echo == k - 1`, same
 //!    session): if valid, apply it; if it withheld its command (rejected state), apply the safe
-//!    command; if it is missing, hold the last valid one for `--hold-ticks` ticks (default 0) and
+//!    command; if it is missing, hold the last valid one for `--hold-ticks` ticks (default 3) and
 //!    then apply the safe command. Older answers arriving now are counted as late commands.
 //! 3. Advance the plant by one step with that command held (zero-order hold) and publish state k.
 //! 4. Poll for the answer for up to `--answer-window-us` (measures the round trip precisely),
@@ -20,15 +20,17 @@ mod inbox;
 mod ticks;
 
 use crate::messages::{health, status, StateMsg};
-use crate::model::SafeCommand;
+use crate::model::{SafeCommand, SafeCommandError};
+use crate::option_error::OptionError;
 use crate::records::{
     write_json, write_timing_csv, write_trajectory_csv, Corruption, PlantExit, PlantStats,
+    RecordError,
 };
-use crate::rig::{build, RigArgs};
+use crate::rig::{build, RigArgs, RigError};
 use crate::timing::{
     install_stop_handler, now_ns, setup_realtime, sleep_ns, stop_requested, RtRequest,
 };
-use crate::transport::{open_plant, quiet_iceoryx_logs, PlantPorts};
+use crate::transport::{open_plant, quiet_iceoryx_logs, PlantPorts, TransportError};
 use std::io::Write as _;
 use std::path::PathBuf;
 use ticks::{Clock, TickLoop};
@@ -47,18 +49,53 @@ pub const DEFAULT_HOLD_TICKS: u32 = 3;
 /// plant's CPU at 1 kHz.
 pub const DEFAULT_WAKE_SPIN_US: u64 = 75;
 
-fn parse_corruption(s: &str) -> Result<(u64, Corruption), String> {
+/// Why `sms-plant` could not run (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum PlantProcessError {
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    #[error(transparent)]
+    SafeCommand(#[from] SafeCommandError),
+    #[error("{}: {source}", path.display())]
+    OutputDirectory {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Records(#[from] RecordError),
+}
+
+/// A `--corrupt` value that is not `TICK:nan|inf|range`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CorruptSpecError {
+    #[error("--corrupt: expected TICK:nan|inf|range, got `{0}`")]
+    Shape(String),
+    #[error("--corrupt: tick `{tick}`: {reason}")]
+    Tick { tick: String, reason: String },
+    #[error("--corrupt: kind `{0}` is not nan, inf or range")]
+    Kind(String),
+}
+
+fn parse_corruption(s: &str) -> Result<(u64, Corruption), CorruptSpecError> {
     let (tick, kind) = s
         .split_once(':')
-        .ok_or_else(|| format!("--corrupt: expected TICK:nan|inf|range, got `{s}`"))?;
+        .ok_or_else(|| CorruptSpecError::Shape(s.to_string()))?;
     let tick: u64 = tick
         .parse()
-        .map_err(|e| format!("--corrupt: tick `{tick}`: {e}"))?;
+        .map_err(|e: std::num::ParseIntError| CorruptSpecError::Tick {
+            tick: tick.to_string(),
+            reason: e.to_string(),
+        })?;
     let kind = match kind {
         "nan" => Corruption::Nan,
         "inf" => Corruption::Inf,
         "range" => Corruption::OutOfRange,
-        _ => return Err(format!("--corrupt: kind `{kind}` is not nan, inf or range")),
+        _ => return Err(CorruptSpecError::Kind(kind.to_string())),
     };
     Ok((tick, kind))
 }
@@ -144,17 +181,23 @@ impl NotStarted {
     }
 }
 
-fn publish(ports: &PlantPorts, mut msg: StateMsg) -> Result<u64, String> {
+fn publish(ports: &PlantPorts, mut msg: StateMsg) -> Result<u64, TransportError> {
     let sample = ports
         .states
         .loan_uninit()
-        .map_err(|e| format!("loan state sample: {e:?}"))?;
+        .map_err(|e| TransportError::Send {
+            what: "loan state sample",
+            detail: format!("{e:?}"),
+        })?;
     let pub_ns = now_ns();
     msg.pub_ns = pub_ns;
     sample
         .write_payload(msg)
         .send()
-        .map_err(|e| format!("send state: {e:?}"))?;
+        .map_err(|e| TransportError::Send {
+            what: "send state",
+            detail: format!("{e:?}"),
+        })?;
     // Wake a controller blocked on the event; one that polls ignores it. A failed notification
     // only costs that controller its wake-up (it times out and looks at the states anyway).
     let _ = ports.state_ready.notify();
@@ -172,17 +215,15 @@ pub fn run(args: PlantArgs) -> i32 {
     }
 }
 
-fn run_inner(args: PlantArgs) -> Result<i32, String> {
+fn run_inner(args: PlantArgs) -> Result<i32, PlantProcessError> {
     install_stop_handler();
     quiet_iceoryx_logs();
-    if !(args.rate_hz.is_finite() && args.rate_hz >= 1.0 && args.rate_hz <= 100_000.0) {
-        return Err(format!(
-            "--rate-hz: must be in [1, 100000], got {}",
-            args.rate_hz
-        ));
-    }
+    check_rate(args.rate_hz)?;
     let safe = SafeCommand::parse(&args.safe)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| PlantProcessError::OutputDirectory {
+        path: args.out.clone(),
+        source: e,
+    })?;
     let period_ns = (1e9 / args.rate_hz).round() as u64;
     let clock = Clock {
         period_ns,
@@ -226,6 +267,15 @@ fn run_inner(args: PlantArgs) -> Result<i32, String> {
     Ok(exit.code())
 }
 
+/// `--rate-hz` of the plant and of `sms-hil`: a finite rate in [1, 100000] Hz.
+pub fn check_rate(rate_hz: f64) -> Result<(), OptionError> {
+    if rate_hz.is_finite() && (1.0..=100_000.0).contains(&rate_hz) {
+        Ok(())
+    } else {
+        Err(OptionError::new("--rate-hz", "in [1, 100000]", rate_hz))
+    }
+}
+
 /// Waits for a controller, then hand-shakes (the arming state and its acknowledgement) so that
 /// the first tick already has a listener whose law is armed.
 fn connect_and_arm(
@@ -234,7 +284,7 @@ fn connect_and_arm(
     run: &TickLoop,
     session: u64,
     deadline_ns: u64,
-) -> Result<Option<NotStarted>, String> {
+) -> Result<Option<NotStarted>, TransportError> {
     while !ports.controller_attached() {
         if stop_requested() {
             return Ok(Some(NotStarted::Stopped));
@@ -289,9 +339,8 @@ fn connect_and_arm(
     }
 }
 
-fn write_outputs(args: &PlantArgs, run: &TickLoop, stats: &PlantStats) -> Result<(), String> {
-    write_trajectory_csv(&args.out.join("trajectory.csv"), run.trajectory())
-        .map_err(|e| e.to_string())?;
-    write_timing_csv(&args.out.join("timing.csv"), run.timing()).map_err(|e| e.to_string())?;
-    write_json(&args.out.join("plant-stats.json"), stats).map_err(|e| e.to_string())
+fn write_outputs(args: &PlantArgs, run: &TickLoop, stats: &PlantStats) -> Result<(), RecordError> {
+    write_trajectory_csv(&args.out.join("trajectory.csv"), run.trajectory())?;
+    write_timing_csv(&args.out.join("timing.csv"), run.timing())?;
+    write_json(&args.out.join("plant-stats.json"), stats)
 }

@@ -13,7 +13,7 @@ use crate::records::{
     TimingRow, TrajectoryRow,
 };
 use crate::timing::{now_ns, sleep_ns, sleep_until_ns, stop_requested};
-use crate::transport::PlantPorts;
+use crate::transport::{PlantPorts, TransportError};
 
 /// The fixed numbers of the clock.
 #[derive(Debug, Clone, Copy)]
@@ -103,7 +103,12 @@ impl TickLoop {
     }
 
     /// Runs ticks 0..=ticks from `t0`; returns why the loop ended.
-    pub fn run(&mut self, ports: &PlantPorts, session: u64, t0: u64) -> Result<PlantExit, String> {
+    pub fn run(
+        &mut self,
+        ports: &PlantPorts,
+        session: u64,
+        t0: u64,
+    ) -> Result<PlantExit, TransportError> {
         let period_ns = self.clock.period_ns;
         let mut sched = t0;
         for k in 0..=self.clock.ticks {
@@ -264,7 +269,7 @@ impl TickLoop {
         mut state_status: u32,
         last: bool,
         mut rec: TimingRow,
-    ) -> Result<(u64, bool), String> {
+    ) -> Result<(u64, bool), TransportError> {
         let (q, qd) = self.plant.state();
         if self.fault.is_none() && (!all_finite(&q) || !all_finite(&qd)) {
             self.fault = Some(format!("plant state not finite at tick {k}"));
