@@ -58,8 +58,8 @@ pub struct RobotLaw {
 }
 
 impl FlightLaw for RobotLaw {
-    /// The cold start (sign-function CARE, ~2 ms) on the initial state, before the clock runs;
-    /// the first tick then starts warm.
+    /// The cold start (the sign-function CARE, several warm steps' worth) on the initial state,
+    /// before the clock runs; the first tick then starts warm.
     fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
         let mut u = [0.0; DOF];
         let _ = self.step(t, q, qd, &mut u);

@@ -90,12 +90,13 @@ fn fault<'a>(r: &'a Value, kind: &str) -> &'a Value {
 }
 
 /// Every check of the verdict passed, except perhaps the deadline check's compute line. These
-/// tests are about transport and fault handling with the PD law (a step of about 1 us); whether a
-/// miss is the law's compute is the subject of `compute_overruns_are_told_apart_from_os_lateness`.
-/// On this VM a thread's CPU time also counts the interrupts the host serves on its CPU (the
-/// kernel has no IRQ time accounting: a 1 us PD step was once measured at 544 us of CPU time),
-/// so the rule "CPU time over the budget is compute" can charge a PD step with the host's work;
-/// that says nothing about faults or transport. Every other FAIL line fails the test.
+/// tests are about transport and fault handling with the PD law (a step of microseconds);
+/// whether a miss is the law's compute is the subject of
+/// `compute_overruns_are_told_apart_from_os_lateness`. A thread's CPU time also counts the
+/// interrupts served on its CPU when the kernel has no IRQ time accounting (the development VM's
+/// has none; what that did to a PD step is in `docs/performance.md`, "HIL rig tests on a shared
+/// host"), so the rule "CPU time over the budget is compute" can charge a PD step with the host's
+/// work; that says nothing about faults or transport. Every other FAIL line fails the test.
 fn assert_passed_but_for_compute(code: i32, r: &Value) {
     if code == 0 {
         return;
@@ -115,7 +116,7 @@ fn assert_passed_but_for_compute(code: i32, r: &Value) {
         r["verdict"]
     );
     eprintln!(
-        "passed but for the compute line ({}, of a 1 us law): {}",
+        "passed but for the compute line ({}, of the PD law): {}",
         r["deadline_miss_details"], fails[0]
     );
 }
@@ -301,11 +302,17 @@ fn plant_killed_controller_notices_and_stops_commanding() {
     );
     let f = fault(&r, "kill-plant");
     assert_eq!(f["detected_by_controller"], true, "{f}");
-    let reaction = f["reaction_ticks"].as_u64().unwrap();
+    // Within the timeout + 2 periods of the signal, but for the time the host kept the
+    // controller off its CPU (its self-observed stalls, reported): the report's `ok`.
+    let reaction_ms = f["reaction_ms"].as_f64().unwrap();
+    let stalled_ms = f["controller_stalled_ms"].as_f64().unwrap();
     assert!(
-        reaction <= 5,
-        "controller noticed after {reaction} ticks: {f}"
+        reaction_ms - stalled_ms <= 5.0,
+        "controller noticed after {reaction_ms} ms, {stalled_ms} ms of it not run: {f}"
     );
+    // The controller's own rule: lost after 3 periods without a state, never sooner.
+    let silent = f["periods_since_last_state"].as_f64().unwrap();
+    assert!(silent >= 3.0, "{f}");
     assert_eq!(f["stopped_commanding"], true);
     assert_eq!(f["controller_exit"], "plant-lost");
     assert_eq!(r["controllers"][0]["exit"], "exit 3");
@@ -491,7 +498,7 @@ fn two_rehearsals_with_different_prefixes_do_not_cross_talk() {
 
 /// Every 250th law step burns 1.5 ms of CPU and says so in its health (`model::SPIKED`): each
 /// such answer misses its deadline and is attributed to compute; a miss of any other answer is
-/// attributed by its own evidence (the host may delay or charge a 1 us step), and the verdict
+/// attributed by its own evidence (the host may delay or charge any step), and the verdict
 /// fails on the spikes.
 #[test]
 fn compute_overruns_are_told_apart_from_os_lateness() {

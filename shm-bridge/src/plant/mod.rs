@@ -35,18 +35,18 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use ticks::{Clock, TickLoop};
 
-/// Missing commands held before the safe command. Three ticks at 1 kHz: a wake-up of the OS on
-/// this VM is 1-2 ms late at p99.9 (issue 13's cyclictest: p99.9 2.4 ms), so one or two missing
-/// answers are usually the host, not the controller, and holding the last command (a few ms old
-/// on a 10 s manoeuvre) rides through them; a dead or stalled controller is still caught within
-/// 3 ms + one tick, and the plant applies the safe command from then on.
+/// Missing commands held before the safe command. Three ticks at 1 kHz: the operating system's
+/// wake-up lateness on the development host reaches a few milliseconds at p99.9 (issue 13's
+/// measurement, in `README.md`, "Timing loop"), so one or two missing answers are usually the
+/// host, not the controller, and holding the last command (a few ms old on a 10 s manoeuvre)
+/// rides through them; a dead or stalled controller is still caught within 3 ms + one tick, and
+/// the plant applies the safe command from then on.
 pub const DEFAULT_HOLD_TICKS: u32 = 3;
 
-/// The clock's busy tail: sleep until 75 us before a tick, then spin to it. An interleaved
-/// comparison on this VM (demonstration pair, 3 x 4 s each way, alternating; README) cut the
-/// wake-up lateness from p50 12 us / p99 21-57 us to 0 / 0 (the kernel's wake-up latency falls
-/// inside the tail); the p99.9 and the maximum are the host's either way. Cost: 7.5 % of the
-/// plant's CPU at 1 kHz.
+/// The clock's busy tail: sleep until 75 us before a tick, then spin to it, so that the kernel's
+/// ordinary wake-up latency falls inside the tail (the interleaved comparison with and without
+/// it is in `README.md`, "Evidence"). Cost: 75 us of spinning per period, 7.5 % of the plant's
+/// CPU at 1 kHz.
 pub const DEFAULT_WAKE_SPIN_US: u64 = 75;
 
 /// Why `sms-plant` could not run (exit code 2).

@@ -261,6 +261,10 @@ pub struct PlantKillOutcome {
     pub detected_by_controller: bool,
     /// Periods from the signal to the detection (rounded up).
     pub reaction_ticks: Option<u64>,
+    /// Of that time, how long the controller saw itself not run (its self-observed stalls):
+    /// the host's part of the reaction, not the controller's.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub controller_stalled_ms: Option<f64>,
     /// Signal to detection.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reaction_ms: Option<f64>,

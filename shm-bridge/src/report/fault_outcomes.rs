@@ -160,7 +160,9 @@ fn resume(d: &RunData, f: &InjectedFault, res: u64) -> ResumeOutcome {
 }
 
 /// Plant killed: the last controller must declare it lost within the timeout + 2 periods and
-/// send nothing after.
+/// send nothing after. The periods the host did not run the controller in (its self-observed
+/// stalls between the signal and the detection) are the host's: a controller kept off its CPU
+/// can neither receive nor miss a state. They are reported and not counted against the limit.
 fn plant_kill(d: &RunData, f: &InjectedFault) -> (PlantKillOutcome, bool) {
     let t_ns = d.period_ns;
     let inj = f.inject_ns.unwrap_or(u64::MAX);
@@ -170,6 +172,7 @@ fn plant_kill(d: &RunData, f: &InjectedFault) -> (PlantKillOutcome, bool) {
         signal: "SIGKILL".into(),
         detected_by_controller: false,
         reaction_ticks: None,
+        controller_stalled_ms: None,
         reaction_ms: None,
         reaction_limit_ticks: None,
         periods_since_last_state: None,
@@ -181,18 +184,40 @@ fn plant_kill(d: &RunData, f: &InjectedFault) -> (PlantKillOutcome, bool) {
         return (o, false);
     };
     let det = l.detected_ns;
-    let ticks = ((det - inj) as f64 / t_ns as f64).ceil() as u64;
+    let periods = |ns: u64| (ns as f64 / t_ns as f64).ceil() as u64;
+    let ticks = periods(det - inj);
+    let stalled = overlap_ns(&s.stall_windows_ns, inj, det);
     let limit = d.plant_timeout_ticks as u64 + 2;
     let stopped = s.last_command_tx_ns < det;
     o.detected_by_controller = true;
     o.reaction_ticks = Some(ticks);
+    o.controller_stalled_ms = Some(stalled as f64 * 1e-6);
     o.reaction_ms = Some((det - inj) as f64 * 1e-6);
     o.reaction_limit_ticks = Some(limit);
     o.periods_since_last_state = Some((det - l.last_rx_ns) as f64 / t_ns as f64);
     o.stopped_commanding = Some(stopped);
     o.commands_after_detection = Some(if stopped { 0 } else { 1 });
     o.controller_exit = Some(s.exit_reason);
-    (o, ticks <= limit && stopped)
+    (o, periods(det - inj - stalled) <= limit && stopped)
+}
+
+/// How much of `[from, to]` the windows cover (overlapping windows counted once).
+fn overlap_ns(windows: &[[u64; 2]], from: u64, to: u64) -> u64 {
+    let mut w: Vec<(u64, u64)> = windows
+        .iter()
+        .map(|&[a, b]| (a.max(from), b.min(to)))
+        .filter(|(a, b)| a < b)
+        .collect();
+    w.sort_unstable();
+    let (mut covered, mut reach) = (0, from);
+    for (a, b) in w {
+        let a = a.max(reach);
+        if b > a {
+            covered += b - a;
+            reach = b;
+        }
+    }
+    covered
 }
 
 /// Both killed: the run ends; what is left is cleaned by the next start.
@@ -284,4 +309,18 @@ pub fn health_names(flags: u32) -> Vec<&'static str> {
         .filter(|(b, _)| flags & b != 0)
         .map(|(_, n)| *n)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::overlap_ns;
+
+    /// Windows are clipped to the span and counted once where they overlap.
+    #[test]
+    fn stalls_cover_the_union_of_their_windows_within_the_span() {
+        assert_eq!(overlap_ns(&[], 10, 20), 0);
+        assert_eq!(overlap_ns(&[[0, 12], [15, 30]], 10, 20), 2 + 5);
+        assert_eq!(overlap_ns(&[[11, 18], [12, 14], [16, 19]], 10, 20), 8);
+        assert_eq!(overlap_ns(&[[0, 5], [25, 30]], 10, 20), 0);
+    }
 }

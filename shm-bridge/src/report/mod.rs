@@ -525,6 +525,7 @@ mod tests {
                 signal: "SIGKILL".into(),
                 detected_by_controller: true,
                 reaction_ticks: Some(4),
+                controller_stalled_ms: Some(1.25),
                 reaction_ms: Some(3.5),
                 reaction_limit_ticks: Some(5),
                 periods_since_last_state: Some(3.25),
