@@ -451,3 +451,50 @@ fn handover_under_contention_never_yields_a_torn_gain() {
     }
     assert!(handover.publisher().is_some(), "the writer was released");
 }
+
+/// The seqlock on its own, for a payload other than a gain (the bridge's state snapshot): no
+/// copy before the first round; while a writer rewrites two words with one value as fast as it
+/// can (until the reader has accepted a thousand copies), every accepted copy has both words of
+/// one round, and the rounds it saw never go backwards.
+#[test]
+fn seqlock_hands_out_whole_rounds_of_any_payload() {
+    use controller::control::handover::{load64, store64, word64, SeqLock};
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let lock = SeqLock::new();
+    let words = [word64(), word64()];
+    assert_eq!(
+        lock.try_read(|| load64(&words[0])),
+        None,
+        "nothing written yet"
+    );
+    let (done, accepted) = (AtomicBool::new(false), AtomicU64::new(0));
+    let rounds = std::thread::scope(|sc| {
+        sc.spawn(|| {
+            let mut last = 0u64;
+            while !done.load(Ordering::Acquire) {
+                if let Some((a, b)) = lock.try_read(|| (load64(&words[0]), load64(&words[1]))) {
+                    assert_eq!(a, b, "a copy mixing two rounds");
+                    assert!(a >= last, "round {a} after round {last}");
+                    last = a;
+                    accepted.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        });
+        let mut k = 0u64;
+        while accepted.load(Ordering::Relaxed) < 1000 {
+            k += 1;
+            lock.write(|| {
+                store64(&words[0], k);
+                store64(&words[1], k);
+            });
+        }
+        done.store(true, Ordering::Release);
+        k
+    });
+    println!("{rounds} rounds written while the reader accepted 1000 copies");
+    assert_eq!(
+        lock.try_read(|| (load64(&words[0]), load64(&words[1]))),
+        Some((rounds, rounds)),
+        "a quiet lock reads the last round whole"
+    );
+}

@@ -12,9 +12,10 @@
 //!   computer: the gain is as old as it would be there), publish through the hand-over (or report
 //!   the failure), rest, again.
 //!
-//! Both hand-overs are seqlocks on core atomics (Boehm, MSPC 2012, section 5): the writer never
-//! waits, a reader that meets a write in progress retries or keeps what it has. The command task
-//! preempts the gain task on one CPU, so the command task is never the one that waits.
+//! Both hand-overs are the controller's seqlock (`handover::SeqLock`; Boehm, MSPC 2012,
+//! section 5): the writer never waits, a reader that meets a write in progress retries or keeps
+//! what it has. The command task preempts the gain task on one CPU, so the command task is
+//! never the one that waits.
 //!
 //! Why the gain task rests after each solve ([`REST_FRACTION`]): the kernel gives SCHED_FIFO
 //! threads 950 ms of each second (`sched_rt_runtime_us`); a CPU whose real-time threads never
@@ -29,11 +30,13 @@ use crate::timing::{now_ns, sleep_ns};
 use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
-use controller::control::handover::GainHandover;
+use controller::control::handover::{
+    load64, store64, word64, GainHandover, SeqLock, Word64, READ_ATTEMPTS,
+};
 use controller::control::health::{CommandHealth, GainSource};
 use nalgebra::SVector;
 use plant_sim::stats::Percentiles;
-use std::sync::atomic::{fence, AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
@@ -47,68 +50,56 @@ pub type Solver = GainSolver<DOF, NX, 80>;
 pub const REST_FRACTION: f64 = 0.1;
 /// The gain task's poll interval while no newer state has arrived.
 const IDLE_POLL_NS: u64 = 50_000;
-/// Reads of a slot being rewritten before the reader gives up for this round.
-const READ_ATTEMPTS: usize = 4;
 /// Samples kept (one per command or per solve: 17 minutes at 1 kHz).
 const SAMPLE_LIMIT: usize = 1 << 20;
 
-/// The newest state, from the command task to the gain task: a seqlock of atomics (the state's
-/// f64 entries as bits).
+/// The newest state, from the command task to the gain task: its words (the f64 entries as
+/// bits) behind the controller's seqlock (`controller::control::handover::SeqLock`, the one
+/// that also hands the gains over).
 pub struct StateSlot {
-    seq: AtomicU64,
-    tick: AtomicU64,
-    t: AtomicU64,
-    x: [AtomicU64; NX],
+    lock: SeqLock,
+    tick: Word64,
+    t: Word64,
+    x: [Word64; NX],
 }
 
 impl Default for StateSlot {
     fn default() -> Self {
         StateSlot {
-            seq: AtomicU64::new(0),
-            tick: AtomicU64::new(0),
-            t: AtomicU64::new(0),
-            x: std::array::from_fn(|_| AtomicU64::new(0)),
+            lock: SeqLock::new(),
+            tick: word64(),
+            t: word64(),
+            x: std::array::from_fn(|_| word64()),
         }
     }
 }
 
 impl StateSlot {
-    /// Writes a state (single writer): odd sequence, release fence, the words, even sequence.
+    /// Writes a state (the single writer, the command task).
     pub fn write(&self, at: Stamp, x: &SVector<f64, NX>) {
-        let s = self.seq.load(Ordering::Relaxed);
-        self.seq.store(s.wrapping_add(1), Ordering::Relaxed);
-        fence(Ordering::Release);
-        self.tick.store(at.tick, Ordering::Relaxed);
-        self.t.store(at.t.to_bits(), Ordering::Relaxed);
-        for (w, v) in self.x.iter().zip(x.iter()) {
-            w.store(v.to_bits(), Ordering::Relaxed);
-        }
-        self.seq.store(s.wrapping_add(2), Ordering::Release);
+        self.lock.write(|| {
+            store64(&self.tick, at.tick);
+            store64(&self.t, at.t.to_bits());
+            for (w, v) in self.x.iter().zip(x.iter()) {
+                store64(w, v.to_bits());
+            }
+        });
     }
 
-    /// The newest state, if one was written and a copy came out whole within
-    /// [`READ_ATTEMPTS`]; the copy is kept only when the sequence was even and unchanged.
+    /// The newest state, if one was written and a copy came out whole within the controller's
+    /// `READ_ATTEMPTS`; `x` is scratch otherwise.
     pub fn read(&self, x: &mut SVector<f64, NX>) -> Option<Stamp> {
-        for _ in 0..READ_ATTEMPTS {
-            let s1 = self.seq.load(Ordering::Acquire);
-            if s1 == 0 {
-                return None;
-            }
-            if s1 % 2 == 1 {
-                std::hint::spin_loop();
-                continue;
-            }
-            let tick = self.tick.load(Ordering::Relaxed);
-            let t = f64::from_bits(self.t.load(Ordering::Relaxed));
-            for (v, w) in x.iter_mut().zip(self.x.iter()) {
-                *v = f64::from_bits(w.load(Ordering::Relaxed));
-            }
-            fence(Ordering::Acquire);
-            if self.seq.load(Ordering::Relaxed) == s1 {
-                return Some(Stamp { tick, t });
-            }
-        }
-        None
+        (0..READ_ATTEMPTS).find_map(|_| {
+            self.lock.try_read(|| {
+                for (v, w) in x.iter_mut().zip(self.x.iter()) {
+                    *v = f64::from_bits(load64(w));
+                }
+                Stamp {
+                    tick: load64(&self.tick),
+                    t: f64::from_bits(load64(&self.t)),
+                }
+            })
+        })
     }
 }
 

@@ -27,6 +27,10 @@
 //! slot, the newest slot is untouched) and on two (the writer can reach the reader's slot only
 //! after completing a whole other round, which the sequence check detects). A single writer is
 //! enforced by [`GainHandover::publisher`]: at most one [`GainPublisher`] exists at a time.
+//!
+//! The protocol itself is [`SeqLock`], apart from what it protects: the gain slots here, and any
+//! other payload of [`Word64`]s (the bridge's state snapshot from its command task to its gain
+//! task), so that the fences and sequence checks are written once.
 
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::Mode;
@@ -40,26 +44,75 @@ pub const READ_ATTEMPTS: usize = 4;
 /// A 64-bit value as two 32-bit atomic words (32-bit atomics exist on every target the
 /// controller builds for, the Cortex-M4F included; 64-bit ones do not). A seqlock needs no
 /// atomicity across words: the sequence check rejects mixed copies.
-type Word64 = [AtomicU32; 2];
+pub type Word64 = [AtomicU32; 2];
 
-fn word64() -> Word64 {
+/// A zero [`Word64`].
+pub const fn word64() -> Word64 {
     [AtomicU32::new(0), AtomicU32::new(0)]
 }
 
-fn store64(w: &Word64, v: u64) {
+/// Relaxed store of `v` into `w` (inside a [`SeqLock::write`] round).
+pub fn store64(w: &Word64, v: u64) {
     w[0].store(v as u32, Ordering::Relaxed);
     w[1].store((v >> 32) as u32, Ordering::Relaxed);
 }
 
-fn load64(w: &Word64) -> u64 {
+/// Relaxed load of `w` (inside a [`SeqLock::try_read`] attempt).
+pub fn load64(w: &Word64) -> u64 {
     u64::from(w[0].load(Ordering::Relaxed)) | (u64::from(w[1].load(Ordering::Relaxed)) << 32)
 }
 
-/// One slot: the words of a [`Gain`] and their sequence counter (odd while being written; it
-/// wraps after 2^31 writes, and a reader would be fooled only by exactly that many writes
-/// within one copy).
+/// The sequence counter of one seqlock slot and the two halves of the protocol of the module
+/// notes: the single writer's round and one reader attempt. The words it protects are the
+/// caller's, stored and loaded relaxed (with [`store64`], [`load64`]) inside the closures. The
+/// counter is odd while a round is in progress and 0 only before the first round (it skips 0
+/// when it wraps, after 2^31 rounds); a reader would be fooled only by exactly that many
+/// rounds within one copy.
+pub struct SeqLock(AtomicU32);
+
+impl SeqLock {
+    /// A lock no round was written through yet.
+    pub const fn new() -> Self {
+        SeqLock(AtomicU32::new(0))
+    }
+
+    /// The single writer's round: odd sequence, release fence, `store` (the words, relaxed),
+    /// even sequence (release).
+    pub fn write(&self, store: impl FnOnce()) {
+        let s = self.0.load(Ordering::Relaxed);
+        self.0.store(s.wrapping_add(1), Ordering::Relaxed);
+        fence(Ordering::Release);
+        store();
+        let done = match s.wrapping_add(2) {
+            0 => 2,
+            n => n,
+        };
+        self.0.store(done, Ordering::Release);
+    }
+
+    /// One reader attempt: `load` (the words, relaxed) between the two sequence loads. `None`
+    /// when no round was ever written, or one was in progress or overlapped the copy; then what
+    /// `load` wrote is scratch.
+    pub fn try_read<R>(&self, load: impl FnOnce() -> R) -> Option<R> {
+        let s1 = self.0.load(Ordering::Acquire);
+        if s1 == 0 || s1 & 1 == 1 {
+            return None;
+        }
+        let r = load();
+        fence(Ordering::Acquire);
+        (self.0.load(Ordering::Relaxed) == s1).then_some(r)
+    }
+}
+
+impl Default for SeqLock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One slot: the words of a [`Gain`] behind their [`SeqLock`].
 struct Slot<const N: usize, const NX: usize> {
-    seq: AtomicU32,
+    seq: SeqLock,
     serial: Word64,
     tick: Word64,
     t: Word64,
@@ -72,7 +125,7 @@ struct Slot<const N: usize, const NX: usize> {
 impl<const N: usize, const NX: usize> Slot<N, NX> {
     fn new() -> Self {
         Slot {
-            seq: AtomicU32::new(0),
+            seq: SeqLock::new(),
             serial: word64(),
             tick: word64(),
             t: word64(),
@@ -84,22 +137,20 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
 
     /// Store `g` with `serial` (the single writer only).
     fn write(&self, g: &Gain<N, NX>, serial: u64) {
-        let s = self.seq.load(Ordering::Relaxed);
-        self.seq.store(s.wrapping_add(1), Ordering::Relaxed);
-        fence(Ordering::Release);
-        store64(&self.serial, serial);
-        store64(&self.tick, g.state.tick);
-        store64(&self.t, g.state.t.to_bits());
-        self.mode.store(g.mode.code(), Ordering::Relaxed);
-        for (col, words) in g.x.column_iter().zip(&self.x) {
-            for (v, w) in col.iter().zip(words) {
+        self.seq.write(|| {
+            store64(&self.serial, serial);
+            store64(&self.tick, g.state.tick);
+            store64(&self.t, g.state.t.to_bits());
+            self.mode.store(g.mode.code(), Ordering::Relaxed);
+            for (col, words) in g.x.column_iter().zip(&self.x) {
+                for (v, w) in col.iter().zip(words) {
+                    store64(w, v.to_bits());
+                }
+            }
+            for (v, w) in g.x_ref.iter().zip(&self.x_ref) {
                 store64(w, v.to_bits());
             }
-        }
-        for (v, w) in g.x_ref.iter().zip(&self.x_ref) {
-            store64(w, v.to_bits());
-        }
-        self.seq.store(s.wrapping_add(2), Ordering::Release);
+        });
     }
 
     /// The serial of the slot's gain, written by this (the only) writer.
@@ -110,20 +161,17 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
     /// Copy the slot into `dst` unless its serial is `held_serial`, if no write overlapped the
     /// copy (`dst` is scratch otherwise).
     fn read(&self, held_serial: u64, dst: &mut Gain<N, NX>) -> Attempt {
-        let s1 = self.seq.load(Ordering::Acquire);
-        if s1 & 1 == 1 {
-            return Attempt::Overlapped;
-        }
-        let serial = load64(&self.serial);
-        let unchanged = serial == held_serial;
-        let mut mode = None;
-        if !unchanged {
+        let copied = self.seq.try_read(|| {
+            let serial = load64(&self.serial);
+            if serial == held_serial {
+                return None;
+            }
             dst.serial = serial;
             dst.state = Stamp {
                 tick: load64(&self.tick),
                 t: f64::from_bits(load64(&self.t)),
             };
-            mode = Mode::from_code(self.mode.load(Ordering::Relaxed));
+            let mode = Mode::from_code(self.mode.load(Ordering::Relaxed));
             for (mut col, words) in dst.x.column_iter_mut().zip(&self.x) {
                 for (v, w) in col.iter_mut().zip(words) {
                     *v = f64::from_bits(load64(w));
@@ -132,19 +180,17 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
             for (v, w) in dst.x_ref.iter_mut().zip(&self.x_ref) {
                 *v = f64::from_bits(load64(w));
             }
-        }
-        fence(Ordering::Acquire);
-        if self.seq.load(Ordering::Relaxed) != s1 {
-            return Attempt::Overlapped;
-        }
-        match (unchanged, mode) {
-            (true, _) => Attempt::Unchanged,
-            (false, Some(m)) => {
+            Some((serial, mode))
+        });
+        match copied {
+            None => Attempt::Overlapped,
+            Some(None) => Attempt::Unchanged,
+            Some(Some((serial, Some(m)))) => {
                 dst.mode = m;
                 Attempt::Copied(serial)
             }
             // A consistent slot always holds a mode code; a wrong one is treated as torn.
-            (false, None) => Attempt::Overlapped,
+            Some(Some((_, None))) => Attempt::Overlapped,
         }
     }
 }
