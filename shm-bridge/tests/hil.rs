@@ -11,9 +11,9 @@
 //! ticks is checked on the ticks the records show, wherever the misses fell.
 
 use serde_json::Value;
+use shm_bridge::in_process::{compare, compare_full, replay, simulate};
 use shm_bridge::records::{read_trajectory_csv, CommandSource};
-use shm_bridge::rig::{build, RigArgs};
-use shm_bridge::sim::{compare, compare_full, replay, simulate};
+use shm_bridge::rig_choice::{build, RigArgs};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Mutex;
@@ -168,7 +168,7 @@ fn assert_reaction(f: &Value, src: &[CommandSource]) {
 /// (after it the two runs legitimately differ), and bit for bit over the whole run against the
 /// in-process replay of the bridge's own schedule (`sim::replay`: the same held and safe
 /// commands where the bridge had them). With no miss the two comparisons are the same one
-/// (`sim::tests::replay_of_an_all_fresh_schedule_is_the_plain_run`).
+/// (`in_process::tests::replay_of_an_all_fresh_schedule_is_the_plain_run`).
 #[test]
 fn bridge_trajectory_equals_in_process_simulation() {
     let _g = lock();
@@ -185,7 +185,7 @@ fn bridge_trajectory_equals_in_process_simulation() {
         rig.plant.as_mut(),
         rig.law.as_mut(),
         &rig.limits,
-        &shm_bridge::model::SafeCommand::Zero,
+        &shm_bridge::laws::seams::SafeCommand::Zero,
         dt,
         ticks,
     )
@@ -203,7 +203,7 @@ fn bridge_trajectory_equals_in_process_simulation() {
         rig.plant.as_mut(),
         rig.law.as_mut(),
         &rig.limits,
-        &shm_bridge::model::SafeCommand::Zero,
+        &shm_bridge::laws::seams::SafeCommand::Zero,
         dt,
         &sources,
         &fl.skipped_seqs,
@@ -506,7 +506,7 @@ fn compute_overruns_are_told_apart_from_os_lateness() {
     let (code, r, out) = run_hil("spike", 1.0, &["--spike-every=250", "--spike-us=1500"]);
     let stats: shm_bridge::records::PlantStats =
         shm_bridge::records::read_json(&out.join("plant-stats.json")).unwrap();
-    let spiked = |h: u32| h & shm_bridge::model::SPIKED != 0;
+    let spiked = |h: u32| h & shm_bridge::laws::demo::SPIKED != 0;
     // Spikes at law steps 250, 500, 750 (1000 answers the last state, after which the plant
     // stops listening); fewer if the host made the controller skip states.
     let spikes: Vec<u64> = stats
@@ -590,7 +590,7 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
         rig.plant.as_mut(),
         rig.law.as_mut(),
         &rig.limits,
-        &shm_bridge::model::SafeCommand::Zero,
+        &shm_bridge::laws::seams::SafeCommand::Zero,
         dt,
         &sources,
         &fl.skipped_seqs,
@@ -612,7 +612,7 @@ fn real_controller_over_the_bridge_equals_in_process_simulation() {
         rig.plant.as_mut(),
         rig.law.as_mut(),
         &rig.limits,
-        &shm_bridge::model::SafeCommand::Zero,
+        &shm_bridge::laws::seams::SafeCommand::Zero,
         dt,
         ticks,
     )

@@ -6,8 +6,8 @@
 
 use super::recorder::{Recorder, STALL_THRESHOLD_NS};
 use super::{FlightArgs, WaitMode};
+use crate::laws::seams::{guarded_step, FlightLaw, StateLimits};
 use crate::messages::{health, status, CommandMsg, Health, StateMsg, DOF};
-use crate::model::{guarded_step, FlightLaw, StateLimits};
 use crate::records::{
     FlightExit, FlightStats, GainTaskStats, PlantLost, PlantRecovered, RejectedState, RtReport,
 };

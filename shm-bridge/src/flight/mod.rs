@@ -2,7 +2,7 @@
 //!
 //! Loop: wait for the next state with a deadline; take the newest waiting state (older ones are
 //! skipped unanswered and counted); check it and run the law through
-//! [`crate::model::guarded_step`]; publish the command with the echoed sequence number, session
+//! [`crate::laws::seams::guarded_step`]; publish the command with the echoed sequence number, session
 //! and compute time.
 //!
 //! Waiting (`--wait`): `event` (default) blocks on the plant's state-ready event (`ppoll` on
@@ -23,7 +23,7 @@ mod recorder;
 
 pub use crate::records::WaitMode;
 use crate::records::{write_json, RecordError};
-use crate::rig::{build, RigArgs, RigError};
+use crate::rig_choice::{build, RigArgs, RigError};
 use crate::timing::{install_stop_handler, setup_realtime, RtRequest};
 use crate::transport::{open_flight, quiet_iceoryx_logs, TransportError};
 use control_loop::ControlLoop;

@@ -7,9 +7,10 @@ mod summary;
 
 use crate::faults::{FaultKind, FaultSpec, InjectedFault};
 use crate::flight::WaitMode;
+use crate::in_process::simulate;
 use crate::latency_figure::FigureError;
+use crate::laws::seams::{PlantError, SafeCommand, SafeCommandError};
 use crate::messages::DOF;
-use crate::model::{PlantError, SafeCommand, SafeCommandError};
 use crate::option_error::OptionError;
 use crate::plant::check_rate;
 use crate::records::{
@@ -17,8 +18,7 @@ use crate::records::{
     GainTaskStats, NodeEntry, PlantStats, RecordError, TrajectoryRow,
 };
 use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
-use crate::rig::{build, build_two_rate, Rig, RigArgs, RigError};
-use crate::sim::simulate;
+use crate::rig_choice::{build, build_two_rate, Rig, RigArgs, RigError};
 use crate::timing::{now_ns, sleep_ns};
 use crate::transport::{
     alive_nodes_with_prefix, cleanup_dead_nodes, nodes_with_prefix, quiet_iceoryx_logs,

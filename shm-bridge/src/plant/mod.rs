@@ -19,14 +19,14 @@
 mod inbox;
 mod ticks;
 
+use crate::laws::seams::{SafeCommand, SafeCommandError};
 use crate::messages::{health, status, StateMsg};
-use crate::model::{SafeCommand, SafeCommandError};
 use crate::option_error::OptionError;
 use crate::records::{
     write_json, write_timing_csv, write_trajectory_csv, Corruption, PlantExit, PlantStats,
     RecordError,
 };
-use crate::rig::{build, RigArgs, RigError};
+use crate::rig_choice::{build, RigArgs, RigError};
 use crate::timing::{
     install_stop_handler, now_ns, setup_realtime, sleep_ns, stop_requested, RtRequest,
 };

@@ -6,8 +6,8 @@
 use super::inbox::{Inbox, Pending};
 use super::{publish, PlantArgs};
 use crate::faults::corrupt;
+use crate::laws::seams::{PlantModel, SafeCommand};
 use crate::messages::{all_finite, status, StateMsg, DOF};
-use crate::model::{PlantModel, SafeCommand};
 use crate::records::{
     CommandSource, Corruption, CorruptionRecord, PlantExit, PlantStats, RtReport, SmallestMargins,
     TimingRow, TrajectoryRow,

@@ -20,13 +20,13 @@ pub mod misses;
 mod verdict;
 
 use crate::faults::InjectedFault;
+use crate::in_process::compare;
 use crate::messages::DOF;
 use crate::records::{
     CleanupReport, ControllerEntry, FinalError, FlightStats, GainTaskStats, HilReport, LateCommand,
     NodeEntry, PlantOverruns, PlantStats, RealtimeSummary, TimingRow, TrajectoryRow,
     TwoRateComparison,
 };
-use crate::sim::compare;
 use plant_sim::stats::Percentiles;
 
 /// One controller process of the run.

@@ -5,12 +5,12 @@
 //! [`RigArgs::to_args`]. To fly the real robot, add the scenario to `RigArgs` (and to `to_args`)
 //! and construct the real plant and controller in `build`: nothing else in the bridge changes.
 
+use crate::laws::demo::{ComputeSpike, DoubleIntegrators, PdLaw};
+use crate::laws::scenario::{LawPlan, ScenarioPairError};
+use crate::laws::seams::{FlightLaw, PlantModel, StateLimits};
 use crate::messages::DOF;
-use crate::model::{ComputeSpike, DoubleIntegrators, FlightLaw, PdLaw, PlantModel, StateLimits};
 use crate::option_error::OptionError;
 use crate::records::LawTasks;
-use crate::robot::LawPlan;
-use std::path::PathBuf;
 
 /// A plant and law that cannot be built: a bad option, or a scenario the bridge cannot fly.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -19,24 +19,8 @@ pub enum RigError {
     Option(#[from] OptionError),
     #[error("the two-rate reference needs a scenario")]
     NoScenario,
-    /// The scenario file does not load (plant-sim's message names the file and the field).
-    #[error("{0}")]
-    Scenario(String),
-    #[error("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display())]
-    OpenLoop { path: PathBuf },
-    #[error("{}: model: the bridge flies the built-in 20-DoF robot only", path.display())]
-    OwnModel { path: PathBuf },
-    /// The scenario's plant or controller model, or its integrator, cannot be built.
-    #[error("{}: {message}", path.display())]
-    Models { path: PathBuf, message: String },
-    /// The controller refused the scenario's configuration (`what`: `command law`,
-    /// `controller`).
-    #[error("{}: {what}: {detail}", path.display())]
-    Controller {
-        path: PathBuf,
-        what: &'static str,
-        detail: String,
-    },
+    #[error(transparent)]
+    Scenario(#[from] ScenarioPairError),
 }
 
 /// Command-line options that select and parameterise the plant and the law.
@@ -154,10 +138,10 @@ impl RigArgs {
 }
 
 /// The rig of `args` with its scenario's controller run as the two-rate law in one thread (the
-/// in-process reference of a two-task run: see [`crate::two_task::TwoRateLaw`]).
+/// in-process reference of a two-task run: see [`crate::laws::two_task::TwoRateLaw`]).
 pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, RigError> {
     let path = args.scenario.as_ref().ok_or(RigError::NoScenario)?;
-    let r = crate::robot::build_robot(path, LawPlan::TwoRate { period, latency })?;
+    let r = crate::laws::scenario::build_robot(path, LawPlan::TwoRate { period, latency })?;
     Ok(Rig {
         plant: Box::new(r.plant),
         law: r.law,
@@ -188,7 +172,7 @@ pub fn build(args: &RigArgs) -> Result<Rig, RigError> {
         return Err(OptionError::new("--gain-min-ms", "in [0, 1000]", args.gain_min_ms).into());
     }
     if let Some(path) = &args.scenario {
-        let r = crate::robot::build_robot(path, args.plan())?;
+        let r = crate::laws::scenario::build_robot(path, args.plan())?;
         return Ok(Rig {
             plant: Box::new(r.plant),
             law: r.law,

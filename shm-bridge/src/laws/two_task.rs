@@ -22,9 +22,9 @@
 //! sleep is throttled for the remaining 50 ms, the command thread with it. Resting a tenth of
 //! each solve keeps the CPU's real-time load under about 91 %.
 
+use crate::laws::seams::FlightLaw;
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
 use crate::timing::{now_ns, sleep_ns};
 use controller::control::command::CommandLaw;
@@ -135,7 +135,7 @@ struct SourceCounts {
     safe: u64,
 }
 
-/// The two-task law of a scenario (built by [`crate::robot`]).
+/// The two-task law of a scenario (built by [`crate::laws::scenario`]).
 pub struct TwoTaskLaw {
     law: CommandLaw<DOF, NX>,
     /// The solver until arming moves it to the gain task.

@@ -7,8 +7,10 @@
 //! it at tick `k + 1` (the command "answers the previous tick"), producing `x_{k+1}`. A run of
 //! `ticks` steps has `ticks + 1` states and `ticks` commands.
 
+use crate::laws::seams::{
+    guarded_step, FlightLaw, PlantError, PlantModel, SafeCommand, StateLimits,
+};
 use crate::messages::{Health, DOF};
-use crate::model::{guarded_step, FlightLaw, PlantError, PlantModel, SafeCommand, StateLimits};
 use crate::records::{CommandSource, Comparison, TrajectoryRow};
 
 /// Runs `ticks` steps of plant and law in process, with the bridge's rules: the law runs through
@@ -215,7 +217,7 @@ fn compare_rows(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{DoubleIntegrators, PdLaw};
+    use crate::laws::demo::{DoubleIntegrators, PdLaw};
     use crate::records::{read_trajectory_csv, write_trajectory_csv};
 
     /// The PD loop on unit-mass double integrators under exact zero-order hold is the linear

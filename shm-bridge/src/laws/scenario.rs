@@ -1,11 +1,10 @@
 //! The real rig: the plant-sim plant (ABA + integrator) and the flight controller crate's
 //! regulator, built from a scenario file, behind the bridge's two seams.
 
+use crate::laws::seams::{FlightLaw, PlantError, PlantModel};
+use crate::laws::two_task::{TwoRateLaw, TwoTaskLaw};
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::{FlightLaw, PlantError, PlantModel};
-use crate::rig::RigError;
-use crate::two_task::{TwoRateLaw, TwoTaskLaw};
 use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain_solver::GainSolver;
 use controller::linalg::CarePath;
@@ -17,7 +16,30 @@ use plant_sim::integrate::State;
 use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A scenario the bridge cannot fly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioPairError {
+    /// The scenario file does not load (plant-sim's message names the file and the field).
+    #[error("{0}")]
+    Scenario(String),
+    #[error("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display())]
+    OpenLoop { path: PathBuf },
+    #[error("{}: model: the bridge flies the built-in 20-DoF robot only", path.display())]
+    OwnModel { path: PathBuf },
+    /// The scenario's plant or controller model, or its integrator, cannot be built.
+    #[error("{}: {message}", path.display())]
+    Models { path: PathBuf, message: String },
+    /// The controller refused the scenario's configuration (`what`: `command law`,
+    /// `controller`).
+    #[error("{}: {what}: {detail}", path.display())]
+    Controller {
+        path: PathBuf,
+        what: &'static str,
+        detail: String,
+    },
+}
 
 /// How the scenario's controller runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,21 +134,22 @@ pub struct RobotRig {
 }
 
 /// Build the rig of the scenario file at `path`, its controller run as `plan` says.
-pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, RigError> {
+pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, ScenarioPairError> {
     let revolute: Vec<bool> = SMS20
         .joints
         .iter()
         .map(|j| j.kind == JointKind::Revolute)
         .collect();
-    let s = Scenario::load(path, &revolute).map_err(|e| RigError::Scenario(e.to_string()))?;
+    let s =
+        Scenario::load(path, &revolute).map_err(|e| ScenarioPairError::Scenario(e.to_string()))?;
     let path_buf = || path.to_path_buf();
     if s.law == LawChoice::OpenLoopFl {
-        return Err(RigError::OpenLoop { path: path_buf() });
+        return Err(ScenarioPairError::OpenLoop { path: path_buf() });
     }
     if s.model.is_some() {
-        return Err(RigError::OwnModel { path: path_buf() });
+        return Err(ScenarioPairError::OwnModel { path: path_buf() });
     }
-    let models = |message: String| RigError::Models {
+    let models = |message: String| ScenarioPairError::Models {
         path: path_buf(),
         message,
     };
@@ -174,13 +197,16 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, RigError> {
 }
 
 /// The command law with the scenario's options (its gain-age limit).
-fn command_law(path: &Path, options: CommandOptions) -> Result<CommandLaw<DOF, 40>, RigError> {
+fn command_law(
+    path: &Path,
+    options: CommandOptions,
+) -> Result<CommandLaw<DOF, 40>, ScenarioPairError> {
     CommandLaw::new(options).map_err(|e| controller_error(path, "command law", e))
 }
 
 /// The controller crate refused a configuration (its errors are `Debug` values).
-fn controller_error(path: &Path, what: &'static str, e: impl std::fmt::Debug) -> RigError {
-    RigError::Controller {
+fn controller_error(path: &Path, what: &'static str, e: impl std::fmt::Debug) -> ScenarioPairError {
+    ScenarioPairError::Controller {
         path: path.to_path_buf(),
         what,
         detail: format!("{e:?}"),
@@ -195,7 +221,7 @@ fn one_task_controller(
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
     options: CommandOptions,
-) -> Result<Box<Sms20Controller>, RigError> {
+) -> Result<Box<Sms20Controller>, ScenarioPairError> {
     Sms20Controller::with_options(model, config, options)
         .map(Box::new)
         .map_err(|e| controller_error(path, "controller", e))
@@ -207,7 +233,7 @@ fn gain_solver(
     path: &Path,
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
-) -> Result<Box<crate::two_task::Solver>, RigError> {
+) -> Result<Box<crate::laws::two_task::Solver>, ScenarioPairError> {
     GainSolver::new(model, config)
         .map(Box::new)
         .map_err(|e| controller_error(path, "controller", e))

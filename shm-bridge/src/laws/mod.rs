@@ -1,0 +1,12 @@
+//! The plants and flight laws the bridge runs, behind its two seams ([`seams`]):
+//! - [`demo`]: the demonstration pair (double integrators under a PD law) and a deliberate
+//!   compute overrun;
+//! - [`scenario`]: the real pair of a scenario file, the plant-sim plant and the controller
+//!   crate's regulator in one task;
+//! - [`two_task`]: the same regulator as a command task and a gain task on two threads, and its
+//!   one-thread two-rate reference.
+
+pub mod demo;
+pub mod scenario;
+pub mod seams;
+pub mod two_task;
