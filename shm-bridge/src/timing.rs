@@ -92,6 +92,32 @@ pub struct RtRequest {
     pub cpu: Option<usize>,
 }
 
+/// The calling thread at SCHED_FIFO `priority`, its children starting as SCHED_OTHER
+/// (`SCHED_RESET_ON_FORK`: a child asks for its own policy): `sms-hil` while it supervises a
+/// rehearsal, so that the times it records of its signals are the signals' own and not its
+/// wait for a CPU on a busy host. "ok (priority P)" or the error.
+pub fn supervise_at_fifo(priority: i32) -> String {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: valid sched_param for the calling thread.
+    let rc = unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK, &param)
+    };
+    if rc == 0 {
+        format!("ok (priority {priority})")
+    } else {
+        format!("failed: {}", errno_string())
+    }
+}
+
+/// The calling thread back to SCHED_OTHER (after [`supervise_at_fifo`]).
+pub fn stop_supervising_at_fifo() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: valid sched_param for the calling thread; SCHED_OTHER takes priority 0.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+}
+
 fn errno_string() -> String {
     std::io::Error::last_os_error().to_string()
 }

@@ -19,7 +19,7 @@ use crate::records::{
 };
 use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
 use crate::rig_choice::{build, build_two_rate, Rig, RigArgs, RigError};
-use crate::timing::{now_ns, sleep_ns};
+use crate::timing::{now_ns, sleep_ns, stop_supervising_at_fifo, supervise_at_fifo};
 use crate::transport::{
     alive_nodes_with_prefix, cleanup_dead_nodes, nodes_with_prefix, quiet_iceoryx_logs,
     TransportError,
@@ -222,9 +222,13 @@ fn run_inner(args: HilArgs) -> Result<i32, HilError> {
         flights: vec![launcher.spawn_flight(0)?],
     };
     let t0 = wait_for_clock(&lines, &a.out)?;
-    let ending = supervise(&plan, &launcher, &mut procs, &mut injected, t0)?;
+    // Above the plant while the children run, back to SCHED_OTHER for the analysis (seconds of
+    // CPU that other rehearsals on the machine must not wait for).
+    let supervisor = (!a.no_rt).then(|| supervise_at_fifo(a.rt_priority + 2));
+    let ending = supervise(&plan, &launcher, &mut procs, &mut injected, t0);
     stop_controllers(&mut procs, &injected, a.lost_exit_ms);
-    let data = collect(&plan, &mut procs, injected, cleanup, ending)?;
+    stop_supervising_at_fifo();
+    let data = collect(&plan, &mut procs, injected, cleanup, ending?, supervisor)?;
     let an = analyze(&data);
     summary::write_and_print(&plan.args, plan.ticks, plan.period_ns, plan.budget_ns, &an)?;
     Ok(if an.report.pass { 0 } else { 1 })
@@ -564,6 +568,7 @@ fn collect(
     injected: Vec<InjectedFault>,
     cleanup: CleanupReport,
     ending: Ending,
+    supervisor_sched: Option<String>,
 ) -> Result<RunData, HilError> {
     let a = &plan.args;
     let plant_proc = procs.plant.as_mut().ok_or(HilError::NoPlant)?;
@@ -627,6 +632,7 @@ fn collect(
         target_q,
         joint_names: plan.rig.joint_names.clone(),
         realtime_requested: !a.no_rt,
+        supervisor_sched,
     })
 }
 

@@ -193,6 +193,10 @@ pub struct RealtimeSummary {
     pub plant: Option<RtReport>,
     /// Each controller's that wrote statistics.
     pub controllers: Vec<RtReport>,
+    /// `sms-hil`'s own SCHED_FIFO while it supervised the run, one above the plant's (`None`:
+    /// not requested; absent in reports written before it).
+    #[serde(default)]
+    pub supervisor: Option<String>,
 }
 
 /// Outcome of a controller fault (kill, stall, restart).

@@ -85,6 +85,8 @@ pub struct RunData {
     pub joint_names: Vec<String>,
     /// Real-time set-up requested.
     pub realtime_requested: bool,
+    /// `sms-hil`'s SCHED_FIFO while it supervised (`None`: not requested).
+    pub supervisor_sched: Option<String>,
 }
 
 /// The in-process two-rate run a two-task rehearsal is compared with.
@@ -227,6 +229,7 @@ fn realtime(d: &RunData) -> RealtimeSummary {
             .iter()
             .filter_map(|f| f.stats.as_ref().map(|s| s.realtime.clone()))
             .collect(),
+        supervisor: d.supervisor_sched.clone(),
     }
 }
 
@@ -411,6 +414,7 @@ mod tests {
             target_q: [0.25; DOF],
             joint_names: (0..DOF).map(|i| format!("j{i}")).collect(),
             realtime_requested: true,
+            supervisor_sched: Some("ok (priority 52)".into()),
         }
     }
 
