@@ -28,9 +28,9 @@
 //! after completing a whole other round, which the sequence check detects). A single writer is
 //! enforced by [`GainHandover::publisher`]: at most one [`GainPublisher`] exists at a time.
 //!
-//! The protocol itself is [`SeqLock`], apart from what it protects: the gain slots here, and any
-//! other payload of [`Word64`]s (the bridge's state snapshot from its command task to its gain
-//! task), so that the fences and sequence checks are written once.
+//! The protocol itself is [`SeqLock`], apart from what it protects: the gain slots here and the
+//! state slot of [`crate::control::state_handover`], so that the fences and sequence checks are
+//! written once.
 
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::Mode;

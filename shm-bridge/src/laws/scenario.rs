@@ -1,7 +1,7 @@
 //! The real rig: the plant-sim plant (ABA + integrator) and the flight controller crate's
 //! regulator, built from a scenario file, behind the bridge's two seams.
 
-use crate::laws::seams::{FlightLaw, PlantError, PlantModel};
+use crate::laws::seams::{ArmingError, FlightLaw, PlantError, PlantModel};
 use crate::laws::two_task::{TwoRateLaw, TwoTaskLaw};
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
@@ -11,8 +11,8 @@ use controller::linalg::CarePath;
 use controller::models::SMS20;
 use controller::regulator::Sms20Controller;
 use controller::JointKind;
+use controller::State;
 use nalgebra::SVector;
-use plant_sim::integrate::State;
 use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
@@ -80,18 +80,17 @@ pub struct RobotLaw {
 }
 
 impl FlightLaw for RobotLaw {
-    /// The cold start (the sign-function CARE, several warm steps' worth) on the initial state,
-    /// before the clock runs; the first tick then starts warm.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) {
-        let mut u = [0.0; DOF];
-        let _ = self.step(t, q, qd, &mut u);
+    /// Arming on the initial state, before the clock runs (`Controller::arm`: the LQR fallback
+    /// and the cold start, both sign-function CAREs); the first tick then starts warm.
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), ArmingError> {
+        self.ctrl
+            .arm(t, &State::from_arrays(q, qd))
+            .map(|_| ())
+            .map_err(ArmingError)
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        let mut x = SVector::<f64, 40>::zeros();
-        x.fixed_rows_mut::<DOF>(0).copy_from_slice(q);
-        x.fixed_rows_mut::<DOF>(DOF).copy_from_slice(qd);
-        let h = self.ctrl.step(t, &x);
+        let h = self.ctrl.step(t, &State::from_arrays(q, qd));
         u.copy_from_slice(self.ctrl.u.as_slice());
         if let Some(lim) = &self.max_abs_u {
             for i in 0..DOF {

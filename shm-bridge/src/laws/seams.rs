@@ -9,6 +9,7 @@
 //! missed.
 
 use crate::messages::{all_finite, health, Health, DOF};
+use controller::control::arming::ArmError;
 
 /// The simulated plant: it owns its state and advances it under a zero-order-held input.
 pub trait PlantModel {
@@ -18,6 +19,12 @@ pub trait PlantModel {
     /// An error stops the rehearsal (the plant publishes a final state flagged `PLANT_FAULT`).
     fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError>;
 }
+
+/// Arming failed at the initial state: the controller's one arming (`arming::arm`) says which
+/// stage (the state, the LQR fallback, the first gain).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("arming at the initial state: {0:?}")]
+pub struct ArmingError(pub ArmError);
 
 /// A plant step that could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -40,8 +47,10 @@ pub trait FlightLaw {
     /// Arming: get ready to fly from the initial state (for example solve the cold start) before
     /// the clock starts, so that the first tick is as fast as the others. Called once, on the
     /// arming state, by `sms-flight` and by the in-process reference alike; the default does
-    /// nothing.
-    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) {}
+    /// nothing. An error says why arming failed; the law still flies (each caller reports it).
+    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) -> Result<(), ArmingError> {
+        Ok(())
+    }
 
     /// The end of the run: stop any task the law runs beside the command and say what it
     /// recorded (`Some` only for the two-task law, [`crate::laws::two_task::TwoTaskLaw`]).
