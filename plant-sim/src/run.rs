@@ -16,6 +16,7 @@ use controller::linalg::CareOptions;
 use controller::regulator::{Config, Controller, Health, Law};
 use controller::{CoriolisChoice, Data, Model};
 use nalgebra::{DMatrix, DVector, SVector};
+use std::num::NonZeroU64;
 use std::time::Instant;
 
 /// One recorded control period.
@@ -312,10 +313,9 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
                 period_ticks,
                 latency_ticks,
             } => {
-                let schedule = Schedule {
-                    period_ticks,
-                    latency_ticks,
-                };
+                let period = NonZeroU64::new(period_ticks)
+                    .ok_or("gain period: 0 ticks (must be at least 1)")?;
+                let schedule = Schedule::new(period, latency_ticks);
                 two_rate_law::<N, NX, NH>(s, ctrl_model, x, schedule)?
             }
         },
@@ -354,8 +354,8 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     }))
 }
 
-/// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,
-/// armed on the initial state before the clock starts.
+/// The one two-rate law (`crate::two_rate`): a snapshot every P ticks, its gain applied L ticks
+/// later, armed on the initial state before the clock starts.
 fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     s: &Scenario,
     ctrl_model: Model<N>,

@@ -1,16 +1,24 @@
-//! The two-rate law of issue 13 in one thread, for simulation: the fast command task
+//! The one two-rate law (issue 13; issues 25 and 28 make it one): the fast command task
 //! u = X (x_ref - x) every tick (the paper's Eq. 17) beside a slow gain task (SDC, Eq. 12 ->
-//! CARE -> finite-time K(t) -> X, Eq. 14) that renews X every P ticks from a state L ticks old.
+//! CARE -> finite-time K(t) -> X, Eq. 14) that renews X every P ticks from a state L ticks old,
+//! in one thread. The simulator (`sms-sim run` with a gain period) and the bridge's in-process
+//! reference of a two-task rehearsal (`shm-bridge`'s `laws::two_rate`) both run this type.
 //!
-//! The schedule models a gain processor that takes a state snapshot every P ticks and needs L
-//! ticks to solve it: the snapshot of tick jP is solved and its gain applied from tick jP + L
-//! until the next gain arrives (P ticks later). In steady state a command's gain is therefore
-//! L to L + P - 1 ticks old. Before the first delivery (ticks 0 .. L - 1) the command uses the
-//! gain of the initial state solved at arming, before the clock starts (the per-tick run's cold
-//! start on x0). The pieces are the controller's own (`controller::control`: `GainSolver`,
-//! `CommandLaw`), called as its module notes ("Two rates in one thread") say; P = 1, L = 0 is
-//! the per-tick law up to the rounding of u (X dx here, R^-1 B' (K dx) in the paper-exact
-//! `Controller::step`).
+//! The schedule ([`Schedule`]) models a gain task that takes a snapshot, solves it for L ticks
+//! and publishes: the snapshot of tick jP is solved and its gain applied from tick jP + L until
+//! the next gain arrives (P ticks later). In steady state a command's gain is therefore L to
+//! L + P - 1 ticks old. Before the first delivery (ticks 0 .. L - 1) the command uses the gain
+//! of the initial state solved at arming, before the clock starts (the per-tick run's cold
+//! start on x0). Why this schedule and not "at tick jP the gain of state jP - L" (what the
+//! bridge ran before, the same when L is a multiple of P): a gain task's clock is its
+//! snapshots, since a solve starts from the state it takes, and its publications follow them by
+//! however long the solve takes. Publications on the grid jP with L not a multiple of P would
+//! need snapshots between the grid points (and, for the first ones, before the clock started);
+//! the bridge's gain task takes its first snapshot at the first state after arming, tick 0.
+//!
+//! The pieces are the controller's own (`controller::control`: `GainSolver`, `CommandLaw`),
+//! called as its module notes ("Two rates in one thread") say; P = 1, L = 0 is the per-tick law
+//! up to the rounding of u (X dx here, R^-1 B' (K dx) in the paper-exact `Controller::step`).
 
 use controller::control::arming::{self, ArmError, Armed};
 use controller::control::command::{CommandLaw, CommandOptions};
@@ -20,14 +28,57 @@ use controller::regulator::{Config, ConfigError, Health, StepError};
 use controller::{Model, Snapshot, State};
 use nalgebra::SVector;
 use std::collections::VecDeque;
+use std::num::NonZeroU64;
 
-/// The gain task's schedule, in control ticks.
+/// When the gain task takes its snapshots and when their gains arrive, in control ticks from
+/// the first tick after arming (tick 0): a snapshot at every multiple of the period, its gain
+/// applied from `latency` ticks later. A value: the law asks it, tick by tick, what to do.
+///
+/// The place to extend the schedule (issue 25's gain solved for the time it is applied asks
+/// each snapshot's [`Schedule::delivery_tick`], the tick its gain will be used from).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Schedule {
-    /// A gain solve starts every this many ticks (>= 1).
-    pub period_ticks: u64,
-    /// A solve's gain is applied this many ticks after its state was taken (>= 0).
-    pub latency_ticks: u64,
+    period: NonZeroU64,
+    latency: u64,
+}
+
+impl Schedule {
+    /// A snapshot every `period` ticks, its gain applied `latency` ticks after it.
+    pub fn new(period: NonZeroU64, latency: u64) -> Schedule {
+        Schedule { period, latency }
+    }
+
+    /// P: ticks between snapshots.
+    pub fn period_ticks(self) -> u64 {
+        self.period.get()
+    }
+
+    /// L: ticks from a snapshot to the first command with its gain.
+    pub fn latency_ticks(self) -> u64 {
+        self.latency
+    }
+
+    /// Whether the gain task takes a snapshot (starts a solve) at `tick`.
+    pub fn takes_snapshot(self, tick: u64) -> bool {
+        tick.is_multiple_of(self.period.get())
+    }
+
+    /// The tick from which the gain of the snapshot taken at `snapshot_tick` is applied.
+    pub fn delivery_tick(self, snapshot_tick: u64) -> u64 {
+        snapshot_tick + self.latency
+    }
+
+    /// The snapshot whose gain the command holds at `tick` (`None`: the arming gain, before
+    /// the first delivery).
+    pub fn gain_state_tick(self, tick: u64) -> Option<u64> {
+        let p = self.period.get();
+        tick.checked_sub(self.latency).map(|k| k / p * p)
+    }
+
+    /// Snapshots taken and not yet delivered, at most (L / P + 1).
+    pub fn most_in_flight(self) -> usize {
+        (self.latency / self.period.get()) as usize + 1
+    }
 }
 
 /// The two-rate regulator for an `N`-joint model, `NX = 2N` states, `NH = 2NX`.
@@ -37,31 +88,26 @@ pub struct TwoRateLaw<const N: usize, const NX: usize, const NH: usize> {
     law: CommandLaw<N, NX>,
     schedule: Schedule,
     /// Snapshots taken for a gain solve whose gain has not yet arrived, oldest first (at most
-    /// L / P + 1 of them).
+    /// [`Schedule::most_in_flight`]).
     pending: VecDeque<Snapshot<N>>,
     /// Ticks since the clock started.
     tick: u64,
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
-    /// A two-rate law for `model` with `config`, the command law's `options` and `schedule`
-    /// (a period of 0 ticks is refused: no gain would ever be solved).
+    /// A two-rate law for `model` with `config`, the command law's `options` and `schedule`.
     pub fn new(
         model: Model<N>,
         config: Config<N, NX>,
         options: CommandOptions,
         schedule: Schedule,
     ) -> Result<Self, String> {
-        if schedule.period_ticks == 0 {
-            return Err("gain period: 0 ticks (must be at least 1)".into());
-        }
         let err = |e: ConfigError| format!("controller: {e:?}");
-        let capacity = (schedule.latency_ticks / schedule.period_ticks) as usize + 1;
         Ok(TwoRateLaw {
             solver: Box::new(GainSolver::new(model, config).map_err(err)?),
             law: CommandLaw::new(options).map_err(|e| err(ConfigError::Command(e)))?,
             schedule,
-            pending: VecDeque::with_capacity(capacity),
+            pending: VecDeque::with_capacity(schedule.most_in_flight()),
             tick: 0,
         })
     }
@@ -92,7 +138,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         self.tick += 1;
         let checked = x.check(now);
         if let Ok(state) = checked {
-            if now.tick % self.schedule.period_ticks == 0 {
+            if self.schedule.takes_snapshot(now.tick) {
                 self.pending.push_back(state.snapshot());
             }
         }
@@ -124,7 +170,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         let due = self
             .pending
             .front()
-            .is_some_and(|s| s.at().tick + self.schedule.latency_ticks == tick);
+            .is_some_and(|s| self.schedule.delivery_tick(s.at().tick) == tick);
         if !due {
             return None;
         }

@@ -43,10 +43,8 @@ fn per_tick_run(duration: f64) -> (Scenario, RunResult<20>) {
 
 fn two_rate(s: &Scenario, period_ticks: u64, latency_ticks: u64) -> TwoRateLaw<20, 40, 80> {
     let (_, ctrl) = build_models(&SMS20, s).unwrap();
-    let schedule = Schedule {
-        period_ticks,
-        latency_ticks,
-    };
+    let period = std::num::NonZeroU64::new(period_ticks).unwrap();
+    let schedule = Schedule::new(period, latency_ticks);
     TwoRateLaw::new(
         ctrl,
         controller_config::<20, 40>(s),
@@ -124,6 +122,32 @@ fn expected_state_tick(k: u64, p: u64, l: u64) -> u64 {
         0
     } else {
         (k - l) / p * p
+    }
+}
+
+/// The schedule value answers as the definition above: snapshots on the multiples of P, each
+/// delivered L later, the gain held at tick k that of the newest delivered snapshot (none before
+/// the first delivery), never more than L / P + 1 snapshots in flight.
+#[test]
+fn the_schedule_value_is_the_definition() {
+    for p in 1..=6u64 {
+        for l in 0..=13u64 {
+            let s = Schedule::new(std::num::NonZeroU64::new(p).unwrap(), l);
+            assert_eq!((s.period_ticks(), s.latency_ticks()), (p, l));
+            let mut in_flight = 0usize;
+            for k in 0..60u64 {
+                assert_eq!(s.takes_snapshot(k), k % p == 0);
+                assert_eq!(s.delivery_tick(k), k + l);
+                let want = (k >= l).then(|| expected_state_tick(k, p, l));
+                assert_eq!(s.gain_state_tick(k), want, "P = {p}, L = {l}, tick {k}");
+                // Snapshots taken by tick k (its own included) and not delivered before it:
+                // what the law holds between taking tick k's snapshot and delivering its gain.
+                let taken = k / p + 1;
+                let delivered = if k > l { (k - l - 1) / p + 1 } else { 0 };
+                in_flight = in_flight.max((taken - delivered) as usize);
+            }
+            assert_eq!(in_flight, s.most_in_flight(), "P = {p}, L = {l}");
+        }
     }
 }
 
