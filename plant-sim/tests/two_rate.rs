@@ -175,7 +175,7 @@ fn period_5_renews_the_gain_only_every_5_ticks() {
                 k - want,
                 "L = {l}, tick {k}: age"
             );
-            let delivery = k >= l && (k - l) % p == 0;
+            let delivery = k >= l && (k - l).is_multiple_of(p);
             assert_eq!(h.care.is_some(), delivery, "L = {l}, tick {k}: CARE report");
             if g.x != previous {
                 assert!(
@@ -185,7 +185,10 @@ fn period_5_renews_the_gain_only_every_5_ticks() {
                 changes += 1;
             }
             assert_eq!(h.source, Some(GainSource::Fresh));
-            assert!(h.gain_age.unwrap().ticks <= p + l - 1);
+            assert!(
+                h.gain_age.unwrap().ticks < p + l,
+                "at most L + P - 1 ticks old"
+            );
             previous = g.x;
         }
         // 100 ticks: deliveries at l, l + 5, ...; the first re-solves x0 (warm) and may equal

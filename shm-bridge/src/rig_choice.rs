@@ -11,6 +11,7 @@ use crate::laws::seams::{FlightLaw, PlantModel, StateLimits};
 use crate::messages::DOF;
 use crate::option_error::OptionError;
 use crate::records::LawTasks;
+use plant_sim::two_rate::Schedule;
 
 /// A plant and law that cannot be built: a bad option, or a scenario the bridge cannot fly.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -137,11 +138,11 @@ impl RigArgs {
     }
 }
 
-/// The rig of `args` with its scenario's controller run as the two-rate law in one thread (the
-/// in-process reference of a two-task run: see [`crate::laws::two_task::TwoRateLaw`]).
-pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, RigError> {
+/// The rig of `args` with its scenario's controller run as the two-rate law in one thread on
+/// `schedule` (the in-process reference of a two-task run: see [`crate::laws::two_rate`]).
+pub fn build_two_rate(args: &RigArgs, schedule: Schedule) -> Result<Rig, RigError> {
     let path = args.scenario.as_ref().ok_or(RigError::NoScenario)?;
-    let r = crate::laws::scenario::build_robot(path, LawPlan::TwoRate { period, latency })?;
+    let r = crate::laws::scenario::build_robot(path, LawPlan::TwoRate(schedule))?;
     Ok(Rig {
         plant: Box::new(r.plant),
         law: r.law,

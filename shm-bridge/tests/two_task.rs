@@ -23,6 +23,11 @@ use std::sync::Mutex;
 
 static SERIAL: Mutex<()> = Mutex::new(());
 
+/// A snapshot every `p` ticks, its gain applied `l` ticks later.
+fn schedule(p: u64, l: u64) -> plant_sim::two_rate::Schedule {
+    plant_sim::two_rate::Schedule::new(std::num::NonZeroU64::new(p).unwrap(), l)
+}
+
 fn lock() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
@@ -240,7 +245,7 @@ fn two_rate_law_at_every_tick_is_the_per_tick_law() {
         .unwrap()
     };
     let per_tick = run(build(&args).unwrap());
-    let two_rate = run(build_two_rate(&args, 1, 0).unwrap());
+    let two_rate = run(build_two_rate(&args, schedule(1, 0)).unwrap());
     let mut worst = 0.0f64;
     for (a, b) in per_tick.iter().zip(&two_rate) {
         for i in 0..20 {
@@ -251,7 +256,7 @@ fn two_rate_law_at_every_tick_is_the_per_tick_law() {
     }
     assert!(worst < 1e-9, "largest difference {worst}");
     // And a slower renewal is a different law: the comparison can fail.
-    let slow = run(build_two_rate(&args, 20, 5).unwrap());
+    let slow = run(build_two_rate(&args, schedule(20, 5)).unwrap());
     let last = |t: &[TrajectoryRow]| t.last().unwrap().qd[0];
     assert_ne!(last(&per_tick), last(&slow));
 }

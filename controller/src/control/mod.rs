@@ -42,9 +42,11 @@ pub mod state_handover;
 //     // h.gain_age.ticks / seconds, h.source (Fresh / Held / Fallback), h.mode, h.error
 // The command never waits for the solver: `refresh` is a bounded copy, `command` one product.
 //
-// Two rates in one thread (sms-sim: the gain from the state L ticks earlier, renewed every P
-// ticks): keep the snapshots (`checked.snapshot()`) of the last L + 1 states; on ticks k with
-// k % P == 0 (k >= L) call `solver.solve(snapshot[k - L].checked())` and on success
+// Two rates in one thread (`plant_sim::two_rate`, run by sms-sim with a gain period and by the
+// bridge's in-process reference of a two-task run: a snapshot every P ticks, its gain applied
+// from L ticks later, as the gain task above takes a state and publishes when solved): take
+// the snapshot (`checked.snapshot()`) on ticks k with k % P == 0; on ticks k with k >= L and
+// (k - L) % P == 0 call `solver.solve(snapshot[k - L].checked())` and on success
 // `law.accept(solver.gain().unwrap())` (on failure `law.note_failed_solve()`); every tick
 // `law.command(checked[k], &mut u)`. P = 1, L = 0 is the per-tick law up to the rounding of
 // u = X dx (the paper-exact single-task `regulator::Controller::step` keeps R^-1 B' (K(t) dx)).

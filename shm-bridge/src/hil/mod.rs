@@ -665,8 +665,8 @@ fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, HilError> {
 /// The in-process run of the two-task law at two rates, P and L matched to the bridge's gain
 /// record ([`crate::report::two_rate_of`]).
 fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, HilError> {
-    let (period, latency) = two_rate_of(g, plan.args.rate_hz);
-    let mut r = build_two_rate(&plan.args.rig, period, latency)?;
+    let schedule = two_rate_of(g, plan.args.rate_hz);
+    let mut r = build_two_rate(&plan.args.rig, schedule)?;
     let traj = simulate(
         r.plant.as_mut(),
         r.law.as_mut(),
@@ -675,9 +675,5 @@ fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, HilError> 
         1.0 / plan.args.rate_hz,
         plan.ticks,
     )?;
-    Ok(TwoRateRun {
-        period,
-        latency,
-        traj,
-    })
+    Ok(TwoRateRun { schedule, traj })
 }

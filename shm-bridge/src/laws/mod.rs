@@ -3,10 +3,12 @@
 //!   compute overrun;
 //! - [`scenario`]: the real pair of a scenario file, the plant-sim plant and the controller
 //!   crate's regulator in one task;
-//! - [`two_task`]: the same regulator as a command task and a gain task on two threads, and its
-//!   one-thread two-rate reference.
+//! - [`two_task`]: the same regulator as a command task and a gain task on two threads;
+//! - [`two_rate`]: its in-process reference, the simulator's one two-rate law
+//!   (`plant_sim::two_rate`) in one thread.
 
 pub mod demo;
 pub mod scenario;
 pub mod seams;
+pub mod two_rate;
 pub mod two_task;

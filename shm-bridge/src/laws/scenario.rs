@@ -1,8 +1,9 @@
 //! The real rig: the plant-sim plant (ABA + integrator) and the flight controller crate's
 //! regulator, built from a scenario file, behind the bridge's two seams.
 
-use crate::laws::seams::{ArmingError, FlightLaw, PlantError, PlantModel};
-use crate::laws::two_task::{TwoRateLaw, TwoTaskLaw};
+use crate::laws::seams::{clamp_command, ArmingError, FlightLaw, PlantError, PlantModel};
+use crate::laws::two_rate::{RobotTwoRateLaw, TwoRateReference};
+use crate::laws::two_task::TwoTaskLaw;
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
 use controller::control::command::{CommandLaw, CommandOptions};
@@ -16,6 +17,7 @@ use nalgebra::SVector;
 use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
+use plant_sim::two_rate::Schedule;
 use std::path::{Path, PathBuf};
 
 /// A scenario the bridge cannot fly.
@@ -49,9 +51,9 @@ pub enum LawPlan {
     /// Command and gain tasks on two threads ([`TwoTaskLaw`]); every solve padded to
     /// `gain_min_ms`.
     TwoTasks { gain_min_ms: f64 },
-    /// The two-rate law in one thread ([`TwoRateLaw`]): the gain every `period` ticks from the
-    /// state `latency` ticks earlier (the in-process reference of a two-task run).
-    TwoRate { period: u64, latency: u64 },
+    /// The simulator's two-rate law in one thread ([`TwoRateReference`]): a snapshot every P
+    /// ticks, its gain applied L ticks later (the in-process reference of a two-task run).
+    TwoRate(Schedule),
 }
 
 /// The plant of a scenario.
@@ -92,11 +94,7 @@ impl FlightLaw for RobotLaw {
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
         let h = self.ctrl.step(t, &State::from_arrays(q, qd));
         u.copy_from_slice(self.ctrl.u.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
+        clamp_command(u, self.max_abs_u.as_ref());
         let mut flags = bits::of_mode(h.mode);
         let (mut iterations, mut residual) = (0, 0.0);
         if let Some(c) = h.care {
@@ -176,11 +174,8 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, ScenarioPairE
             gain_min_ms,
             max_abs_u,
         )),
-        LawPlan::TwoRate { period, latency } => Box::new(TwoRateLaw::new(
-            gain_solver(path, ctrl_model, config)?,
-            command_law(path, options)?,
-            period,
-            latency,
+        LawPlan::TwoRate(schedule) => Box::new(TwoRateReference::new(
+            two_rate_law(path, ctrl_model, config, options, schedule)?,
             max_abs_u,
         )),
     };
@@ -226,7 +221,7 @@ fn one_task_controller(
         .map_err(|e| controller_error(path, "controller", e))
 }
 
-/// The gain solver of the two-task and two-rate laws, boxed (see [`one_task_controller`]).
+/// The gain solver of the two-task law, boxed (see [`one_task_controller`]).
 #[inline(never)]
 fn gain_solver(
     path: &Path,
@@ -236,4 +231,22 @@ fn gain_solver(
     GainSolver::new(model, config)
         .map(Box::new)
         .map_err(|e| controller_error(path, "controller", e))
+}
+
+/// The simulator's two-rate law, boxed (see [`one_task_controller`]).
+#[inline(never)]
+fn two_rate_law(
+    path: &Path,
+    model: controller::Model<DOF>,
+    config: controller::regulator::Config<DOF, 40>,
+    options: CommandOptions,
+    schedule: Schedule,
+) -> Result<Box<RobotTwoRateLaw>, ScenarioPairError> {
+    RobotTwoRateLaw::new(model, config, options, schedule)
+        .map(Box::new)
+        .map_err(|detail| ScenarioPairError::Controller {
+            path: path.to_path_buf(),
+            what: "two-rate law",
+            detail,
+        })
 }

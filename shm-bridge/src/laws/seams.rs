@@ -116,6 +116,16 @@ pub fn guarded_step(
     h
 }
 
+/// A scenario's actuator limit on a law's command: each |u_i| at most `max_abs_u[i]` (`None`:
+/// no limit), as `sms-sim run` clamps it; the one clamp of the scenario's laws.
+pub fn clamp_command(u: &mut [f64; DOF], max_abs_u: Option<&[f64; DOF]>) {
+    if let Some(lim) = max_abs_u {
+        for (u, lim) in u.iter_mut().zip(lim) {
+            *u = u.clamp(-lim, *lim);
+        }
+    }
+}
+
 /// What the plant applies when it has no valid command for a step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SafeCommand {

@@ -23,7 +23,7 @@
 //! sleep is throttled for the remaining 50 ms, the command thread with it. Resting a tenth of
 //! each solve keeps the CPU's real-time load under about 91 %.
 
-use crate::laws::seams::{ArmingError, FlightLaw};
+use crate::laws::seams::{clamp_command, ArmingError, FlightLaw};
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
 use crate::records::GainTaskStats;
@@ -35,7 +35,7 @@ use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
 use controller::control::health::{CommandHealth, GainSource};
 use controller::control::state_handover::StateHandover;
-use controller::{Snapshot, State};
+use controller::State;
 use nalgebra::SVector;
 use plant_sim::stats::Percentiles;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -244,11 +244,7 @@ impl FlightLaw for TwoTaskLaw {
         };
         self.record(&h);
         u.copy_from_slice(uv.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
+        clamp_command(u, self.max_abs_u.as_ref());
         command_health(&h, self.tf - t)
     }
 
@@ -257,93 +253,9 @@ impl FlightLaw for TwoTaskLaw {
     }
 }
 
-/// The same law at two rates in one thread, for the in-process reference of a two-task run
-/// (the notes of `controller::control`): the gain is renewed every `period` ticks from the
-/// state `latency` ticks earlier; every tick commands with the newest gain. Armed as
-/// [`TwoTaskLaw`]: fallback and cold solve on the arming state, which is also the gain of the
-/// first `latency` ticks.
-pub struct TwoRateLaw {
-    law: CommandLaw<DOF, NX>,
-    solver: Box<Solver>,
-    period: u64,
-    latency: u64,
-    max_abs_u: Option<[f64; DOF]>,
-    tf: f64,
-    ticks: u64,
-    /// The last `latency + 1` states, by tick modulo their number (`None`: the state of that
-    /// tick failed the check; no gain is solved from it).
-    history: Vec<Option<Snapshot<DOF>>>,
-}
-
-impl TwoRateLaw {
-    pub fn new(
-        solver: Box<Solver>,
-        law: CommandLaw<DOF, NX>,
-        period: u64,
-        latency: u64,
-        max_abs_u: Option<[f64; DOF]>,
-    ) -> TwoRateLaw {
-        let tf = solver.config().tf;
-        TwoRateLaw {
-            law,
-            solver,
-            period: period.max(1),
-            latency,
-            max_abs_u,
-            tf,
-            ticks: 0,
-            history: vec![None; latency as usize + 1],
-        }
-    }
-}
-
-impl FlightLaw for TwoRateLaw {
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), ArmingError> {
-        arm(
-            &mut self.solver,
-            &mut self.law,
-            t,
-            &State::from_arrays(q, qd),
-        )
-    }
-
-    fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        let x = State::from_arrays(q, qd);
-        let k = self.ticks;
-        let now = Stamp { tick: k, t };
-        self.ticks += 1;
-        let checked = x.check(now);
-        let n = self.history.len() as u64;
-        self.history[(k % n) as usize] = checked.ok().map(|s| s.snapshot());
-        if k >= self.latency && k % self.period == 0 {
-            if let Some(snapshot) = &self.history[((k - self.latency) % n) as usize] {
-                match self.solver.solve(snapshot.checked()) {
-                    Ok(_) => {
-                        if let Some(g) = self.solver.gain() {
-                            self.law.accept(g);
-                        }
-                    }
-                    Err(_) => self.law.note_failed_solve(),
-                }
-            }
-        }
-        let mut uv = SVector::<f64, DOF>::zeros();
-        let h = match checked {
-            Ok(state) => self.law.command(state, &mut uv),
-            Err(e) => self.law.safe_command(now, e, &mut uv),
-        };
-        u.copy_from_slice(uv.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
-        command_health(&h, self.tf - t)
-    }
-}
-
 /// The bridge's health word of one command: the mode's bit, the gain's source and its age in
-/// ticks; the safe command withholds (`LAW_ERROR`).
+/// ticks; the safe command withholds (`LAW_ERROR`). Also the health of the in-process
+/// reference ([`crate::laws::two_rate`]).
 pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
     let mut flags = bits::of_mode(h.mode);
     match h.source {

@@ -28,6 +28,8 @@ use crate::records::{
     TwoRateComparison,
 };
 use plant_sim::stats::Percentiles;
+use plant_sim::two_rate::Schedule;
+use std::num::NonZeroU64;
 
 /// One controller process of the run.
 #[derive(Debug, Clone)]
@@ -92,10 +94,8 @@ pub struct RunData {
 /// The in-process two-rate run a two-task rehearsal is compared with.
 #[derive(Debug, Clone)]
 pub struct TwoRateRun {
-    /// P: ticks between gains.
-    pub period: u64,
-    /// L: ticks from a gain's state to its first use.
-    pub latency: u64,
+    /// P, ticks between snapshots, and L, ticks from a snapshot to its gain's first use.
+    pub schedule: Schedule,
     /// Its trajectory.
     pub traj: Vec<TrajectoryRow>,
 }
@@ -103,10 +103,10 @@ pub struct TwoRateRun {
 /// Issue 13: a two-task run's final error within 5 % of the in-process two-rate run's.
 pub const TWO_RATE_LIMIT: f64 = 0.05;
 
-/// The gain period P and latency L of the in-process two-rate run that matches a two-task
-/// record: P = rate / gains per second (rounded, >= 1); L = mean gain age - (P - 1) / 2 (the
+/// The schedule of the in-process two-rate run that matches a two-task record: the period
+/// P = rate / gains per second (rounded, >= 1); the latency L = mean gain age - (P - 1) / 2 (the
 /// age of a gain renewed every P ticks runs L, L + 1, .., L + P - 1; rounded, >= 0).
-pub fn two_rate_of(g: &GainTaskStats, rate_hz: f64) -> (u64, u64) {
+pub fn two_rate_of(g: &GainTaskStats, rate_hz: f64) -> Schedule {
     let period = if g.gains_per_s > 0.0 {
         (rate_hz / g.gains_per_s).round().max(1.0) as u64
     } else {
@@ -114,7 +114,7 @@ pub fn two_rate_of(g: &GainTaskStats, rate_hz: f64) -> (u64, u64) {
     };
     let mean_age = g.gain_age_ticks.map_or(0.0, |p| p.mean);
     let latency = (mean_age - (period as f64 - 1.0) / 2.0).round().max(0.0) as u64;
-    (period, latency)
+    Schedule::new(NonZeroU64::new(period).unwrap_or(NonZeroU64::MIN), latency)
 }
 
 fn two_rate_comparison(d: &RunData, bridge: Option<&FinalError>) -> Option<TwoRateComparison> {
@@ -125,8 +125,8 @@ fn two_rate_comparison(d: &RunData, bridge: Option<&FinalError>) -> Option<TwoRa
         .map(|i| (last.q[i] - d.target_q[i]).abs())
         .fold(0.0f64, f64::max);
     Some(TwoRateComparison {
-        gain_period_ticks: run.period,
-        gain_latency_ticks: run.latency,
+        gain_period_ticks: run.schedule.period_ticks(),
+        gain_latency_ticks: run.schedule.latency_ticks(),
         bridge_max_abs_q_error: b,
         reference_max_abs_q_error: r,
         relative_difference: (b - r).abs() / r,
@@ -479,16 +479,17 @@ mod tests {
     /// tick late; no gain at all is P = 1 (the arming gain, aging), L = the mean age.
     #[test]
     fn two_rate_period_and_latency_from_a_gain_record() {
+        let ticks = |s: Schedule| (s.period_ticks(), s.latency_ticks());
         let mut g = crate::records::tests::gain_task_stats();
         g.gains_per_s = 200.0;
         g.gain_age_ticks = Percentiles::of(&[7.0, 8.0, 9.0, 10.0, 11.0]);
-        assert_eq!(two_rate_of(&g, 1000.0), (5, 7));
+        assert_eq!(ticks(two_rate_of(&g, 1000.0)), (5, 7));
         g.gains_per_s = 999.2;
         g.gain_age_ticks = Percentiles::of(&[1.0; 4]);
-        assert_eq!(two_rate_of(&g, 1000.0), (1, 1));
+        assert_eq!(ticks(two_rate_of(&g, 1000.0)), (1, 1));
         g.gains_per_s = 0.0;
         g.gain_age_ticks = Percentiles::of(&[2.0, 4.0]);
-        assert_eq!(two_rate_of(&g, 1000.0), (1, 3));
+        assert_eq!(ticks(two_rate_of(&g, 1000.0)), (1, 3));
     }
 
     /// The report as `sms-hil` writes it, read back by the reader's function, is the same
