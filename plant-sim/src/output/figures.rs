@@ -30,7 +30,7 @@ pub fn register_font() -> Result<(), String> {
 }
 
 /// Colours of the joints of a panel (up to 7 per group, then repeated).
-const COLORS: [RGBColor; 7] = [
+pub(crate) const COLORS: [RGBColor; 7] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
