@@ -7,8 +7,8 @@
 //!   `trajectory.csv`, `hil-report.json`), and the `#[repr(C)]` state and command payloads.
 //! * [`laws`]: the two seams ([`laws::seams::PlantModel`], [`laws::seams::FlightLaw`]) with the
 //!   state guard and the safe command, and the plants and laws behind them (the demonstration
-//!   pair, a scenario's pair, the two-task law); [`rig_choice::build`] picks the pair a
-//!   rehearsal runs.
+//!   pair, a scenario's pair, the two-task law, the flight image on an emulated processor);
+//!   [`rig_choice::build`] picks the pair a rehearsal runs.
 //! * [`plant`], [`flight`], [`hil`]: the three programs `sms-plant`, `sms-flight`, `sms-hil`.
 //! * [`in_process`]: the in-process reference run, its replay of a bridge run, and the
 //!   trajectory comparison.

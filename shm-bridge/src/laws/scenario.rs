@@ -88,7 +88,7 @@ impl FlightLaw for RobotLaw {
         self.ctrl
             .arm(t, &State::from_arrays(q, qd))
             .map(|_| ())
-            .map_err(ArmingError)
+            .map_err(ArmingError::Controller)
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {

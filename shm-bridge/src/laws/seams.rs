@@ -20,11 +20,18 @@ pub trait PlantModel {
     fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError>;
 }
 
-/// Arming failed at the initial state: the controller's one arming (`arming::arm`) says which
-/// stage (the state, the LQR fallback, the first gain).
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("arming at the initial state: {0:?}")]
-pub struct ArmingError(pub ArmError);
+/// Arming failed at the initial state.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmingError {
+    /// The controller's one arming (`arming::arm`) says which stage (the state, the LQR
+    /// fallback, the first gain).
+    #[error("arming at the initial state: {0:?}")]
+    Controller(ArmError),
+    /// The flight image on an emulated processor (`laws::pil`) did not boot or arm: its link's
+    /// message, or the image's arming status.
+    #[error("{0}")]
+    FlightImage(String),
+}
 
 /// A plant step that could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

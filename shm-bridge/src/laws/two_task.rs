@@ -285,7 +285,7 @@ fn arm(
         .map_err(ArmError::State)
         .and_then(|state| arming::arm(solver, law, state))
         .map(|_| ())
-        .map_err(ArmingError)
+        .map_err(ArmingError::Controller)
 }
 
 /// The gain task's scheduling: one SCHED_FIFO priority below the command task when that runs
