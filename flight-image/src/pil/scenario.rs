@@ -90,9 +90,9 @@ impl PilScenario {
         Ok((plant, x0))
     }
 
-    /// The in-process two-rate law (`plant_sim::two_rate`: a snapshot every `period` ticks (0
-    /// counts as 1), its gain applied `latency` ticks later) flown for `ticks` ticks, armed as the image is: the
-    /// states of every tick.
+    /// The in-process two-rate law (`plant_sim::two_rate`: a snapshot every `period` ticks, 0
+    /// counting as 1, its gain applied `latency` ticks later) flown for `ticks` ticks, armed as
+    /// the image is: the states of every tick.
     pub fn two_rate_reference(
         &self,
         period: u64,
