@@ -4,7 +4,7 @@
 //! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, so a late wake-up does not shift the grid
 //! (iceoryx2's WaitSet interval would round the period up to whole milliseconds).
 
-use serde::{Deserialize, Serialize};
+use crate::records::RtReport;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Current `CLOCK_MONOTONIC` time in nanoseconds.
@@ -92,25 +92,30 @@ pub struct RtRequest {
     pub cpu: Option<usize>,
 }
 
-/// What the real-time set-up achieved; each entry is "ok", "not requested" or the error.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RtReport {
-    /// Scheduling policy result.
-    pub sched_fifo: String,
-    /// mlockall result.
-    pub mlockall: String,
-    /// CPU affinity result.
-    pub cpu_affinity: String,
+/// The calling thread at SCHED_FIFO `priority`, its children starting as SCHED_OTHER
+/// (`SCHED_RESET_ON_FORK`: a child asks for its own policy): `sms-hil` while it supervises a
+/// rehearsal, so that the times it records of its signals are the signals' own and not its
+/// wait for a CPU on a busy host. "ok (priority P)" or the error.
+pub fn supervise_at_fifo(priority: i32) -> String {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: valid sched_param for the calling thread.
+    let rc = unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK, &param)
+    };
+    if rc == 0 {
+        format!("ok (priority {priority})")
+    } else {
+        format!("failed: {}", errno_string())
+    }
 }
 
-impl RtReport {
-    /// A one-line summary for stderr.
-    pub fn summary(&self) -> String {
-        format!(
-            "SCHED_FIFO: {}; mlockall: {}; CPU pinning: {}",
-            self.sched_fifo, self.mlockall, self.cpu_affinity
-        )
-    }
+/// The calling thread back to SCHED_OTHER (after [`supervise_at_fifo`]).
+pub fn stop_supervising_at_fifo() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: valid sched_param for the calling thread; SCHED_OTHER takes priority 0.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
 }
 
 fn errno_string() -> String {

@@ -10,8 +10,8 @@
 //! (fresh, held, fallback) from each command's health bits.
 
 use crate::messages::robot_bits as bits;
-use crate::records::{read_timing_csv, HilReport, TimingRow};
-use crate::sim::{read_trajectory_csv, CommandSource, TrajectoryRow};
+use crate::records::{read_timing_csv, HilReport, RecordError, TimingRow};
+use crate::records::{read_trajectory_csv, CommandSource, TrajectoryRow};
 use plant_sim::output::page::charts::{histogram, shown, Buckets, Chart, ChartStyle, Reduce};
 use plant_sim::output::page::run::{chart_buckets, CHART_POINTS};
 use plant_sim::output::page::scene::{frame_rows, still, track, SceneModel};
@@ -24,8 +24,25 @@ const FPS: f64 = 50.0;
 /// Bins of each deadline histogram.
 const BINS: usize = 60;
 
+/// Why the rehearsal's page could not be made: a record file that does not read (its file,
+/// line and column), or the page builder's own message (`plant_sim::output::page`: the model's
+/// shapes, the output file).
+#[derive(Debug, thiserror::Error)]
+pub enum PageError {
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error("{0}")]
+    Build(String),
+}
+
+impl From<String> for PageError {
+    fn from(message: String) -> Self {
+        PageError::Build(message)
+    }
+}
+
 /// The rehearsal in `dir` as a page.
-pub fn hil_page(dir: &Path) -> Result<Page, String> {
+pub fn hil_page(dir: &Path) -> Result<Page, PageError> {
     let report = HilReport::read(&dir.join("hil-report.json"))?;
     let timing = read_timing_csv(&dir.join("timing.csv"))?;
     let trajectory = read_trajectory_csv(&dir.join("trajectory.csv"))?;
@@ -74,7 +91,7 @@ pub fn hil_page(dir: &Path) -> Result<Page, String> {
 }
 
 /// Write `dir/index.html`; its path and size.
-pub fn write_hil_page(dir: &Path) -> Result<(PathBuf, usize), String> {
+pub fn write_hil_page(dir: &Path) -> Result<(PathBuf, usize), PageError> {
     let page = hil_page(dir)?;
     let out = dir.join("index.html");
     let bytes = page.write(&out)?;
@@ -89,7 +106,7 @@ type Robot = (
 
 /// The robot, its motion and its target, when the rehearsal's coordinates are the built-in
 /// robot's (the real pair); `None` for the demonstration pair (20 double integrators).
-fn robot(report: &HilReport, rows: &[TrajectoryRow]) -> Result<Option<Robot>, String> {
+fn robot(report: &HilReport, rows: &[TrajectoryRow]) -> Result<Option<Robot>, PageError> {
     let model = controller::models::SMS20;
     let Some(f) = &report.final_error else {
         return Ok(None);

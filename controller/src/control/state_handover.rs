@@ -1,7 +1,7 @@
 //! The hand-over of the newest checked state from the command task (fast, every tick) to the
-//! gain task (slow, background), the other direction of [`crate::control::handover`]: one
-//! seqlock slot of the same 32-bit atomic words (Boehm, MSPC 2012, section 5; the argument is
-//! in that module's notes), no locks, no allocation, no `unsafe`.
+//! gain task (slow, background), the other direction of [`crate::control::handover`]: one slot
+//! of the same 32-bit atomic words behind the same seqlock ([`SeqLock`]; Boehm, MSPC 2012,
+//! section 5; the argument is in that module's notes), no locks, no allocation, no `unsafe`.
 //!
 //! The command task checks the state it receives ([`crate::control::state::State::check`]) and
 //! writes the checked state; the gain task reads a [`Snapshot`], which it solves without a check
@@ -12,15 +12,13 @@
 //! always the gain task that waits).
 
 use crate::control::gain::Stamp;
-use crate::control::handover::{load64, store64, word64, Word64, READ_ATTEMPTS};
+use crate::control::handover::{load64, store64, word64, SeqLock, Word64, READ_ATTEMPTS};
 use crate::control::state::{CheckedState, Snapshot, State};
-use core::sync::atomic::{fence, AtomicBool, AtomicU32, Ordering};
+use core::sync::atomic::{AtomicBool, Ordering};
 
-/// The slot: the words of one checked state, its stamp and the sequence counter (0: never
-/// written; odd while being written; it wraps after 2^31 writes, and a reader would be fooled
-/// only by exactly that many writes within one copy).
+/// The slot: the words of one checked state and its stamp, behind their [`SeqLock`].
 pub struct StateHandover<const N: usize> {
-    seq: AtomicU32,
+    lock: SeqLock,
     tick: Word64,
     t: Word64,
     q: [Word64; N],
@@ -32,7 +30,7 @@ pub struct StateHandover<const N: usize> {
 impl<const N: usize> StateHandover<N> {
     pub fn new() -> Self {
         StateHandover {
-            seq: AtomicU32::new(0),
+            lock: SeqLock::new(),
             tick: word64(),
             t: word64(),
             q: core::array::from_fn(|_| word64()),
@@ -53,29 +51,24 @@ impl<const N: usize> StateHandover<N> {
     /// (kept only when the sequence was even and unchanged across the copy).
     pub fn read(&self) -> Option<Snapshot<N>> {
         for _ in 0..READ_ATTEMPTS {
-            let s1 = self.seq.load(Ordering::Acquire);
-            if s1 == 0 {
-                return None;
+            let copy = self.lock.try_read(|| {
+                let at = Stamp {
+                    tick: load64(&self.tick),
+                    t: f64::from_bits(load64(&self.t)),
+                };
+                let mut state = State::<N>::ZERO;
+                for (v, w) in state.q.iter_mut().zip(&self.q) {
+                    *v = f64::from_bits(load64(w));
+                }
+                for (v, w) in state.qd.iter_mut().zip(&self.qd) {
+                    *v = f64::from_bits(load64(w));
+                }
+                Snapshot::from_parts(at, state)
+            });
+            if copy.is_some() {
+                return copy;
             }
-            if s1 & 1 == 1 {
-                core::hint::spin_loop();
-                continue;
-            }
-            let at = Stamp {
-                tick: load64(&self.tick),
-                t: f64::from_bits(load64(&self.t)),
-            };
-            let mut state = State::<N>::ZERO;
-            for (v, w) in state.q.iter_mut().zip(&self.q) {
-                *v = f64::from_bits(load64(w));
-            }
-            for (v, w) in state.qd.iter_mut().zip(&self.qd) {
-                *v = f64::from_bits(load64(w));
-            }
-            fence(Ordering::Acquire);
-            if self.seq.load(Ordering::Relaxed) == s1 {
-                return Some(Snapshot::from_parts(at, state));
-            }
+            core::hint::spin_loop();
         }
         None
     }
@@ -93,27 +86,20 @@ pub struct StateWriter<'a, const N: usize> {
 }
 
 impl<const N: usize> StateWriter<'_, N> {
-    /// Make `state` the newest: odd sequence, release fence, the words, even sequence.
+    /// Make `state` the newest (one [`SeqLock::write`] round).
     pub fn write(&mut self, state: CheckedState<'_, N>) {
         let h = self.handover;
         let (at, x) = (state.at(), state.state());
-        let s = h.seq.load(Ordering::Relaxed);
-        h.seq.store(s.wrapping_add(1), Ordering::Relaxed);
-        fence(Ordering::Release);
-        store64(&h.tick, at.tick);
-        store64(&h.t, at.t.to_bits());
-        for (v, w) in x.q.iter().zip(&h.q) {
-            store64(w, v.to_bits());
-        }
-        for (v, w) in x.qd.iter().zip(&h.qd) {
-            store64(w, v.to_bits());
-        }
-        // Even and never 0 again (0 means "never written").
-        let next = match s.wrapping_add(2) {
-            0 => 2,
-            n => n,
-        };
-        h.seq.store(next, Ordering::Release);
+        h.lock.write(|| {
+            store64(&h.tick, at.tick);
+            store64(&h.t, at.t.to_bits());
+            for (v, w) in x.q.iter().zip(&h.q) {
+                store64(w, v.to_bits());
+            }
+            for (v, w) in x.qd.iter().zip(&h.qd) {
+                store64(w, v.to_bits());
+            }
+        });
     }
 }
 

@@ -90,9 +90,9 @@ impl PilScenario {
         Ok((plant, x0))
     }
 
-    /// The in-process two-rate law (`plant_sim::two_rate`: the gain every `period` ticks from
-    /// the state `latency` ticks old) flown for `ticks` ticks, armed as the image is: the
-    /// states of every tick.
+    /// The in-process two-rate law (`plant_sim::two_rate`: a snapshot every `period` ticks, 0
+    /// counting as 1, its gain applied `latency` ticks later) flown for `ticks` ticks, armed as
+    /// the image is: the states of every tick.
     pub fn two_rate_reference(
         &self,
         period: u64,
@@ -101,10 +101,8 @@ impl PilScenario {
     ) -> Result<Vec<[f64; SMS20_STATES]>, String> {
         let (_, ctrl_model) = build_models(&SMS20, &self.scenario)?;
         let config = plant_sim::run::controller_config::<SMS20_DOF, SMS20_STATES>(&self.scenario);
-        let schedule = Schedule {
-            period_ticks: period.max(1),
-            latency_ticks: latency,
-        };
+        let period = std::num::NonZeroU64::new(period).unwrap_or(std::num::NonZeroU64::MIN);
+        let schedule = Schedule::new(period, latency);
         let mut law = TwoRateLaw::<SMS20_DOF, SMS20_STATES, 80>::new(
             ctrl_model,
             config,

@@ -7,18 +7,22 @@ mod summary;
 
 use crate::faults::{FaultKind, FaultSpec, InjectedFault};
 use crate::flight::WaitMode;
+use crate::in_process::simulate;
+use crate::latency_figure::FigureError;
+use crate::laws::seams::{PlantError, SafeCommand, SafeCommandError};
 use crate::messages::DOF;
-use crate::model::SafeCommand;
+use crate::option_error::OptionError;
+use crate::plant::check_rate;
 use crate::records::{
-    read_json_if_present, read_timing_csv, FlightStats, GainTaskStats, PlantStats,
+    read_json_if_present, read_timing_csv, read_trajectory_csv, CleanupReport, FlightStats,
+    GainTaskStats, NodeEntry, PlantStats, RecordError, TrajectoryRow,
 };
 use crate::report::{analyze, two_rate_of, FlightRun, RunData, TwoRateRun};
-use crate::rig::{build, build_two_rate, Rig, RigArgs};
-use crate::sim::{read_trajectory_csv, simulate, TrajectoryRow};
-use crate::timing::{now_ns, sleep_ns};
+use crate::rig_choice::{build, build_two_rate, Rig, RigArgs, RigError};
+use crate::timing::{now_ns, sleep_ns, stop_supervising_at_fifo, supervise_at_fifo};
 use crate::transport::{
     alive_nodes_with_prefix, cleanup_dead_nodes, nodes_with_prefix, quiet_iceoryx_logs,
-    CleanupReport, NodeEntry,
+    TransportError,
 };
 use procs::{parse_cpus, Launcher, Proc, Procs};
 use std::path::{Path, PathBuf};
@@ -134,6 +138,66 @@ struct Ending {
     timed_out: bool,
 }
 
+/// Why a rehearsal could not run (`sms-hil` exits with 2; a rehearsal that ran and failed a
+/// check exits with 1 and has its report).
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    #[error(transparent)]
+    SafeCommand(#[from] SafeCommandError),
+    #[error("give the scenario once: as SCENARIO or as --scenario")]
+    ScenarioTwice,
+    #[error("--fault {kind}@{at_s}: must end before the run does (--duration-s {duration_s})")]
+    FaultAfterEnd {
+        kind: &'static str,
+        at_s: f64,
+        duration_s: f64,
+    },
+    #[error("--cpus: expected PLANT,FLIGHT or none, got `{0}`")]
+    Cpus(String),
+    #[error("--cpus: expected two CPU numbers below {ncpu}, got `{text}`")]
+    CpusAvailable { text: String, ncpu: usize },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot locate the directory of sms-hil: {0}")]
+    BinDir(String),
+    #[error("cannot start {}: {source}", program.display())]
+    Start {
+        program: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("prefix `{prefix}` is in use by running processes {pids:?}; choose another --prefix")]
+    PrefixInUse { prefix: String, pids: Vec<i64> },
+    #[error("sms-plant ended before its clock started (see {})", log.display())]
+    PlantEndedBeforeClock { log: PathBuf },
+    #[error("sms-plant did not start its clock within 20 s")]
+    ClockTimeout,
+    #[error("no controller was started")]
+    NoController,
+    #[error("the plant was not started")]
+    NoPlant,
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Records(#[from] RecordError),
+    #[error(transparent)]
+    Figure(#[from] FigureError),
+    /// The in-process reference run's plant failed.
+    #[error("in-process reference run: {0}")]
+    Reference(#[from] PlantError),
+    /// The rehearsal's page (`--view`, `--view-only`): the file and what is wrong with it.
+    #[error("rehearsal page: {0}")]
+    Page(#[from] crate::view::PageError),
+}
+
 /// Runs `sms-hil`; returns its exit code (0: every check passed, 1: a check failed, 2: error).
 pub fn run(args: HilArgs) -> i32 {
     match run_inner(args) {
@@ -145,7 +209,7 @@ pub fn run(args: HilArgs) -> i32 {
     }
 }
 
-fn run_inner(args: HilArgs) -> Result<i32, String> {
+fn run_inner(args: HilArgs) -> Result<i32, HilError> {
     if args.view_only {
         return write_page(&args.out).map(|_| 0);
     }
@@ -171,9 +235,13 @@ fn run_inner(args: HilArgs) -> Result<i32, String> {
         flights: vec![launcher.spawn_flight(0)?],
     };
     let t0 = wait_for_clock(&lines, &a.out)?;
-    let ending = supervise(&plan, &launcher, &mut procs, &mut injected, t0)?;
+    // Above the plant while the children run, back to SCHED_OTHER for the analysis (seconds of
+    // CPU that other rehearsals on the machine must not wait for).
+    let supervisor = (!a.no_rt).then(|| supervise_at_fifo(a.rt_priority + 2));
+    let ending = supervise(&plan, &launcher, &mut procs, &mut injected, t0);
     stop_controllers(&mut procs, &injected, a.lost_exit_ms);
-    let data = collect(&plan, &mut procs, injected, cleanup, ending)?;
+    stop_supervising_at_fifo();
+    let data = collect(&plan, &mut procs, injected, cleanup, ending?, supervisor)?;
     let an = analyze(&data);
     summary::write_and_print(&plan.args, plan.ticks, plan.period_ns, plan.budget_ns, &an)?;
     if plan.args.view {
@@ -183,7 +251,7 @@ fn run_inner(args: HilArgs) -> Result<i32, String> {
 }
 
 /// `--view`, `--view-only`: the rehearsal's page (`crate::view`).
-fn write_page(out: &Path) -> Result<(), String> {
+fn write_page(out: &Path) -> Result<(), HilError> {
     let (path, bytes) = crate::view::write_hil_page(out)?;
     println!("wrote {} ({:.2} MB)", path.display(), bytes as f64 / 1e6);
     Ok(())
@@ -191,33 +259,30 @@ fn write_page(out: &Path) -> Result<(), String> {
 
 /// Checks the options, builds the rig once (a bad scenario fails here, before any process
 /// starts) and clears the files of a previous run from the output directory.
-fn plan(mut a: HilArgs) -> Result<Plan, String> {
+fn plan(mut a: HilArgs) -> Result<Plan, HilError> {
     if let Some(path) = a.scenario_file.take() {
         if a.rig.scenario.as_ref().is_some_and(|s| *s != path) {
-            return Err("give the scenario once: as SCENARIO or as --scenario".into());
+            return Err(HilError::ScenarioTwice);
         }
         // Children run from the same working directory, but an absolute path survives any change.
-        a.rig.scenario =
-            Some(std::fs::canonicalize(&path).map_err(|e| format!("{}: {e}", path.display()))?);
+        let canonical = std::fs::canonicalize(&path).map_err(|e| HilError::Io {
+            path: path.clone(),
+            source: e,
+        })?;
+        a.rig.scenario = Some(canonical);
     }
-    if !(a.rate_hz.is_finite() && (1.0..=100_000.0).contains(&a.rate_hz)) {
-        return Err(format!(
-            "--rate-hz: must be in [1, 100000], got {}",
-            a.rate_hz
-        ));
-    }
+    check_rate(a.rate_hz)?;
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
-        return Err(format!("--duration-s: must be > 0, got {}", a.duration_s));
+        return Err(OptionError::new("--duration-s", "> 0", a.duration_s).into());
     }
     let safe = SafeCommand::parse(&a.safe)?;
     for f in &a.faults {
         if f.at_s + f.duration_s >= a.duration_s {
-            return Err(format!(
-                "--fault {}@{}: must end before the run does (--duration-s {})",
-                f.kind.name(),
-                f.at_s,
-                a.duration_s
-            ));
+            return Err(HilError::FaultAfterEnd {
+                kind: f.kind.name(),
+                at_s: f.at_s,
+                duration_s: a.duration_s,
+            });
         }
     }
     let rig = build(&a.rig)?;
@@ -228,14 +293,17 @@ fn plan(mut a: HilArgs) -> Result<Plan, String> {
     } else {
         period_ns / 2
     };
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| HilError::Io {
+        path: a.out.clone(),
+        source: e,
+    })?;
     remove_previous_outputs(&a.out);
     let bin_dir = match &a.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()
-            .map_err(|e| e.to_string())?
+            .map_err(|e| HilError::BinDir(e.to_string()))?
             .parent()
-            .ok_or("cannot locate the directory of sms-hil")?
+            .ok_or_else(|| HilError::BinDir("it has no parent directory".into()))?
             .to_path_buf(),
     };
     Ok(Plan {
@@ -272,7 +340,7 @@ fn remove_previous_outputs(out: &Path) {
 }
 
 /// Phase 1: removes the stale resources of killed runs; refuses a prefix in use.
-fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, String> {
+fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, HilError> {
     let cleanup = cleanup_dead_nodes(prefix)?;
     if cleanup.dead_nodes_found > 0 {
         eprintln!(
@@ -289,10 +357,10 @@ fn clean_stale_resources(prefix: &str) -> Result<CleanupReport, String> {
     }
     let alive = alive_nodes_with_prefix(prefix)?;
     if !alive.is_empty() {
-        return Err(format!(
-            "prefix `{prefix}` is in use by running processes {:?}; choose another --prefix",
-            alive.iter().map(|n| n.pid).collect::<Vec<_>>()
-        ));
+        return Err(HilError::PrefixInUse {
+            prefix: prefix.to_string(),
+            pids: alive.iter().map(|n| n.pid).collect(),
+        });
     }
     Ok(cleanup)
 }
@@ -325,7 +393,7 @@ fn injected_faults(a: &HilArgs, ticks: u64) -> (Vec<InjectedFault>, Vec<(u64, &'
 }
 
 /// Phase 3: waits for the plant's clock to start (`t0_ns=` on its stdout).
-fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, String> {
+fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, HilError> {
     let start_deadline = now_ns() + 20_000_000_000;
     loop {
         match lines.recv_timeout(std::time::Duration::from_millis(10)) {
@@ -340,14 +408,13 @@ fn wait_for_clock(lines: &mpsc::Receiver<String>, out: &Path) -> Result<u64, Str
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(format!(
-                    "sms-plant ended before its clock started (see {})",
-                    out.join("plant.log").display()
-                ));
+                return Err(HilError::PlantEndedBeforeClock {
+                    log: out.join("plant.log"),
+                });
             }
         }
         if now_ns() > start_deadline {
-            return Err("sms-plant did not start its clock within 20 s".into());
+            return Err(HilError::ClockTimeout);
         }
     }
 }
@@ -385,7 +452,7 @@ fn supervise(
     procs: &mut Procs,
     injected: &mut [InjectedFault],
     t0: u64,
-) -> Result<Ending, String> {
+) -> Result<Ending, HilError> {
     let actions = schedule(injected, t0);
     let mut next_action = 0;
     let run_end = t0 + (plan.ticks + 1) * plan.period_ns + 15_000_000_000;
@@ -425,51 +492,54 @@ fn supervise(
 }
 
 /// Carries out one action; `true` when it ended the run (`kill-all`).
+///
+/// Each time recorded is taken after the signal was sent: sms-hil is an ordinary process on a
+/// shared machine and can be preempted at any point, and a time taken before the signal would
+/// move the fault earlier than it happened by however long that took (a stall of one period
+/// there made a handled fault look one tick too slow).
 fn act(
     act: Act,
     launcher: &Launcher,
     procs: &mut Procs,
     injected: &mut [InjectedFault],
-) -> Result<bool, String> {
-    let t = now_ns();
+) -> Result<bool, HilError> {
     match act {
         Act::KillFlight(i) => {
             let f = last_flight(procs)?;
             injected[i].old_pid = Some(f.pid);
-            injected[i].inject_ns = Some(t);
             f.signal(libc::SIGKILL);
+            injected[i].inject_ns = Some(now_ns());
         }
         Act::StopFlight(i) => {
             let f = last_flight(procs)?;
             injected[i].old_pid = Some(f.pid);
-            injected[i].inject_ns = Some(t);
             f.signal(libc::SIGSTOP);
+            injected[i].inject_ns = Some(now_ns());
             f.stopped = true;
         }
         Act::ContFlight(i) => {
             let f = last_flight(procs)?;
-            injected[i].resume_ns = Some(t);
             f.signal(libc::SIGCONT);
+            injected[i].resume_ns = Some(now_ns());
             f.stopped = false;
         }
         Act::RestartFlight(i) => {
             if let Some(f) = procs.flights.last_mut() {
                 f.wait_for(200_000_000);
             }
-            injected[i].resume_ns = Some(t);
             let n = procs.flights.len();
             let f = launcher.spawn_flight(n)?;
+            injected[i].resume_ns = Some(now_ns());
             injected[i].new_pid = Some(f.pid);
             procs.flights.push(f);
         }
         Act::KillPlant(i) => {
-            injected[i].inject_ns = Some(t);
             if let Some(p) = procs.plant.as_ref() {
                 p.signal(libc::SIGKILL);
             }
+            injected[i].inject_ns = Some(now_ns());
         }
         Act::KillAll(i) => {
-            injected[i].inject_ns = Some(t);
             injected[i].old_pid = procs.flights.last().map(|f| f.pid);
             if let Some(p) = procs.plant.as_ref() {
                 p.signal(libc::SIGKILL);
@@ -477,17 +547,15 @@ fn act(
             for f in &procs.flights {
                 f.signal(libc::SIGKILL);
             }
+            injected[i].inject_ns = Some(now_ns());
             return Ok(true);
         }
     }
     Ok(false)
 }
 
-fn last_flight(procs: &mut Procs) -> Result<&mut Proc, String> {
-    procs
-        .flights
-        .last_mut()
-        .ok_or_else(|| "no controller was started".to_string())
+fn last_flight(procs: &mut Procs) -> Result<&mut Proc, HilError> {
+    procs.flights.last_mut().ok_or(HilError::NoController)
 }
 
 /// Phase 5: lets the controllers end by themselves (final state or plant loss), then stops
@@ -523,9 +591,10 @@ fn collect(
     injected: Vec<InjectedFault>,
     cleanup: CleanupReport,
     ending: Ending,
-) -> Result<RunData, String> {
+    supervisor_sched: Option<String>,
+) -> Result<RunData, HilError> {
     let a = &plan.args;
-    let plant_proc = procs.plant.as_mut().ok_or("the plant was not started")?;
+    let plant_proc = procs.plant.as_mut().ok_or(HilError::NoPlant)?;
     plant_proc.poll();
     let mut plant_exit = plant_proc.exit.clone().unwrap_or_else(|| "running".into());
     if ending.timed_out {
@@ -586,6 +655,7 @@ fn collect(
         target_q,
         joint_names: plan.rig.joint_names.clone(),
         realtime_requested: !a.no_rt,
+        supervisor_sched,
     })
 }
 
@@ -603,23 +673,23 @@ fn read_stats<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 }
 
 /// The same rig in process, without clocks: what the bridge must equal bit for bit.
-fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, String> {
+fn reference_run(plan: &Plan) -> Result<Vec<TrajectoryRow>, HilError> {
     let mut r = build(&plan.args.rig)?;
-    simulate(
+    Ok(simulate(
         r.plant.as_mut(),
         r.law.as_mut(),
         &r.limits,
         &plan.safe,
         1.0 / plan.args.rate_hz,
         plan.ticks,
-    )
+    )?)
 }
 
 /// The in-process run of the two-task law at two rates, P and L matched to the bridge's gain
 /// record ([`crate::report::two_rate_of`]).
-fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, String> {
-    let (period, latency) = two_rate_of(g, plan.args.rate_hz);
-    let mut r = build_two_rate(&plan.args.rig, period, latency)?;
+fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, HilError> {
+    let schedule = two_rate_of(g, plan.args.rate_hz);
+    let mut r = build_two_rate(&plan.args.rig, schedule)?;
     let traj = simulate(
         r.plant.as_mut(),
         r.law.as_mut(),
@@ -628,9 +698,5 @@ fn two_rate_run(plan: &Plan, g: &GainTaskStats) -> Result<TwoRateRun, String> {
         1.0 / plan.args.rate_hz,
         plan.ticks,
     )?;
-    Ok(TwoRateRun {
-        period,
-        latency,
-        traj,
-    })
+    Ok(TwoRateRun { schedule, traj })
 }

@@ -1,8 +1,8 @@
 //! What `sms-hil` leaves behind and prints: `hil-report.json`, the latency figure, the table
 //! and the verdict.
 
-use super::HilArgs;
-use crate::plot::{latency_figure, Panel};
+use super::{HilArgs, HilError};
+use crate::latency_figure::{latency_figure, Panel};
 use crate::records::HilReport;
 use crate::report::Analysis;
 use plant_sim::stats::Percentiles;
@@ -15,13 +15,13 @@ pub(super) fn write_and_print(
     period_ns: u64,
     budget_ns: u64,
     an: &Analysis,
-) -> Result<(), String> {
+) -> Result<(), HilError> {
     let report_path = a.out.join("hil-report.json");
     an.report.write(&report_path)?;
     let png = a.out.join("latency.png");
     if !a.no_plot {
         let title = format!(
-            "SMS-HIL  {} HZ  {} TICKS  PREFIX {}",
+            "sms-hil: {} Hz, {} ticks, prefix {}",
             a.rate_hz, ticks, a.prefix
         );
         let s = &an.samples;
@@ -30,22 +30,22 @@ pub(super) fn write_and_print(
             &title,
             &[
                 Panel {
-                    title: "CONTROLLER COMPUTE TIME",
+                    title: "controller compute time",
                     values_ns: &s.compute_ns,
-                    reference: Some(("BUDGET", budget_ns as f64 * 1e-3)),
+                    reference: Some(("budget", budget_ns as f64 * 1e-3)),
                 },
                 Panel {
-                    title: "ROUND TRIP STATE TO COMMAND",
+                    title: "round trip, state to command",
                     values_ns: &s.round_trip_ns,
-                    reference: Some(("PERIOD", period_ns as f64 * 1e-3)),
+                    reference: Some(("period", period_ns as f64 * 1e-3)),
                 },
                 Panel {
-                    title: "PLANT WAKE-UP LATENESS",
+                    title: "plant wake-up lateness",
                     values_ns: &s.lateness_ns,
                     reference: None,
                 },
                 Panel {
-                    title: "PERIOD JITTER |PERIOD - T|",
+                    title: "period jitter |period - T|",
                     values_ns: &s.jitter_ns,
                     reference: None,
                 },

@@ -1,62 +1,17 @@
 //! The in-process reference: the same plant and the same law, called in the same order as over
-//! the bridge, without processes or clocks. Also the trajectory file both sides write.
+//! the bridge, without processes or clocks, and the comparison of a bridge trajectory with it.
 //!
-//! Tick semantics (shared by `sms-plant` and [`simulate`]): state `x_k` at `t_k = k dt` is
+//! Tick semantics (shared by `sms-plant` and [`simulate`]; the rows are
+//! [`crate::records::TrajectoryRow`]): state `x_k` at `t_k = k dt` is
 //! published; the command `u_k` computed from it is held over `[t_k, t_{k+1})`; the plant applies
 //! it at tick `k + 1` (the command "answers the previous tick"), producing `x_{k+1}`. A run of
 //! `ticks` steps has `ticks + 1` states and `ticks` commands.
 
+use crate::laws::seams::{
+    guarded_step, FlightLaw, PlantError, PlantModel, SafeCommand, StateLimits,
+};
 use crate::messages::{Health, DOF};
-use crate::model::{guarded_step, FlightLaw, PlantModel, SafeCommand, StateLimits};
-use std::fmt::Write as _;
-use std::path::Path;
-
-/// Where the command applied over a step came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum CommandSource {
-    /// The controller's answer to the previous state, in time and valid.
-    Fresh = 0,
-    /// No answer in time; the last valid command was held (`--hold-ticks`).
-    Hold = 1,
-    /// No answer in time; the safe command was applied.
-    SafeMissing = 2,
-    /// The answer withheld its command (rejected state, law error); the safe command was applied.
-    SafeInvalid = 3,
-    /// No command applied after this state (last state of the run).
-    Final = 4,
-}
-
-impl CommandSource {
-    /// From the numeric code in the trajectory and timing files.
-    pub fn from_code(c: u8) -> Option<CommandSource> {
-        Some(match c {
-            0 => CommandSource::Fresh,
-            1 => CommandSource::Hold,
-            2 => CommandSource::SafeMissing,
-            3 => CommandSource::SafeInvalid,
-            4 => CommandSource::Final,
-            _ => return None,
-        })
-    }
-}
-
-/// One state of a trajectory and the command held after it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrajectoryRow {
-    /// Simulated time, `k as f64 * dt`.
-    pub t: f64,
-    /// Positions.
-    pub q: [f64; DOF],
-    /// Velocities.
-    pub qd: [f64; DOF],
-    /// Command applied over the following step (zeros on the last row).
-    pub u: [f64; DOF],
-    /// Where `u` came from.
-    pub source: CommandSource,
-    /// Health flags of the controller step that produced `u` (0 if none).
-    pub health: u32,
-}
+use crate::records::{CommandSource, Comparison, TrajectoryRow};
 
 /// Runs `ticks` steps of plant and law in process, with the bridge's rules: the law runs through
 /// [`guarded_step`]; a withheld command is replaced by `safe`.
@@ -67,7 +22,7 @@ pub fn simulate(
     safe: &SafeCommand,
     dt: f64,
     ticks: u64,
-) -> Result<Vec<TrajectoryRow>, String> {
+) -> Result<Vec<TrajectoryRow>, PlantError> {
     let mut rows = Vec::with_capacity(ticks as usize + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();
@@ -108,12 +63,13 @@ pub fn simulate(
     Ok(rows)
 }
 
-/// Re-runs a bridge run in process with the bridge's own command sources: where the bridge
-/// applied a fresh command the law runs, where it held or applied the safe command the same is
-/// done. For a law whose output depends only on `(t, q, qd)` (the demonstration PD law) the result
-/// equals the bridge trajectory bit for bit even when deadlines were missed; a law with internal
-/// state (warm starts) may differ in the last bits after a miss, since over the bridge it also
-/// ran on states whose answers came too late.
+/// Re-runs a bridge run in process on the bridge's own schedule: where the bridge applied a
+/// fresh command the law runs and its command is applied; where it held or applied the safe
+/// command the same is done, and the law still steps the state (its command discarded) unless
+/// the controller never took that state (`skipped`, `flight-N.json`'s `skipped_seqs`): over the
+/// bridge the controller ran the law on every state it took, and only the answer came too late.
+/// So a law with internal state (warm starts) evolves as it did over the bridge, and the replay
+/// equals a bridge run without controller faults bit for bit, deadline misses included.
 pub fn replay(
     plant: &mut dyn PlantModel,
     law: &mut dyn FlightLaw,
@@ -121,7 +77,8 @@ pub fn replay(
     safe: &SafeCommand,
     dt: f64,
     sources: &[CommandSource],
-) -> Result<Vec<TrajectoryRow>, String> {
+    skipped: &[u64],
+) -> Result<Vec<TrajectoryRow>, PlantError> {
     let mut rows = Vec::with_capacity(sources.len() + 1);
     let mut last_valid: Option<[f64; DOF]> = None;
     let (q0, qd0) = plant.state();
@@ -154,13 +111,17 @@ pub fn replay(
                     CommandSource::SafeInvalid
                 }
             }
-            CommandSource::Hold => {
-                u = last_valid.unwrap_or([0.0; DOF]);
-                CommandSource::Hold
-            }
-            CommandSource::SafeMissing => {
-                u = safe.command(last_valid.as_ref());
-                CommandSource::SafeMissing
+            CommandSource::Hold | CommandSource::SafeMissing => {
+                if !skipped.contains(&(k as u64)) {
+                    let mut late = [0.0; DOF];
+                    let _ = guarded_step(law, limits, t, &q, &qd, &mut late);
+                }
+                if src == CommandSource::Hold {
+                    u = last_valid.unwrap_or([0.0; DOF]);
+                } else {
+                    u = safe.command(last_valid.as_ref());
+                }
+                src
             }
         };
         rows.push(TrajectoryRow {
@@ -174,89 +135,6 @@ pub fn replay(
         plant.advance(&u, dt)?;
     }
     Ok(rows)
-}
-
-/// Writes a trajectory as CSV: `t, q0.., qd0.., u0.., source, health`. Numbers are written in
-/// Rust's shortest round-trip form, so reading the file back gives the same bits.
-pub fn write_trajectory_csv(path: &Path, rows: &[TrajectoryRow]) -> std::io::Result<()> {
-    let mut s = String::with_capacity(rows.len() * 1300 + 1000);
-    s.push('t');
-    for p in ["q", "qd", "u"] {
-        for i in 0..DOF {
-            let _ = write!(s, ",{p}{i}");
-        }
-    }
-    s.push_str(",source,health\n");
-    for r in rows {
-        let _ = write!(s, "{:?}", r.t);
-        for v in r.q.iter().chain(r.qd.iter()).chain(r.u.iter()) {
-            let _ = write!(s, ",{v:?}");
-        }
-        let _ = writeln!(s, ",{},{}", r.source as u8, r.health);
-    }
-    std::fs::write(path, s)
-}
-
-/// Reads a file written by [`write_trajectory_csv`].
-pub fn read_trajectory_csv(path: &Path) -> Result<Vec<TrajectoryRow>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut rows = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 1 + 3 * DOF + 2 {
-            return Err(format!(
-                "{}:{}: expected {} fields",
-                path.display(),
-                n + 1,
-                3 * DOF + 3
-            ));
-        }
-        let num = |s: &str| -> Result<f64, String> {
-            s.parse::<f64>()
-                .map_err(|e| format!("{}:{}: `{s}`: {e}", path.display(), n + 1))
-        };
-        let mut q = [0.0; DOF];
-        let mut qd = [0.0; DOF];
-        let mut u = [0.0; DOF];
-        for i in 0..DOF {
-            q[i] = num(f[1 + i])?;
-            qd[i] = num(f[1 + DOF + i])?;
-            u[i] = num(f[1 + 2 * DOF + i])?;
-        }
-        let code: u8 = f[1 + 3 * DOF]
-            .parse()
-            .map_err(|e| format!("{}:{}: source: {e}", path.display(), n + 1))?;
-        rows.push(TrajectoryRow {
-            t: num(f[0])?,
-            q,
-            qd,
-            u,
-            source: CommandSource::from_code(code)
-                .ok_or_else(|| format!("{}:{}: bad source {code}", path.display(), n + 1))?,
-            health: f[2 + 3 * DOF]
-                .parse()
-                .map_err(|e| format!("{}:{}: health: {e}", path.display(), n + 1))?,
-        });
-    }
-    Ok(rows)
-}
-
-/// Result of comparing a bridge trajectory with the in-process one.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Comparison {
-    /// Rows compared: up to and including the first row whose command was not `Fresh` in the
-    /// bridge run (after it the two runs legitimately differ), or all rows.
-    pub compared_rows: usize,
-    /// Rows in the bridge trajectory.
-    pub bridge_rows: usize,
-    /// Whether every bridge command was `Fresh` (then the whole run must match).
-    pub all_fresh: bool,
-    /// First compared row where any number differs in its bits.
-    pub first_difference_row: Option<usize>,
-    /// Largest absolute difference over the compared rows (q, qd and the commands).
-    pub max_abs_diff: f64,
-    /// No bit differs over the compared rows.
-    pub bitwise_equal: bool,
 }
 
 /// Compares a bridge trajectory with the in-process one (see [`Comparison`]). The last compared
@@ -347,7 +225,8 @@ fn prepare(law: &mut dyn FlightLaw, q0: &[f64; DOF], qd0: &[f64; DOF]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{DoubleIntegrators, PdLaw};
+    use crate::laws::demo::{DoubleIntegrators, PdLaw};
+    use crate::records::{read_trajectory_csv, write_trajectory_csv};
 
     /// The PD loop on unit-mass double integrators under exact zero-order hold is the linear
     /// recursion x_{k+1} = Phi x_k, Phi = [[1 - kp dt^2/2, dt - kd dt^2/2], [-kp dt, 1 - kd dt]].
@@ -410,6 +289,85 @@ mod tests {
             let qc = q0[i] * (1.0 + w * t) * (-w * t).exp();
             assert!((last.q[i] - qc).abs() < 1e-2 * q0[i].abs() + 1e-9);
         }
+    }
+
+    /// A law with internal state: its command depends on how many states it has stepped.
+    struct Counting {
+        steps: u32,
+    }
+    impl FlightLaw for Counting {
+        fn step(
+            &mut self,
+            _t: f64,
+            q: &[f64; DOF],
+            _qd: &[f64; DOF],
+            u: &mut [f64; DOF],
+        ) -> Health {
+            self.steps += 1;
+            for (u, q) in u.iter_mut().zip(q) {
+                *u = -q * (1.0 + f64::from(self.steps) * 1e-3);
+            }
+            Health::NOMINAL
+        }
+    }
+
+    fn plant() -> DoubleIntegrators {
+        DoubleIntegrators {
+            q: [0.25; DOF],
+            qd: [0.0; DOF],
+        }
+    }
+
+    /// With every command fresh, the replay is the plain run, bit for bit. With held and safe
+    /// commands it applies them, and the law still steps every state but the skipped ones (as
+    /// the controller did over the bridge, its late answers discarded).
+    #[test]
+    fn replay_of_an_all_fresh_schedule_is_the_plain_run() {
+        let limits = StateLimits::uniform(1e3, 1e3);
+        let (dt, ticks) = (1e-2, 12u64);
+        let plain = simulate(
+            &mut plant(),
+            &mut Counting { steps: 0 },
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            ticks,
+        )
+        .unwrap();
+        let sources: Vec<CommandSource> = plain.iter().map(|r| r.source).collect();
+        let replayed = replay(
+            &mut plant(),
+            &mut Counting { steps: 0 },
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            &sources,
+            &[],
+        )
+        .unwrap();
+        let c = compare_full(&replayed, &plain);
+        assert!(c.bitwise_equal && c.all_fresh, "{c:?}");
+
+        use CommandSource::*;
+        let schedule = [Fresh, Hold, Hold, SafeMissing, Fresh, Fresh, Final];
+        let mut law = Counting { steps: 0 };
+        let rows = replay(
+            &mut plant(),
+            &mut law,
+            &limits,
+            &SafeCommand::Zero,
+            dt,
+            &schedule,
+            &[2],
+        )
+        .unwrap();
+        // Six states answered or late, one of them never taken by the controller.
+        assert_eq!(law.steps, 5);
+        assert_eq!(rows.iter().map(|r| r.source).collect::<Vec<_>>(), schedule);
+        assert_eq!(rows[1].u, rows[0].u, "held");
+        assert_eq!(rows[3].u, [0.0; DOF], "safe");
+        // Row 4's command is the law's 4th step (states 0, 1, 3 before it; 2 skipped).
+        assert_eq!(rows[4].u[0], -rows[4].q[0] * (1.0 + 4e-3));
     }
 
     #[test]

@@ -5,10 +5,28 @@
 //! [`RigArgs::to_args`]. To fly the real robot, add the scenario to `RigArgs` (and to `to_args`)
 //! and construct the real plant and controller in `build`: nothing else in the bridge changes.
 
+use crate::laws::demo::{ComputeSpike, DoubleIntegrators, PdLaw};
+use crate::laws::scenario::{LawPlan, ScenarioPairError};
+use crate::laws::seams::{FlightLaw, PlantModel, StateLimits};
 use crate::messages::DOF;
-use crate::model::{ComputeSpike, DoubleIntegrators, FlightLaw, PdLaw, PlantModel, StateLimits};
+use crate::option_error::OptionError;
 use crate::records::LawTasks;
-use crate::robot::LawPlan;
+use plant_sim::two_rate::Schedule;
+
+/// A plant and law that cannot be built: a bad option, or a scenario the bridge cannot fly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RigError {
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    #[error("the two-rate reference needs a scenario")]
+    NoScenario,
+    #[error(transparent)]
+    Scenario(#[from] ScenarioPairError),
+    /// `--flight` without a scenario, an unknown target, or a scenario the flight image cannot
+    /// fly (flight-image's message names the option or the file and field).
+    #[error("{0}")]
+    FlightImage(String),
+}
 
 /// Command-line options that select and parameterise the plant and the law.
 #[derive(clap::Args, Debug, Clone, PartialEq)]
@@ -49,7 +67,7 @@ pub struct RigArgs {
     pub gain_min_ms: f64,
     /// With a scenario: fly the flight image on an emulated processor, `qemu-m7` or
     /// `qemu-a53`, instead of the host's two-task law (processor in the loop, real time base:
-    /// `crate::pil_law`).
+    /// `crate::laws::pil`).
     #[arg(long)]
     pub flight: Option<String>,
     /// The flight image (default `target/<its target>/release/flight-pil`).
@@ -140,14 +158,11 @@ impl RigArgs {
     }
 }
 
-/// The rig of `args` with its scenario's controller run as the two-rate law in one thread (the
-/// in-process reference of a two-task run: see [`crate::two_task::TwoRateLaw`]).
-pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, String> {
-    let path = args
-        .scenario
-        .as_ref()
-        .ok_or("the two-rate reference needs a scenario")?;
-    let r = crate::robot::build_robot(path, LawPlan::TwoRate { period, latency })?;
+/// The rig of `args` with its scenario's controller run as the two-rate law in one thread on
+/// `schedule` (the in-process reference of a two-task run: see [`crate::laws::two_rate`]).
+pub fn build_two_rate(args: &RigArgs, schedule: Schedule) -> Result<Rig, RigError> {
+    let path = args.scenario.as_ref().ok_or(RigError::NoScenario)?;
+    let r = crate::laws::scenario::build_robot(path, LawPlan::TwoRate(schedule))?;
     Ok(Rig {
         plant: Box::new(r.plant),
         law: r.law,
@@ -161,7 +176,7 @@ pub fn build_two_rate(args: &RigArgs, period: u64, latency: u64) -> Result<Rig, 
 
 /// Builds the plant and the law of a rehearsal. Swap this function's body for the real plant
 /// (plant-sim) and the real controller.
-pub fn build(args: &RigArgs) -> Result<Rig, String> {
+pub fn build(args: &RigArgs) -> Result<Rig, RigError> {
     for (name, v) in [
         ("--kp", args.kp),
         ("--kd", args.kd),
@@ -171,23 +186,22 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
         ("--gain-min-ms", args.gain_min_ms),
     ] {
         if !v.is_finite() {
-            return Err(format!("{name}: must be finite, got {v}"));
+            return Err(OptionError::new(name, "finite", v).into());
         }
     }
-    if !(args.gain_min_ms >= 0.0 && args.gain_min_ms <= 1000.0) {
-        return Err(format!(
-            "--gain-min-ms: must be in [0, 1000], got {}",
-            args.gain_min_ms
-        ));
+    if !(0.0..=1000.0).contains(&args.gain_min_ms) {
+        return Err(OptionError::new("--gain-min-ms", "in [0, 1000]", args.gain_min_ms).into());
     }
     if let (Some(flight), Some(path)) = (&args.flight, &args.scenario) {
         return pil_rig(args, flight, path);
     }
     if args.flight.is_some() {
-        return Err("--flight: needs a scenario (the flight image flies the 20-DoF robot)".into());
+        return Err(RigError::FlightImage(
+            "--flight: needs a scenario (the flight image flies the 20-DoF robot)".into(),
+        ));
     }
     if let Some(path) = &args.scenario {
-        let r = crate::robot::build_robot(path, args.plan())?;
+        let r = crate::laws::scenario::build_robot(path, args.plan())?;
         return Ok(Rig {
             plant: Box::new(r.plant),
             law: r.law,
@@ -229,18 +243,19 @@ pub fn build(args: &RigArgs) -> Result<Rig, String> {
 }
 
 /// The scenario's plant with the flight image on QEMU as the law (`--flight`).
-fn pil_rig(args: &RigArgs, flight: &str, path: &std::path::Path) -> Result<Rig, String> {
+fn pil_rig(args: &RigArgs, flight: &str, path: &std::path::Path) -> Result<Rig, RigError> {
     use flight_image::pil::qemu::Target;
-    let target = Target::parse(flight).map_err(|e| format!("--flight: {e}"))?;
-    let sc = flight_image::pil::scenario::PilScenario::load(path)?;
-    let r = crate::robot::build_robot(path, LawPlan::OneTask)?;
+    let target =
+        Target::parse(flight).map_err(|e| RigError::FlightImage(format!("--flight: {e}")))?;
+    let sc = flight_image::pil::scenario::PilScenario::load(path).map_err(RigError::FlightImage)?;
+    let r = crate::laws::scenario::build_robot(path, LawPlan::OneTask)?;
     let elf = args.flight_elf.clone().unwrap_or_else(|| {
         std::path::PathBuf::from(format!(
             "target/{}/release/flight-pil",
             target.rust_target()
         ))
     });
-    let plan = crate::pil_law::PilPlan {
+    let plan = crate::laws::pil::PilPlan {
         target,
         elf,
         work: std::env::temp_dir().join(format!("sms-pil-{}", std::process::id())),
@@ -252,7 +267,7 @@ fn pil_rig(args: &RigArgs, flight: &str, path: &std::path::Path) -> Result<Rig, 
     };
     Ok(Rig {
         plant: Box::new(r.plant),
-        law: Box::new(crate::pil_law::PilLaw::new(plan, sc.scenario.tf)),
+        law: Box::new(crate::laws::pil::PilLaw::new(plan, sc.scenario.tf)),
         two_tasks: true,
         limits: StateLimits::uniform(args.q_limit, args.qd_limit),
         target_q: r.target_q,

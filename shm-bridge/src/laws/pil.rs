@@ -11,9 +11,9 @@
 //! flight side instead of its clock, which `sms-plant` does not offer; it is flown by the
 //! standalone harness, `flight-pil-host` (flight-image/README.md).
 
+use crate::laws::seams::{ArmingError, FlightLaw};
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
 use flight_image::link::{encode, frame_len, Arm, Payload, Start, State, Stop, TIME_BASE_REAL};
 use flight_image::link::{Command, LinkConfig, Ready};
@@ -243,19 +243,19 @@ impl FlightLaw for PilLaw {
     /// Arming, before the clock runs: QEMU started, the image booted and armed on this state
     /// (`sms20_two_task_arm`: the LQR fallback, then the first gain). An image that booted but
     /// whose arming failed flies on (its fallback or its held gain), and the error says so.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), ArmingError> {
         if self.run.is_some() {
             return Ok(());
         }
         let (run, ready) = self
             .boot(t, state_vector(q, qd))
-            .map_err(|e| format!("the flight image did not arm: {e}"))?;
+            .map_err(|e| ArmingError::FlightImage(format!("the flight image did not arm: {e}")))?;
         self.run = Some(run);
         match ready.arm_status {
             SMS20_OK => Ok(()),
-            s => Err(format!(
+            s => Err(ArmingError::FlightImage(format!(
                 "the flight image's sms20_two_task_arm failed (status {s}): no fallback or no first gain"
-            )),
+            ))),
         }
     }
 
@@ -322,11 +322,8 @@ fn command_health(c: &Command, time_to_go: f64) -> Health {
         iterations: c.previous_instructions,
         residual: 0.0,
         time_to_go,
-        aux: if c.health.gain_age_ticks == u64::MAX {
-            f64::NAN
-        } else {
-            c.health.gain_age_ticks as f64
-        },
         ..Health::NOMINAL
     }
+    // The image's u64::MAX means no gain was ever received (Health v3: the age without its bit).
+    .with_gain_age_ticks((c.health.gain_age_ticks != u64::MAX).then_some(c.health.gain_age_ticks))
 }

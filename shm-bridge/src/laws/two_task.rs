@@ -13,18 +13,19 @@
 //!   (rehearsing a slower flight computer: the gain is as old as it would be there), publish
 //!   through the gain hand-over (or report the failure), rest, again.
 //!
-//! Both hand-overs are seqlocks on core atomics (Boehm, MSPC 2012, section 5): the writer never
-//! waits, a reader that meets a write in progress retries or keeps what it has. The command task
-//! preempts the gain task on one CPU, so the command task is never the one that waits.
+//! Both hand-overs are the controller's seqlock (`handover::SeqLock`; Boehm, MSPC 2012,
+//! section 5): the writer never waits, a reader that meets a write in progress retries or keeps
+//! what it has. The command task preempts the gain task on one CPU, so the command task is
+//! never the one that waits.
 //!
 //! Why the gain task rests after each solve ([`REST_FRACTION`]): the kernel gives SCHED_FIFO
 //! threads 950 ms of each second (`sched_rt_runtime_us`); a CPU whose real-time threads never
 //! sleep is throttled for the remaining 50 ms, the command thread with it. Resting a tenth of
 //! each solve keeps the CPU's real-time load under about 91 %.
 
+use crate::laws::seams::{clamp_command, ArmingError, FlightLaw};
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::FlightLaw;
 use crate::records::GainTaskStats;
 use crate::timing::{now_ns, sleep_ns};
 use controller::control::arming::{self, ArmError};
@@ -32,9 +33,9 @@ use controller::control::command::CommandLaw;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
-use controller::control::health::{CommandHealth, GainSource, Mode};
+use controller::control::health::{CommandHealth, GainSource};
 use controller::control::state_handover::StateHandover;
-use controller::{Snapshot, State};
+use controller::State;
 use nalgebra::SVector;
 use plant_sim::stats::Percentiles;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -86,7 +87,7 @@ struct SourceCounts {
     safe: u64,
 }
 
-/// The two-task law of a scenario (built by [`crate::robot`]).
+/// The two-task law of a scenario (built by [`crate::laws::scenario`]).
 pub struct TwoTaskLaw {
     law: CommandLaw<DOF, NX>,
     /// The solver until arming moves it to the gain task.
@@ -194,7 +195,7 @@ impl FlightLaw for TwoTaskLaw {
     /// Arming, before the clock runs (`arming::arm`: the LQR fallback of the arming state, the
     /// cold solve of that state, the first gain), then the gain task starts warm (also when
     /// arming failed: it then solves from the first state).
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), ArmingError> {
         let Some(mut solver) = self.solver.take() else {
             return Ok(());
         };
@@ -243,11 +244,7 @@ impl FlightLaw for TwoTaskLaw {
         };
         self.record(&h);
         u.copy_from_slice(uv.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
+        clamp_command(u, self.max_abs_u.as_ref());
         command_health(&h, self.tf - t)
     }
 
@@ -256,101 +253,11 @@ impl FlightLaw for TwoTaskLaw {
     }
 }
 
-/// The same law at two rates in one thread, for the in-process reference of a two-task run
-/// (the notes of `controller::control`): the gain is renewed every `period` ticks from the
-/// state `latency` ticks earlier; every tick commands with the newest gain. Armed as
-/// [`TwoTaskLaw`]: fallback and cold solve on the arming state, which is also the gain of the
-/// first `latency` ticks.
-pub struct TwoRateLaw {
-    law: CommandLaw<DOF, NX>,
-    solver: Box<Solver>,
-    period: u64,
-    latency: u64,
-    max_abs_u: Option<[f64; DOF]>,
-    tf: f64,
-    ticks: u64,
-    /// The last `latency + 1` states, by tick modulo their number (`None`: the state of that
-    /// tick failed the check; no gain is solved from it).
-    history: Vec<Option<Snapshot<DOF>>>,
-}
-
-impl TwoRateLaw {
-    pub fn new(
-        solver: Box<Solver>,
-        law: CommandLaw<DOF, NX>,
-        period: u64,
-        latency: u64,
-        max_abs_u: Option<[f64; DOF]>,
-    ) -> TwoRateLaw {
-        let tf = solver.config().tf;
-        TwoRateLaw {
-            law,
-            solver,
-            period: period.max(1),
-            latency,
-            max_abs_u,
-            tf,
-            ticks: 0,
-            history: vec![None; latency as usize + 1],
-        }
-    }
-}
-
-impl FlightLaw for TwoRateLaw {
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
-        arm(
-            &mut self.solver,
-            &mut self.law,
-            t,
-            &State::from_arrays(q, qd),
-        )
-    }
-
-    fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        let x = State::from_arrays(q, qd);
-        let k = self.ticks;
-        let now = Stamp { tick: k, t };
-        self.ticks += 1;
-        let checked = x.check(now);
-        let n = self.history.len() as u64;
-        self.history[(k % n) as usize] = checked.ok().map(|s| s.snapshot());
-        if k >= self.latency && k % self.period == 0 {
-            if let Some(snapshot) = &self.history[((k - self.latency) % n) as usize] {
-                match self.solver.solve(snapshot.checked()) {
-                    Ok(_) => {
-                        if let Some(g) = self.solver.gain() {
-                            self.law.accept(g);
-                        }
-                    }
-                    Err(_) => self.law.note_failed_solve(),
-                }
-            }
-        }
-        let mut uv = SVector::<f64, DOF>::zeros();
-        let h = match checked {
-            Ok(state) => self.law.command(state, &mut uv),
-            Err(e) => self.law.safe_command(now, e, &mut uv),
-        };
-        u.copy_from_slice(uv.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
-        command_health(&h, self.tf - t)
-    }
-}
-
-/// The bridge's health word of one command: the mode's bit, the gain's source, its age in ticks
-/// in `aux`; the safe command withholds (`LAW_ERROR`).
+/// The bridge's health word of one command: the mode's bit, the gain's source and its age in
+/// ticks; the safe command withholds (`LAW_ERROR`). Also the health of the in-process
+/// reference ([`crate::laws::two_rate`]).
 pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
-    let mut flags = match h.mode {
-        Mode::FiniteTime => bits::MODE_FINITE_TIME,
-        Mode::StationKeeping => bits::MODE_STATION_KEEPING,
-        Mode::InfiniteHorizon => bits::MODE_INFINITE_HORIZON,
-        Mode::Lqr => bits::MODE_LQR,
-        Mode::Safe => health::LAW_ERROR,
-    };
+    let mut flags = bits::of_mode(h.mode);
     match h.source {
         Some(GainSource::Held { .. }) => flags |= bits::GAIN_HELD,
         Some(GainSource::Fallback) => flags |= bits::GAIN_FALLBACK | health::LAW_FALLBACK,
@@ -361,9 +268,9 @@ pub fn command_health(h: &CommandHealth, time_to_go: f64) -> Health {
         iterations: 0,
         residual: 0.0,
         time_to_go,
-        aux: h.gain_age.map_or(f64::NAN, |a| a.ticks as f64),
         ..Health::NOMINAL
     }
+    .with_gain_age_ticks(h.gain_age.map(|a| a.ticks))
 }
 
 /// Arm the two laws' pieces at the arming state (the controller's one arming,
@@ -373,12 +280,12 @@ fn arm(
     law: &mut CommandLaw<DOF, NX>,
     t: f64,
     x: &State<DOF>,
-) -> Result<(), String> {
+) -> Result<(), ArmingError> {
     x.check(Stamp { tick: 0, t })
         .map_err(ArmError::State)
         .and_then(|state| arming::arm(solver, law, state))
         .map(|_| ())
-        .map_err(|e| format!("arming at the initial state: {e:?}"))
+        .map_err(ArmingError::Controller)
 }
 
 /// The gain task's scheduling: one SCHED_FIFO priority below the command task when that runs

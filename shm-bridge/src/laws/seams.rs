@@ -1,11 +1,15 @@
-//! The two seams of the bridge: the plant it simulates and the flight law it runs.
+//! The two seams of the bridge, the plant it simulates and the flight law it runs, and the
+//! bridge's rules at them: the state guard in front of every law step ([`guarded_step`]) and the
+//! plant's command when it has no valid one ([`SafeCommand`]).
 //!
 //! The bridge knows nothing of the robot: `sms-plant` drives a [`PlantModel`], `sms-flight` drives
-//! a [`FlightLaw`] through [`guarded_step`], and the in-process reference ([`crate::sim`]) drives
-//! the same two objects through the same calls, which is what makes "bridge trajectory equals
-//! in-process trajectory" a bitwise property when no deadline is missed.
+//! a [`FlightLaw`] through [`guarded_step`], and the in-process reference
+//! ([`crate::in_process`]) drives the same two objects through the same calls, which is what
+//! makes "bridge trajectory equals in-process trajectory" a bitwise property when no deadline is
+//! missed.
 
 use crate::messages::{all_finite, health, Health, DOF};
+use controller::control::arming::ArmError;
 
 /// The simulated plant: it owns its state and advances it under a zero-order-held input.
 pub trait PlantModel {
@@ -13,7 +17,31 @@ pub trait PlantModel {
     fn state(&self) -> ([f64; DOF], [f64; DOF]);
     /// Advances the state by `dt` seconds with the generalized force `u` held constant.
     /// An error stops the rehearsal (the plant publishes a final state flagged `PLANT_FAULT`).
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String>;
+    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError>;
+}
+
+/// Arming failed at the initial state.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmingError {
+    /// The controller's one arming (`arming::arm`) says which stage (the state, the LQR
+    /// fallback, the first gain).
+    #[error("arming at the initial state: {0:?}")]
+    Controller(ArmError),
+    /// The flight image on an emulated processor (`laws::pil`) did not boot or arm: its link's
+    /// message, or the image's arming status.
+    #[error("{0}")]
+    FlightImage(String),
+}
+
+/// A plant step that could not be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A non-finite command or a step that is not a positive finite time.
+    #[error("{plant}: bad input (dt = {dt})")]
+    BadInput { plant: &'static str, dt: f64 },
+    /// The simulator's own plant refused the step (its message: integrator, dynamics).
+    #[error("{0}")]
+    Simulator(String),
 }
 
 /// One step of the flight law: state in, generalized forces and health out.
@@ -27,12 +55,12 @@ pub trait FlightLaw {
     /// the clock starts, so that the first tick is as fast as the others. Called once, on the
     /// arming state, by `sms-flight` and by the in-process reference alike; the default does
     /// nothing. An error says why arming failed; the law still flies (each caller reports it).
-    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) -> Result<(), String> {
+    fn prepare(&mut self, _t: f64, _q: &[f64; DOF], _qd: &[f64; DOF]) -> Result<(), ArmingError> {
         Ok(())
     }
 
     /// The end of the run: stop any task the law runs beside the command and say what it
-    /// recorded (`Some` only for the two-task law, [`crate::two_task::TwoTaskLaw`]).
+    /// recorded (`Some` only for the two-task law, [`crate::laws::two_task::TwoTaskLaw`]).
     fn finish(&mut self) -> Option<crate::records::GainTaskStats> {
         None
     }
@@ -95,6 +123,16 @@ pub fn guarded_step(
     h
 }
 
+/// A scenario's actuator limit on a law's command: each |u_i| at most `max_abs_u[i]` (`None`:
+/// no limit), as `sms-sim run` clamps it; the one clamp of the scenario's laws.
+pub fn clamp_command(u: &mut [f64; DOF], max_abs_u: Option<&[f64; DOF]>) {
+    if let Some(lim) = max_abs_u {
+        for (u, lim) in u.iter_mut().zip(lim) {
+            *u = u.clamp(-lim, *lim);
+        }
+    }
+}
+
 /// What the plant applies when it has no valid command for a step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SafeCommand {
@@ -117,7 +155,7 @@ impl SafeCommand {
     }
 
     /// Parses `zero`, `hold-last` or 20 comma-separated numbers.
-    pub fn parse(s: &str) -> Result<SafeCommand, String> {
+    pub fn parse(s: &str) -> Result<SafeCommand, SafeCommandError> {
         match s {
             "zero" => Ok(SafeCommand::Zero),
             "hold-last" => Ok(SafeCommand::HoldLast),
@@ -130,9 +168,7 @@ impl SafeCommand {
                         a.copy_from_slice(&v);
                         Ok(SafeCommand::Fixed(a))
                     }
-                    _ => Err(format!(
-                        "--safe: expected `zero`, `hold-last` or {DOF} finite comma-separated numbers, got `{s}`"
-                    )),
+                    _ => Err(SafeCommandError(s.to_string())),
                 }
             }
         }
@@ -152,82 +188,15 @@ impl SafeCommand {
     }
 }
 
-/// Test and demonstration plant: 20 decoupled unit-mass double integrators, integrated exactly
-/// under zero-order hold: `q += qd dt + u dt^2 / 2`, `qd += u dt`.
-#[derive(Debug, Clone)]
-pub struct DoubleIntegrators {
-    /// Positions.
-    pub q: [f64; DOF],
-    /// Velocities.
-    pub qd: [f64; DOF],
-}
-
-impl PlantModel for DoubleIntegrators {
-    fn state(&self) -> ([f64; DOF], [f64; DOF]) {
-        (self.q, self.qd)
-    }
-
-    #[allow(clippy::needless_range_loop)]
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String> {
-        if !all_finite(u) || !dt.is_finite() || dt <= 0.0 {
-            return Err(format!("double integrators: bad input (dt = {dt})"));
-        }
-        for i in 0..DOF {
-            self.q[i] += self.qd[i] * dt + 0.5 * u[i] * dt * dt;
-            self.qd[i] += u[i] * dt;
-        }
-        Ok(())
-    }
-}
-
-/// Test and demonstration law: `u = -kp q - kd qd` on every coordinate.
-#[derive(Debug, Clone, Copy)]
-pub struct PdLaw {
-    /// Position gain.
-    pub kp: f64,
-    /// Rate gain.
-    pub kd: f64,
-}
-
-impl FlightLaw for PdLaw {
-    #[allow(clippy::needless_range_loop)]
-    fn step(&mut self, _t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        for i in 0..DOF {
-            u[i] = -self.kp * q[i] - self.kd * qd[i];
-        }
-        Health::NOMINAL
-    }
-}
-
-/// Wraps a law and makes every `every`-th step burn `spin_ns` of CPU first: a controlled
-/// compute overrun, to show that such misses are told apart from operating-system lateness.
-pub struct ComputeSpike<L> {
-    /// The wrapped law.
-    pub inner: L,
-    /// CPU time to burn on a spiking step.
-    pub spin_ns: u64,
-    /// Spike on steps `every, 2 every, ...` (0: never).
-    pub every: u64,
-    /// Steps done.
-    pub calls: u64,
-}
-
-impl<L: FlightLaw> FlightLaw for ComputeSpike<L> {
-    fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
-        self.calls += 1;
-        if self.every > 0 && self.calls.is_multiple_of(self.every) {
-            let start = crate::timing::thread_cpu_ns();
-            while crate::timing::thread_cpu_ns() - start < self.spin_ns {
-                std::hint::spin_loop();
-            }
-        }
-        self.inner.step(t, q, qd, u)
-    }
-}
+/// A `--safe` value that is none of the three forms.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--safe: expected `zero`, `hold-last` or {DOF} finite comma-separated numbers, got `{0}`")]
+pub struct SafeCommandError(pub String);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::laws::demo::PdLaw;
 
     struct NanLaw;
     impl FlightLaw for NanLaw {
@@ -283,7 +252,10 @@ mod tests {
             SafeCommand::parse(&s).unwrap(),
             SafeCommand::Fixed([0.5; DOF])
         );
-        assert!(SafeCommand::parse("1,2").is_err());
+        assert_eq!(
+            SafeCommand::parse("1,2").unwrap_err().to_string(),
+            "--safe: expected `zero`, `hold-last` or 20 finite comma-separated numbers, got `1,2`"
+        );
         let f = SafeCommand::Fixed([0.25; DOF]);
         assert_eq!(SafeCommand::parse(&f.to_arg()).unwrap(), f);
         assert_eq!(SafeCommand::HoldLast.command(Some(&[1.0; DOF])), [1.0; DOF]);
