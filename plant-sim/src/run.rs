@@ -368,6 +368,8 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
         command_options(s),
         schedule,
     )?;
+    c.set_compensation(&s.compensation)
+        .map_err(|e| format!("controller.compensation: {e:?}"))?;
     c.arm(0.0, x0)
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let mut u = SVector::<f64, N>::zeros();

@@ -9,9 +9,14 @@
 //! L in 0..=1000) select the two-rate law of issue 13 (`crate::two_rate`); without them the
 //! per-tick law flies. `[controller] max_gain_age_s = A` (s, > 0; default that of
 //! `CommandOptions`, 0.1 s) is the age past which the command law flies its arming LQR gain.
+//! `[controller.compensation]` (two-rate law only) chooses the gain-freshness compensations of
+//! issue 25 (`scenario::compensation`); without it none.
 
+use controller::control::compensation::Compensation;
 use serde::Deserialize;
 use std::path::Path;
+
+mod compensation;
 
 /// A scenario file as written.
 #[derive(Debug, Deserialize)]
@@ -90,6 +95,8 @@ struct ControllerFile {
     gain_latency_ticks: Option<toml::Value>,
     /// The command law's gain-age limit, s: an older gain gives way to the arming LQR gain.
     max_gain_age_s: Option<f64>,
+    /// Two-rate law: the gain-freshness compensations (issue 25).
+    compensation: Option<compensation::CompensationFile>,
     #[serde(default)]
     model: ModelOverrides,
 }
@@ -228,6 +235,9 @@ pub struct Scenario {
     pub gain_schedule: GainSchedule,
     /// `controller.max_gain_age_s` (`CommandOptions::max_gain_age_s`).
     pub max_gain_age_s: f64,
+    /// `[controller.compensation]` (the two-rate law's gain solves; `Compensation::NONE`
+    /// without it).
+    pub compensation: Compensation,
     pub controller_model: ModelOverrides,
     pub plant_model: ModelOverrides,
     pub integrator: Integrator,
@@ -557,6 +567,18 @@ impl Scenario {
             }
             (None, _) => controller::control::command::CommandOptions::default().max_gain_age_s,
         };
+        let compensation = match (&c.compensation, gain_schedule) {
+            (None, _) => Compensation::NONE,
+            (Some(_), GainSchedule::PerTick) => {
+                return Err(
+                    "controller.compensation: the per-tick law solves each tick's gain \
+                     for its own time (the compensations are for the two-rate law: set \
+                     controller.gain_period_ticks / gain_latency_ticks)"
+                        .into(),
+                )
+            }
+            (Some(f), GainSchedule::TwoRate { .. }) => compensation::compensation(f)?,
+        };
         Ok(Scenario {
             name: file.name,
             paper_table: file.paper_table,
@@ -574,6 +596,7 @@ impl Scenario {
             christoffel: c.coriolis == CoriolisFile::Christoffel,
             gain_schedule,
             max_gain_age_s,
+            compensation,
             controller_model: c.model.clone(),
             plant_model: file.plant.model.clone(),
             integrator,

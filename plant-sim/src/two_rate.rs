@@ -14,6 +14,7 @@
 
 use controller::control::arming::{self, ArmError, Armed};
 use controller::control::command::{CommandLaw, CommandOptions};
+use controller::control::compensation::{Compensation, CompensationError};
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::{GainSolver, SolveReport};
 use controller::regulator::{Config, ConfigError, Health, StepError};
@@ -75,6 +76,13 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
         &self.law
     }
 
+    /// The gain-freshness compensation of the gain solves (issue 25; [`Compensation::NONE`]
+    /// until set): the latency it leads by is the one this schedule shows, observed at each
+    /// gain's first command.
+    pub fn set_compensation(&mut self, c: &Compensation) -> Result<(), CompensationError> {
+        self.solver.set_compensation(c)
+    }
+
     /// Arm at the initial state `x` at time `t`, before the clock starts ([`arming::arm`]: the
     /// LQR fallback of A, B frozen there, then the gain of `x` itself, cold, as the per-tick
     /// run's first solve), which the command uses until the first scheduled gain arrives.
@@ -115,6 +123,7 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
             time_to_go: self.solver.config().tf - t,
             source: ch.source,
             gain_age: ch.gain_age,
+            compensation: ch.compensation,
         }
     }
 
@@ -129,6 +138,10 @@ impl<const N: usize, const NX: usize, const NH: usize> TwoRateLaw<N, NX, NH> {
             return None;
         }
         let snapshot = self.pending.pop_front()?;
+        // The latency of the gain before, first commanded with since: the gain task's own.
+        if let Some(age) = self.law.take_first_use() {
+            self.solver.observe_latency(age);
+        }
         let result = self.solver.solve(snapshot.checked());
         match (&result, self.solver.gain()) {
             (Ok(_), Some(g)) => self.law.accept(g),

@@ -89,6 +89,7 @@ fn run_nothing(_ctrl: &mut Sms20Controller, _t: f64, _x: &State<20>) -> Health {
         time_to_go: 0.0,
         source: None,
         gain_age: None,
+        compensation: None,
     })
 }
 

@@ -11,7 +11,7 @@
 
 use crate::control::command::CommandLaw;
 use crate::control::gain_solver::{GainSolver, SolveReport};
-use crate::control::health::StepError;
+use crate::control::health::{GainAge, StepError};
 use crate::control::state::CheckedState;
 
 /// A successful arming: the fallback is designed and the first gain solved. (The
@@ -57,10 +57,16 @@ pub fn arm<const N: usize, const NX: usize, const NH: usize>(
     law.clear_fallback();
     let lqr = solver.arm(state).map_err(ArmError::Fallback)?;
     law.set_fallback(lqr);
-    let first_gain = solver.solve(state).map_err(ArmError::FirstGain)?;
+    // For the arming state's own time: the command flies it from the first tick.
+    let first_gain = solver
+        .solve_for(state, GainAge::ZERO)
+        .map_err(ArmError::FirstGain)?;
     // A successful solve leaves its gain in the solver.
     if let Some(g) = solver.gain() {
         law.accept(g);
+        // Solved before the clock starts: its first use says nothing of the gain task's
+        // latency.
+        law.forget_first_use();
     }
     Ok(Armed { first_gain })
 }

@@ -3,7 +3,8 @@
 //! of the state it was solved from and the law's mode. One definition, used by the solver
 //! that fills it, the hand-over that carries it and the command that applies it.
 
-use crate::control::health::Mode;
+use crate::control::compensation::Compensated;
+use crate::control::health::{GainAge, Mode};
 use crate::control::state::State;
 use crate::linalg::filled;
 use nalgebra::{SMatrix, SVector};
@@ -23,9 +24,18 @@ pub struct Gain<const N: usize, const NX: usize> {
     pub x: SMatrix<f64, N, NX>,
     /// The target x_ref the gain regulates to.
     pub x_ref: SVector<f64, NX>,
-    /// The state the gain was solved from; the gain is exact for that state and time (the
-    /// finite-time K(t) is evaluated at `state.t`), and ages from there.
+    /// The snapshot the gain was solved from; the gain ages from there.
     pub state: Stamp,
+    /// How far after `state` the gain was solved for (the expected latency; zero for a gain of
+    /// the snapshot itself): K(t) at `state.t + lead.seconds` with
+    /// [`crate::control::compensation::SolveTime::ExpectedUse`], the state predicted to it with
+    /// [`crate::control::compensation::StatePrediction::SdcModel`].
+    pub lead: GainAge,
+    /// The compensations it was solved with.
+    pub compensation: Compensated,
+    /// The end of the horizon its K(t) belongs to, s: Tf for a finite-time gain (the command
+    /// extrapolates X no further), +infinity otherwise (K+ and the LQR gain have no time).
+    pub horizon_end: f64,
     /// The law's mode at `state`.
     pub mode: Mode,
     /// Publication number given by the hand-over (1 for the first gain published; 0 for a gain
@@ -40,6 +50,9 @@ impl<const N: usize, const NX: usize> Gain<N, NX> {
         x: filled(0.0),
         x_ref: filled(0.0),
         state: Stamp { tick: 0, t: 0.0 },
+        lead: GainAge::ZERO,
+        compensation: Compensated::NONE,
+        horizon_end: f64::INFINITY,
         mode: Mode::FiniteTime,
         serial: 0,
     };
@@ -50,9 +63,17 @@ impl<const N: usize, const NX: usize> Gain<N, NX> {
             x: SMatrix::zeros(),
             x_ref: SVector::zeros(),
             state: Stamp { tick: 0, t: 0.0 },
+            lead: GainAge::ZERO,
+            compensation: Compensated::NONE,
+            horizon_end: f64::INFINITY,
             mode: Mode::Safe,
             serial: 0,
         }
+    }
+
+    /// The time the gain was solved for, s: its snapshot's plus its lead.
+    pub fn solved_for(&self) -> f64 {
+        self.state.t + self.lead.seconds
     }
 
     /// u = X (x_ref - x) (Eq. 17) into `u`.

@@ -9,10 +9,15 @@
 //! place (nothing is published) and keeps the warm start unless the CARE itself failed (the
 //! CARE then holds no solution and its next solve runs cold).
 
+use crate::control::compensation::{
+    Compensated, Compensation, CompensationError, SolveTime, StatePrediction,
+};
 use crate::control::config::{Config, ConfigError, Law};
 use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
 use crate::control::gain::{Gain, Stamp};
-use crate::control::health::{Margins, Mode, StepError};
+use crate::control::health::{GainAge, Margins, Mode, StepError};
+use crate::control::latency::LatencyEstimate;
+use crate::control::prediction::PredictionWorkspace;
 use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
@@ -98,8 +103,28 @@ pub struct SolveReport {
     pub lyapunov_residual: Option<f64>,
     /// Controllability and observability margins (finite-time mode only: [`Margins`]).
     pub margins: Option<Margins>,
-    /// Tf - t of the snapshot (negative after Tf).
+    /// Tf - t of the time the gain was solved for (negative after Tf).
     pub time_to_go: f64,
+    /// How far after the snapshot the gain was solved for, and with what.
+    pub lead: GainAge,
+    pub compensation: Compensated,
+}
+
+/// What one solve is for: the snapshot's stamp (the gain ages from it), the lead it is solved
+/// ahead by, the time of its K(t), the state it linearises at, and the compensations done.
+#[derive(Clone, Copy)]
+struct Plan {
+    at: Stamp,
+    lead: GainAge,
+    t: f64,
+    compensated: Compensated,
+}
+
+/// Which state a solve linearises at: the caller's snapshot, or the solver's prediction of it.
+#[derive(Clone, Copy)]
+enum At<'a, const N: usize> {
+    Snapshot(&'a State<N>),
+    Predicted,
 }
 
 /// All state and buffers of the gain solve for an `N`-joint model, `NX = 2N` states and the
@@ -124,6 +149,10 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     good: Option<usize>,
     /// The LQR gain designed at arming (A, B frozen at the arming state).
     lqr: InPlace<Gain<N, NX>>,
+    /// Gain freshness (issue 25): what to lead the gains by, and the latency observed.
+    compensation: Compensation,
+    latency: LatencyEstimate,
+    prediction: PredictionWorkspace<N>,
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
@@ -160,6 +189,9 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             gains: [Gain::BUFFER, Gain::BUFFER],
             good: None,
             lqr: InPlace::empty(Gain::BUFFER),
+            compensation: Compensation::NONE,
+            latency: LatencyEstimate::EMPTY,
+            prediction: PredictionWorkspace::ZEROED,
         }
     };
 
@@ -217,8 +249,49 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.config.care = care;
     }
 
-    /// Forget the warm start, the last gain and the arming design (a new run).
+    /// The gain-freshness compensation (issue 25): checked and taken, the latency observed so
+    /// far forgotten. On an error nothing changes. [`Compensation::NONE`] until set; kept by
+    /// [`Self::configure`] and [`Self::reset`].
+    pub fn set_compensation(&mut self, c: &Compensation) -> Result<(), CompensationError> {
+        c.check()?;
+        self.compensation = *c;
+        self.latency = LatencyEstimate::new(c.latency);
+        Ok(())
+    }
+
+    pub fn compensation(&self) -> &Compensation {
+        &self.compensation
+    }
+
+    /// One observed latency: from a snapshot to the first command that applied its gain.
+    pub fn observe_latency(&mut self, age: GainAge) {
+        self.latency.observe(age);
+    }
+
+    /// The hand-over's first-use report `number` (taken once: [`LatencyEstimate::observe_report`]).
+    pub fn observe_latency_report(&mut self, number: u64, age: GainAge) {
+        self.latency.observe_report(number, age);
+    }
+
+    /// The latency estimate.
+    pub fn latency(&self) -> &LatencyEstimate {
+        &self.latency
+    }
+
+    /// What [`Self::solve`] leads its gain by: the expected latency when the compensation uses
+    /// it, else zero.
+    pub fn expected_lead(&self) -> GainAge {
+        if self.compensation.leads() {
+            self.latency.expected()
+        } else {
+            GainAge::ZERO
+        }
+    }
+
+    /// Forget the warm start, the last gain, the arming design and the latency observed (a new
+    /// run).
     pub fn reset(&mut self) {
+        self.latency.clear();
         self.care.invalidate();
         self.finite.forget_kappa();
         self.lqr.clear();
@@ -231,15 +304,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// fallback when solved gains grow too old). One cold CARE; the warm start is then dropped,
     /// so the first solve after it is the cold solve of an unarmed run.
     pub fn arm(&mut self, state: CheckedState<'_, N>) -> Result<&Gain<N, NX>, StepError> {
-        let at = state.at();
+        let plan = Plan::of_snapshot(state.at());
         self.lqr.clear();
-        self.update_sdc(state.state())?;
+        self.update_sdc(At::Snapshot(state.state()))?;
         let rep = self.solve_care(CareSolve::Cold);
         self.care.invalidate();
         self.solution = Solution::None;
         rep?;
         self.k.copy_from(self.care.stabilizing());
-        let i = self.form_gain(at, Mode::Lqr)?;
+        let i = self.form_gain(plan, Mode::Lqr)?;
         Ok(self.lqr.fill_from(&self.gains[i]))
     }
 
@@ -248,17 +321,36 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.lqr.get()
     }
 
-    /// Solve the gain of the checked `state` (its t in s from the start of the manoeuvre). On
-    /// success the gain is [`Self::gain`]; on failure the last good gain stays there and
-    /// nothing else of it changes.
+    /// Solve the gain of the checked `state` (its t in s from the start of the manoeuvre) for
+    /// the time it is expected to be applied: [`Self::solve_for`] with [`Self::expected_lead`].
     pub fn solve(&mut self, state: CheckedState<'_, N>) -> Result<SolveReport, StepError> {
-        let (at, x) = (state.at(), state.state());
-        let time_to_go = self.config.tf - at.t;
+        self.solve_for(state, self.expected_lead())
+    }
+
+    /// Solve the gain of the checked `state` to be applied `lead` after it: K(t) at
+    /// `t + lead` ([`SolveTime::ExpectedUse`]) and the state predicted to then
+    /// ([`StatePrediction::SdcModel`]) as the compensation says (a zero lead, or neither: the
+    /// gain of the snapshot itself, issue 13's). On success the gain is [`Self::gain`]; on
+    /// failure the last good gain stays there and nothing else of it changes.
+    pub fn solve_for(
+        &mut self,
+        state: CheckedState<'_, N>,
+        lead: GainAge,
+    ) -> Result<SolveReport, StepError> {
+        let (mut plan, x) = (self.plan(state.at(), lead), state.state());
+        let at = match plan.compensated.state {
+            StatePrediction::SdcModel if self.predict(x, lead.seconds)? => At::Predicted,
+            _ => {
+                plan.compensated.state = StatePrediction::Snapshot;
+                At::Snapshot(x)
+            }
+        };
+        let time_to_go = self.config.tf - plan.t;
         let result = match self.config.law {
-            Law::Lqr => self.lqr_solve(at, x),
-            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(at, x),
-            Law::FiniteTimeSdre => self.infinite_horizon_solve(at, x, Mode::StationKeeping),
-            Law::InfiniteSdre => self.infinite_horizon_solve(at, x, Mode::InfiniteHorizon),
+            Law::Lqr => self.lqr_solve(plan, at),
+            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(plan, at),
+            Law::FiniteTimeSdre => self.infinite_horizon_solve(plan, at, Mode::StationKeeping),
+            Law::InfiniteSdre => self.infinite_horizon_solve(plan, at, Mode::InfiniteHorizon),
         };
         let (mode, care, lyapunov_residual, margins) = result.inspect_err(|_| {
             // No E or kappa to reuse; the CARE keeps its warm start unless it failed itself.
@@ -271,7 +363,54 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             lyapunov_residual,
             margins,
             time_to_go,
+            lead: plan.lead,
+            compensation: plan.compensated,
         })
+    }
+
+    /// The plan of a solve of the snapshot at `at` led by `lead` under the compensation (the
+    /// state prediction still to be done).
+    fn plan(&self, at: Stamp, lead: GainAge) -> Plan {
+        let c = &self.compensation;
+        if !(c.leads() && lead.seconds > 0.0) || self.config.law == Law::Lqr {
+            return Plan {
+                compensated: Compensated {
+                    interpolation: c.interpolation,
+                    ..Compensated::NONE
+                },
+                ..Plan::of_snapshot(at)
+            };
+        }
+        Plan {
+            at,
+            lead,
+            t: match c.solve_time {
+                SolveTime::ExpectedUse => at.t + lead.seconds,
+                SolveTime::Snapshot => at.t,
+            },
+            compensated: c.choices(),
+        }
+    }
+
+    /// The snapshot `x` advanced by `horizon` s through its SDC model under the last good
+    /// gain (the commands in flight), into the prediction workspace; `false` (nothing done)
+    /// without a gain in flight.
+    #[inline(never)]
+    fn predict(&mut self, x: &State<N>, horizon: f64) -> Result<bool, StepError> {
+        let Some(i) = self.good else {
+            return Ok(false);
+        };
+        self.update_sdc(At::Snapshot(x))?;
+        let Self {
+            prediction,
+            sdc,
+            gains,
+            ..
+        } = self;
+        prediction
+            .predict(sdc, &gains[i], x, horizon)
+            .map_err(StepError::Solver)?;
+        Ok(true)
     }
 
     /// The gain of the last successful solve (`None` before the first, or after a reset).
@@ -284,20 +423,21 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
     /// "Memory budget").
     #[inline(never)]
-    fn lqr_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
+    fn lqr_solve(&mut self, plan: Plan, x: At<'_, N>) -> Solved {
         let mut care = None;
         if self.lqr.is_none() {
             self.update_sdc(x)?;
             let rep = self.solve_care(CareSolve::Cold)?;
             self.k.copy_from(self.care.stabilizing());
-            let i = self.form_gain(at, Mode::Lqr)?;
+            let i = self.form_gain(plan, Mode::Lqr)?;
             self.lqr.fill_from(&self.gains[i]);
             care = Some(rep);
         }
         let i = self.good.map_or(0, |i| 1 - i);
         if let Some(lqr) = self.lqr.get() {
             self.gains[i].clone_from(lqr);
-            self.gains[i].state = at;
+            self.gains[i].state = plan.at;
+            self.gains[i].compensation = plan.compensated;
         }
         self.good = Some(i);
         self.solution = Solution::Infinite;
@@ -308,11 +448,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~. Out of
     /// line (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn finite_time_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
+    fn finite_time_solve(&mut self, plan: Plan, x: At<'_, N>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
-        let ft = self.finite_time_gain(at.t).map_err(StepError::Solver)?;
-        self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
+        let ft = self.finite_time_gain(plan.t).map_err(StepError::Solver)?;
+        self.good = Some(self.form_gain(plan, Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
         let margins = self.finite.margins(&self.config.q);
         Ok((
@@ -343,7 +483,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
     /// (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn infinite_horizon_solve(&mut self, at: Stamp, x: &State<N>, mode: Mode) -> Solved {
+    fn infinite_horizon_solve(&mut self, plan: Plan, x: At<'_, N>, mode: Mode) -> Solved {
         self.update_sdc(x)?;
         if self.solution == Solution::FiniteTime && self.care.has_solution() {
             self.seed_from_finite_time();
@@ -352,7 +492,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.solution = Solution::None;
         let care = self.solve_care(CareSolve::WarmStabilizing)?;
         self.k.copy_from(self.care.stabilizing());
-        self.good = Some(self.form_gain(at, mode)?);
+        self.good = Some(self.form_gain(plan, mode)?);
         self.solution = Solution::Infinite;
         Ok((mode, Some(care), None, None))
     }
@@ -393,27 +533,33 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         .map_err(StepError::Solver)
     }
 
-    fn update_sdc(&mut self, x: &State<N>) -> Result<(), StepError> {
-        let Robot::Set(model) = &self.model else {
+    /// The SDC pair A(x), B(x) at the snapshot or the predicted state.
+    fn update_sdc(&mut self, x: At<'_, N>) -> Result<(), StepError> {
+        let Self {
+            model,
+            data,
+            sdc: pair,
+            config,
+            prediction,
+            ..
+        } = self;
+        let Robot::Set(model) = model else {
             return Err(StepError::Solver(LinalgError::NotReady {
                 what: "gain solver not configured",
             }));
         };
-        sdc(
-            model,
-            &mut self.data,
-            &mut self.sdc,
-            &x.q,
-            &x.qd,
-            self.config.coriolis,
-        )
-        .map_err(StepError::Dynamics)
+        let x = match x {
+            At::Snapshot(x) => x,
+            At::Predicted => &prediction.x,
+        };
+        sdc(model, data, pair, &x.q, &x.qd, config.coriolis).map_err(StepError::Dynamics)
     }
 
-    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped `at`, with the target, into the gain
-    /// buffer that does not hold the last good gain; its index, or an error for a non-finite X
-    /// (the last good gain untouched either way).
-    fn form_gain(&mut self, at: Stamp, mode: Mode) -> Result<usize, StepError> {
+    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped with the plan's snapshot, lead and
+    /// compensations, with the target, into the gain buffer that does not hold the last good
+    /// gain; its index, or an error for a non-finite X (the last good gain untouched either
+    /// way).
+    fn form_gain(&mut self, plan: Plan, mode: Mode) -> Result<usize, StepError> {
         let i = self.good.map_or(0, |i| 1 - i);
         let g = &mut self.gains[i];
         // The SDC's B = [0; M^-1] (NX = 2N) with M^-1 exactly symmetric (mirrored by its
@@ -439,7 +585,13 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             }
         }
         g.x_ref.copy_from(&self.config.x_ref);
-        g.state = at;
+        g.state = plan.at;
+        g.lead = plan.lead;
+        g.compensation = plan.compensated;
+        g.horizon_end = match mode {
+            Mode::FiniteTime => self.config.tf,
+            _ => f64::INFINITY,
+        };
         g.mode = mode;
         g.serial = 0;
         if g.is_finite() {
@@ -505,6 +657,18 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// Size of the solver's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
+}
+
+impl Plan {
+    /// The gain of the snapshot at `at` itself (issue 13's).
+    fn of_snapshot(at: Stamp) -> Self {
+        Plan {
+            at,
+            lead: GainAge::ZERO,
+            t: at.t,
+            compensated: Compensated::NONE,
+        }
+    }
 }
 
 /// The finite-time law without the current Schur form of A - S K-.

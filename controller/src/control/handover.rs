@@ -28,8 +28,9 @@
 //! after completing a whole other round, which the sequence check detects). A single writer is
 //! enforced by [`GainHandover::publisher`]: at most one [`GainPublisher`] exists at a time.
 
+use crate::control::compensation::Compensated;
 use crate::control::gain::{Gain, Stamp};
-use crate::control::health::Mode;
+use crate::control::health::{GainAge, Mode};
 use core::sync::atomic::{fence, AtomicBool, AtomicU32, Ordering};
 
 /// A reader's attempts before it keeps the gain it holds. A writer must complete a whole
@@ -63,7 +64,11 @@ struct Slot<const N: usize, const NX: usize> {
     serial: Word64,
     tick: Word64,
     t: Word64,
+    lead_ticks: Word64,
+    lead_s: Word64,
+    horizon_end: Word64,
     mode: AtomicU32,
+    compensation: AtomicU32,
     /// X by columns (column-major like nalgebra): `x[j][i]` = X(i, j).
     x: [[Word64; N]; NX],
     x_ref: [Word64; NX],
@@ -76,7 +81,11 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
             serial: word64(),
             tick: word64(),
             t: word64(),
+            lead_ticks: word64(),
+            lead_s: word64(),
+            horizon_end: word64(),
             mode: AtomicU32::new(0),
+            compensation: AtomicU32::new(0),
             x: core::array::from_fn(|_| core::array::from_fn(|_| word64())),
             x_ref: core::array::from_fn(|_| word64()),
         }
@@ -90,7 +99,12 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
         store64(&self.serial, serial);
         store64(&self.tick, g.state.tick);
         store64(&self.t, g.state.t.to_bits());
+        store64(&self.lead_ticks, g.lead.ticks);
+        store64(&self.lead_s, g.lead.seconds.to_bits());
+        store64(&self.horizon_end, g.horizon_end.to_bits());
         self.mode.store(g.mode.code(), Ordering::Relaxed);
+        self.compensation
+            .store(g.compensation.code(), Ordering::Relaxed);
         for (col, words) in g.x.column_iter().zip(&self.x) {
             for (v, w) in col.iter().zip(words) {
                 store64(w, v.to_bits());
@@ -116,14 +130,20 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
         }
         let serial = load64(&self.serial);
         let unchanged = serial == held_serial;
-        let mut mode = None;
+        let (mut mode, mut compensation) = (None, None);
         if !unchanged {
             dst.serial = serial;
             dst.state = Stamp {
                 tick: load64(&self.tick),
                 t: f64::from_bits(load64(&self.t)),
             };
+            dst.lead = GainAge {
+                ticks: load64(&self.lead_ticks),
+                seconds: f64::from_bits(load64(&self.lead_s)),
+            };
+            dst.horizon_end = f64::from_bits(load64(&self.horizon_end));
             mode = Mode::from_code(self.mode.load(Ordering::Relaxed));
+            compensation = Compensated::from_code(self.compensation.load(Ordering::Relaxed));
             for (mut col, words) in dst.x.column_iter_mut().zip(&self.x) {
                 for (v, w) in col.iter_mut().zip(words) {
                     *v = f64::from_bits(load64(w));
@@ -137,14 +157,15 @@ impl<const N: usize, const NX: usize> Slot<N, NX> {
         if self.seq.load(Ordering::Relaxed) != s1 {
             return Attempt::Overlapped;
         }
-        match (unchanged, mode) {
-            (true, _) => Attempt::Unchanged,
-            (false, Some(m)) => {
+        match (unchanged, mode, compensation) {
+            (true, _, _) => Attempt::Unchanged,
+            (false, Some(m), Some(c)) => {
                 dst.mode = m;
+                dst.compensation = c;
                 Attempt::Copied(serial)
             }
-            // A consistent slot always holds a mode code; a wrong one is treated as torn.
-            (false, None) => Attempt::Overlapped,
+            // A consistent slot always holds valid codes; a wrong one is treated as torn.
+            (false, _, _) => Attempt::Overlapped,
         }
     }
 }
@@ -169,9 +190,64 @@ pub enum Read {
     Busy,
 }
 
+/// The way back (issue 25): the command task's report of the newest gain's first use (how
+/// long after its snapshot it was first commanded with), numbered, for the gain task's
+/// latency estimate. One seqlock slot written by the command task (the one reader of the
+/// gains), read by the gain task.
+struct FirstUseSlot {
+    seq: AtomicU32,
+    number: Word64,
+    ticks: Word64,
+    seconds: Word64,
+}
+
+impl FirstUseSlot {
+    fn new() -> Self {
+        FirstUseSlot {
+            seq: AtomicU32::new(0),
+            number: word64(),
+            ticks: word64(),
+            seconds: word64(),
+        }
+    }
+
+    /// The command task's report (the only writer of this slot).
+    fn write(&self, age: GainAge) {
+        let s = self.seq.load(Ordering::Relaxed);
+        self.seq.store(s.wrapping_add(1), Ordering::Relaxed);
+        fence(Ordering::Release);
+        store64(&self.number, load64(&self.number).wrapping_add(1));
+        store64(&self.ticks, age.ticks);
+        store64(&self.seconds, age.seconds.to_bits());
+        self.seq.store(s.wrapping_add(2), Ordering::Release);
+    }
+
+    /// The newest report and its number, if one was written and a copy came out whole.
+    fn read(&self) -> Option<(u64, GainAge)> {
+        for _ in 0..READ_ATTEMPTS {
+            let s1 = self.seq.load(Ordering::Acquire);
+            if s1 & 1 == 1 {
+                continue;
+            }
+            let number = load64(&self.number);
+            let age = GainAge {
+                ticks: load64(&self.ticks),
+                seconds: f64::from_bits(load64(&self.seconds)),
+            };
+            fence(Ordering::Acquire);
+            if self.seq.load(Ordering::Relaxed) == s1 {
+                return (number != 0).then_some((number, age));
+            }
+        }
+        None
+    }
+}
+
 /// Two slots, which one holds the newest gain, and the gain task's failure count.
 pub struct GainHandover<const N: usize, const NX: usize> {
     slots: [Slot<N, NX>; 2],
+    /// The command task's first-use reports, back to the gain task.
+    first_use: FirstUseSlot,
     /// 0: nothing published; 1 or 2: the newest gain is in `slots[newest - 1]`.
     newest: AtomicU32,
     /// Gain solves failed since the newest publication (reset by each publication).
@@ -184,6 +260,7 @@ impl<const N: usize, const NX: usize> GainHandover<N, NX> {
     pub fn new() -> Self {
         GainHandover {
             slots: [Slot::new(), Slot::new()],
+            first_use: FirstUseSlot::new(),
             newest: AtomicU32::new(0),
             failed_solves: AtomicU32::new(0),
             writer: AtomicBool::new(false),
@@ -201,6 +278,12 @@ impl<const N: usize, const NX: usize> GainHandover<N, NX> {
     /// Gain solves reported failed since the newest publication.
     pub fn failed_solves(&self) -> u64 {
         u64::from(self.failed_solves.load(Ordering::Acquire))
+    }
+
+    /// The command task (the one reader of the gains) reports the first use of the newest gain
+    /// it took: how long after its snapshot it was first commanded with.
+    pub fn report_first_use(&self, age: GainAge) {
+        self.first_use.write(age);
     }
 
     /// Copy the newest gain into `dst` unless it is the one of serial `held_serial` the reader
@@ -252,6 +335,13 @@ impl<const N: usize, const NX: usize> GainPublisher<'_, N, NX> {
         h.newest.store(next as u32 + 1, Ordering::Release);
         h.failed_solves.store(0, Ordering::Release);
         serial
+    }
+
+    /// The command task's newest first-use report, numbered 1, 2, ... (`None` before the first,
+    /// or while it is being rewritten): for
+    /// [`crate::control::gain_solver::GainSolver::observe_latency_report`].
+    pub fn first_use(&self) -> Option<(u64, GainAge)> {
+        self.handover.first_use.read()
     }
 
     /// A gain solve failed: nothing is published, the newest gain stays (and is now held).

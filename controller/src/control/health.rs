@@ -1,6 +1,7 @@
 //! What the regulator reports: the mode of the law, why a command is degraded or zero, how old
 //! the gain behind it is, and the controllability and observability margins of its solve.
 
+use crate::control::compensation::CommandCompensation;
 use crate::linalg::{CarePath, CareReport, CholeskyWorkspace, LinalgError};
 use crate::DynamicsError;
 use nalgebra::{Const, SMatrix, SVector};
@@ -79,6 +80,13 @@ pub struct GainAge {
     pub seconds: f64,
 }
 
+impl GainAge {
+    pub const ZERO: Self = GainAge {
+        ticks: 0,
+        seconds: 0.0,
+    };
+}
+
 /// Health of one command (the fast task).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommandHealth {
@@ -92,6 +100,9 @@ pub struct CommandHealth {
     /// Why the command is the safe command, or why the gain is held (the last solve's error,
     /// single-task step only).
     pub error: Option<StepError>,
+    /// Which compensation of gain freshness the command used (issue 25: how the gain was
+    /// solved ahead, whether X was extrapolated); `None` for the safe command and the fallback.
+    pub compensation: Option<CommandCompensation>,
 }
 
 /// Health of one single-task step (gain solve and command in the same tick).
@@ -116,6 +127,9 @@ pub struct Health {
     pub source: Option<GainSource>,
     /// Age of the gain held (see [`CommandHealth::gain_age`]).
     pub gain_age: Option<GainAge>,
+    /// Which compensation of gain freshness the command used (see
+    /// [`CommandHealth::compensation`]).
+    pub compensation: Option<CommandCompensation>,
 }
 
 impl Health {

@@ -13,12 +13,15 @@
 
 pub mod arming;
 pub mod command;
+pub mod compensation;
 pub mod config;
 pub mod finite_time;
 pub mod gain;
 pub mod gain_solver;
 pub mod handover;
 pub mod health;
+pub mod latency;
+pub mod prediction;
 pub mod regulator;
 pub mod state;
 pub mod state_handover;

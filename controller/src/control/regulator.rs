@@ -159,6 +159,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             time_to_go: self.solver.config().tf - state.at().t,
             source: ch.source,
             gain_age: ch.gain_age,
+            compensation: ch.compensation,
         }
     }
 
@@ -174,6 +175,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
             time_to_go: self.solver.config().tf - now.t,
             source: ch.source,
             gain_age: ch.gain_age,
+            compensation: ch.compensation,
         }
     }
 
