@@ -36,7 +36,7 @@ pub const SMS20_STATES: usize = 40;
 pub const SMS20_CONTROLLER_SIZE: usize = 507304;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 503656;
+pub const SMS20_CONTROLLER_SIZE: usize = 505872;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 

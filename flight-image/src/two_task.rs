@@ -53,7 +53,7 @@ struct CommandPart {
 pub const SMS20_TWO_TASK_SIZE: usize = 520744;
 /// ... and on a 32-bit one; checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_TWO_TASK_SIZE: usize = 517016;
+pub const SMS20_TWO_TASK_SIZE: usize = 519312;
 /// Alignment in bytes the two-task slot must have.
 pub const SMS20_TWO_TASK_ALIGN: usize = 8;
 
