@@ -148,6 +148,7 @@ Against issue 25's targets: the final-error change is met in both cases (F = 100
 P = L = 20 ms: +0.2 %, target <= 5 %; F = 20 Q, P = L = 50 ms: -0.1 %), the trajectory deviation
 is not (0.50 deg against <= 0.3 deg; 1.15 deg against <= 0.5 deg). The figure with both curves
 is not made yet.
+
 TEXT
   cat out/compensation_sweep/table.md
 } >> "$doc"
