@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 507304
+#define SMS20_CONTROLLER_SIZE 507352
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 505872
+#define SMS20_CONTROLLER_SIZE 505920
 #endif
 
 // Alignment in bytes the slot must have.
@@ -160,12 +160,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 520744
+#define SMS20_TWO_TASK_SIZE 520792
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one; checked against `size_of` at compile time.
-#define SMS20_TWO_TASK_SIZE 519312
+#define SMS20_TWO_TASK_SIZE 519360
 #endif
 
 // Alignment in bytes the two-task slot must have.

@@ -153,6 +153,9 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     compensation: Compensation,
     latency: LatencyEstimate,
     prediction: PredictionWorkspace<N>,
+    /// What the solve under way is for (kept here, not passed down the solve's frames: the
+    /// flight targets' stack).
+    plan: Plan,
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
@@ -192,6 +195,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             compensation: Compensation::NONE,
             latency: LatencyEstimate::EMPTY,
             prediction: PredictionWorkspace::ZEROED,
+            plan: Plan::of_snapshot(Stamp { tick: 0, t: 0.0 }),
         }
     };
 
@@ -304,7 +308,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// fallback when solved gains grow too old). One cold CARE; the warm start is then dropped,
     /// so the first solve after it is the cold solve of an unarmed run.
     pub fn arm(&mut self, state: CheckedState<'_, N>) -> Result<&Gain<N, NX>, StepError> {
-        let plan = Plan::of_snapshot(state.at());
+        self.plan = Plan::of_snapshot(state.at());
         self.lqr.clear();
         self.update_sdc(At::Snapshot(state.state()))?;
         let rep = self.solve_care(CareSolve::Cold);
@@ -312,7 +316,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.solution = Solution::None;
         rep?;
         self.k.copy_from(self.care.stabilizing());
-        let i = self.form_gain(plan, Mode::Lqr)?;
+        let i = self.form_gain(Mode::Lqr)?;
         Ok(self.lqr.fill_from(&self.gains[i]))
     }
 
@@ -337,20 +341,22 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         state: CheckedState<'_, N>,
         lead: GainAge,
     ) -> Result<SolveReport, StepError> {
-        let (mut plan, x) = (self.plan(state.at(), lead), state.state());
-        let at = match plan.compensated.state {
-            StatePrediction::SdcModel if self.predict(x, lead.seconds)? => At::Predicted,
-            _ => {
-                plan.compensated.state = StatePrediction::Snapshot;
-                At::Snapshot(x)
-            }
+        self.plan = self.plan(state.at(), lead);
+        let x = state.state();
+        // A prediction needs a gain in flight; without one the gain is of the snapshot's state.
+        let predicting = self.plan.compensated.state == StatePrediction::SdcModel;
+        let at = if predicting && self.predict(x, lead.seconds)? {
+            At::Predicted
+        } else {
+            self.plan.compensated.state = StatePrediction::Snapshot;
+            At::Snapshot(x)
         };
-        let time_to_go = self.config.tf - plan.t;
+        let time_to_go = self.config.tf - self.plan.t;
         let result = match self.config.law {
-            Law::Lqr => self.lqr_solve(plan, at),
-            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(plan, at),
-            Law::FiniteTimeSdre => self.infinite_horizon_solve(plan, at, Mode::StationKeeping),
-            Law::InfiniteSdre => self.infinite_horizon_solve(plan, at, Mode::InfiniteHorizon),
+            Law::Lqr => self.lqr_solve(at),
+            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(at),
+            Law::FiniteTimeSdre => self.infinite_horizon_solve(at, Mode::StationKeeping),
+            Law::InfiniteSdre => self.infinite_horizon_solve(at, Mode::InfiniteHorizon),
         };
         let (mode, care, lyapunov_residual, margins) = result.inspect_err(|_| {
             // No E or kappa to reuse; the CARE keeps its warm start unless it failed itself.
@@ -363,8 +369,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             lyapunov_residual,
             margins,
             time_to_go,
-            lead: plan.lead,
-            compensation: plan.compensated,
+            lead: self.plan.lead,
+            compensation: self.plan.compensated,
         })
     }
 
@@ -423,21 +429,21 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
     /// "Memory budget").
     #[inline(never)]
-    fn lqr_solve(&mut self, plan: Plan, x: At<'_, N>) -> Solved {
+    fn lqr_solve(&mut self, x: At<'_, N>) -> Solved {
         let mut care = None;
         if self.lqr.is_none() {
             self.update_sdc(x)?;
             let rep = self.solve_care(CareSolve::Cold)?;
             self.k.copy_from(self.care.stabilizing());
-            let i = self.form_gain(plan, Mode::Lqr)?;
+            let i = self.form_gain(Mode::Lqr)?;
             self.lqr.fill_from(&self.gains[i]);
             care = Some(rep);
         }
         let i = self.good.map_or(0, |i| 1 - i);
         if let Some(lqr) = self.lqr.get() {
             self.gains[i].clone_from(lqr);
-            self.gains[i].state = plan.at;
-            self.gains[i].compensation = plan.compensated;
+            self.gains[i].state = self.plan.at;
+            self.gains[i].compensation = self.plan.compensated;
         }
         self.good = Some(i);
         self.solution = Solution::Infinite;
@@ -448,11 +454,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~. Out of
     /// line (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn finite_time_solve(&mut self, plan: Plan, x: At<'_, N>) -> Solved {
+    fn finite_time_solve(&mut self, x: At<'_, N>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
-        let ft = self.finite_time_gain(plan.t).map_err(StepError::Solver)?;
-        self.good = Some(self.form_gain(plan, Mode::FiniteTime)?);
+        let ft = self.finite_time_gain(self.plan.t).map_err(StepError::Solver)?;
+        self.good = Some(self.form_gain(Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
         let margins = self.finite.margins(&self.config.q);
         Ok((
@@ -483,7 +489,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
     /// (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn infinite_horizon_solve(&mut self, plan: Plan, x: At<'_, N>, mode: Mode) -> Solved {
+    fn infinite_horizon_solve(&mut self, x: At<'_, N>, mode: Mode) -> Solved {
         self.update_sdc(x)?;
         if self.solution == Solution::FiniteTime && self.care.has_solution() {
             self.seed_from_finite_time();
@@ -492,7 +498,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.solution = Solution::None;
         let care = self.solve_care(CareSolve::WarmStabilizing)?;
         self.k.copy_from(self.care.stabilizing());
-        self.good = Some(self.form_gain(plan, mode)?);
+        self.good = Some(self.form_gain(mode)?);
         self.solution = Solution::Infinite;
         Ok((mode, Some(care), None, None))
     }
@@ -555,11 +561,11 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         sdc(model, data, pair, &x.q, &x.qd, config.coriolis).map_err(StepError::Dynamics)
     }
 
-    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped with the plan's snapshot, lead and
-    /// compensations, with the target, into the gain buffer that does not hold the last good
+    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped with the plan's (`self.plan`) snapshot, lead
+    /// and compensations, with the target, into the gain buffer that does not hold the last good
     /// gain; its index, or an error for a non-finite X (the last good gain untouched either
     /// way).
-    fn form_gain(&mut self, plan: Plan, mode: Mode) -> Result<usize, StepError> {
+    fn form_gain(&mut self, mode: Mode) -> Result<usize, StepError> {
         let i = self.good.map_or(0, |i| 1 - i);
         let g = &mut self.gains[i];
         // The SDC's B = [0; M^-1] (NX = 2N) with M^-1 exactly symmetric (mirrored by its
@@ -585,6 +591,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             }
         }
         g.x_ref.copy_from(&self.config.x_ref);
+        let plan = &self.plan;
         g.state = plan.at;
         g.lead = plan.lead;
         g.compensation = plan.compensated;
@@ -661,7 +668,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
 impl Plan {
     /// The gain of the snapshot at `at` itself (issue 13's).
-    fn of_snapshot(at: Stamp) -> Self {
+    const fn of_snapshot(at: Stamp) -> Self {
         Plan {
             at,
             lead: GainAge::ZERO,
