@@ -12,7 +12,11 @@
 # target/peers/problem*.json: state, A, B, Q, R, F, Acl, S and our K-, E, K, u); step_distribution (STEPS steps along
 # the paper's regulation); stack_probe (memory budget); bench/peers/peers.py (Pinocchio, scipy,
 # slycot and the scipy SDRE step, pinned to the same CPU; cross-check of u; the table). On an
-# x86-64 machine with AVX2 the step distribution is also run from an x86-64-v3 build.
+# x86-64 machine with AVX2 the step distribution is also run from an x86-64-v3 build. Last,
+# bench/peers/interleaved.py times our warm step and the scipy steps alternately in one run
+# (A B A B: PAIRS pairs of blocks of BLOCK_MS each; default 21 and 300) and writes
+# bench/peers/interleaved.json: the median of the per-pair ratios with its spread, the figure to
+# compare runs by (the table's ratios come from blocks minutes apart).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 started=$(date +%s)
@@ -32,7 +36,7 @@ need slycot slycot "--only-binary :all:"
 # Peers on one core, like ours: no BLAS / OpenMP threads.
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
-cargo build --release --quiet -p bench --bin stage_times --bin step_distribution --bin stack_probe
+cargo build --release --quiet -p bench --bin stage_times --bin step_distribution --bin stack_probe --bin step_blocks
 bin=target/release
 $bin/stage_times --out target/peers/ours.json --export target/peers/problem.json \
     ${BUDGET_MS:+--budget-ms "$BUDGET_MS"} > /dev/null
@@ -53,4 +57,7 @@ $bin/stack_probe --out bench/results/memory.json > /dev/null
     --distribution bench/results/step_distribution.json $dist_v3 --memory bench/results/memory.json \
     --out-md bench/peers/results.md --out-json bench/peers/results.json \
     --budget "${PEER_BUDGET:-1.5}" --started "$started"
-echo "bench/peers/run.sh: $(( $(date +%s) - started )) s; wrote bench/peers/results.md, bench/peers/results.json" >&2
+core=$("$PY" -c "import json; print(json.load(open('target/peers/ours.json')).get('pinned_cpu') or 0)")
+"$PY" bench/peers/interleaved.py --pairs "${PAIRS:-21}" --block-ms "${BLOCK_MS:-300}" --core "$core" \
+    --problem target/peers/problem.json --out bench/peers/interleaved.json
+echo "bench/peers/run.sh: $(( $(date +%s) - started )) s; wrote bench/peers/results.md, bench/peers/results.json, bench/peers/interleaved.json" >&2
