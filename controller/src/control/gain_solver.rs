@@ -457,7 +457,9 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn finite_time_solve(&mut self, x: At<'_, N>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
-        let ft = self.finite_time_gain(self.plan.t).map_err(StepError::Solver)?;
+        let ft = self
+            .finite_time_gain(self.plan.t)
+            .map_err(StepError::Solver)?;
         self.good = Some(self.form_gain(Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
         let margins = self.finite.margins(&self.config.q);
