@@ -90,6 +90,10 @@ typedef struct Sms20Controller Sms20Controller;
 // per controller); nothing was solved.
 #define SMS20_ERR_BUSY 13
 
+// `sms20_two_task_set_compensation`: a field of `Sms20Compensation` is out of range
+// (`Sms20ConfigError::index` is its number, 0 to 6, `value` its value).
+#define SMS20_ERR_CONFIG_COMPENSATION 14
+
 // `Sms20Health::gain_state`: no gain was applied (the safe command).
 #define SMS20_GAIN_NONE 0
 
@@ -282,7 +286,33 @@ typedef struct Sms20GainHealth {
   double time_to_go;
   // Publication number of the gain published (1 for the first), 0 when nothing was.
   uint64_t serial;
+  // How far after the snapshot the gain was solved for, s: the expected latency it led by
+  // (0: the snapshot's own gain).
+  double lead_s;
+  // The compensations it was solved with: bit 0 `solve_time_expected_use`, bit 1
+  // `state_sdc_model`, bit 2 `interpolation_extrapolate` (as `Sms20Compensation`).
+  uint32_t compensation;
 } Sms20GainHealth;
+
+// The gain-freshness compensations of the two-task law (issue 25;
+// `controller::control::compensation`), each 0 (off) or 1 (on); all off after
+// `sms20_two_task_init`.
+typedef struct Sms20Compensation {
+  // 1: K(t) evaluated at the snapshot's time plus the expected latency.
+  uint32_t solve_time_expected_use;
+  // 1: the snapshot advanced by the expected latency through its SDC model.
+  uint32_t state_sdc_model;
+  // 1: the command extrapolates X linearly from the two newest gains to its tick.
+  uint32_t interpolation_extrapolate;
+  // Latency observations kept, 1 to 32 (the gains' first uses, reported by the command).
+  uint32_t latency_window;
+  // The quantile of them taken as the expected latency, in (0, 1].
+  double latency_percentile;
+  // The expected latency before the first observation, s (>= 0, <= `latency_max_s`).
+  double latency_initial_s;
+  // The largest latency a gain is led by, s (> 0, at most 1).
+  double latency_max_s;
+} Sms20Compensation;
 
 // Fill `config` with the paper's regulation problem (Table 3 weights, F = 20 Q, Tf = 10 s, the
 // target of section 5.2) for `law`. Returns `SMS20_OK`, `SMS20_ERR_NULL` or
@@ -354,6 +384,18 @@ int32_t sms20_two_task_arm(struct Sms20TwoTask *ctrl,
                            double t,
                            const double *x,
                            struct Sms20GainHealth *gain_health);
+
+// Choose the gain-freshness compensations (`Sms20Compensation`), before the tasks start.
+// Returns `SMS20_OK` or `SMS20_ERR_CONFIG_COMPENSATION` (nothing changed; `error`, may be
+// null, receives the code, the field's number in `Sms20Compensation`, 0 to 6, and its value)
+// or `SMS20_ERR_NULL`.
+//
+// # Safety
+// `ctrl` is null or a slot `sms20_two_task_init` succeeded on, used by no task during the
+// call; `c` is null or points to an `Sms20Compensation`; `error` is null or writable.
+int32_t sms20_two_task_set_compensation(struct Sms20TwoTask *ctrl,
+                                        const struct Sms20Compensation *c,
+                                        struct Sms20ConfigError *error);
 
 // The gain task (low priority): solve the gain of the state snapshot `x` of control tick
 // `tick` at time `t` and publish it to the command task. Returns `SMS20_OK` (published),

@@ -82,6 +82,9 @@ pub const SMS20_ERR_CONFIG_MAX_GAIN_AGE: i32 = 12;
 /// `sms20_gain_solve`: another call of it is running on the same controller (one gain task
 /// per controller); nothing was solved.
 pub const SMS20_ERR_BUSY: i32 = 13;
+/// `sms20_two_task_set_compensation`: a field of `Sms20Compensation` is out of range
+/// (`Sms20ConfigError::index` is its number, 0 to 6, `value` its value).
+pub const SMS20_ERR_CONFIG_COMPENSATION: i32 = 14;
 
 /// `Sms20Health::gain_state`: no gain was applied (the safe command).
 pub const SMS20_GAIN_NONE: u32 = 0;

@@ -13,13 +13,18 @@
 //! start.
 
 use crate::{
-    care_fields, check_init_pointers, command_record, controller_config, error_code,
+    care_fields, check_init_pointers, command_record, config_error, controller_config, error_code,
     finite_or_zero, margin_fields, mode_code, reject, report_init, state_copied, Sms20Config,
     Sms20ConfigError, Sms20Health, SMS20_CONTROLLER_ALIGN, SMS20_DOF, SMS20_ERR_BUSY,
-    SMS20_ERR_NULL, SMS20_ERR_STEP, SMS20_MARGINS_NONE, SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
+    SMS20_ERR_CONFIG_COMPENSATION, SMS20_ERR_NULL, SMS20_ERR_STEP, SMS20_MARGINS_NONE,
+    SMS20_MODE_SAFE, SMS20_OK, SMS20_STATES,
 };
 use controller::control::arming;
 use controller::control::command::CommandLaw;
+use controller::control::compensation::{
+    Compensated, Compensation, CompensationError, GainInterpolation, LatencyOptions, SolveTime,
+    StatePrediction,
+};
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::{GainSolver, SolveReport};
 use controller::control::handover::GainHandover;
@@ -93,6 +98,34 @@ pub struct Sms20GainHealth {
     pub time_to_go: f64,
     /// Publication number of the gain published (1 for the first), 0 when nothing was.
     pub serial: u64,
+    /// How far after the snapshot the gain was solved for, s: the expected latency it led by
+    /// (0: the snapshot's own gain).
+    pub lead_s: f64,
+    /// The compensations it was solved with: bit 0 `solve_time_expected_use`, bit 1
+    /// `state_sdc_model`, bit 2 `interpolation_extrapolate` (as `Sms20Compensation`).
+    pub compensation: u32,
+}
+
+/// The gain-freshness compensations of the two-task law (issue 25;
+/// `controller::control::compensation`), each 0 (off) or 1 (on); all off after
+/// `sms20_two_task_init`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sms20Compensation {
+    /// 1: K(t) evaluated at the snapshot's time plus the expected latency.
+    pub solve_time_expected_use: u32,
+    /// 1: the snapshot advanced by the expected latency through its SDC model.
+    pub state_sdc_model: u32,
+    /// 1: the command extrapolates X linearly from the two newest gains to its tick.
+    pub interpolation_extrapolate: u32,
+    /// Latency observations kept, 1 to 32 (the gains' first uses, reported by the command).
+    pub latency_window: u32,
+    /// The quantile of them taken as the expected latency, in (0, 1].
+    pub latency_percentile: f64,
+    /// The expected latency before the first observation, s (>= 0, <= `latency_max_s`).
+    pub latency_initial_s: f64,
+    /// The largest latency a gain is led by, s (> 0, at most 1).
+    pub latency_max_s: f64,
 }
 
 /// Check `config` and build the two-task controller into `slot` (`SMS20_TWO_TASK_SIZE` bytes
@@ -157,6 +190,82 @@ pub unsafe extern "C" fn sms20_two_task_arm(
     code
 }
 
+/// Choose the gain-freshness compensations (`Sms20Compensation`), before the tasks start.
+/// Returns `SMS20_OK` or `SMS20_ERR_CONFIG_COMPENSATION` (nothing changed; `error`, may be
+/// null, receives the code, the field's number in `Sms20Compensation`, 0 to 6, and its value)
+/// or `SMS20_ERR_NULL`.
+///
+/// # Safety
+/// `ctrl` is null or a slot `sms20_two_task_init` succeeded on, used by no task during the
+/// call; `c` is null or points to an `Sms20Compensation`; `error` is null or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sms20_two_task_set_compensation(
+    ctrl: *mut Sms20TwoTask,
+    c: *const Sms20Compensation,
+    error: *mut Sms20ConfigError,
+) -> i32 {
+    let outcome = if ctrl.is_null() || c.is_null() {
+        Err(config_error(SMS20_ERR_NULL, -1, 0.0))
+    } else {
+        // SAFETY: non-null, initialised, no task runs (the caller's contract).
+        let (ctrl, c) = unsafe { (&mut *ctrl, &*c) };
+        compensation_of(c).and_then(|comp| {
+            ctrl.gain
+                .set_compensation(&comp)
+                .map_err(|e| compensation_error(c, e))
+        })
+    };
+    // SAFETY: null or writable by the caller's contract.
+    unsafe { report_init(outcome, error) }
+}
+
+/// The controller's compensation of `c`; a flag other than 0 or 1 is refused.
+fn compensation_of(c: &Sms20Compensation) -> Result<Compensation, Sms20ConfigError> {
+    let flag = |index: i32, v: u32| match v {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err(config_error(
+            SMS20_ERR_CONFIG_COMPENSATION,
+            index,
+            f64::from(v),
+        )),
+    };
+    let solve_time = match flag(0, c.solve_time_expected_use)? {
+        true => SolveTime::ExpectedUse,
+        false => SolveTime::Snapshot,
+    };
+    let state = match flag(1, c.state_sdc_model)? {
+        true => StatePrediction::SdcModel,
+        false => StatePrediction::Snapshot,
+    };
+    let interpolation = match flag(2, c.interpolation_extrapolate)? {
+        true => GainInterpolation::Extrapolate,
+        false => GainInterpolation::Hold,
+    };
+    Ok(Compensation {
+        solve_time,
+        state,
+        interpolation,
+        latency: LatencyOptions {
+            percentile: c.latency_percentile,
+            window: c.latency_window as usize,
+            initial_s: c.latency_initial_s,
+            max_s: c.latency_max_s,
+        },
+    })
+}
+
+/// The field of `c` the controller refused, numbered as in `Sms20Compensation`.
+fn compensation_error(c: &Sms20Compensation, e: CompensationError) -> Sms20ConfigError {
+    let (index, value) = match e {
+        CompensationError::Window { .. } => (3, f64::from(c.latency_window)),
+        CompensationError::Percentile { value } => (4, value),
+        CompensationError::InitialLatency { value } => (5, value),
+        CompensationError::MaxLatency { value } => (6, value),
+    };
+    config_error(SMS20_ERR_CONFIG_COMPENSATION, index, value)
+}
+
 /// The gain task (low priority): solve the gain of the state snapshot `x` of control tick
 /// `tick` at time `t` and publish it to the command task. Returns `SMS20_OK` (published),
 /// `SMS20_ERR_STEP` (the solve failed: nothing published, the command holds the last good
@@ -186,6 +295,10 @@ pub unsafe extern "C" fn sms20_gain_solve(
     // SAFETY: the gain part is this task's alone (the publisher is held: no other gain task).
     let (solver, x) = unsafe { (&mut *addr_of_mut!((*ctrl).gain), state_copied(x)) };
     let time_to_go = solver.config().tf - t;
+    // The command task's newest first-use report: the latency the compensations lead by.
+    if let Some((number, age)) = publisher.first_use() {
+        solver.observe_latency_report(number, age);
+    }
     // The caller's snapshot enters the controller here: checked here.
     let solved = x
         .check(Stamp { tick, t })
@@ -308,6 +421,8 @@ fn solved_record(r: &SolveReport, time_to_go: f64, serial: u64) -> Sms20GainHeal
         observability_margin,
         time_to_go,
         serial,
+        lead_s: r.lead.seconds,
+        compensation: r.compensation.code(),
     }
 }
 
@@ -330,6 +445,8 @@ fn failed_record(e: StepError, time_to_go: f64) -> Sms20GainHealth {
         observability_margin: 0.0,
         time_to_go,
         serial: 0,
+        lead_s: 0.0,
+        compensation: Compensated::NONE.code(),
     }
 }
 

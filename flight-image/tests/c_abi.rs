@@ -307,3 +307,123 @@ fn two_task_entry_points_and_degraded_modes() {
         );
     }
 }
+
+/// The gain-freshness compensations through the C interface (issue 25): a bad field is named
+/// by its number and value and changes nothing; with all three on, the gain task leads its
+/// gain by the latency the command task reported for the gain before (its first use 5 ticks
+/// after its snapshot), and the command with it stays finite and fresh.
+#[test]
+fn two_task_compensation_leads_by_the_reported_latency() {
+    let config = paper();
+    let mut slot = Box::new(MaybeUninit::<Sms20TwoTask>::uninit());
+    let ctrl = slot.as_mut_ptr();
+    let mut e: Sms20ConfigError = zeroed();
+    let all = Sms20Compensation {
+        solve_time_expected_use: 1,
+        state_sdc_model: 1,
+        interpolation_extrapolate: 1,
+        latency_window: 16,
+        latency_percentile: 0.9,
+        latency_initial_s: 0.0,
+        latency_max_s: 0.1,
+    };
+    // SAFETY: live pointers of the right types; one thread plays both tasks.
+    unsafe {
+        assert_eq!(sms20_two_task_init(ctrl, &config, &mut e), SMS20_OK);
+        for (bad, index, value) in [
+            (
+                Sms20Compensation {
+                    state_sdc_model: 2,
+                    ..all
+                },
+                1,
+                2.0,
+            ),
+            (
+                Sms20Compensation {
+                    latency_window: 0,
+                    ..all
+                },
+                3,
+                0.0,
+            ),
+            (
+                Sms20Compensation {
+                    latency_percentile: 1.5,
+                    ..all
+                },
+                4,
+                1.5,
+            ),
+            (
+                Sms20Compensation {
+                    latency_initial_s: 0.5,
+                    ..all
+                },
+                5,
+                0.5,
+            ),
+            (
+                Sms20Compensation {
+                    latency_max_s: -1.0,
+                    ..all
+                },
+                6,
+                -1.0,
+            ),
+        ] {
+            let code = sms20_two_task_set_compensation(ctrl, &bad, &mut e);
+            assert_eq!(code, SMS20_ERR_CONFIG_COMPENSATION, "{bad:?}");
+            assert_eq!((e.code, e.index, e.value), (code, index, value), "{bad:?}");
+        }
+        assert_eq!(
+            sms20_two_task_set_compensation(ctrl, null(), &mut e),
+            SMS20_ERR_NULL
+        );
+        assert_eq!(
+            sms20_two_task_set_compensation(ctrl, &all, &mut e),
+            SMS20_OK
+        );
+        let x0 = [0.0; 40];
+        let (mut u, mut h, mut g) = (
+            [f64::NAN; 20],
+            zeroed::<Sms20Health>(),
+            zeroed::<Sms20GainHealth>(),
+        );
+        assert_eq!(
+            sms20_two_task_arm(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
+            SMS20_OK
+        );
+        // Arming: the state's own time and state, but extrapolated by the command once a
+        // second gain arrives (bit 2 only).
+        assert_eq!((g.lead_s, g.compensation), (0.0, 0b100));
+        let command = |tick: u64, u: &mut [f64; 20], h: &mut Sms20Health| {
+            let t = tick as f64 * 0.001;
+            sms20_command(ctrl, tick, t, x0.as_ptr(), u.as_mut_ptr(), h)
+        };
+        assert_eq!(command(0, &mut u, &mut h), SMS20_OK);
+        // No latency observed yet: the first gain leads by latency_initial_s = 0.
+        assert_eq!(
+            sms20_gain_solve(ctrl, 0, 0.0, x0.as_ptr(), &mut g),
+            SMS20_OK
+        );
+        assert_eq!((g.serial, g.lead_s), (1, 0.0));
+        // First used 5 ticks after its snapshot; reported at the next command.
+        for tick in [5, 6] {
+            assert_eq!(command(tick, &mut u, &mut h), SMS20_OK);
+        }
+        assert_eq!(
+            sms20_gain_solve(ctrl, 6, 0.006, x0.as_ptr(), &mut g),
+            SMS20_OK
+        );
+        assert_eq!(
+            (g.serial, g.lead_s, g.compensation),
+            (2, 0.005, 0b111),
+            "{g:?}"
+        );
+        assert_eq!(g.time_to_go, config.tf - 0.006, "the snapshot's time to go");
+        assert_eq!(command(11, &mut u, &mut h), SMS20_OK);
+        assert_eq!(h.gain_state, SMS20_GAIN_FRESH);
+        assert!(u.iter().all(|v| v.is_finite()), "{u:?}");
+    }
+}

@@ -7,7 +7,8 @@
 //! cold restart costs several warm solves), and a gain solved for a little later than it is
 //! used is extrapolated back by the command as well as forward; but a gain used long after the
 //! time it was solved for is the stale gain this corrects. Fixed-size (at most
-//! [`MAX_LATENCY_WINDOW`] observations, a selection over them per estimate), no allocation.
+//! [`MAX_LATENCY_WINDOW`] observations, a selection over them per estimate by counting), no
+//! allocation.
 
 use crate::control::compensation::{LatencyOptions, MAX_LATENCY_WINDOW};
 use crate::control::health::GainAge;
@@ -99,20 +100,23 @@ impl LatencyEstimate {
                 seconds: self.options.initial_s,
             };
         }
-        let mut sorted = [GainAge::ZERO; MAX_LATENCY_WINDOW];
-        let held = &mut sorted[..self.len];
-        held.copy_from_slice(&self.ring[..self.len]);
-        // Insertion sort: at most 32 entries, no allocation, stable.
-        for i in 1..held.len() {
-            let mut j = i;
-            while j > 0 && held[j - 1].seconds > held[j].seconds {
-                held.swap(j - 1, j);
-                j -= 1;
+        // Rank ceil(p n), 1-based: p = 1 is the largest, p -> 0 the smallest.
+        let rank =
+            (ceil_rank(self.options.percentile * self.len as f64) as usize).clamp(1, self.len);
+        // The rank-th smallest: the smallest observation with at least `rank` of them at or
+        // below it. By counting, not sorting a copy: at most 32 x 32 comparisons and no buffer
+        // on the stack (this runs under the gain solve's frames).
+        let held = &self.ring[..self.len];
+        let mut chosen = held[0];
+        let mut found = false;
+        for c in held {
+            let at_or_below = held.iter().filter(|o| o.seconds <= c.seconds).count();
+            if at_or_below >= rank && (!found || c.seconds < chosen.seconds) {
+                chosen = *c;
+                found = true;
             }
         }
-        // Rank ceil(p n), 1-based: p = 1 is the largest, p -> 0 the smallest.
-        let rank = ceil_rank(self.options.percentile * self.len as f64) as usize;
-        held[rank.clamp(1, self.len) - 1]
+        chosen
     }
 }
 
