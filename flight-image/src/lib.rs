@@ -41,10 +41,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 505080;
+pub const SMS20_CONTROLLER_SIZE: usize = 507352;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 503656;
+pub const SMS20_CONTROLLER_SIZE: usize = 505920;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 
@@ -90,6 +90,9 @@ pub const SMS20_ERR_CONFIG_MAX_GAIN_AGE: i32 = 12;
 /// `sms20_gain_solve`: another call of it is running on the same controller (one gain task
 /// per controller); nothing was solved.
 pub const SMS20_ERR_BUSY: i32 = 13;
+/// `sms20_two_task_set_compensation`: a field of `Sms20Compensation` is out of range
+/// (`Sms20ConfigError::index` is its number, 0 to 6, `value` its value).
+pub const SMS20_ERR_CONFIG_COMPENSATION: i32 = 14;
 
 /// `Sms20Health::gain_state`: no gain was applied (the safe command).
 pub const SMS20_GAIN_NONE: u32 = 0;

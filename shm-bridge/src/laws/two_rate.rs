@@ -58,6 +58,7 @@ impl FlightLaw for TwoRateReference {
             source: h.source,
             gain_age: h.gain_age,
             error: h.error,
+            compensation: h.compensation,
         };
         command_health(&command, h.time_to_go)
     }
