@@ -6,8 +6,8 @@
 mod regulator_common;
 
 use controller::dynamics::sdc::{sdc, Sdc};
-use controller::finite_time::FiniteTimeWorkspace;
-use controller::linalg::{CareOptions, CareWorkspace};
+use controller::finite_time::{FiniteTimeWorkspace, Problem};
+use controller::linalg::{CareOptions, CareWorkspace, SchurForm};
 use controller::models::SMS20;
 use controller::regulator::Law;
 use controller::Data;
@@ -57,6 +57,26 @@ fn dre_rhs(p: &Frozen, k: &M40, out: &mut M40) {
     *out = ka + ka.transpose() - ks * k + &*p.q;
 }
 
+type Care = CareWorkspace<U40, U20, U80>;
+
+/// The finite-time problem of the CARE's last anti-stabilising solve `k_minus` (closed loop
+/// `cl`), with terminal weight diagonal `f` and horizon `tf`.
+fn problem<'a>(
+    cl: &'a SchurForm<U40>,
+    care: &'a Care,
+    k_minus: &'a M40,
+    f: &'a SVector<f64, 40>,
+    tf: f64,
+) -> Problem<'a, 40, 20> {
+    Problem {
+        closed_loop: cl,
+        g: care.g_matrix(),
+        k_minus,
+        f,
+        tf,
+    }
+}
+
 fn rel(a: &M40, b: &M40) -> f64 {
     (a - b).norm() / b.norm()
 }
@@ -77,7 +97,7 @@ fn closed_form_matches_backward_rk4_of_the_differential_riccati_equation() {
     let closed = |ft: &mut FiniteTimeWorkspace<40>, tau: f64| {
         let mut k = Box::new(M40::zeros());
         let rep = ft
-            .gain_factored(cl, care.g_matrix(), &km, &p.f, tf - tau, tf, &mut k)
+            .gain_factored(&problem(cl, &care, &km, &p.f, tf), tf - tau, &mut k)
             .unwrap();
         assert!(rep.lyapunov_residual < 1e-12, "{rep:?}");
         k
@@ -133,7 +153,7 @@ fn terminal_value_and_infinite_horizon_limit() {
     let mut ft = Box::new(FiniteTimeWorkspace::<40>::new());
     let mut k = Box::new(M40::zeros());
     // K(Tf) = F.
-    ft.gain_factored(cl, care.g_matrix(), &km, &p.f, 10.0, 10.0, &mut k)
+    ft.gain_factored(&problem(cl, &care, &km, &p.f, 10.0), 10.0, &mut k)
         .unwrap();
     let f = M40::from_diagonal(&p.f);
     assert!(rel(&k, &f) < 1e-10, "K(Tf) vs F: {:e}", rel(&k, &f));
@@ -141,7 +161,7 @@ fn terminal_value_and_infinite_horizon_limit() {
     let slow = cl.min_real_eig().unwrap();
     assert!(slow > 0.0);
     let far = 60.0 / slow;
-    ft.gain_factored(cl, care.g_matrix(), &km, &p.f, 10.0 - far, 10.0, &mut k)
+    ft.gain_factored(&problem(cl, &care, &km, &p.f, 10.0), 10.0 - far, &mut k)
         .unwrap();
     assert!(
         rel(&k, &kp) < 1e-9,
@@ -173,7 +193,7 @@ fn schur_basis_path_equals_dense_reference() {
     let (mut k1, mut k2) = (Box::new(M40::zeros()), Box::new(M40::zeros()));
     for &ttg in &[0.0, 1e-3, 0.1, 1.0, 9.9] {
         let r1 = ft
-            .gain_factored(cl, care.g_matrix(), &km, &p.f, 10.0 - ttg, 10.0, &mut k1)
+            .gain_factored(&problem(cl, &care, &km, &p.f, 10.0), 10.0 - ttg, &mut k1)
             .unwrap();
         let r2 = dense
             .gain(&p.a, &p.s, &km, &fm, 10.0 - ttg, 10.0, &mut k2)

@@ -7,7 +7,7 @@
 mod regulator_common;
 
 use controller::control::health::{gramian_reciprocal_condition, Margins};
-use controller::finite_time::FiniteTimeWorkspace;
+use controller::finite_time::{FiniteTimeWorkspace, Problem};
 use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
 use controller::regulator::{Law, Mode};
 use nalgebra::{Const, SMatrix, SVector};
@@ -37,17 +37,17 @@ fn finite_time_e<const NX: usize, const NU: usize, const NH: usize>(
         .unwrap();
     let mut ft = FiniteTimeWorkspace::<NX>::new();
     let cl = care.current_closed_loop_minus().unwrap();
-    ft.kappa_factored(
-        cl,
-        care.g_matrix(),
-        care.antistabilizing(),
-        &(q * 20.0),
-        9.0,
-        10.0,
-    )
-    .unwrap();
+    let f = q * 20.0;
+    let problem = Problem {
+        closed_loop: cl,
+        g: care.g_matrix(),
+        k_minus: care.antistabilizing(),
+        f: &f,
+        tf: 10.0,
+    };
+    ft.kappa_factored(&problem, 9.0).unwrap();
     Solve {
-        e_schur: ft.e_schur,
+        e_schur: ft.flight().e_schur,
         k_plus,
         k_minus: *care.antistabilizing(),
     }

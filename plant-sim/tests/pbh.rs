@@ -7,7 +7,7 @@
 
 use controller::control::health::gramian_reciprocal_condition;
 use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
-use controller::finite_time::FiniteTimeWorkspace;
+use controller::finite_time::{FiniteTimeWorkspace, Problem};
 use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
 use controller::models::SMS20;
 use controller::Data;
@@ -183,16 +183,18 @@ fn controller_gramian_margin(a: &SMatrix<f64, 2, 2>, b: &SMatrix<f64, 2, 2>) -> 
     care.solve_warm_antistabilizing(a, b, &q, &r, &opts)
         .unwrap();
     let mut ft = FiniteTimeWorkspace::<2>::new();
-    ft.kappa_factored(
-        care.current_closed_loop_minus().unwrap(),
-        care.g_matrix(),
-        care.antistabilizing(),
-        &SVector::repeat(20.0),
-        9.0,
-        10.0,
+    let problem = Problem {
+        closed_loop: care.current_closed_loop_minus().unwrap(),
+        g: care.g_matrix(),
+        k_minus: care.antistabilizing(),
+        f: &SVector::repeat(20.0),
+        tf: 10.0,
+    };
+    ft.kappa_factored(&problem, 9.0).unwrap();
+    gramian_reciprocal_condition(
+        &mut CholeskyWorkspace::new(Const::<2>),
+        &ft.flight().e_schur,
     )
-    .unwrap();
-    gramian_reciprocal_condition(&mut CholeskyWorkspace::new(Const::<2>), &ft.e_schur)
 }
 
 /// A coupled pair whose second input fades (B = [[1, 0], [0.5, eps]] on a coupled A): the

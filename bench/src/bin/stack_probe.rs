@@ -25,7 +25,7 @@
 use bench::rig;
 
 use controller::dynamics::sdc::Sdc;
-use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
+use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace, Problem};
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
 };
@@ -358,8 +358,14 @@ fn stage_probes(
     stages.push((
         "finite-time gain (factored)",
         probe_fn(&mut || {
-            fin.gain_factored(cl, gm, km, &cfg.f, t, scen.tf, &mut k)
-                .unwrap();
+            let problem = Problem {
+                closed_loop: cl,
+                g: gm,
+                k_minus: km,
+                f: &cfg.f,
+                tf: scen.tf,
+            };
+            fin.gain_factored(&problem, t, &mut k).unwrap();
         }),
     ));
     let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));

@@ -10,12 +10,13 @@
 //! CARE then holds no solution and its next solve runs cold).
 
 use crate::control::config::{Config, ConfigError, Law};
-use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
+use crate::control::finite_time::{FactoredFiniteTime, FiniteTimeReport, Problem};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{Margins, Mode, StepError};
 use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
+use crate::linalg::dense::{gemv, gemv_tr};
 use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
 use crate::multibody::data::Data;
 use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
@@ -328,16 +329,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn finite_time_gain(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
         let mut lent = self.care.lend();
         let cl = lent.closed_loop_minus.ok_or(NO_CLOSED_LOOP)?;
-        self.finite.gain_factored(
-            cl,
-            lent.g,
-            lent.k_minus,
-            &self.config.f,
-            t,
-            self.config.tf,
-            &mut self.k,
-            &mut lent.scratch,
-        )
+        let problem = Problem {
+            closed_loop: cl,
+            g: lent.g,
+            k_minus: lent.k_minus,
+            f: &self.config.f,
+            tf: self.config.tf,
+        };
+        self.finite
+            .gain_factored(&problem, t, &mut self.k, &mut lent.scratch)
     }
 
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line

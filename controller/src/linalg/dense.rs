@@ -5,7 +5,9 @@
 //! dimension. Safe code only: the slices are split with `chunks_exact`, so the inner loops
 //! carry no bounds checks.
 
-use nalgebra::{allocator::Allocator, ArrayStorage, DefaultAllocator, Dim, OMatrix, SMatrix};
+use nalgebra::{
+    allocator::Allocator, ArrayStorage, DefaultAllocator, Dim, OMatrix, SMatrix, SVector,
+};
 
 /// `sum_i a[i] b[i]` over the shorter length, with four independent partial sums (a serial
 /// floating-point sum is one dependent add per element; four chains let the adds overlap and
@@ -359,6 +361,28 @@ where
             s[i * n + j] = v;
         }
     }
+}
+
+/// `y = A x + beta y` (nalgebra's `gemv`). Not inlined: on the Cortex-A53 the unrolled 40 x 40
+/// products kept kilobytes of spills in the frame of the step's command path.
+#[inline(never)]
+pub(crate) fn gemv<const R: usize, const C: usize>(
+    y: &mut SVector<f64, R>,
+    a: &SMatrix<f64, R, C>,
+    x: &SVector<f64, C>,
+    beta: f64,
+) {
+    y.gemv(1.0, a, x, beta);
+}
+
+/// `y = A' x` (nalgebra's `gemv_tr`), not inlined for the same reason as [`gemv`].
+#[inline(never)]
+pub(crate) fn gemv_tr<const R: usize, const C: usize>(
+    y: &mut SVector<f64, C>,
+    a: &SMatrix<f64, R, C>,
+    x: &SVector<f64, R>,
+) {
+    y.gemv_tr(1.0, a, x, 0.0);
 }
 
 #[cfg(test)]

@@ -47,5 +47,3 @@ pub use norms::{norm1, norm_fro};
 pub(crate) use checks::check_finite;
 pub(crate) use dense::{filled, symmetrize};
 pub(crate) use norms::{fro_slice, sqrt};
-#[cfg(test)]
-pub(crate) use test_util::test_uniform;

@@ -481,7 +481,7 @@ fn table(paths: &[String]) -> Result<bool, String> {
 /// the `usize` index arrays only). The parts are `size_of` of the controller's public types;
 /// the buffers inside the solver workspaces are private fields, listed from their declared
 /// types (`controller/src/linalg/care/mod.rs`, `lyapunov.rs`, `expm.rs`,
-/// `controller/src/control/finite_time.rs`), with a
+/// `controller/src/control/finite_time/kappa.rs`), with a
 /// check that the listed buffers add up to the workspace's `size_of`.
 fn buffers() -> Result<bool, String> {
     use controller::control::gain::Gain;

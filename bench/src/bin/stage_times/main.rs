@@ -29,7 +29,7 @@ use controller::dynamics::fk::forward_kinematics;
 use controller::dynamics::mass_matrix::mass_matrix_rnea;
 use controller::dynamics::rnea::rnea;
 use controller::dynamics::sdc::sdc;
-use controller::finite_time::FiniteTimeWorkspace;
+use controller::finite_time::{FiniteTimeWorkspace, Problem};
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CarePath, CareWorkspace,
     ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
@@ -399,10 +399,14 @@ fn closed_loop_stages(
             "controller/finite_time_gain_factored",
             budget,
             || {
-                black_box(
-                    fin.gain_factored(black_box(cl), gm, km, &cfg.f, t, tf, &mut kt)
-                        .unwrap(),
-                );
+                let problem = Problem {
+                    closed_loop: black_box(cl),
+                    g: gm,
+                    k_minus: km,
+                    f: &cfg.f,
+                    tf,
+                };
+                black_box(fin.gain_factored(&problem, t, &mut kt).unwrap());
             },
         ));
     }
