@@ -13,7 +13,7 @@
 use controller::dynamics::sdc::{sdc, Sdc};
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CareWorkspace, ExpmWorkspace,
-    LyapunovForm, LyapunovWorkspace,
+    LyapunovForm, LyapunovWorkspace, Weight,
 };
 use controller::models::SMS20;
 use controller::regulator::Law;
@@ -107,8 +107,14 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
     let mid = &probs[steps / 2];
     g.bench_function("care_cold", |bch| {
         bch.iter(|| {
-            care.solve_cold(black_box(&mid.a), &mid.b, &q, &r, &opts)
-                .unwrap()
+            care.solve_cold(
+                black_box(&mid.a),
+                &mid.b,
+                Weight::dense(&q).unwrap(),
+                &r,
+                &opts,
+            )
+            .unwrap()
         })
     });
     g.bench_function("care_warm_antistabilizing", |bch| {
@@ -120,13 +126,25 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
                 &mut *ws,
                 |ws, k| {
                     ws.invalidate();
-                    ws.solve_warm_antistabilizing(&probs[k].a, &probs[k].b, &q, &r, &opts)
-                        .unwrap();
+                    ws.solve_warm_antistabilizing(
+                        &probs[k].a,
+                        &probs[k].b,
+                        Weight::dense(&q).unwrap(),
+                        &r,
+                        &opts,
+                    )
+                    .unwrap();
                 },
                 |ws, k| {
                     black_box(
-                        ws.solve_warm_antistabilizing(&probs[k].a, &probs[k].b, &q, &r, &opts)
-                            .unwrap(),
+                        ws.solve_warm_antistabilizing(
+                            &probs[k].a,
+                            &probs[k].b,
+                            Weight::dense(&q).unwrap(),
+                            &r,
+                            &opts,
+                        )
+                        .unwrap(),
                     );
                 },
             )
@@ -141,13 +159,25 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
                 &mut *ws,
                 |ws, k| {
                     ws.invalidate();
-                    ws.solve_warm(&probs[k].a, &probs[k].b, &q, &r, &opts)
-                        .unwrap();
+                    ws.solve_warm(
+                        &probs[k].a,
+                        &probs[k].b,
+                        Weight::dense(&q).unwrap(),
+                        &r,
+                        &opts,
+                    )
+                    .unwrap();
                 },
                 |ws, k| {
                     black_box(
-                        ws.solve_warm(&probs[k].a, &probs[k].b, &q, &r, &opts)
-                            .unwrap(),
+                        ws.solve_warm(
+                            &probs[k].a,
+                            &probs[k].b,
+                            Weight::dense(&q).unwrap(),
+                            &r,
+                            &opts,
+                        )
+                        .unwrap(),
                     );
                 },
             )
@@ -161,7 +191,7 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
 /// `tau` = t - tf.
 fn closed_loop_benches(g: &mut Group, care: &mut Care, mid: &Problem, w: &Weights, tau: f64) {
     let (q, r, opts) = (&w.q, &w.r, w.opts);
-    care.solve_warm_antistabilizing(&mid.a, &mid.b, &q, &r, &opts)
+    care.solve_warm_antistabilizing(&mid.a, &mid.b, Weight::dense(&q).unwrap(), &r, &opts)
         .unwrap();
     let s = Box::new(care.s_matrix());
     let acl = Box::new(*mid.a - *s * *care.antistabilizing());

@@ -6,7 +6,9 @@ mod common;
 
 use common::Rng;
 use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
-use controller::linalg::{lyapunov, CareOptions, CareWorkspace, LyapunovForm, LyapunovWorkspace};
+use controller::linalg::{
+    lyapunov, CareOptions, CareWorkspace, LyapunovForm, LyapunovWorkspace, Weight,
+};
 use controller::models::SMS20;
 use controller::Data;
 use nalgebra::{DMatrix, SMatrix, U20, U40, U80};
@@ -42,7 +44,13 @@ fn care_on_the_robot_sdc_at_random_states() {
         };
         sdc(&SMS20, &mut data, &mut out, &q, &qd, choice).unwrap();
         let rep = ws
-            .solve_cold(&out.a, &out.b, &q_w, &r_w, &CareOptions::default())
+            .solve_cold(
+                &out.a,
+                &out.b,
+                Weight::dense(&q_w).unwrap(),
+                &r_w,
+                &CareOptions::default(),
+            )
             .unwrap();
         assert!(
             rep.stabilizing.unwrap().residual <= 1e-10

@@ -11,7 +11,9 @@
 //!   `A - G K-` is anti-Hurwitz; where it is absent, the report gives the reason;
 //! - the solve is an error only where scipy has no stabilising solution either.
 mod linalg_common;
-use controller::linalg::{BalancedScratch, CareOptions, CareReport, CareWorkspace, LinalgError};
+use controller::linalg::{
+    BalancedScratch, CareOptions, CareReport, CareWorkspace, LinalgError, Weight,
+};
 use linalg_common::{load_json, mat, rel_diff};
 use nalgebra::{DMatrix, Dyn};
 use serde_json::Value;
@@ -133,6 +135,7 @@ fn solve_as_sms_sim_care(
     let opts = CareOptions::default();
     let (a, b, q, r) = (&case.a, &case.b, &case.q, &case.r);
     let mut scratch = BalancedScratch::new(Dyn(a.nrows()), Dyn(b.ncols()));
+    let q = Weight::dense(q)?;
     let mut rep = ws.solve_cold(a, b, q, r, &opts).or_else(|e| {
         ws.solve_cold_balanced(a, b, q, r, &opts, &mut scratch)
             .map_err(|_| e)

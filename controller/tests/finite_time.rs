@@ -7,7 +7,7 @@ mod regulator_common;
 
 use controller::dynamics::sdc::{sdc, Sdc};
 use controller::finite_time::{FiniteTimeWorkspace, Problem};
-use controller::linalg::{CareOptions, CareWorkspace, SchurForm};
+use controller::linalg::{CareOptions, CareWorkspace, SchurForm, Weight};
 use controller::models::SMS20;
 use controller::regulator::Law;
 use controller::Data;
@@ -86,7 +86,7 @@ fn closed_form_matches_backward_rk4_of_the_differential_riccati_equation() {
     let p = frozen();
     let opts = CareOptions::default();
     let mut care = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
-    care.solve_warm_antistabilizing(&p.a, &p.b, &p.q, &p.r, &opts)
+    care.solve_warm_antistabilizing(&p.a, &p.b, Weight::dense(&p.q).unwrap(), &p.r, &opts)
         .unwrap();
     let km = Box::new(*care.antistabilizing());
     let cl = care
@@ -144,9 +144,10 @@ fn terminal_value_and_infinite_horizon_limit() {
     let p = frozen();
     let opts = CareOptions::default();
     let mut care = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
-    care.solve_cold(&p.a, &p.b, &p.q, &p.r, &opts).unwrap();
+    care.solve_cold(&p.a, &p.b, Weight::dense(&p.q).unwrap(), &p.r, &opts)
+        .unwrap();
     let kp = Box::new(*care.stabilizing());
-    care.solve_warm_antistabilizing(&p.a, &p.b, &p.q, &p.r, &opts)
+    care.solve_warm_antistabilizing(&p.a, &p.b, Weight::dense(&p.q).unwrap(), &p.r, &opts)
         .unwrap();
     let km = Box::new(*care.antistabilizing());
     let cl = care.current_closed_loop_minus().unwrap();
@@ -183,7 +184,7 @@ fn schur_basis_path_equals_dense_reference() {
     let p = frozen();
     let opts = CareOptions::default();
     let mut care = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
-    care.solve_warm_antistabilizing(&p.a, &p.b, &p.q, &p.r, &opts)
+    care.solve_warm_antistabilizing(&p.a, &p.b, Weight::dense(&p.q).unwrap(), &p.r, &opts)
         .unwrap();
     let km = Box::new(*care.antistabilizing());
     let cl = care.current_closed_loop_minus().unwrap();

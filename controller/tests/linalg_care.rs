@@ -1,8 +1,8 @@
 //! Riccati solver: CAREX benchmarks and scipy references, both solutions, warm = cold, errors.
 mod linalg_common;
-use controller::linalg::{Accuracy, CareOptions, CarePath, CareWorkspace, LinalgError};
+use controller::linalg::{Accuracy, CareOptions, CarePath, CareWorkspace, LinalgError, Weight};
 use linalg_common::*;
-use nalgebra::{DMatrix, Dyn, SMatrix, U20, U40, U80};
+use nalgebra::{DMatrix, DVector, Dyn, SMatrix, U20, U40, U80};
 
 struct Sol {
     kp: DMatrix<f64>,
@@ -18,7 +18,7 @@ fn solve_dyn(
 ) -> Result<Sol, LinalgError> {
     let (n, m) = (a.nrows(), b.ncols());
     let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n))?;
-    let rep = ws.solve_cold(a, b, q, r, &CareOptions::default())?;
+    let rep = ws.solve_cold(a, b, Weight::dense(q)?, r, &CareOptions::default())?;
     Ok(Sol {
         kp: ws.stabilizing().clone(),
         km: ws.antistabilizing().clone(),
@@ -252,8 +252,12 @@ fn warm_path_equals_cold_path_on_a_robot_like_trajectory() {
                 }
             }
             let (af, bf) = (to_f(&a), to_fb(&b));
-            let rw = warm.solve_warm(&af, &bf, &qf, &rf, &opts).expect("warm");
-            let rc = cold.solve_cold(&af, &bf, &qf, &rf, &opts).expect("cold");
+            let rw = warm
+                .solve_warm(&af, &bf, Weight::dense(&qf).unwrap(), &rf, &opts)
+                .expect("warm");
+            let rc = cold
+                .solve_cold(&af, &bf, Weight::dense(&qf).unwrap(), &rf, &opts)
+                .expect("cold");
             if step == 0 {
                 assert_eq!(rw.path, CarePath::Cold, "no stored solution yet");
             } else {
@@ -301,11 +305,14 @@ fn warm_path_falls_back_when_the_problem_jumps() {
     let (a, b, q, r) = robot_like(4, &mut rng);
     let opts = CareOptions::default();
     let mut ws = CareWorkspace::new(Dyn(8), Dyn(4), Dyn(16)).unwrap();
-    ws.solve_warm(&a, &b, &q, &r, &opts).unwrap();
+    ws.solve_warm(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap();
     // A completely different problem: the previous solutions are useless as a start.
     let (a2, b2, q2, r2) = robot_like(4, &mut rng);
     let q2 = q2 * 100.0;
-    let rep = ws.solve_warm(&a2, &b2, &q2, &r2, &opts).unwrap();
+    let rep = ws
+        .solve_warm(&a2, &b2, Weight::dense(&q2).unwrap(), &r2, &opts)
+        .unwrap();
     assert_eq!(rep.path, CarePath::Cold);
     assert!(rep.fallback.is_some(), "{rep:?}");
     let sol = Sol {
@@ -316,7 +323,9 @@ fn warm_path_falls_back_when_the_problem_jumps() {
     check_properties("after fallback", &a2, &b2, &q2, &r2, &sol);
     // Small perturbation: the warm path is taken again.
     let a3 = &a2 * (1.0 + 1e-5);
-    let rep = ws.solve_warm(&a3, &b2, &q2, &r2, &opts).unwrap();
+    let rep = ws
+        .solve_warm(&a3, &b2, Weight::dense(&q2).unwrap(), &r2, &opts)
+        .unwrap();
     assert_eq!(rep.path, CarePath::Warm);
     assert!(rep.max_residual() <= 1e-10);
 }
@@ -333,7 +342,13 @@ fn fixed_size_equals_dyn() {
         let qf = Box::new(SMatrix::<f64, 40, 40>::from_column_slice(q.as_slice()));
         let rf = Box::new(SMatrix::<f64, 20, 20>::from_column_slice(r.as_slice()));
         let rep = ws
-            .solve_cold(&af, &bf, &qf, &rf, &CareOptions::default())
+            .solve_cold(
+                &af,
+                &bf,
+                Weight::dense(&qf).unwrap(),
+                &rf,
+                &CareOptions::default(),
+            )
             .unwrap();
         assert!(rep.max_residual() <= 1e-10);
         let kp = DMatrix::from_column_slice(40, 40, ws.stabilizing().as_slice());
@@ -351,75 +366,101 @@ fn errors_not_panics() {
     let r = DMatrix::identity(1, 1);
     let opts = CareOptions::default();
     let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
-    ws.solve_cold(&a, &b, &q, &r, &opts).unwrap();
+    ws.solve_cold(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap();
     for (i, j) in [(0, 0), (1, 0)] {
         for bad in [f64::NAN, f64::INFINITY] {
             let mut an = a.clone();
             an[(i, j)] = bad;
             assert!(matches!(
-                ws.solve_warm(&an, &b, &q, &r, &opts),
+                ws.solve_warm(&an, &b, Weight::dense(&q).unwrap(), &r, &opts),
                 Err(LinalgError::NonFinite { .. })
             ));
             let mut bn = b.clone();
             bn[(i, 0)] = bad;
             assert!(matches!(
-                ws.solve_warm(&a, &bn, &q, &r, &opts),
+                ws.solve_warm(&a, &bn, Weight::dense(&q).unwrap(), &r, &opts),
                 Err(LinalgError::NonFinite { .. })
             ));
             let mut qn = q.clone();
             qn[(i, j)] = bad;
-            assert!(ws.solve_warm(&a, &b, &qn, &r, &opts).is_err());
+            assert!(matches!(
+                Weight::dense(&qn),
+                Err(LinalgError::NonFinite { .. })
+            ));
         }
     }
     let rn = DMatrix::from_element(1, 1, f64::NAN);
     assert!(matches!(
-        ws.solve_cold(&a, &b, &q, &rn, &opts),
+        ws.solve_cold(&a, &b, Weight::dense(&q).unwrap(), &rn, &opts),
         Err(LinalgError::NonFinite { .. })
     ));
     // R not positive definite.
     let rneg = -DMatrix::<f64>::identity(1, 1);
     assert!(matches!(
-        ws.solve_cold(&a, &b, &q, &rneg, &opts),
+        ws.solve_cold(&a, &b, Weight::dense(&q).unwrap(), &rneg, &opts),
         Err(LinalgError::NotPositiveDefinite { .. })
     ));
     // Q not symmetric.
     let qu = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
     assert!(matches!(
-        ws.solve_cold(&a, &b, &qu, &r, &opts),
+        Weight::dense(&qu),
         Err(LinalgError::NotSymmetric { .. })
     ));
     // The workspace keeps the checks of the last accepted R (bit for bit): good weights solve
     // again after the rejected ones, and a bad R right after them is still rejected.
-    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
-    assert!(ws.solve_warm(&a, &b, &q, &r, &opts).is_ok());
+    assert!(ws
+        .solve_cold(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .is_ok());
+    assert!(ws
+        .solve_warm(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .is_ok());
     assert!(matches!(
-        ws.solve_warm(&a, &b, &q, &rneg, &opts),
+        ws.solve_warm(&a, &b, Weight::dense(&q).unwrap(), &rneg, &opts),
         Err(LinalgError::NotPositiveDefinite { .. })
     ));
     let mut q_nan = q.clone();
     q_nan[(1, 1)] = f64::NAN;
-    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
     assert!(matches!(
-        ws.solve_warm(&a, &b, &q_nan, &r, &opts),
+        Weight::dense(&q_nan),
         Err(LinalgError::NonFinite { .. })
     ));
-    // Q is checked on every call (the workspace keeps only R's checks): an asymmetric Q with
-    // the R already checked is refused.
-    assert!(ws.solve_cold(&a, &b, &q, &r, &opts).is_ok());
+    // Q is checked once, where its Weight is made; a diagonal is checked for finite, >= 0
+    // entries and the error names the first that is not.
+    let d = DVector::from_vec(vec![1.0, 2.0]);
+    for (bad, index) in [(-1.0, 0), (f64::NAN, 1)] {
+        let mut dn = d.clone();
+        dn[index] = bad;
+        match Weight::diagonal(&dn) {
+            Err(LinalgError::NotPositiveDefinite { index: i, .. }) => assert_eq!(i, index),
+            Err(LinalgError::NonFinite { .. }) => assert!(bad.is_nan()),
+            other => panic!("diagonal {dn:?}: {:?}", other.map(|w| w.dim())),
+        }
+    }
+    // A weight of the wrong size is refused by the call.
+    let q3 = DMatrix::<f64>::identity(3, 3);
     assert!(matches!(
-        ws.solve_warm(&a, &b, &qu, &r, &opts),
-        Err(LinalgError::NotSymmetric { .. })
+        ws.solve_warm(&a, &b, Weight::dense(&q3).unwrap(), &r, &opts),
+        Err(LinalgError::DimensionMismatch { .. })
     ));
     // Wrong shapes.
     assert!(matches!(
-        ws.solve_cold(&a, &DMatrix::zeros(3, 1), &q, &r, &opts),
+        ws.solve_cold(
+            &a,
+            &DMatrix::zeros(3, 1),
+            Weight::dense(&q).unwrap(),
+            &r,
+            &opts
+        ),
         Err(LinalgError::DimensionMismatch { .. })
     ));
     assert!(CareWorkspace::new(Dyn(2), Dyn(1), Dyn(3)).is_err());
     // No stabilising solution: B = 0 with an unstable A (not stabilisable).
     let au = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]);
     let bz = DMatrix::zeros(2, 1);
-    let e = ws.solve_cold(&au, &bz, &q, &r, &opts).unwrap_err();
+    let e = ws
+        .solve_cold(&au, &bz, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap_err();
     assert!(
         matches!(
             e,
@@ -432,12 +473,20 @@ fn errors_not_panics() {
     // Hamiltonian eigenvalues on the imaginary axis: A = [[0, 1], [-1, 0]], Q = 0, B = 0.
     let ar = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
     let e = ws
-        .solve_cold(&ar, &bz, &DMatrix::zeros(2, 2), &r, &opts)
+        .solve_cold(
+            &ar,
+            &bz,
+            Weight::dense(&DMatrix::zeros(2, 2)).unwrap(),
+            &r,
+            &opts,
+        )
         .unwrap_err();
     println!("imaginary-axis Hamiltonian: {e}");
     // After an error the workspace holds no solution; the next warm call runs cold.
     assert!(!ws.has_solution());
-    let rep = ws.solve_warm(&a, &b, &q, &r, &opts).unwrap();
+    let rep = ws
+        .solve_warm(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap();
     assert_eq!(rep.path, CarePath::Cold);
     assert!(rep.fallback.is_none());
 }
@@ -463,9 +512,17 @@ fn structured_residual_equals_generic() {
         let opts = CareOptions::default();
         let mut ws = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
         let mut ws2 = Box::new(CareWorkspace::<U40, U20, U80>::new(U40, U20, U80).unwrap());
-        let rep = ws.solve_cold(&f(&a), &fb(&b), &f(&q), &rf, &opts).unwrap();
+        let rep = ws
+            .solve_cold(&f(&a), &fb(&b), Weight::dense(&f(&q)).unwrap(), &rf, &opts)
+            .unwrap();
         let rep2 = ws2
-            .solve_cold(&f(&a2), &fb(&b2), &f(&q2), &rf, &opts)
+            .solve_cold(
+                &f(&a2),
+                &fb(&b2),
+                Weight::dense(&f(&q2)).unwrap(),
+                &rf,
+                &opts,
+            )
             .unwrap();
         assert!(rep.max_residual() <= 1e-10 && rep2.max_residual() <= 1e-10);
         for (k, k2) in [
@@ -481,7 +538,9 @@ fn structured_residual_equals_generic() {
         let kp = DMatrix::from_column_slice(40, 40, ws.stabilizing().as_slice());
         let e = rng.matrix(40, 40, 1.0);
         let kpert = &kp + (&e + e.transpose()) * (1e-4 * kp.norm() / e.norm());
-        let r1 = ws.relative_residual(&f(&a), &f(&q), &f(&kpert)).unwrap();
+        let r1 = ws
+            .relative_residual(&f(&a), Weight::dense(&f(&q)).unwrap(), &f(&kpert))
+            .unwrap();
         let r0 = residual(&a, &b, &q, &r, &kpert);
         assert!(r0 > 1e-8, "perturbation too small: {r0:e}");
         assert!(
@@ -490,7 +549,11 @@ fn structured_residual_equals_generic() {
         );
         // Same for the generic path (flipped problem).
         let r2 = ws2
-            .relative_residual(&f(&a2), &f(&q2), &f(&(&p * &kpert * &p)))
+            .relative_residual(
+                &f(&a2),
+                Weight::dense(&f(&q2)).unwrap(),
+                &f(&(&p * &kpert * &p)),
+            )
             .unwrap();
         assert!(
             (r2 - r0).abs() <= 1e-10 * r0,
@@ -519,7 +582,7 @@ fn warm_start_extrapolation_is_exact_for_a_polynomial_path() {
         let al = alpha(step as f64);
         let (q, r) = (&q0 * al, &r0 * al);
         let rep = ws
-            .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+            .solve_warm_antistabilizing(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
             .unwrap();
         let one = rep.antistabilizing.unwrap();
         assert!(one.residual <= opts.accept, "step {step}: {rep:?}");
@@ -553,7 +616,7 @@ fn a_report_holds_exactly_the_solutions_the_call_computed() {
     let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
     // A warm call with nothing stored runs the cold method without a fallback.
     let cold = ws
-        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .solve_warm_antistabilizing(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
         .unwrap();
     assert_eq!(cold.path, CarePath::Cold);
     assert!(cold.fallback.is_none(), "{cold:?}");
@@ -564,7 +627,7 @@ fn a_report_holds_exactly_the_solutions_the_call_computed() {
     assert!(rel_diff(ws.stabilizing(), &kp_true) < 1e-13);
     // The same data again: warm, K- only.
     let warm = ws
-        .solve_warm_antistabilizing(&a, &b, &q, &r, &opts)
+        .solve_warm_antistabilizing(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
         .unwrap();
     assert_eq!(warm.path, CarePath::Warm);
     assert!(warm.stabilizing.is_none(), "{warm:?}");
@@ -575,7 +638,9 @@ fn a_report_holds_exactly_the_solutions_the_call_computed() {
     assert!(m.closed_loop_real_part > 0.0, "{m:?}");
     assert!(ws.current_closed_loop_minus().is_some());
     // K+ only.
-    let warm = ws.solve_warm_stabilizing(&a, &b, &q, &r, &opts).unwrap();
+    let warm = ws
+        .solve_warm_stabilizing(&a, &b, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap();
     assert!(warm.antistabilizing.is_none(), "{warm:?}");
     let p = warm.stabilizing.unwrap();
     assert!(p.closed_loop_real_part < 0.0, "{p:?}");
@@ -755,7 +820,13 @@ fn missing_antistabilizing_solution_is_reported_with_its_reason() {
         // The finite-time law's solve (K- alone) gets the absence as its error.
         let (n, m) = (a.nrows(), b.ncols());
         let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
-        let e = ws.solve_warm_antistabilizing(&a, &b, &q, &r, &CareOptions::default());
+        let e = ws.solve_warm_antistabilizing(
+            &a,
+            &b,
+            Weight::dense(&q).unwrap(),
+            &r,
+            &CareOptions::default(),
+        );
         assert!(
             matches!(e, Err(LinalgError::NoAntiStabilizingSolution { .. })),
             "{name}: {e:?}"
@@ -763,7 +834,13 @@ fn missing_antistabilizing_solution_is_reported_with_its_reason() {
         // K+ alone is delivered, repeatedly (the warm start is dropped, each call is cold).
         for _ in 0..2 {
             let rep = ws
-                .solve_warm_stabilizing(&a, &b, &q, &r, &CareOptions::default())
+                .solve_warm_stabilizing(
+                    &a,
+                    &b,
+                    Weight::dense(&q).unwrap(),
+                    &r,
+                    &CareOptions::default(),
+                )
                 .unwrap();
             assert_eq!(rep.path, CarePath::Cold, "{name}");
             assert!(
@@ -787,7 +864,9 @@ fn acceptance_level_returns_a_flagged_solution_or_an_error() {
         ..CareOptions::default()
     };
     let mut ws = CareWorkspace::new(Dyn(2), Dyn(1), Dyn(4)).unwrap();
-    let rep = ws.solve_cold(&a, &b, &q, &r, &strict).unwrap();
+    let rep = ws
+        .solve_cold(&a, &b, Weight::dense(&q).unwrap(), &r, &strict)
+        .unwrap();
     let plus = rep.stabilizing.unwrap();
     assert_eq!(plus.accuracy, Accuracy::Accepted);
     let rp = residual(&a, &b, &q, &r, ws.stabilizing());
@@ -795,13 +874,88 @@ fn acceptance_level_returns_a_flagged_solution_or_an_error() {
     assert!((plus.residual - rp).abs() <= 0.1 * rp + 1e-16);
     // The default options converge on the same problem.
     let rep = ws
-        .solve_cold(&a, &b, &q, &r, &CareOptions::default())
+        .solve_cold(
+            &a,
+            &b,
+            Weight::dense(&q).unwrap(),
+            &r,
+            &CareOptions::default(),
+        )
         .unwrap();
     assert_eq!(rep.stabilizing.unwrap().accuracy, Accuracy::Converged);
     let stricter = CareOptions {
         usable: 0.0,
         ..strict
     };
-    let e = ws.solve_cold(&a, &b, &q, &r, &stricter);
+    let e = ws.solve_cold(&a, &b, Weight::dense(&q).unwrap(), &r, &stricter);
     assert!(matches!(e, Err(LinalgError::NoConvergence { .. })), "{e:?}");
+}
+
+/// The bits of a matrix, for exact comparisons.
+fn bits(m: &DMatrix<f64>) -> Vec<u64> {
+    m.iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn diagonal_weight_solves_bit_for_bit_as_its_dense_matrix() {
+    // The flight path passes Q as its diagonal (no dense copy): every figure of the solve must
+    // be the dense matrix's, bit for bit (cold, warm, single-branch warm; the SDC structure of
+    // robot_like and a general A; n = 2 mod 4 and 0 mod 4, where the Frobenius norm's partial
+    // sums fall differently).
+    let mut rng = Rng::new(0x5eed);
+    for m in [1, 2, 3, 4, 5] {
+        let (a0, b0, q, r) = robot_like(m, &mut rng);
+        let n = 2 * m;
+        let general = (&a0 + rng.matrix(n, n, 0.2), &b0 + rng.matrix(n, m, 0.2));
+        for (what, a0, b) in [
+            ("sdc", a0.clone(), b0.clone()),
+            ("general", general.0, general.1),
+        ] {
+            let d = q.diagonal();
+            let (wd, wq) = (Weight::diagonal(&d).unwrap(), Weight::dense(&q).unwrap());
+            let opts = CareOptions::default();
+            let mut by_diag = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
+            let mut by_dense = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).unwrap();
+            for step in 0..4 {
+                let a = &a0 * (1.0 + 1e-4 * step as f64);
+                let (rd, rq) = match step {
+                    0 => (
+                        by_diag.solve_cold(&a, &b, wd, &r, &opts),
+                        by_dense.solve_cold(&a, &b, wq, &r, &opts),
+                    ),
+                    1 => (
+                        by_diag.solve_warm(&a, &b, wd, &r, &opts),
+                        by_dense.solve_warm(&a, &b, wq, &r, &opts),
+                    ),
+                    2 => (
+                        by_diag.solve_warm_antistabilizing(&a, &b, wd, &r, &opts),
+                        by_dense.solve_warm_antistabilizing(&a, &b, wq, &r, &opts),
+                    ),
+                    _ => (
+                        by_diag.solve_warm_stabilizing(&a, &b, wd, &r, &opts),
+                        by_dense.solve_warm_stabilizing(&a, &b, wq, &r, &opts),
+                    ),
+                };
+                let at = format!("{what} n = {n}, step {step}");
+                assert_eq!(format!("{rd:?}"), format!("{rq:?}"), "{at}");
+                assert!(rd.is_ok(), "{at}: {rd:?}");
+                assert_eq!(
+                    bits(by_diag.stabilizing()),
+                    bits(by_dense.stabilizing()),
+                    "{at}"
+                );
+                assert_eq!(
+                    bits(by_diag.antistabilizing()),
+                    bits(by_dense.antistabilizing()),
+                    "{at}"
+                );
+                let k = by_diag.stabilizing().clone();
+                let (ed, eq) = (
+                    by_diag.relative_residual(&a, wd, &k).unwrap(),
+                    by_dense.relative_residual(&a, wq, &k).unwrap(),
+                );
+                assert_eq!(ed.to_bits(), eq.to_bits(), "{at}");
+            }
+        }
+    }
 }

@@ -8,7 +8,7 @@ mod regulator_common;
 
 use controller::control::health::{gramian_reciprocal_condition, Margins};
 use controller::finite_time::{FiniteTimeWorkspace, Problem};
-use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
+use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace, Weight};
 use controller::regulator::{Law, Mode};
 use nalgebra::{Const, SMatrix, SVector};
 use regulator_common::{paper_config, paper_controller, paper_trajectory};
@@ -31,9 +31,10 @@ fn finite_time_e<const NX: usize, const NU: usize, const NH: usize>(
     let mut care = CareWorkspace::new(Const::<NX>, Const::<NU>, Const::<NH>).unwrap();
     let (qm, rm) = (SMatrix::from_diagonal(q), SMatrix::from_diagonal(r));
     let opts = CareOptions::default();
-    care.solve_cold(a, b, &qm, &rm, &opts).unwrap();
+    care.solve_cold(a, b, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
     let k_plus = *care.stabilizing();
-    care.solve_warm_antistabilizing(a, b, &qm, &rm, &opts)
+    care.solve_warm_antistabilizing(a, b, Weight::dense(&qm).unwrap(), &rm, &opts)
         .unwrap();
     let mut ft = FiniteTimeWorkspace::<NX>::new();
     let cl = care.current_closed_loop_minus().unwrap();

@@ -9,7 +9,7 @@ use controller::control::gain::{Gain, Stamp};
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::{GainHandover, Read};
 use controller::dynamics::sdc::{sdc, Sdc};
-use controller::linalg::{CareOptions, CarePath, CareWorkspace};
+use controller::linalg::{CareOptions, CarePath, CareWorkspace, Weight};
 use controller::models::SMS20;
 use controller::regulator::{GainSource, Law, Mode, StepError};
 use controller::{CheckedState, Data, State};
@@ -221,7 +221,13 @@ fn a_stale_gain_falls_back_to_the_arming_lqr_gain() {
     let qm = SMatrix::<f64, 40, 40>::from_diagonal(&cfg.q);
     let rm = SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r);
     let rep = care
-        .solve_cold(&sd.a, &sd.b, &qm, &rm, &CareOptions::default())
+        .solve_cold(
+            &sd.a,
+            &sd.b,
+            Weight::dense(&qm).unwrap(),
+            &rm,
+            &CareOptions::default(),
+        )
         .unwrap();
     assert_eq!(rep.path, CarePath::Cold);
     let x_lqr = independent_gain(&sd.b, care.stabilizing());

@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 505080
+#define SMS20_CONTROLLER_SIZE 492280
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 503656
+#define SMS20_CONTROLLER_SIZE 490856
 #endif
 
 // Alignment in bytes the slot must have.
@@ -160,12 +160,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 518440
+#define SMS20_TWO_TASK_SIZE 505640
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one; checked against `size_of` at compile time.
-#define SMS20_TWO_TASK_SIZE 517016
+#define SMS20_TWO_TASK_SIZE 504216
 #endif
 
 // Alignment in bytes the two-task slot must have.

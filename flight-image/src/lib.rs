@@ -33,10 +33,10 @@ pub const SMS20_STATES: usize = 40;
 /// Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 /// `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_CONTROLLER_SIZE: usize = 505080;
+pub const SMS20_CONTROLLER_SIZE: usize = 492280;
 /// ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_CONTROLLER_SIZE: usize = 503656;
+pub const SMS20_CONTROLLER_SIZE: usize = 490856;
 /// Alignment in bytes the slot must have.
 pub const SMS20_CONTROLLER_ALIGN: usize = 8;
 

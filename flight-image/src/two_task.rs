@@ -50,10 +50,10 @@ struct CommandPart {
 /// Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 /// on a 64-bit target ...
 #[cfg(target_pointer_width = "64")]
-pub const SMS20_TWO_TASK_SIZE: usize = 518440;
+pub const SMS20_TWO_TASK_SIZE: usize = 505640;
 /// ... and on a 32-bit one; checked against `size_of` at compile time.
 #[cfg(target_pointer_width = "32")]
-pub const SMS20_TWO_TASK_SIZE: usize = 517016;
+pub const SMS20_TWO_TASK_SIZE: usize = 504216;
 /// Alignment in bytes the two-task slot must have.
 pub const SMS20_TWO_TASK_ALIGN: usize = 8;
 

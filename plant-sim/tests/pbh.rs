@@ -8,7 +8,7 @@
 use controller::control::health::gramian_reciprocal_condition;
 use controller::dynamics::sdc::{sdc, CoriolisChoice, Sdc};
 use controller::finite_time::{FiniteTimeWorkspace, Problem};
-use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
+use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace, Weight};
 use controller::models::SMS20;
 use controller::Data;
 use nalgebra::{Complex, Const, DMatrix, DVector, SMatrix, SVector};
@@ -179,8 +179,9 @@ fn controller_gramian_margin(a: &SMatrix<f64, 2, 2>, b: &SMatrix<f64, 2, 2>) -> 
         SMatrix::<f64, 2, 2>::identity(),
     );
     let opts = CareOptions::default();
-    care.solve_cold(a, b, &q, &r, &opts).unwrap();
-    care.solve_warm_antistabilizing(a, b, &q, &r, &opts)
+    care.solve_cold(a, b, Weight::dense(&q).unwrap(), &r, &opts)
+        .unwrap();
+    care.solve_warm_antistabilizing(a, b, Weight::dense(&q).unwrap(), &r, &opts)
         .unwrap();
     let mut ft = FiniteTimeWorkspace::<2>::new();
     let problem = Problem {

@@ -28,6 +28,7 @@ use controller::dynamics::sdc::Sdc;
 use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace, Problem};
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
+    Weight,
 };
 use controller::multibody::data::Data;
 use controller::multibody::model::Model;
@@ -339,15 +340,22 @@ fn stage_probes(
     stages.push((
         "CARE cold (sign function, both solutions)",
         probe_fn(&mut || {
-            care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care).unwrap();
+            care.solve_cold(&sd.a, &sd.b, Weight::dense(&qm).unwrap(), &rm, &cfg.care)
+                .unwrap();
         }),
     ));
     controller::dynamics::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis).unwrap();
     stages.push((
         "CARE warm K- (1 ms drift)",
         probe_fn(&mut || {
-            care.solve_warm_antistabilizing(&sd.a, &sd.b, &qm, &rm, &cfg.care)
-                .unwrap();
+            care.solve_warm_antistabilizing(
+                &sd.a,
+                &sd.b,
+                Weight::dense(&qm).unwrap(),
+                &rm,
+                &cfg.care,
+            )
+            .unwrap();
         }),
     ));
     let cl = care

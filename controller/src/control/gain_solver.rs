@@ -17,7 +17,7 @@ use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
 use crate::linalg::dense::{gemv, gemv_tr};
-use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError, Weight};
 use crate::multibody::data::Data;
 use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use nalgebra::{Const, SMatrix, SVector};
@@ -108,13 +108,13 @@ pub struct SolveReport {
 pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     /// The robot ([`Robot::Unset`] until [`Self::configure`] succeeds).
     model: Robot<N>,
-    /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
+    /// Private: `rm` is cached from it, and Q is taken as checked from it ([`Self::config`]
+    /// reads it).
     config: Config<N, NX>,
     pub data: Data<N>,
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
     finite: FactoredFiniteTime<NX>,
-    qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
     /// Riccati matrix K of the last successful solve, as `solution` says.
     k: SMatrix<f64, NX, NX>,
@@ -154,7 +154,6 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             sdc: Sdc::ZEROED,
             care: CareWorkspace::ZEROED,
             finite: FactoredFiniteTime::ZEROED,
-            qm: filled(0.0),
             rm: filled(0.0),
             k: filled(0.0),
             solution: Solution::None,
@@ -178,10 +177,6 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.data.reset();
         self.sdc.set_constant_blocks();
         self.finite.set_expm_options();
-        self.qm.fill(0.0);
-        for i in 0..NX {
-            self.qm[(i, i)] = config.q[i];
-        }
         self.rm.fill(0.0);
         for i in 0..N {
             self.rm[(i, i)] = config.r[i];
@@ -206,8 +201,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.reset();
     }
 
-    /// The configuration the solver was built with (fixed: the weight matrices are cached from
-    /// it).
+    /// The configuration the solver was built with (fixed: R's matrix is cached from it, and
+    /// Q is taken from it as checked).
     pub fn config(&self) -> &Config<N, NX> {
         &self.config
     }
@@ -374,21 +369,22 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         }
     }
 
-    /// One CARE solve on this step's SDC pair and the weights.
+    /// One CARE solve on this step's SDC pair and the weights (Q the configuration's
+    /// diagonal, checked by [`Self::configure`]).
     fn solve_care(&mut self, which: CareSolve) -> Result<CareReport, StepError> {
         let Self {
             care,
             sdc,
-            qm,
             rm,
             config,
             ..
         } = self;
         let (a, b, opts) = (&sdc.a, &sdc.b, &config.care);
+        let q = Weight::configured_diagonal(&config.q);
         match which {
-            CareSolve::Cold => care.solve_cold(a, b, qm, rm, opts),
-            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, qm, rm, opts),
-            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, qm, rm, opts),
+            CareSolve::Cold => care.solve_cold(a, b, q, rm, opts),
+            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, q, rm, opts),
+            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, q, rm, opts),
         }
         .map_err(StepError::Solver)
     }

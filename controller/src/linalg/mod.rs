@@ -31,7 +31,7 @@ mod test_util;
 
 pub use care::{
     Accuracy, BalancedScratch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace,
-    Lent, SolutionReport, LENT_BLOCKS,
+    Lent, SolutionReport, Weight, LENT_BLOCKS,
 };
 pub use checks::all_finite;
 pub use cholesky::{CholeskyWorkspace, PivotRange};

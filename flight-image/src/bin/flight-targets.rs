@@ -524,11 +524,11 @@ fn buffers() -> Result<bool, String> {
         println!("| {name} | | {b} |");
     }
     let gain = size_of::<Gain<20, 40>>();
-    println!("| Controller, the rest | Q, R, K (40x40, 20x20, 40x40); gains: the solver's 2 and its LQR design, the command law's 2 and its fallback (6 x Gain<20, 40> of {gain} B: X 20x40, x_ref, stamp); u; flags | {} |", total - listed);
+    println!("| Controller, the rest | R, K (20x20, 40x40; Q is the configuration's diagonal); gains: the solver's 2 and its LQR design, the command law's 2 and its fallback (6 x Gain<20, 40> of {gain} B: X 20x40, x_ref, stamp); u; flags | {} |", total - listed);
     println!("| **Sms20Controller** | | **{total}** |");
     let usz = size_of::<usize>();
     let groups: [(&str, &str, usize, usize); 4] = [
-        ("CareWorkspace<40, 20, 80>", "branches K+ and K- (2 x 40x40); g, gt (2 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor; Q is checked every call, not kept); balance_d (40: the cold start's balancing)", 2 * m40 + 2 * m40x20 + 2 * m20 + 40 * 8, 0),
+        ("CareWorkspace<40, 20, 80>", "branches K+ and K- (2 x 40x40); g, gt (2 x 40x20); weights.r, weights.l (2 x 20x20: the checked R, its Cholesky factor; Q is the caller's Weight, checked when made, not kept); balance_d (40: the cold start's balancing)", 2 * m40 + 2 * m40x20 + 2 * m20 + 40 * 8, 0),
         ("CareWorkspace<40, 20, 80>", "the closed loop of the last factored branch (1 SchurForm<40>: the warm Schur form, no scratch of its own)", schur, 0),
         ("CareWorkspace<40, 20, 80>", "z, zlu, zinv (3 x 80x80: the cold path's sign function; outside it the call's 40x40 scratch: S, T3, Res, Delta, T1, T2, K G, (K G)', the closed loop's Schur work, W and product; between calls the finite-time gain's 12 blocks); hpiv (80 usize)", 3 * m80 + 80 * usz, 0),
         ("CareWorkspace<40, 20, 80>", "history (6 symmetric 40x40 as lower triangles: 3 x 40x40 + 3 x 40)", 3 * m40 + 3 * 40 * 8, size_of::<Care>()),

@@ -7,7 +7,9 @@
 //! which one answered (`"original"` or `"balanced"`). K+ then gets one Newton step on the
 //! compensated residual (`CareWorkspace::refine_stabilizing_precise`), kept where it pays.
 
-use controller::linalg::{Accuracy, BalancedScratch, CareOptions, CareWorkspace, SolutionReport};
+use controller::linalg::{
+    Accuracy, BalancedScratch, CareOptions, CareWorkspace, SolutionReport, Weight,
+};
 use nalgebra::{DMatrix, Dyn};
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -71,17 +73,18 @@ pub fn solve(input: &str) -> Result<Value, String> {
     let b = matrix("B", &p.B, n, m)?;
     let q = matrix("Q", &p.Q, n, n)?;
     let r = matrix("R", &p.R, m, m)?;
+    let q = Weight::dense(&q).map_err(|e| e.to_string())?;
     let mut ws = CareWorkspace::new(Dyn(n), Dyn(m), Dyn(2 * n)).map_err(|e| e.to_string())?;
     let opts = CareOptions::default();
     // The flown solver first, so that its answer is the one reported wherever it has one; the
     // balanced coordinates only where it fails (badly scaled data, CAREX 4.4), reporting the
     // first error when both fail.
     let mut scratch = BalancedScratch::new(Dyn(n), Dyn(m));
-    let (mut rep, coordinates) = match ws.solve_cold(&a, &b, &q, &r, &opts) {
+    let (mut rep, coordinates) = match ws.solve_cold(&a, &b, q, &r, &opts) {
         Ok(rep) => (rep, "original"),
         Err(e) => {
             let rep = ws
-                .solve_cold_balanced(&a, &b, &q, &r, &opts, &mut scratch)
+                .solve_cold_balanced(&a, &b, q, &r, &opts, &mut scratch)
                 .map_err(|_| e.to_string())?;
             (rep, "balanced")
         }
@@ -90,7 +93,7 @@ pub fn solve(input: &str) -> Result<Value, String> {
     // (CAREX 2.4: a closed-loop eigenvalue at -1.4e-7 turns the residual's rounding into error).
     if let Some(plus) = rep.stabilizing {
         rep.stabilizing = Some(
-            ws.refine_stabilizing_precise(plus, &a, &q, &opts, &mut scratch)
+            ws.refine_stabilizing_precise(plus, &a, q, &opts, &mut scratch)
                 .map_err(|e| e.to_string())?,
         );
     }

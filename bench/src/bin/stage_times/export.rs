@@ -70,7 +70,7 @@ fn problem_at(
     let qm = Box::new(M40::from_diagonal(&cfg.q));
     let rm = Box::new(SMatrix::<f64, 20, 20>::from_diagonal(&cfg.r));
     let mut care = Box::new(CareWorkspace::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
-    care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care)
+    care.solve_cold(&sd.a, &sd.b, Weight::dense(&qm).unwrap(), &rm, &cfg.care)
         .expect("cold CARE");
     let mut acl = Box::new(sd.a);
     acl.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);

@@ -32,7 +32,7 @@ use controller::dynamics::sdc::sdc;
 use controller::finite_time::{FiniteTimeWorkspace, Problem};
 use controller::linalg::{
     expm_quasi_triangular, expm_scaled, lyapunov, CareOptions, CarePath, CareWorkspace,
-    ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
+    ExpmWorkspace, LyapunovForm, LyapunovWorkspace, Weight,
 };
 use controller::models::SMS20;
 use controller::regulator::Health;
@@ -265,7 +265,7 @@ fn solver_stages(b: &BenchState, stats: &mut Vec<Stat>) -> SolverFacts {
     let (a2, b2) = (Box::new(sd.a), Box::new(sd.b));
     let mut care = Box::new(CareWorkspace::new(Const::<40>, Const::<20>, Const::<80>).unwrap());
     let cold_rep = care
-        .solve_cold(&a1, &b1, &qm, &rm, &opts)
+        .solve_cold(&a1, &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
         .expect("cold CARE at the benchmark state");
     eprintln!(
         "cold CARE: sign iterations {}, residuals K+ {:.2e} K- {:.2e}",
@@ -277,14 +277,15 @@ fn solver_stages(b: &BenchState, stats: &mut Vec<Stat>) -> SolverFacts {
     let s_mat = Box::new(care.s_matrix());
     stats.push(measure("controller/care_cold", budget, || {
         black_box(
-            care.solve_cold(black_box(&a1), &b1, &qm, &rm, &opts)
+            care.solve_cold(black_box(&a1), &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
                 .unwrap(),
         );
     }));
     // Warm: alternate x' and x, each solve starting from the other's solution.
     let mut warm_counts = [0usize; 3]; // [calls, warm without fallback, fallback]
     let mut flip = false;
-    care.solve_cold(&a1, &b1, &qm, &rm, &opts).unwrap();
+    care.solve_cold(&a1, &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
     // x and x' alternate: no trajectory to extrapolate along, each solve starts from the
     // other's solution (the trajectory/ stages below extrapolate along consecutive states).
     let alt_opts = CareOptions {
@@ -298,19 +299,28 @@ fn solver_stages(b: &BenchState, stats: &mut Vec<Stat>) -> SolverFacts {
             flip = !flip;
             let (a, b) = if flip { (&a2, &b2) } else { (&a1, &b1) };
             let rep = care
-                .solve_warm_antistabilizing(black_box(a), b, &qm, &rm, &alt_opts)
+                .solve_warm_antistabilizing(
+                    black_box(a),
+                    b,
+                    Weight::dense(&qm).unwrap(),
+                    &rm,
+                    &alt_opts,
+                )
                 .unwrap();
             count(rep, &mut warm_counts);
         },
     ));
     let warm_minus = warm_counts;
     let mut warm_counts = [0usize; 3];
-    care.solve_cold(&a1, &b1, &qm, &rm, &opts).unwrap();
+    care.solve_cold(&a1, &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
     flip = false;
     stats.push(measure("controller/care_warm_both", budget, || {
         flip = !flip;
         let (a, b) = if flip { (&a2, &b2) } else { (&a1, &b1) };
-        let rep = care.solve_warm(black_box(a), b, &qm, &rm, &opts).unwrap();
+        let rep = care
+            .solve_warm(black_box(a), b, Weight::dense(&qm).unwrap(), &rm, &opts)
+            .unwrap();
         count(rep, &mut warm_counts);
     }));
     let warm_both = warm_counts;
@@ -390,8 +400,9 @@ fn closed_loop_stages(
         );
     }));
     // The flight path: K- warm with its closed-loop Schur form left in the workspace.
-    care.solve_cold(&a1, &b1, &qm, &rm, &opts).unwrap();
-    care.solve_warm_antistabilizing(&a1, &b1, &qm, &rm, &opts)
+    care.solve_cold(&a1, &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
+    care.solve_warm_antistabilizing(&a1, &b1, Weight::dense(&qm).unwrap(), &rm, &opts)
         .unwrap();
     if let Some(cl) = care.current_closed_loop_minus() {
         let (gm, km) = (care.g_matrix(), care.antistabilizing());
@@ -509,7 +520,10 @@ fn trajectory_stages(b: &BenchState, stats: &mut Vec<Stat>) -> TrajectoryFacts {
         .collect();
     let (ma, mb) = (&probs[traj_mid].0, &probs[traj_mid].1);
     stats.push(measure("trajectory/care_cold", budget, || {
-        black_box(care.solve_cold(black_box(ma), mb, &qm, &rm, &opts).unwrap());
+        black_box(
+            care.solve_cold(black_box(ma), mb, Weight::dense(&qm).unwrap(), &rm, &opts)
+                .unwrap(),
+        );
     }));
     let mut seq_warm = [0usize; 3];
     stats.push(measure_sequence(
@@ -521,7 +535,13 @@ fn trajectory_stages(b: &BenchState, stats: &mut Vec<Stat>) -> TrajectoryFacts {
                 care.invalidate();
             }
             let rep = care
-                .solve_warm_antistabilizing(&probs[k].0, &probs[k].1, &qm, &rm, &opts)
+                .solve_warm_antistabilizing(
+                    &probs[k].0,
+                    &probs[k].1,
+                    Weight::dense(&qm).unwrap(),
+                    &rm,
+                    &opts,
+                )
                 .unwrap();
             if k > 0 {
                 count(rep, &mut seq_warm);
@@ -537,8 +557,14 @@ fn trajectory_stages(b: &BenchState, stats: &mut Vec<Stat>) -> TrajectoryFacts {
                 care.invalidate();
             }
             black_box(
-                care.solve_warm(&probs[k].0, &probs[k].1, &qm, &rm, &opts)
-                    .unwrap(),
+                care.solve_warm(
+                    &probs[k].0,
+                    &probs[k].1,
+                    Weight::dense(&qm).unwrap(),
+                    &rm,
+                    &opts,
+                )
+                .unwrap(),
             );
         },
     ));
@@ -582,7 +608,8 @@ fn mid_state_stages(
     let mut e = Box::new(M40::zeros());
     let mut ews = Box::new(ExpmWorkspace::new(Const::<40>));
     let mut phi = Box::new(M40::zeros());
-    care.solve_cold(ma, mb, &qm, &rm, &opts).unwrap();
+    care.solve_cold(ma, mb, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
     let mut acl_m = Box::new(*ma);
     acl_m.gemm(-1.0, &care.s_matrix(), care.antistabilizing(), 1.0);
     let s_m = Box::new(care.s_matrix());

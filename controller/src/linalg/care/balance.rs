@@ -19,6 +19,7 @@
 //! data. Its buffers are the caller's [`BalancedScratch`], so that `CareWorkspace` (and the
 //! flight image, whose controller never calls it) does not grow.
 
+use super::weights::Weight;
 use super::{
     Accuracy, Branch, CareAllocator, CareOptions, CareReport, CareWorkspace, SolutionReport, Stored,
 };
@@ -58,13 +59,13 @@ where
     }
 
     /// `(D^-1 A D, D^-1 B, D Q D)` into the buffers (exact: `D` holds powers of two).
-    fn scale(&mut self, a: &OMatrix<f64, D, D>, b: &OMatrix<f64, D, M>, q: &OMatrix<f64, D, D>) {
+    fn scale(&mut self, a: &OMatrix<f64, D, D>, b: &OMatrix<f64, D, M>, q: Weight<'_, D>) {
         let d = &self.d;
         let (n, m) = (b.nrows(), b.ncols());
         for j in 0..n {
             for i in 0..n {
                 self.a[(i, j)] = a[(i, j)] * d[j] / d[i];
-                self.q[(i, j)] = q[(i, j)] * d[i] * d[j];
+                self.q[(i, j)] = q.at(i, j) * d[i] * d[j];
             }
         }
         for j in 0..m {
@@ -142,7 +143,7 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
         scratch: &mut BalancedScratch<D, M>,
@@ -158,7 +159,9 @@ where
         self.balance_hamiltonian();
         scratch.d.copy_from(&self.balance_d);
         scratch.scale(a, b, q);
-        let balanced = self.solve_cold(&scratch.a, &scratch.b, &scratch.q, r, opts)?;
+        // The scaled Q is a new matrix: checked as any other (an overflow is an error).
+        let balanced =
+            self.solve_cold(&scratch.a, &scratch.b, Weight::dense(&scratch.q)?, r, opts)?;
         // Back to the original data: G, S and the SDC structure of this call.
         self.check_inputs(a, b, q, r)?;
         let d = &scratch.d;
@@ -200,7 +203,7 @@ where
         mut rep: SolutionReport,
         d: &OVector<f64, D>,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
     ) -> Result<SolutionReport, LinalgError> {
         let n = self.n();

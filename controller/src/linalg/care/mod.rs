@@ -19,7 +19,7 @@
 //! the Newton-Kleinman / chord refinement on the stored closed-loop Schur forms;
 //! `warm_start.rs` the single-solution warm start from the polynomial extrapolation of the
 //! last refined solutions; `residual.rs` the Riccati residual; `weights.rs` the checked
-//! weights and the factor of R; `scratch.rs` the call's scratch in the cold start's buffers.
+//! weights (Q's type, R and its factor); `scratch.rs` the call's scratch in the cold start's buffers.
 
 mod balance;
 mod closed_loop;
@@ -47,6 +47,7 @@ use nalgebra::{allocator::Allocator, Const, DefaultAllocator, Dim, OMatrix, OVec
 use residual::sdc_half;
 use scratch::Scratch;
 use warm_start::History;
+pub use weights::Weight;
 use weights::{checked_factor, CheckedWeights};
 
 /// Highest order of the warm start's polynomial extrapolation.
@@ -298,7 +299,8 @@ where
     g: OMatrix<f64, D, M>,
     gt: OMatrix<f64, M, D>,
     /// The input weight R of the last call that passed its checks, with its factor: a call
-    /// with the same R skips those checks and the factorisation (Q is checked every call).
+    /// with the same R skips those checks and the factorisation (Q, a [`Weight`], was
+    /// checked when it was made).
     weights: InPlace<CheckedWeights<M>>,
     /// `K+` and `K-`, indexed by [`Branch`].
     branches: [Solution<D>; 2],
@@ -504,19 +506,19 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
     ) -> Result<(), LinalgError> {
         let n = self.n();
         let m = self.g.ncols();
         check_shape(a, n, n, "CARE A")?;
         check_shape(b, n, m, "CARE B")?;
-        check_shape(q, n, n, "CARE Q")?;
+        q.check_dim(n)?;
         check_shape(r, m, m, "CARE R")?;
         check_finite(a, "CARE A")?;
         check_finite(b, "CARE B")?;
         // R = L L', G' = L^-1 B', S = G G'.
-        let l = checked_factor(&mut self.weights, q, r)?;
+        let l = checked_factor(&mut self.weights, r)?;
         b.transpose_to(&mut self.gt);
         chol_forward_slice(l.as_slice(), m, self.gt.as_mut_slice());
         self.gt.transpose_to(&mut self.g);
@@ -574,7 +576,7 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
@@ -588,7 +590,7 @@ where
     fn cold(
         &mut self,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         fallback: Option<LinalgError>,
     ) -> Result<CareReport, LinalgError> {
@@ -633,7 +635,7 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
@@ -671,7 +673,7 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
@@ -685,7 +687,7 @@ where
         &mut self,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {

@@ -4,6 +4,7 @@
 //! chord variant of the warm start, which keeps the previous `F`'s Schur form and refactors it
 //! only when the contraction is poor.
 
+use super::weights::Weight;
 use super::{
     Accuracy, Branch, CareAllocator, CareOptions, CareWorkspace, LoopOf, Scratch, SolutionReport,
 };
@@ -115,7 +116,7 @@ where
         &mut self,
         branch: Branch,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
     ) -> Result<SolutionReport, LinalgError> {
         let mut rep = SolutionReport {
@@ -186,7 +187,7 @@ where
         &mut self,
         branch: Branch,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         min_iterations: usize,
     ) -> Result<SolutionReport, LinalgError> {

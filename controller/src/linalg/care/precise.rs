@@ -9,6 +9,7 @@
 
 use super::balance::BalancedScratch;
 use super::scratch::Scratch;
+use super::weights::Weight;
 use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::checks::check_shape;
 use crate::linalg::error::LinalgError;
@@ -57,7 +58,7 @@ where
         &mut self,
         rep: SolutionReport,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         scratch: &mut BalancedScratch<D, M>,
     ) -> Result<SolutionReport, LinalgError> {
@@ -106,7 +107,7 @@ where
                     acc.add_product(-hi[(i, l)], lo[l * n + j]);
                     acc.add_product(-lo[l * n + i], hi[(j, l)]);
                 }
-                acc.add(q[(i, j)]);
+                acc.add(q.at(i, j));
                 res[j * n + i] = acc.value();
             }
         }

@@ -3,6 +3,7 @@
 //! ||KA||_F` for symmetric `K`), with `S = G G'`, on the nonzero blocks only when the data has
 //! the SDC structure of a mechanical system (`A = [[0, I], [0, A22]]`, `G = [0; G2]`).
 
+use super::weights::Weight;
 use super::{Branch, CareAllocator, CareWorkspace, Scratch};
 use crate::linalg::checks::{check_finite, check_shape};
 use crate::linalg::dense;
@@ -20,7 +21,7 @@ where
         &mut self,
         branch: Branch,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
     ) -> f64 {
         let n = self.n();
         let k = &self.branches[branch.index()].k;
@@ -80,13 +81,12 @@ where
         }
         let ksk = fro_slice(res);
         let ka = fro_slice(t1);
-        let qn = fro_slice(q.as_slice());
+        let qn = q.norm_fro();
         {
             let p = &*t1;
-            let qs = q.as_slice();
             for j in 0..n {
                 for i in 0..n {
-                    res[j * n + i] += p[j * n + i] + p[i * n + j] + qs[j * n + i];
+                    res[j * n + i] += p[j * n + i] + p[i * n + j] + q.at(i, j);
                 }
             }
         }
@@ -105,12 +105,12 @@ where
     pub fn relative_residual(
         &mut self,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         k: &OMatrix<f64, D, D>,
     ) -> Result<f64, LinalgError> {
         let n = self.n();
         check_shape(a, n, n, "CARE A")?;
-        check_shape(q, n, n, "CARE Q")?;
+        q.check_dim(n)?;
         check_shape(k, n, n, "CARE K")?;
         check_finite(k, "CARE K")?;
         // `k` goes into the K+ slot for `residual_of`; the stored K+ waits in `t3`.

@@ -8,6 +8,7 @@
 //! `H` or on the balanced `H`, see `balance.rs`): sign function, both extractions, `K+` refined.
 
 use super::balance::Scaling;
+use super::weights::Weight;
 use super::{Branch, CareAllocator, CareOptions, CareWorkspace, SolutionReport};
 use crate::linalg::checks::check_finite;
 use crate::linalg::dense::symmetrize;
@@ -25,7 +26,7 @@ where
     pub(super) fn cold_plus(
         &mut self,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         scaling: Scaling,
     ) -> Result<(usize, SolutionReport, Result<(), LinalgError>), LinalgError> {
@@ -48,7 +49,7 @@ where
     pub(super) fn sign_function(
         &mut self,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         scaling: Scaling,
     ) -> Result<usize, LinalgError> {
@@ -140,17 +141,17 @@ where
     }
 
     /// `Z <- H = [[A, -S], [-Q, -A']]`, with `S` from the scratch (`zlu`, [`Self::form_s`]).
-    pub(super) fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: &OMatrix<f64, D, D>) {
+    pub(super) fn hamiltonian_into_z(&mut self, a: &OMatrix<f64, D, D>, q: Weight<'_, D>) {
         let n = self.n();
         let h = 2 * n;
         let z = self.z.as_mut_slice();
         let ssl = &self.zlu.as_slice()[..n * n];
-        let (asl, qsl) = (a.as_slice(), q.as_slice());
+        let asl = a.as_slice();
         for j in 0..n {
             for i in 0..n {
                 z[j * h + i] = asl[j * n + i];
                 z[(j + n) * h + i] = -ssl[j * n + i];
-                z[j * h + i + n] = -qsl[j * n + i];
+                z[j * h + i + n] = -q.at(i, j);
                 z[(j + n) * h + i + n] = -asl[i * n + j];
             }
         }

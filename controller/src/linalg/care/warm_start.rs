@@ -4,6 +4,7 @@
 //! steps of `newton.rs`, then one real Schur factorisation of the final closed loop that
 //! certifies its half plane and is left for the caller.
 
+use super::weights::Weight;
 use super::{
     Branch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace, Stored,
     MAX_EXTRAPOLATION_ORDER,
@@ -217,7 +218,7 @@ where
         branch: Branch,
         a: &OMatrix<f64, D, D>,
         b: &OMatrix<f64, D, M>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         r: &OMatrix<f64, M, M>,
         opts: &CareOptions,
     ) -> Result<CareReport, LinalgError> {
@@ -250,7 +251,7 @@ where
         &mut self,
         branch: Branch,
         a: &OMatrix<f64, D, D>,
-        q: &OMatrix<f64, D, D>,
+        q: Weight<'_, D>,
         opts: &CareOptions,
         min_iterations: usize,
     ) -> Result<CareReport, LinalgError> {
