@@ -1,6 +1,6 @@
 //! A buffer that may or may not hold a value, filled where it lies.
 //!
-//! `Option<T>` of a large `T` (a 6.4 kB gain, the CARE's 19 kB checked weights) is filled by
+//! `Option<T>` of a large `T` (a gain, the CARE's checked weights) is filled by
 //! building a `T` and moving it in: `get_or_insert_with(T::zeroed)` puts a whole `T` in the
 //! caller's stack frame, on every call, whether or not the branch runs. [`InPlace`] keeps the
 //! buffer and a mark of whether it holds a value, so filling it writes into the buffer and the

@@ -68,7 +68,7 @@ impl<const N: usize> Robot<N> {
     };
 
     /// `*self = Robot::Set(*model)`, written where it lies: that expression built the whole
-    /// enum (9.5 kB for 20 joints) on the stack and copied it, the deepest frame of arming in
+    /// enum on the stack and copied it, the deepest frame of arming in
     /// place (`sms20_init`, flight-image/README.md "Memory budget"). Here the model is copied
     /// straight into the `Set` payload.
     fn set(&mut self, model: &Model<N>) {
@@ -277,8 +277,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// LQR: the arming design (armed here at the first state if not yet armed), restamped.
     /// Out of line, as are the other laws' solves: inlined, the moves of their reports made
-    /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
-    /// "Memory budget").
+    /// `solve` a large frame on the A53 under every CARE solve (flight-image/README.md,
+    /// "Memory budget", with its size).
     #[inline(never)]
     fn lqr_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
         let mut care = None;

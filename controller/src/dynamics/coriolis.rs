@@ -43,8 +43,9 @@ pub fn coriolis_matrix_pinv<const N: usize>(
 
 /// C = c (qd' / n2) in place, entry by entry as nalgebra's `c * (qd.transpose() / n2)` computes
 /// it (C_ij = (1 c_i) (qd_j / n2), and 1 c_i = c_i exactly), bit for bit. Plain loops, not
-/// inlined: the nalgebra product, unrolled for N = 20, kept a 20 x 20 temporary and 4 kB of
-/// spills on the Cortex-A53's step stack.
+/// inlined: the nalgebra product, unrolled for N = 20, kept a 20 x 20 temporary and its
+/// spills on the Cortex-A53's step stack (the frame's size: flight-image/README.md, "Memory
+/// budget", second pass).
 #[inline(never)]
 fn rank_one<const N: usize>(
     out: &mut SMatrix<f64, N, N>,

@@ -111,7 +111,8 @@ pub fn sdc<const N: usize, const NX: usize>(
 /// with nalgebra's operations in nalgebra's order (`M^-1 * c` and `gemm(-1 / n2, y, qd', 0)`:
 /// y_i = sum_j M^-1_ij c_j accumulated over j, then a_ij = (alpha y_i) qd_j), bit for bit.
 /// Plain loops because the nalgebra calls, unrolled for N = 20 on the Cortex-A53, kept a
-/// 12 kB frame of spills and a 6 kB product temporary on the step's stack.
+/// frame of spills and a product temporary on the step's stack (their sizes:
+/// flight-image/README.md, "Memory budget", second pass).
 #[inline(never)]
 fn minus_rank_one<const N: usize, const NX: usize>(
     out: &mut Sdc<N, NX>,
@@ -138,7 +139,8 @@ fn minus_rank_one<const N: usize, const NX: usize>(
 /// The lower-right block of A for a full C: -M^-1 C, written in place, with the operations of
 /// nalgebra's `gemm(-1, M^-1, C, 0)` (column j: a_ij = sum over k of (-1 m_ik) c_kj,
 /// accumulated from k = 0 up, the first term alone), bit for bit. Plain loops, not inlined:
-/// the unrolled 20 x 20 x 20 nalgebra product kept an 11 kB frame of spills.
+/// the unrolled 20 x 20 x 20 nalgebra product kept a frame of spills (its size:
+/// flight-image/README.md, "Memory budget", second pass).
 #[inline(never)]
 fn minus_product<const N: usize, const NX: usize>(
     out: &mut Sdc<N, NX>,

@@ -330,10 +330,11 @@ fn reflect_lines(m: &mut [f64], n: usize, k: usize, nr: usize, lo: usize, hi: us
 /// is the identity outside rows and columns `k + 2..`), two thirds of the work of accumulating
 /// forwards.
 ///
-/// Out of line: inlined into `real_schur_slice`, its spills (1.7 kB on the A53) stayed on the
-/// stack under the QR sweeps and their callees, the deepest point of a cold control step
-/// (flight-image/README.md, "Memory budget"). `francis_qr` stays inlined: out of line it cost
-/// the x86-64 build 3.6 % more instructions per step.
+/// Out of line: inlined into `real_schur_slice`, its spills stayed on the A53's stack under
+/// the QR sweeps and their callees, the deepest point of a cold control step
+/// (flight-image/README.md, "Memory budget", with the figures). `francis_qr` stays inlined:
+/// out of line it cost the x86-64 build more instructions per step than it saved the A53's
+/// stack (the same section).
 #[inline(never)]
 fn hessenberg(t: &mut [f64], u: &mut [f64], n: usize, work: &mut [f64]) {
     let kmax = n.saturating_sub(2);

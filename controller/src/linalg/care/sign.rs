@@ -42,9 +42,9 @@ where
     /// by the scaled Newton iteration `Z <- (Z / c + c Z^-1) / 2`, `c = |det Z|^(1/2n)`,
     /// keeping `J Z` symmetric.
     ///
-    /// Out of line: inlined into `cold_plus`, its spills (1.7 kB on the A53) stayed on the
-    /// stack under the refinement's Schur factorisations and Lyapunov solves, the deepest
-    /// path of a control step (flight-image/README.md, "Memory budget").
+    /// Out of line: inlined into `cold_plus`, its spills stayed on the A53's stack under the
+    /// refinement's Schur factorisations and Lyapunov solves, the deepest path of a control
+    /// step (flight-image/README.md, "Memory budget", with the frame's size).
     #[inline(never)]
     pub(super) fn sign_function(
         &mut self,
