@@ -122,6 +122,11 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     /// command is in `self.u`. A failed solve holds the last good gain (or falls back to the
     /// arming LQR gain when it is too old); the safe command only for a bad state, a
     /// non-finite command or no gain at all.
+    ///
+    /// Always inlined, as is [`Self::step_checked`]: out of line, they kept the returned
+    /// `Health` in frames of their own under the whole gain solve (`sms20_step` on the flight
+    /// targets; flight-image/README.md, "Memory budget").
+    #[inline(always)]
     pub fn step(&mut self, t: f64, state: &State<N>) -> Health {
         let now = Stamp {
             tick: self.ticks,
@@ -135,6 +140,7 @@ impl<const N: usize, const NX: usize, const NH: usize> Controller<N, NX, NH> {
     }
 
     /// The step of a checked state: the gain solve, then the command.
+    #[inline(always)]
     fn step_checked(&mut self, state: CheckedState<'_, N>) -> Health {
         let solved = self.solve(state);
         // By reference: moved out into an `Option`, the report had a second copy in this

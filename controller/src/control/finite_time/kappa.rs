@@ -129,7 +129,7 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         // and the hand-over's K- + E^-1 factors E.
         self.terminal_kappa_minus_e(cl, p.k_minus, p.f, tmp, s.w, kappa)?;
         let time_to_go = p.tf - t;
-        let ex = self.propagate_kappa(tm, time_to_go, s)?;
+        let ex = self.propagate_kappa(tm, time_to_go, &mut s)?;
         self.kappa_state = Kappa::Factored { time_to_go };
         Ok(FiniteTimeReport {
             lyapunov_residual,
@@ -246,13 +246,11 @@ impl<const NX: usize> FactoredFiniteTime<NX> {
         &mut self,
         tm: &SMatrix<f64, NX, NX>,
         time_to_go: f64,
-        s: Scratch<'_>,
+        s: &mut Scratch<'_>,
     ) -> Result<ExpmReport, LinalgError> {
         let Scratch { expm, phi, w: d } = s;
-        let mut mats = expm;
-        let ex =
-            expm_quasi_triangular_in(&mut self.expm, &mut mats, tm.as_slice(), -time_to_go, phi)?;
-        let [tmp, kappa, ..] = mats;
+        let ex = expm_quasi_triangular_in(&mut self.expm, expm, tm.as_slice(), -time_to_go, phi)?;
+        let [tmp, kappa, ..] = expm;
         qt::mul_full(phi, d, tmp, NX, &self.ext);
         // P (kappa_f~ - E~) P' is symmetric: its lower half, mirrored.
         qt::full_mul_transpose(tmp, phi, kappa, NX, true);
