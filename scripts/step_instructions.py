@@ -26,8 +26,9 @@ COUNTED = "step_instructions::counted_steps"
 # The finite-time law's solve, out of line under `solve` (its stages are its callees).
 FTS = "gain_solver::GainSolver<_,_,_>::finite_time_solve"
 WARM = "care::CareWorkspace<D,M,H>>::solve_warm_single"
-# kappa(t) and K(t): kappa_factored is inlined into it.
-KAPPA = "finite_time::FactoredFiniteTime<_>::gain_factored"
+# kappa(t) and K(t): kappa_factored is inlined into it (its impl block is in
+# control/finite_time/riccati.rs, so callgrind names it `<impl ...FactoredFiniteTime<_>>::`).
+KAPPA = "FactoredFiniteTime<_>>::gain_factored"
 
 # Stages: (name, depth, edges); a stage's cost is the inclusive cost of the calls caller -> callee
 # listed (caller None: every call of callee), so a stage and its parts are exact parts of the
@@ -54,7 +55,7 @@ STAGES = [
     ("E Lyapunov (tri_lyap)", 3, [(KAPPA, "bartels_stewart::tri_lyap")]),
     ("exponential (expm_quasi_triangular_in)", 3, [(KAPPA, "expm::expm_quasi_triangular_in")]),
     ("K(t) = K- + kappa^-1 (FactoredFiniteTime::riccati)", 3,
-     [(KAPPA, "FactoredFiniteTime<_>::riccati")]),
+     [(KAPPA, "FactoredFiniteTime<_>>::riccati")]),
     ("gain forming (form_gain)", 2, [(FTS, "GainSolver<_,_,_>::form_gain")]),
 ]
 OTHER = {

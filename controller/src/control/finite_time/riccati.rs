@@ -13,7 +13,9 @@ use nalgebra::{Const, SMatrix, SMatrixViewMut, SVector};
 
 impl<const NX: usize> FactoredFiniteTime<NX> {
     /// The finite-time Riccati solution K(t) of `p` at `t` into `k`:
-    /// [`Self::kappa_factored`] followed by [`Self::riccati`].
+    /// [`Self::kappa_factored`] followed by [`Self::riccati`]. Out of line, as a stage of its
+    /// own in the instruction counts (`scripts/step_instructions.py`).
+    #[inline(never)]
     pub fn gain_factored<const NU: usize>(
         &mut self,
         p: &Problem<'_, NX, NU>,
