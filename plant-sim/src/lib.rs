@@ -6,9 +6,9 @@
 //!   campaign realism (`actuators`, `sensors`, the per-run `setup` and its `dispersion`) and
 //!   order statistics (`stats`);
 //! - `commands`: the `sms-sim` subcommands (`run`, `compare`, `dynamics`, `care`, `gain-sweep`,
-//!   `mc`);
+//!   `mc`, `view`);
 //! - `output`: the formats a run writes and a person reads (CSV, JSON summary, tables beside
-//!   the paper's, figures).
+//!   the paper's, figures, the self-contained HTML pages of `output::page`).
 
 pub mod aba;
 pub mod actuators;

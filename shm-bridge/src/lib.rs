@@ -8,17 +8,21 @@
 //! * [`plant`], [`flight`], [`hil`]: the three programs `sms-plant`, `sms-flight`, `sms-hil`.
 //! * [`two_task`]: the two-task law (command and gain threads) and its one-thread two-rate
 //!   reference.
+//! * [`pil_law`]: the flight image on an emulated flight processor as the law (`--flight`).
 //! * [`sim`]: the in-process reference run and the trajectory file.
 //! * [`records`]: every file that crosses a process boundary, one typed definition each
 //!   (`plant-stats.json`, `flight-N.json`, `timing.csv`, `hil-report.json`).
 //! * [`report`], [`plot`]: from the records to `hil-report.json`, the verdict and the figure.
 //! * [`timing`], [`transport`]: clocks and real-time set-up; iceoryx2 plumbing and cleanup.
+//! * [`view`]: the rehearsal's self-contained HTML page (`sms-hil --view`), built with
+//!   `plant_sim::output::page` from the files above.
 
 pub mod faults;
 pub mod flight;
 pub mod hil;
 pub mod messages;
 pub mod model;
+pub mod pil_law;
 pub mod plant;
 pub mod plot;
 pub mod records;
@@ -29,3 +33,4 @@ pub mod sim;
 pub mod timing;
 pub mod transport;
 pub mod two_task;
+pub mod view;
