@@ -26,12 +26,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one controller (`sms20_init`'s slot). The value is the
 // `size_of` of the Rust type on a 64-bit target (x86-64, AArch64) ...
-#define SMS20_CONTROLLER_SIZE 507352
+#define SMS20_CONTROLLER_SIZE 494552
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one (Cortex-M7); checked against `size_of` at compile time.
-#define SMS20_CONTROLLER_SIZE 505920
+#define SMS20_CONTROLLER_SIZE 493120
 #endif
 
 // Alignment in bytes the slot must have.
@@ -164,12 +164,12 @@ typedef struct Sms20Controller Sms20Controller;
 #if defined(SMS20_PTR64)
 // Bytes the caller must reserve for one two-task controller (`sms20_two_task_init`'s slot),
 // on a 64-bit target ...
-#define SMS20_TWO_TASK_SIZE 520792
+#define SMS20_TWO_TASK_SIZE 507992
 #endif
 
 #if defined(SMS20_PTR32)
 // ... and on a 32-bit one; checked against `size_of` at compile time.
-#define SMS20_TWO_TASK_SIZE 519360
+#define SMS20_TWO_TASK_SIZE 506560
 #endif
 
 // Alignment in bytes the two-task slot must have.

@@ -25,9 +25,10 @@
 use bench::rig;
 
 use controller::dynamics::sdc::Sdc;
-use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace};
+use controller::finite_time::{FactoredFiniteTime, FiniteTimeWorkspace, Problem};
 use controller::linalg::{
     CarePath, CareWorkspace, CholeskyWorkspace, ExpmWorkspace, LyapunovForm, LyapunovWorkspace,
+    Weight,
 };
 use controller::multibody::data::Data;
 use controller::multibody::model::Model;
@@ -340,15 +341,22 @@ fn stage_probes(
     stages.push((
         "CARE cold (sign function, both solutions)",
         probe_fn(&mut || {
-            care.solve_cold(&sd.a, &sd.b, &qm, &rm, &cfg.care).unwrap();
+            care.solve_cold(&sd.a, &sd.b, Weight::dense(&qm).unwrap(), &rm, &cfg.care)
+                .unwrap();
         }),
     ));
     controller::dynamics::sdc::sdc(model, &mut data, &mut sd, &q2, &qd2, cfg.coriolis).unwrap();
     stages.push((
         "CARE warm K- (1 ms drift)",
         probe_fn(&mut || {
-            care.solve_warm_antistabilizing(&sd.a, &sd.b, &qm, &rm, &cfg.care)
-                .unwrap();
+            care.solve_warm_antistabilizing(
+                &sd.a,
+                &sd.b,
+                Weight::dense(&qm).unwrap(),
+                &rm,
+                &cfg.care,
+            )
+            .unwrap();
         }),
     ));
     let cl = care
@@ -359,8 +367,14 @@ fn stage_probes(
     stages.push((
         "finite-time gain (factored)",
         probe_fn(&mut || {
-            fin.gain_factored(cl, gm, km, &cfg.f, t, scen.tf, &mut k)
-                .unwrap();
+            let problem = Problem {
+                closed_loop: cl,
+                g: gm,
+                k_minus: km,
+                f: &cfg.f,
+                tf: scen.tf,
+            };
+            fin.gain_factored(&problem, t, &mut k).unwrap();
         }),
     ));
     let mut lws = Box::new(LyapunovWorkspace::new(Const::<40>));

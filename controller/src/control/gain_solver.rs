@@ -13,7 +13,7 @@ use crate::control::compensation::{
     Compensated, Compensation, CompensationError, SolveTime, StatePrediction,
 };
 use crate::control::config::{Config, ConfigError, Law};
-use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
+use crate::control::finite_time::{FactoredFiniteTime, FiniteTimeReport, Problem};
 use crate::control::gain::{Gain, Stamp};
 use crate::control::health::{GainAge, Margins, Mode, StepError};
 use crate::control::latency::LatencyEstimate;
@@ -21,7 +21,8 @@ use crate::control::prediction::PredictionWorkspace;
 use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
-use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::linalg::dense::{gemv, gemv_tr};
+use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError, Weight};
 use crate::multibody::data::Data;
 use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use nalgebra::{Const, SMatrix, SVector};
@@ -72,7 +73,7 @@ impl<const N: usize> Robot<N> {
     };
 
     /// `*self = Robot::Set(*model)`, written where it lies: that expression built the whole
-    /// enum (9.5 kB for 20 joints) on the stack and copied it, the deepest frame of arming in
+    /// enum on the stack and copied it, the deepest frame of arming in
     /// place (`sms20_init`, flight-image/README.md "Memory budget"). Here the model is copied
     /// straight into the `Set` payload.
     fn set(&mut self, model: &Model<N>) {
@@ -132,13 +133,13 @@ enum At<'a, const N: usize> {
 pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     /// The robot ([`Robot::Unset`] until [`Self::configure`] succeeds).
     model: Robot<N>,
-    /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
+    /// Private: `rm` is cached from it, and Q is taken as checked from it ([`Self::config`]
+    /// reads it).
     config: Config<N, NX>,
     pub data: Data<N>,
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
     finite: FactoredFiniteTime<NX>,
-    qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
     /// Riccati matrix K of the last successful solve, as `solution` says.
     k: SMatrix<f64, NX, NX>,
@@ -185,7 +186,6 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             sdc: Sdc::ZEROED,
             care: CareWorkspace::ZEROED,
             finite: FactoredFiniteTime::ZEROED,
-            qm: filled(0.0),
             rm: filled(0.0),
             k: filled(0.0),
             solution: Solution::None,
@@ -213,10 +213,6 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.data.reset();
         self.sdc.set_constant_blocks();
         self.finite.set_expm_options();
-        self.qm.fill(0.0);
-        for i in 0..NX {
-            self.qm[(i, i)] = config.q[i];
-        }
         self.rm.fill(0.0);
         for i in 0..N {
             self.rm[(i, i)] = config.r[i];
@@ -241,8 +237,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.reset();
     }
 
-    /// The configuration the solver was built with (fixed: the weight matrices are cached from
-    /// it).
+    /// The configuration the solver was built with (fixed: R's matrix is cached from it, and
+    /// Q is taken from it as checked).
     pub fn config(&self) -> &Config<N, NX> {
         &self.config
     }
@@ -426,8 +422,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// LQR: the arming design (armed here at the first state if not yet armed), restamped.
     /// Out of line, as are the other laws' solves: inlined, the moves of their reports made
-    /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
-    /// "Memory budget").
+    /// `solve` a large frame on the A53 under every CARE solve (flight-image/README.md,
+    /// "Memory budget", with its size).
     #[inline(never)]
     fn lqr_solve(&mut self, x: At<'_, N>) -> Solved {
         let mut care = None;
@@ -476,16 +472,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn finite_time_gain(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
         let mut lent = self.care.lend();
         let cl = lent.closed_loop_minus.ok_or(NO_CLOSED_LOOP)?;
-        self.finite.gain_factored(
-            cl,
-            lent.g,
-            lent.k_minus,
-            &self.config.f,
-            t,
-            self.config.tf,
-            &mut self.k,
-            &mut lent.scratch,
-        )
+        let problem = Problem {
+            closed_loop: cl,
+            g: lent.g,
+            k_minus: lent.k_minus,
+            f: &self.config.f,
+            tf: self.config.tf,
+        };
+        self.finite
+            .gain_factored(&problem, t, &mut self.k, &mut lent.scratch)
     }
 
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
@@ -522,21 +517,22 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         }
     }
 
-    /// One CARE solve on this step's SDC pair and the weights.
+    /// One CARE solve on this step's SDC pair and the weights (Q the configuration's
+    /// diagonal, checked by [`Self::configure`]).
     fn solve_care(&mut self, which: CareSolve) -> Result<CareReport, StepError> {
         let Self {
             care,
             sdc,
-            qm,
             rm,
             config,
             ..
         } = self;
         let (a, b, opts) = (&sdc.a, &sdc.b, &config.care);
+        let q = Weight::configured_diagonal(&config.q);
         match which {
-            CareSolve::Cold => care.solve_cold(a, b, qm, rm, opts),
-            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, qm, rm, opts),
-            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, qm, rm, opts),
+            CareSolve::Cold => care.solve_cold(a, b, q, rm, opts),
+            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, q, rm, opts),
+            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, q, rm, opts),
         }
         .map_err(StepError::Solver)
     }
