@@ -214,6 +214,21 @@ class TwoTask:
     def arm(self, tick: int, t: float, x: ArrayLike) -> None:
         """Arm at x: the LQR fallback, then the first gain (cold), which the command flies
         until a gain is published; raises StepFailed naming the stage that failed."""
+    def set_compensation(
+        self,
+        *,
+        solve_time: str = "snapshot",
+        state: str = "snapshot",
+        interpolation: str = "hold",
+        latency_percentile: float = 0.9,
+        latency_window: int = 16,
+        latency_initial_s: float = 0.0,
+        latency_max_s: float = 0.1,
+    ) -> None:
+        """The gain-freshness compensations (issue 25), before ``arm``: ``solve_time``
+        "snapshot" | "expected_use", ``state`` "snapshot" | "sdc_model", ``interpolation``
+        "hold" | "extrapolate", and the online latency estimate. ConfigError names a bad
+        keyword and its value."""
     def gain_solve(self, tick: int, t: float, x: ArrayLike) -> GainHealth: ...
     def command(self, tick: int, t: float, x: ArrayLike, out: F64 | None = None) -> tuple[F64, Health]: ...
     def held_gain(self) -> F64 | None: ...

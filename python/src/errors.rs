@@ -6,6 +6,7 @@
 
 use controller::control::arming::ArmError;
 use controller::control::command::CommandOptionsError;
+use controller::control::compensation::{CompensationError, MAX_LATENCY_WINDOW, MAX_LEAD_S};
 use controller::regulator::{ConfigError as RustConfigError, StepError};
 use pyo3::import_exception;
 use pyo3::prelude::*;
@@ -53,6 +54,24 @@ pub fn config_message(e: &RustConfigError) -> String {
 
 pub fn config_error(e: &RustConfigError) -> PyErr {
     ConfigError::new_err(config_message(e))
+}
+
+/// A refused compensation (`TwoTask.set_compensation`), naming the keyword and its value.
+pub fn compensation_error(e: &CompensationError) -> PyErr {
+    ConfigError::new_err(match e {
+        CompensationError::Percentile { value } => {
+            format!("latency_percentile = {value}: must be in (0, 1]")
+        }
+        CompensationError::Window { value } => {
+            format!("latency_window = {value}: must be 1 to {MAX_LATENCY_WINDOW}")
+        }
+        CompensationError::InitialLatency { value } => {
+            format!("latency_initial_s = {value}: must be finite, >= 0 and at most latency_max_s")
+        }
+        CompensationError::MaxLatency { value } => {
+            format!("latency_max_s = {value}: must be > 0 and at most {MAX_LEAD_S} s")
+        }
+    })
 }
 
 /// What went wrong in a step or gain solve, in words (the state entry, the solver's stage).

@@ -5,6 +5,9 @@
 use crate::arrays::vector;
 use crate::errors::{ConfigError, ScenarioError};
 use controller::control::command::CommandOptions;
+use controller::control::compensation::{
+    Compensation, GainInterpolation, LatencyOptions, SolveTime, StatePrediction,
+};
 use controller::models::SMS20;
 use controller::paper;
 use controller::regulator::{Config, Law};
@@ -24,10 +27,12 @@ pub struct Setup {
     pub model: Model<DOF>,
     pub config: Config<DOF, STATES>,
     pub options: CommandOptions,
+    /// The gain-freshness compensation of the two-task law's gain solves (issue 25): a
+    /// scenario's `[controller.compensation]`, none otherwise (`TwoTask.set_compensation`).
+    pub compensation: Compensation,
 }
 
-/// The command law's options. The latency-compensation options of issue 25 join the gain-age
-/// limit here once the controller has them (and the constructors' keywords with them).
+/// The command law's options.
 pub fn command_options(max_gain_age_s: f64) -> CommandOptions {
     CommandOptions { max_gain_age_s }
 }
@@ -69,6 +74,7 @@ pub fn paper(law: &str) -> PyResult<Setup> {
         model: SMS20,
         config: paper::regulation_config(parse_law(law)?),
         options: CommandOptions::default(),
+        compensation: Compensation::NONE,
     })
 }
 
@@ -90,6 +96,7 @@ pub fn scenario(path: &Path) -> PyResult<Setup> {
         model,
         config: plant_sim::run::controller_config::<DOF, STATES>(&s),
         options: plant_sim::run::command_options(&s),
+        compensation: s.compensation,
     })
 }
 
@@ -155,5 +162,37 @@ pub fn arrays(a: &ArrayArgs<'_, '_>) -> PyResult<Setup> {
             care: p.care,
         },
         options: command_options(a.max_gain_age_s),
+        compensation: Compensation::NONE,
+    })
+}
+
+/// The compensation named by `TwoTask.set_compensation`'s keywords (the scenario's
+/// `[controller.compensation]` names; a wrong name is a ConfigError naming field and value).
+pub fn compensation(
+    solve_time: &str,
+    state: &str,
+    interpolation: &str,
+    latency: LatencyOptions,
+) -> PyResult<Compensation> {
+    let bad = |field: &str, value: &str, allowed: &str| {
+        ConfigError::new_err(format!("{field} = {value:?}: must be {allowed}"))
+    };
+    Ok(Compensation {
+        solve_time: match solve_time {
+            "snapshot" => SolveTime::Snapshot,
+            "expected_use" => SolveTime::ExpectedUse,
+            v => return Err(bad("solve_time", v, "\"snapshot\" or \"expected_use\"")),
+        },
+        state: match state {
+            "snapshot" => StatePrediction::Snapshot,
+            "sdc_model" => StatePrediction::SdcModel,
+            v => return Err(bad("state", v, "\"snapshot\" or \"sdc_model\"")),
+        },
+        interpolation: match interpolation {
+            "hold" => GainInterpolation::Hold,
+            "extrapolate" => GainInterpolation::Extrapolate,
+            v => return Err(bad("interpolation", v, "\"hold\" or \"extrapolate\"")),
+        },
+        latency,
     })
 }

@@ -9,12 +9,13 @@
 //! part raises BusyError (as `SMS20_ERR_BUSY` in the C interface) instead of waiting.
 
 use crate::arrays::{out_vector, vector, write_into};
-use crate::errors::{arm_message, config_error, BusyError, StepFailed};
+use crate::errors::{arm_message, compensation_error, config_error, BusyError, StepFailed};
 use crate::health::{GainHealth, Health};
 use crate::setup::{self, law_name, ArrayArgs, Setup, DOF, STATES};
 use crate::single_task::lock;
 use controller::control::arming::{self, ArmError};
 use controller::control::command::CommandLaw;
+use controller::control::compensation::LatencyOptions;
 use controller::control::gain::Stamp;
 use controller::control::gain_solver::GainSolver;
 use controller::control::handover::GainHandover;
@@ -63,6 +64,9 @@ impl TwoTask {
         let mut law = Box::new(CommandLaw::UNCONFIGURED);
         law.configure(s.options)
             .map_err(|e| config_error(&controller::regulator::ConfigError::Command(e)))?;
+        solver
+            .set_compensation(&s.compensation)
+            .map_err(|e| compensation_error(&e))?;
         Ok(TwoTask {
             gain: Mutex::new(solver),
             command: Mutex::new(law),
@@ -137,6 +141,42 @@ impl TwoTask {
         .map_err(|e| StepFailed::new_err(arm_message(&e)))
     }
 
+    /// Choose the gain-freshness compensations of the gain solves (issue 25,
+    /// docs/gain_period.md), before `arm`: `solve_time` "snapshot" or "expected_use" (K(t) at
+    /// the snapshot's time plus the expected latency), `state` "snapshot" or "sdc_model" (the
+    /// state predicted to then), `interpolation` "hold" or "extrapolate" (X extrapolated to
+    /// each command's tick); the latency estimate: a running `latency_percentile` of the last
+    /// `latency_window` first uses the command task reports, `latency_initial_s` before the
+    /// first, at most `latency_max_s`. All off by default (`TwoTask.from_scenario` takes the
+    /// scenario's `[controller.compensation]`). Raises ConfigError naming a bad field.
+    #[pyo3(signature = (*, solve_time="snapshot", state="snapshot", interpolation="hold",
+        latency_percentile=LatencyOptions::DEFAULT.percentile,
+        latency_window=LatencyOptions::DEFAULT.window,
+        latency_initial_s=LatencyOptions::DEFAULT.initial_s,
+        latency_max_s=LatencyOptions::DEFAULT.max_s))]
+    #[allow(clippy::too_many_arguments)]
+    fn set_compensation(
+        &self,
+        solve_time: &str,
+        state: &str,
+        interpolation: &str,
+        latency_percentile: f64,
+        latency_window: usize,
+        latency_initial_s: f64,
+        latency_max_s: f64,
+    ) -> PyResult<()> {
+        let latency = LatencyOptions {
+            percentile: latency_percentile,
+            window: latency_window,
+            initial_s: latency_initial_s,
+            max_s: latency_max_s,
+        };
+        let c = setup::compensation(solve_time, state, interpolation, latency)?;
+        try_part(&self.gain, "set_compensation")?
+            .set_compensation(&c)
+            .map_err(|e| compensation_error(&e))
+    }
+
     /// The gain task: solve the gain of the state snapshot `x` of tick `tick` at time `t` and
     /// publish it to the command task. Returns the solve's health (`serial` of the gain
     /// published; on a failure nothing is published and the command holds the last good gain).
@@ -158,6 +198,10 @@ impl TwoTask {
                 // Unreachable while the solver's lock is held (one publisher per solver).
                 return GainHealth::failed(&controller::regulator::StepError::NoGain, tf - t);
             };
+            // The command task's newest first-use report: the latency the compensations lead by.
+            if let Some((number, age)) = publisher.first_use() {
+                solver.observe_latency_report(number, age);
+            }
             // The caller's snapshot enters the controller here: checked here.
             let state = State::from_vector(&x);
             let solved = state

@@ -8,6 +8,7 @@ round-trip form, so equal floats parse back to equal bits."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import sms_sdre as sms
 from conftest import PAPER, SCENARIOS, shortened
@@ -102,3 +103,48 @@ def test_two_task_pair_equals_the_two_rate_law(tmp_path):
     np.testing.assert_array_equal(np.array(ages), reference.health["gain_age_ticks"])
     # The hand-over's gain age runs L .. L + P - 1 once the schedule is under way.
     assert set(ages[latency:]) == set(range(latency, latency + period))
+
+
+def test_two_task_pair_with_every_compensation_equals_the_two_rate_law(tmp_path):
+    """The compensated two-rate law (`[controller.compensation]`: K(t) for the expected use,
+    the state predicted through the SDC model, X extrapolated) flown by `TwoTask` on the same
+    schedule equals `simulate()`'s run bit for bit: the latency the gain task leads by comes
+    back through the hand-over's first-use reports, as on the flight processor. The same
+    choice by `set_compensation` on the uncompensated scenario flies the same commands."""
+    base = shortened(SCENARIOS / "paper_regulation_two_rate.toml", tmp_path, 0.5)
+    text = base.read_text() + (
+        '\n[controller.compensation]\nsolve_time = "expected_use"\nstate = "sdc_model"\n'
+        'interpolation = "extrapolate"\n'
+    )
+    scenario = tmp_path / "compensated.toml"
+    scenario.write_text(text)
+    reference = sms.simulate(scenario)
+    uncompensated = sms.simulate(base)
+    period, latency = 5, 5
+    by_method = sms.TwoTask.from_scenario(base)
+    by_method.set_compensation(solve_time="expected_use", state="sdc_model", interpolation="extrapolate")
+    for pair in (sms.TwoTask.from_scenario(scenario), by_method):
+        plant = sms.Plant.from_scenario(scenario)
+        q, qd = plant.initial_state()
+        pair.arm(0, 0.0, np.concatenate([q, qd]))
+        pending = []
+        for k in range(len(reference.t)):
+            t = k * plant.dt
+            x = np.concatenate([q, qd])
+            if k % period == 0:
+                pending.append((k, t, x))
+            if pending and pending[0][0] + latency == k:
+                assert pair.gain_solve(*pending.pop(0)).ok
+            u, _ = pair.command(k, t, x)
+            np.testing.assert_array_equal(u, reference.u[k], err_msg=f"tick {k}")
+            q, qd = plant.step(q, qd, u)
+    # The compensation changes the commands (the test compares something).
+    assert not np.array_equal(reference.u, uncompensated.u)
+
+
+def test_a_bad_compensation_is_named():
+    pair = sms.TwoTask.paper()
+    with pytest.raises(sms.ConfigError, match='solve_time = "later": must be'):
+        pair.set_compensation(solve_time="later")
+    with pytest.raises(sms.ConfigError, match="latency_window = 0: must be 1 to 32"):
+        pair.set_compensation(latency_window=0)
