@@ -70,6 +70,7 @@ pub fn hil_page(dir: &Path) -> Result<Page, String> {
         tracks,
         target,
         sections,
+        campaign: None,
     })
 }
 

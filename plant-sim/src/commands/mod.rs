@@ -10,6 +10,7 @@ pub mod gain_sweep;
 pub mod mc;
 pub mod run;
 pub mod view;
+pub mod view_campaign;
 
 /// Why a command did not finish: bad input (nothing written, exit status 2) or a failure after
 /// the run started (what was computed is written, exit status 1).

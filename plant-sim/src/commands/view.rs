@@ -2,6 +2,7 @@
 //! (its `summary.json` and `trajectory.csv`, read by column name): the robot in 3D at the poses
 //! of the controller's forward kinematics, the target as a ghost, the tools' trails, and the
 //! run's tables and charts; a second run overlaid as a translucent robot and dashed series.
+//! `sms-sim view CAMPAIGN_DIR` writes a merged campaign's page ([`super::view_campaign`]).
 
 use super::CmdError;
 use crate::output::csv::Trajectory;
@@ -87,7 +88,10 @@ fn load_run(dir: &Path, label: String) -> Result<LoadedRun, CmdError> {
 }
 
 /// The robot the runs flew: the built-in one, or `--model`; its coordinates must be the run's.
-fn robot(model: &Option<PathBuf>, joints: &[String]) -> Result<(Model<20>, String), CmdError> {
+pub(super) fn robot(
+    model: &Option<PathBuf>,
+    joints: &[String],
+) -> Result<(Model<20>, String), CmdError> {
     let (m, text) = match model {
         None => (
             controller::models::SMS20,
@@ -130,8 +134,12 @@ fn run_track(model: &Model<20>, r: &LoadedRun, fps: f64) -> Result<Track, CmdErr
     .map_err(CmdError::Input)
 }
 
-/// Build the page of `args` (nothing written).
+/// Build the page of `args` (nothing written): a run's, two runs', or a campaign's (a directory
+/// with `manifest.jsonl`: [`super::view_campaign`]).
 pub fn view_page(args: &ViewArgs) -> Result<Page, CmdError> {
+    if crate::output::campaign::read::is_campaign(&args.dir) {
+        return super::view_campaign::campaign_page(args);
+    }
     if !(args.fps > 0.0 && args.fps.is_finite()) {
         return Err(CmdError::Input(format!(
             "--fps {}: must be a positive number",
@@ -205,6 +213,7 @@ pub fn view_page(args: &ViewArgs) -> Result<Page, CmdError> {
         tracks,
         target: Some(target),
         sections,
+        campaign: None,
     })
 }
 

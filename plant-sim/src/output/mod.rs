@@ -6,6 +6,7 @@
 
 pub mod campaign;
 pub mod csv;
+pub mod csv_table;
 pub mod figures;
 pub mod joints;
 pub mod margins;

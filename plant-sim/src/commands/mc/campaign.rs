@@ -4,9 +4,9 @@
 
 use crate::commands::run::scenario_model;
 use crate::commands::CmdError;
-use crate::dispersion::params::{resolve, Param};
+use crate::dispersion::params::{apply, resolve, Param};
 use crate::dispersion::rng::fnv1a64;
-use crate::output::campaign::manifest::{run_dir_name, Manifest, COMPLETE_MARKER};
+use crate::output::campaign::manifest::{parse_seed, run_dir_name, Manifest, COMPLETE_MARKER};
 use crate::output::joints::{groups, Group, Joints};
 use crate::scenario::Scenario;
 use crate::setup::RunSetup;
@@ -88,6 +88,28 @@ impl Campaign {
             joints,
             groups,
         })
+    }
+
+    /// Run `index` as it flies: the nominal setup with the manifest's values applied and its
+    /// seed.
+    pub fn run_setup(&self, index: u64) -> Result<RunSetup<N>, String> {
+        let line = self
+            .manifest
+            .runs
+            .get(index as usize)
+            .ok_or_else(|| format!("manifest: no run {index}"))?;
+        let seed = parse_seed(&line.seed).map_err(|e| format!("manifest run {index}: {e}"))?;
+        let mut values = Vec::with_capacity(self.params.len());
+        for p in &self.params {
+            match line.values.get(&p.name) {
+                Some(v) => values.push(v.clone()),
+                None => return Err(format!("manifest run {index}: no value for {}", p.name)),
+            }
+        }
+        let mut setup = self.nominal.clone();
+        apply(&mut setup, &self.params, &values);
+        setup.seed = seed;
+        Ok(setup)
     }
 
     pub fn run_dir(&self, index: u64) -> PathBuf {

@@ -9,6 +9,7 @@ use super::campaign::Campaign;
 use super::run::write_json;
 use crate::commands::CmdError;
 use crate::output::campaign::figures::{color, draw_xy, Mark, Series, XyPanel};
+use crate::output::campaign::group_unit;
 use crate::output::campaign::run_files::{Applied, RunSummary, Status, Timing};
 use crate::output::campaign::stats_file::*;
 use crate::output::summary::JointMap;
@@ -378,15 +379,6 @@ fn envelopes_csv(c: &Campaign, dt: f64, bands: &[Vec<[f64; 4]>]) -> String {
     out
 }
 
-/// The unit a group's figure shows and its factor from SI.
-fn shown(key: &str) -> (&'static str, f64) {
-    if key == "base_position" {
-        ("m", 1.0)
-    } else {
-        ("deg", 1f64.to_degrees())
-    }
-}
-
 fn figures(
     c: &Campaign,
     runs: &[Merged],
@@ -399,7 +391,7 @@ fn figures(
     let cols = metrics(c, runs);
     let mut cdf = Vec::new();
     for (k, g) in c.groups.iter().enumerate() {
-        let (unit, f) = shown(g.key);
+        let (unit, f) = group_unit(g.key);
         let name = format!("final_error.{}", g.key);
         let mut x: Vec<f64> = cols[k].1.iter().flatten().map(|v| v * f).collect();
         x.sort_by(f64::total_cmp);
@@ -440,7 +432,7 @@ fn figures(
         .iter()
         .zip(bands)
         .map(|(g, b)| {
-            let (unit, f) = shown(g.key);
+            let (unit, f) = group_unit(g.key);
             let line = |j: usize, label: &str, k: usize, mark| Series {
                 label: Some(label.into()),
                 points: b

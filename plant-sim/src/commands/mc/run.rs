@@ -10,8 +10,8 @@ use super::campaign::{Campaign, N};
 use super::outcome::{error_summary, summarize};
 use super::sink::{CampaignSink, TrajectoryWriter};
 use crate::commands::CmdError;
-use crate::dispersion::params::{apply, read_back, Value};
-use crate::output::campaign::manifest::{parse_seed, run_dir_name, COMPLETE_MARKER};
+use crate::dispersion::params::{read_back, Value};
+use crate::output::campaign::manifest::{run_dir_name, COMPLETE_MARKER};
 use crate::output::campaign::run_files::{Applied, RunSummary, Status, Timing};
 use crate::run::{run_streamed, MarginCheck, RunEnd};
 use std::io::Write;
@@ -188,7 +188,6 @@ fn run_one(
 ) -> Result<RunSummary, String> {
     let t0 = Instant::now();
     let line = &c.manifest.runs[index as usize];
-    let seed = parse_seed(&line.seed).map_err(|e| format!("manifest run {index}: {e}"))?;
     let tmp = c.dir.join(format!(
         "{}.partial-{}-{worker}",
         run_dir_name(index),
@@ -197,16 +196,8 @@ fn run_one(
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
-    let mut values = Vec::with_capacity(c.params.len());
-    for p in &c.params {
-        match line.values.get(&p.name) {
-            Some(v) => values.push(v.clone()),
-            None => return Err(format!("manifest run {index}: no value for {}", p.name)),
-        }
-    }
-    let mut setup = c.nominal.clone();
-    apply(&mut setup, &c.params, &values);
-    setup.seed = seed;
+    let setup = c.run_setup(index)?;
+    let seed = setup.seed;
     let trajectory = match trajectory_every {
         Some(every) => Some(trajectory_writer(&tmp, c, &setup, every)?),
         None => None,

@@ -10,6 +10,7 @@
 //! `tracks()`, `seekFrame(track, k)`, `poses(track)` (each link's and tool's `matrixWorld`, as
 //! the page draws it), `setCamera(eye, target, fov)`, `viewport()`.
 
+pub mod campaign;
 pub mod charts;
 pub mod encode;
 pub mod run;
@@ -54,6 +55,9 @@ pub struct Page {
     /// The target pose, drawn as a ghost.
     pub target: Option<Track>,
     pub sections: Vec<Section>,
+    /// A campaign's headline numbers (pass rate, bounds, worst runs), for scripts and tests.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub campaign: Option<campaign::CampaignFacts>,
 }
 
 /// One block of the panel beside the robot.
