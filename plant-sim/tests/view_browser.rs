@@ -313,3 +313,52 @@ fn the_page_draws_the_controllers_kinematics_offline() {
     check_frames(&mut b, 0, &sdre);
     check_frames(&mut b, 1, &lqr);
 }
+
+/// A campaign's page (`sms-sim view CAMPAIGN_DIR`): opened offline, it reaches "ready" without
+/// an error, draws its charts, and the worst run (re-run with its trajectory) replays from its
+/// button with every link and tool at the FK of its trajectory rows.
+#[test]
+#[ignore = "needs Chromium: .ci/steps/50-view.sh installs it and runs this with --ignored"]
+fn the_campaign_page_opens_offline_and_replays_its_worst_run() {
+    let (dir, worst) = view_common::small_campaign("view_browser");
+    view_common::ok(&["view", view_common::p(&dir)]);
+    let page = dir.join("index.html").canonicalize().unwrap();
+    let mut b = open(&page);
+    assert_eq!(b.eval("smsView.tracks().length").unwrap(), Value::from(1));
+    // 4 envelope and 4 CDF charts, one per joint group.
+    let charts = b
+        .eval("document.querySelectorAll('.chart').length")
+        .unwrap();
+    assert_eq!(charts, Value::from(8));
+    let label = b
+        .eval("document.querySelector('button[data-track=\"0\"]').textContent")
+        .unwrap();
+    assert_eq!(label, Value::from(format!("replay run {worst}")));
+    b.eval("document.querySelector('button[data-track=\"0\"]').click(); true")
+        .unwrap();
+    let csv = std::fs::read_to_string(dir.join(format!("run_{worst:06}/trajectory.csv"))).unwrap();
+    let q0 = csv
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h.starts_with("q_"))
+        .unwrap();
+    let q_rows: Vec<SVector<f64, 20>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            SVector::from_fn(|i, _| f[q0 + i])
+        })
+        .collect();
+    let tracks = b.eval("smsView.tracks()").unwrap();
+    let rows: Vec<usize> = serde_json::from_value(tracks[0]["rows"].clone()).unwrap();
+    for k in sampled(rows.len()) {
+        let got = b
+            .eval(&format!("smsView.seekFrame(0, {k}); smsView.poses(0)"))
+            .unwrap();
+        drawn_against_fk(&got, &q_rows[rows[k]], &format!("run {worst} frame {k}"));
+    }
+    assert_eq!(b.eval("smsView.errors").unwrap(), Value::Array(vec![]));
+}

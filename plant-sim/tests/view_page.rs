@@ -13,7 +13,9 @@ use plant_sim::output::page::encode::decode_f64_base64;
 use plant_sim::output::page::scene::SceneModel;
 use std::path::PathBuf;
 use std::sync::OnceLock;
-use view_common::{fk, page_data, pose_error, rotation_of, run_scenario, scratch, RunDir};
+use view_common::{
+    assert_self_contained, fk, page_data, pose_error, rotation_of, run_scenario, scratch, RunDir,
+};
 
 /// The paper's regulation and the LQR comparison, 10 s at 1 kHz each, run once per binary.
 fn runs() -> &'static (RunDir, RunDir) {
@@ -74,19 +76,7 @@ fn page_of_a_10_s_run_is_one_small_file_of_exact_frames() {
         html.len()
     );
     assert!(html.len() < 5_000_000, "{} bytes", html.len());
-    // Self-contained: the browser is told to refuse every fetch, and nothing asks for one.
-    assert!(html.contains(r#"content="default-src 'none';"#));
-    for external in [
-        "<script src",
-        "<link",
-        "<iframe",
-        "@import",
-        "url(",
-        " src=\"",
-        " href=\"",
-    ] {
-        assert!(!html.contains(external), "the page contains {external:?}");
-    }
+    assert_self_contained(&html);
     let data = page_data(&html);
     // Decimation: every 20th row of 10,000 (50 frames per simulated second) and the last.
     let rows: Vec<usize> = serde_json::from_value(data["tracks"][0]["rows"].clone()).unwrap();

@@ -1,6 +1,7 @@
 //! Shared by the page tests (`view_page.rs`, `view_browser.rs`): a shipped scenario run into a
 //! directory as `sms-sim run` writes it, the controller's forward kinematics of a row (the
-//! truth the page must show), and the page's embedded data read back from its HTML.
+//! truth the page must show), the page's embedded data read back from its HTML, and a small
+//! campaign made with the real `sms-sim mc` commands (`view_campaign.rs`, `view_browser.rs`).
 #![allow(dead_code)]
 
 use controller::dynamics::fk::forward_kinematics;
@@ -13,6 +14,7 @@ use plant_sim::output::summary::summarize;
 use plant_sim::run::RunResult;
 use plant_sim::scenario::Scenario;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 pub fn scenario_file(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -67,6 +69,22 @@ pub fn fk(q: &SVector<f64, 20>) -> Vec<Transform> {
         .collect()
 }
 
+/// Self-contained: the browser is told to refuse every fetch, and nothing asks for one.
+pub fn assert_self_contained(html: &str) {
+    assert!(html.contains(r#"content="default-src 'none';"#));
+    for external in [
+        "<script src",
+        "<link",
+        "<iframe",
+        "@import",
+        "url(",
+        " src=\"",
+        " href=\"",
+    ] {
+        assert!(!html.contains(external), "the page contains {external:?}");
+    }
+}
+
 /// The JSON block of a page.
 pub fn page_data(html: &str) -> serde_json::Value {
     let open = r#"<script type="application/json" id="sms-data">"#;
@@ -107,4 +125,90 @@ pub fn rotation_of(q: [f64; 4]) -> [[f64; 3]; 3] {
             1.0 - 2.0 * (x * x + y * y),
         ],
     ]
+}
+
+// ---- campaigns, made with the real `sms-sim mc` commands ------------------------------------
+
+const BIN: &str = env!("CARGO_BIN_EXE_sms-sim");
+
+pub fn sms(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("sms-sim runs")
+}
+
+pub fn ok(args: &[&str]) -> String {
+    let o = sms(args);
+    assert!(
+        o.status.code().is_some_and(|c| c <= 1),
+        "sms-sim {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The error `sms-sim view DIR` gives (exit status 2: bad input, nothing written).
+pub fn view_error(dir: &Path) -> String {
+    let o = sms(&["view", p(dir)]);
+    assert_eq!(o.status.code(), Some(2), "{:?}", o);
+    assert!(!dir.join("index.html").exists());
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn p(d: &Path) -> &str {
+    d.to_str().unwrap()
+}
+
+pub fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn smoke_campaign() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/campaigns/smoke.toml")
+}
+
+/// Plan, run and merge a 6-run smoke campaign; re-run its worst run with a trajectory.
+/// Checks on the way that the page is refused until the merge. Returns the directory and
+/// the worst run's index.
+pub fn small_campaign(test: &str) -> (PathBuf, u64) {
+    let dir = scratch(test, "mc6");
+    let smoke = smoke_campaign();
+    let args = [
+        "mc",
+        "plan",
+        p(&smoke),
+        "--runs",
+        "6",
+        "--seed",
+        "3",
+        "--out",
+        p(&dir),
+    ];
+    ok(&args);
+    ok(&["mc", "run", p(&dir), "--jobs", "2"]);
+    let e = view_error(&dir);
+    assert!(e.contains("stats.json: missing"), "{e}");
+    assert!(
+        e.contains(&format!("sms-sim mc merge {}", dir.display())),
+        "{e}"
+    );
+    ok(&["mc", "merge", p(&dir)]);
+    let stats = json(&dir.join("stats.json"));
+    let worst = stats["worst"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["metric"] == "worst_criterion_ratio")
+        .unwrap()["runs"][0]["index"]
+        .as_u64()
+        .unwrap();
+    let w = worst.to_string();
+    ok(&[
+        "mc",
+        "run",
+        p(&dir),
+        "--only",
+        &w,
+        "--trajectory-every",
+        "10",
+    ]);
+    (dir, worst)
 }
