@@ -123,11 +123,13 @@ fn summary_html(f: &CampaignFiles) -> String {
     paragraphs(&text)
 }
 
-/// A limit in SI and, for an angle, in degrees.
+/// A limit in SI and, for an angle (a final error or rate of an angle group), in degrees.
 fn limit_text(metric: &str, v: f64) -> String {
-    let group = metric.split_once('.').map_or("", |x| x.1);
-    match (metric.starts_with("saturated"), group_unit(group)) {
-        (false, ("deg", k)) if !group.is_empty() => format!("{v:.6} ({:.4} deg)", v * k),
+    let (kind, group) = metric.split_once('.').unwrap_or((metric, ""));
+    let angle = matches!(kind, "final_error" | "final_rate") && group_unit(group).0 == "deg";
+    match (angle, kind) {
+        (true, "final_rate") => format!("{v:.6} ({:.4} deg/s)", v.to_degrees()),
+        (true, _) => format!("{v:.6} ({:.4} deg)", v.to_degrees()),
         _ => format!("{v:.6}"),
     }
 }
