@@ -7,8 +7,8 @@
 mod regulator_common;
 
 use controller::control::health::{gramian_reciprocal_condition, Margins};
-use controller::finite_time::FiniteTimeWorkspace;
-use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace};
+use controller::finite_time::{FiniteTimeWorkspace, Problem};
+use controller::linalg::{CareOptions, CareWorkspace, CholeskyWorkspace, Weight};
 use controller::regulator::{Law, Mode};
 use nalgebra::{Const, SMatrix, SVector};
 use regulator_common::{paper_config, paper_controller, paper_trajectory};
@@ -31,23 +31,24 @@ fn finite_time_e<const NX: usize, const NU: usize, const NH: usize>(
     let mut care = CareWorkspace::new(Const::<NX>, Const::<NU>, Const::<NH>).unwrap();
     let (qm, rm) = (SMatrix::from_diagonal(q), SMatrix::from_diagonal(r));
     let opts = CareOptions::default();
-    care.solve_cold(a, b, &qm, &rm, &opts).unwrap();
+    care.solve_cold(a, b, Weight::dense(&qm).unwrap(), &rm, &opts)
+        .unwrap();
     let k_plus = *care.stabilizing();
-    care.solve_warm_antistabilizing(a, b, &qm, &rm, &opts)
+    care.solve_warm_antistabilizing(a, b, Weight::dense(&qm).unwrap(), &rm, &opts)
         .unwrap();
     let mut ft = FiniteTimeWorkspace::<NX>::new();
     let cl = care.current_closed_loop_minus().unwrap();
-    ft.kappa_factored(
-        cl,
-        care.g_matrix(),
-        care.antistabilizing(),
-        &(q * 20.0),
-        9.0,
-        10.0,
-    )
-    .unwrap();
+    let f = q * 20.0;
+    let problem = Problem {
+        closed_loop: cl,
+        g: care.g_matrix(),
+        k_minus: care.antistabilizing(),
+        f: &f,
+        tf: 10.0,
+    };
+    ft.kappa_factored(&problem, 9.0).unwrap();
     Solve {
-        e_schur: ft.e_schur,
+        e_schur: ft.flight().e_schur,
         k_plus,
         k_minus: *care.antistabilizing(),
     }

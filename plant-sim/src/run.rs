@@ -19,6 +19,7 @@ use controller::linalg::CareOptions;
 use controller::regulator::{Config, Controller, Health, Law};
 use controller::{CoriolisChoice, Data, Model};
 use nalgebra::{DMatrix, DVector, SVector};
+use std::num::NonZeroU64;
 use std::time::Instant;
 
 /// One recorded control period.
@@ -439,10 +440,9 @@ fn control_law<const N: usize, const NX: usize, const NH: usize>(
                 period_ticks,
                 latency_ticks,
             } => {
-                let schedule = Schedule {
-                    period_ticks,
-                    latency_ticks,
-                };
+                let period = NonZeroU64::new(period_ticks)
+                    .ok_or("gain period: 0 ticks (must be at least 1)")?;
+                let schedule = Schedule::new(period, latency_ticks);
                 two_rate_law::<N, NX, NH>(s, ctrl_model, x, schedule)?
             }
         },
@@ -486,8 +486,8 @@ fn per_tick_law<const N: usize, const NX: usize, const NH: usize>(
     Ok((law, readback))
 }
 
-/// The two-rate law (issue 13): the gain renewed every P ticks from the state L ticks earlier,
-/// armed on the initial state before the clock starts.
+/// The one two-rate law (`crate::two_rate`): a snapshot every P ticks, its gain applied L ticks
+/// later, armed on the initial state before the clock starts.
 fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
     s: &Scenario,
     ctrl_model: Model<N>,
@@ -500,14 +500,16 @@ fn two_rate_law<const N: usize, const NX: usize, const NH: usize>(
         command_options(s),
         schedule,
     )?;
+    c.set_compensation(&s.compensation)
+        .map_err(|e| format!("controller.compensation: {e:?}"))?;
     c.arm(0.0, x0)
         .map_err(|e| format!("controller: arming at the initial state: {e:?}"))?;
     let built = c.schedule();
     let readback = LawReadback {
         q_ref: c.config().x_ref.fixed_rows::<N>(0).into_owned(),
         schedule: GainSchedule::TwoRate {
-            period_ticks: built.period_ticks,
-            latency_ticks: built.latency_ticks,
+            period_ticks: built.period_ticks(),
+            latency_ticks: built.latency_ticks(),
         },
     };
     let mut u = SVector::<f64, N>::zeros();

@@ -43,10 +43,8 @@ fn per_tick_run(duration: f64) -> (Scenario, RunResult<20>) {
 
 fn two_rate(s: &Scenario, period_ticks: u64, latency_ticks: u64) -> TwoRateLaw<20, 40, 80> {
     let (_, ctrl) = build_models(&SMS20, s).unwrap();
-    let schedule = Schedule {
-        period_ticks,
-        latency_ticks,
-    };
+    let period = std::num::NonZeroU64::new(period_ticks).unwrap();
+    let schedule = Schedule::new(period, latency_ticks);
     TwoRateLaw::new(
         ctrl,
         controller_config::<20, 40>(s),
@@ -127,6 +125,32 @@ fn expected_state_tick(k: u64, p: u64, l: u64) -> u64 {
     }
 }
 
+/// The schedule value answers as the definition above: snapshots on the multiples of P, each
+/// delivered L later, the gain held at tick k that of the newest delivered snapshot (none before
+/// the first delivery), never more than L / P + 1 snapshots in flight.
+#[test]
+fn the_schedule_value_is_the_definition() {
+    for p in 1..=6u64 {
+        for l in 0..=13u64 {
+            let s = Schedule::new(std::num::NonZeroU64::new(p).unwrap(), l);
+            assert_eq!((s.period_ticks(), s.latency_ticks()), (p, l));
+            let mut in_flight = 0usize;
+            for k in 0..60u64 {
+                assert_eq!(s.takes_snapshot(k), k % p == 0);
+                assert_eq!(s.delivery_tick(k), k + l);
+                let want = (k >= l).then(|| expected_state_tick(k, p, l));
+                assert_eq!(s.gain_state_tick(k), want, "P = {p}, L = {l}, tick {k}");
+                // Snapshots taken by tick k (its own included) and not delivered before it:
+                // what the law holds between taking tick k's snapshot and delivering its gain.
+                let taken = k / p + 1;
+                let delivered = if k > l { (k - l - 1) / p + 1 } else { 0 };
+                in_flight = in_flight.max((taken - delivered) as usize);
+            }
+            assert_eq!(in_flight, s.most_in_flight(), "P = {p}, L = {l}");
+        }
+    }
+}
+
 /// P = 5 (L = 5, and L = 3): the gain matrix changes only on delivery ticks, every 5 ticks; the
 /// health's age says which state it came from; a CARE report only where a solve ran.
 #[test]
@@ -151,7 +175,7 @@ fn period_5_renews_the_gain_only_every_5_ticks() {
                 k - want,
                 "L = {l}, tick {k}: age"
             );
-            let delivery = k >= l && (k - l) % p == 0;
+            let delivery = k >= l && (k - l).is_multiple_of(p);
             assert_eq!(h.care.is_some(), delivery, "L = {l}, tick {k}: CARE report");
             if g.x != previous {
                 assert!(
@@ -161,7 +185,10 @@ fn period_5_renews_the_gain_only_every_5_ticks() {
                 changes += 1;
             }
             assert_eq!(h.source, Some(GainSource::Fresh));
-            assert!(h.gain_age.unwrap().ticks <= p + l - 1);
+            assert!(
+                h.gain_age.unwrap().ticks < p + l,
+                "at most L + P - 1 ticks old"
+            );
             previous = g.x;
         }
         // 100 ticks: deliveries at l, l + 5, ...; the first re-solves x0 (warm) and may equal

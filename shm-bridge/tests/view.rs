@@ -12,7 +12,7 @@ use controller::Data;
 use nalgebra::SVector;
 use serde_json::Value;
 use shm_bridge::records::read_timing_csv;
-use shm_bridge::sim::read_trajectory_csv;
+use shm_bridge::records::read_trajectory_csv;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;

@@ -9,14 +9,20 @@
 //! place (nothing is published) and keeps the warm start unless the CARE itself failed (the
 //! CARE then holds no solution and its next solve runs cold).
 
+use crate::control::compensation::{
+    Compensated, Compensation, CompensationError, SolveTime, StatePrediction,
+};
 use crate::control::config::{Config, ConfigError, Law};
-use crate::control::finite_time::{gemv, gemv_tr, FactoredFiniteTime, FiniteTimeReport};
+use crate::control::finite_time::{FactoredFiniteTime, FiniteTimeReport, Problem};
 use crate::control::gain::{Gain, Stamp};
-use crate::control::health::{Margins, Mode, StepError};
+use crate::control::health::{GainAge, Margins, Mode, StepError};
+use crate::control::latency::LatencyEstimate;
+use crate::control::prediction::PredictionWorkspace;
 use crate::control::state::{CheckedState, State};
 use crate::dynamics::sdc::{sdc, Sdc};
 use crate::in_place::InPlace;
-use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError};
+use crate::linalg::dense::{gemv, gemv_tr};
+use crate::linalg::{filled, CareOptions, CareReport, CareWorkspace, LinalgError, Weight};
 use crate::multibody::data::Data;
 use crate::multibody::model::{Inertia, Joint, JointKind, Model, Pose, ToolFrame, MAX_TOOL_FRAMES};
 use nalgebra::{Const, SMatrix, SVector};
@@ -67,7 +73,7 @@ impl<const N: usize> Robot<N> {
     };
 
     /// `*self = Robot::Set(*model)`, written where it lies: that expression built the whole
-    /// enum (9.5 kB for 20 joints) on the stack and copied it, the deepest frame of arming in
+    /// enum on the stack and copied it, the deepest frame of arming in
     /// place (`sms20_init`, flight-image/README.md "Memory budget"). Here the model is copied
     /// straight into the `Set` payload.
     fn set(&mut self, model: &Model<N>) {
@@ -98,8 +104,28 @@ pub struct SolveReport {
     pub lyapunov_residual: Option<f64>,
     /// Controllability and observability margins (finite-time mode only: [`Margins`]).
     pub margins: Option<Margins>,
-    /// Tf - t of the snapshot (negative after Tf).
+    /// Tf - t of the time the gain was solved for (negative after Tf).
     pub time_to_go: f64,
+    /// How far after the snapshot the gain was solved for, and with what.
+    pub lead: GainAge,
+    pub compensation: Compensated,
+}
+
+/// What one solve is for: the snapshot's stamp (the gain ages from it), the lead it is solved
+/// ahead by, the time of its K(t), the state it linearises at, and the compensations done.
+#[derive(Clone, Copy)]
+struct Plan {
+    at: Stamp,
+    lead: GainAge,
+    t: f64,
+    compensated: Compensated,
+}
+
+/// Which state a solve linearises at: the caller's snapshot, or the solver's prediction of it.
+#[derive(Clone, Copy)]
+enum At<'a, const N: usize> {
+    Snapshot(&'a State<N>),
+    Predicted,
 }
 
 /// All state and buffers of the gain solve for an `N`-joint model, `NX = 2N` states and the
@@ -107,13 +133,13 @@ pub struct SolveReport {
 pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     /// The robot ([`Robot::Unset`] until [`Self::configure`] succeeds).
     model: Robot<N>,
-    /// Private: `qm` and `rm` are cached from it ([`Self::config`] reads it).
+    /// Private: `rm` is cached from it, and Q is taken as checked from it ([`Self::config`]
+    /// reads it).
     config: Config<N, NX>,
     pub data: Data<N>,
     pub sdc: Sdc<N, NX>,
     care: CareWorkspace<Const<NX>, Const<N>, Const<NH>>,
     finite: FactoredFiniteTime<NX>,
-    qm: SMatrix<f64, NX, NX>,
     rm: SMatrix<f64, N, N>,
     /// Riccati matrix K of the last successful solve, as `solution` says.
     k: SMatrix<f64, NX, NX>,
@@ -124,6 +150,13 @@ pub struct GainSolver<const N: usize, const NX: usize, const NH: usize> {
     good: Option<usize>,
     /// The LQR gain designed at arming (A, B frozen at the arming state).
     lqr: InPlace<Gain<N, NX>>,
+    /// Gain freshness (issue 25): what to lead the gains by, and the latency observed.
+    compensation: Compensation,
+    latency: LatencyEstimate,
+    prediction: PredictionWorkspace<N>,
+    /// What the solve under way is for (kept here, not passed down the solve's frames: the
+    /// flight targets' stack).
+    plan: Plan,
 }
 
 impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
@@ -153,13 +186,16 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             sdc: Sdc::ZEROED,
             care: CareWorkspace::ZEROED,
             finite: FactoredFiniteTime::ZEROED,
-            qm: filled(0.0),
             rm: filled(0.0),
             k: filled(0.0),
             solution: Solution::None,
             gains: [Gain::BUFFER, Gain::BUFFER],
             good: None,
             lqr: InPlace::empty(Gain::BUFFER),
+            compensation: Compensation::NONE,
+            latency: LatencyEstimate::EMPTY,
+            prediction: PredictionWorkspace::ZEROED,
+            plan: Plan::of_snapshot(Stamp { tick: 0, t: 0.0 }),
         }
     };
 
@@ -177,10 +213,6 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.data.reset();
         self.sdc.set_constant_blocks();
         self.finite.set_expm_options();
-        self.qm.fill(0.0);
-        for i in 0..NX {
-            self.qm[(i, i)] = config.q[i];
-        }
         self.rm.fill(0.0);
         for i in 0..N {
             self.rm[(i, i)] = config.r[i];
@@ -205,8 +237,8 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.reset();
     }
 
-    /// The configuration the solver was built with (fixed: the weight matrices are cached from
-    /// it).
+    /// The configuration the solver was built with (fixed: R's matrix is cached from it, and
+    /// Q is taken from it as checked).
     pub fn config(&self) -> &Config<N, NX> {
         &self.config
     }
@@ -217,8 +249,49 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.config.care = care;
     }
 
-    /// Forget the warm start, the last gain and the arming design (a new run).
+    /// The gain-freshness compensation (issue 25): checked and taken, the latency observed so
+    /// far forgotten. On an error nothing changes. [`Compensation::NONE`] until set; kept by
+    /// [`Self::configure`] and [`Self::reset`].
+    pub fn set_compensation(&mut self, c: &Compensation) -> Result<(), CompensationError> {
+        c.check()?;
+        self.compensation = *c;
+        self.latency = LatencyEstimate::new(c.latency);
+        Ok(())
+    }
+
+    pub fn compensation(&self) -> &Compensation {
+        &self.compensation
+    }
+
+    /// One observed latency: from a snapshot to the first command that applied its gain.
+    pub fn observe_latency(&mut self, age: GainAge) {
+        self.latency.observe(age);
+    }
+
+    /// The hand-over's first-use report `number` (taken once: [`LatencyEstimate::observe_report`]).
+    pub fn observe_latency_report(&mut self, number: u64, age: GainAge) {
+        self.latency.observe_report(number, age);
+    }
+
+    /// The latency estimate.
+    pub fn latency(&self) -> &LatencyEstimate {
+        &self.latency
+    }
+
+    /// What [`Self::solve`] leads its gain by: the expected latency when the compensation uses
+    /// it, else zero.
+    pub fn expected_lead(&self) -> GainAge {
+        if self.compensation.leads() {
+            self.latency.expected()
+        } else {
+            GainAge::ZERO
+        }
+    }
+
+    /// Forget the warm start, the last gain, the arming design and the latency observed (a new
+    /// run).
     pub fn reset(&mut self) {
+        self.latency.clear();
         self.care.invalidate();
         self.finite.forget_kappa();
         self.lqr.clear();
@@ -231,15 +304,15 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// fallback when solved gains grow too old). One cold CARE; the warm start is then dropped,
     /// so the first solve after it is the cold solve of an unarmed run.
     pub fn arm(&mut self, state: CheckedState<'_, N>) -> Result<&Gain<N, NX>, StepError> {
-        let at = state.at();
+        self.plan = Plan::of_snapshot(state.at());
         self.lqr.clear();
-        self.update_sdc(state.state())?;
+        self.update_sdc(At::Snapshot(state.state()))?;
         let rep = self.solve_care(CareSolve::Cold);
         self.care.invalidate();
         self.solution = Solution::None;
         rep?;
         self.k.copy_from(self.care.stabilizing());
-        let i = self.form_gain(at, Mode::Lqr)?;
+        let i = self.form_gain(Mode::Lqr)?;
         Ok(self.lqr.fill_from(&self.gains[i]))
     }
 
@@ -248,17 +321,38 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.lqr.get()
     }
 
-    /// Solve the gain of the checked `state` (its t in s from the start of the manoeuvre). On
-    /// success the gain is [`Self::gain`]; on failure the last good gain stays there and
-    /// nothing else of it changes.
+    /// Solve the gain of the checked `state` (its t in s from the start of the manoeuvre) for
+    /// the time it is expected to be applied: [`Self::solve_for`] with [`Self::expected_lead`].
     pub fn solve(&mut self, state: CheckedState<'_, N>) -> Result<SolveReport, StepError> {
-        let (at, x) = (state.at(), state.state());
-        let time_to_go = self.config.tf - at.t;
+        self.solve_for(state, self.expected_lead())
+    }
+
+    /// Solve the gain of the checked `state` to be applied `lead` after it: K(t) at
+    /// `t + lead` ([`SolveTime::ExpectedUse`]) and the state predicted to then
+    /// ([`StatePrediction::SdcModel`]) as the compensation says (a zero lead, or neither: the
+    /// gain of the snapshot itself, issue 13's). On success the gain is [`Self::gain`]; on
+    /// failure the last good gain stays there and nothing else of it changes.
+    pub fn solve_for(
+        &mut self,
+        state: CheckedState<'_, N>,
+        lead: GainAge,
+    ) -> Result<SolveReport, StepError> {
+        self.plan = self.plan(state.at(), lead);
+        let x = state.state();
+        // A prediction needs a gain in flight; without one the gain is of the snapshot's state.
+        let predicting = self.plan.compensated.state == StatePrediction::SdcModel;
+        let at = if predicting && self.predict(x, lead.seconds)? {
+            At::Predicted
+        } else {
+            self.plan.compensated.state = StatePrediction::Snapshot;
+            At::Snapshot(x)
+        };
+        let time_to_go = self.config.tf - self.plan.t;
         let result = match self.config.law {
-            Law::Lqr => self.lqr_solve(at, x),
-            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(at, x),
-            Law::FiniteTimeSdre => self.infinite_horizon_solve(at, x, Mode::StationKeeping),
-            Law::InfiniteSdre => self.infinite_horizon_solve(at, x, Mode::InfiniteHorizon),
+            Law::Lqr => self.lqr_solve(at),
+            Law::FiniteTimeSdre if time_to_go > 0.0 => self.finite_time_solve(at),
+            Law::FiniteTimeSdre => self.infinite_horizon_solve(at, Mode::StationKeeping),
+            Law::InfiniteSdre => self.infinite_horizon_solve(at, Mode::InfiniteHorizon),
         };
         let (mode, care, lyapunov_residual, margins) = result.inspect_err(|_| {
             // No E or kappa to reuse; the CARE keeps its warm start unless it failed itself.
@@ -271,7 +365,54 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             lyapunov_residual,
             margins,
             time_to_go,
+            lead: self.plan.lead,
+            compensation: self.plan.compensated,
         })
+    }
+
+    /// The plan of a solve of the snapshot at `at` led by `lead` under the compensation (the
+    /// state prediction still to be done).
+    fn plan(&self, at: Stamp, lead: GainAge) -> Plan {
+        let c = &self.compensation;
+        if !(c.leads() && lead.seconds > 0.0) || self.config.law == Law::Lqr {
+            return Plan {
+                compensated: Compensated {
+                    interpolation: c.interpolation,
+                    ..Compensated::NONE
+                },
+                ..Plan::of_snapshot(at)
+            };
+        }
+        Plan {
+            at,
+            lead,
+            t: match c.solve_time {
+                SolveTime::ExpectedUse => at.t + lead.seconds,
+                SolveTime::Snapshot => at.t,
+            },
+            compensated: c.choices(),
+        }
+    }
+
+    /// The snapshot `x` advanced by `horizon` s through its SDC model under the last good
+    /// gain (the commands in flight), into the prediction workspace; `false` (nothing done)
+    /// without a gain in flight.
+    #[inline(never)]
+    fn predict(&mut self, x: &State<N>, horizon: f64) -> Result<bool, StepError> {
+        let Some(i) = self.good else {
+            return Ok(false);
+        };
+        self.update_sdc(At::Snapshot(x))?;
+        let Self {
+            prediction,
+            sdc,
+            gains,
+            ..
+        } = self;
+        prediction
+            .predict(sdc, &gains[i], x, horizon)
+            .map_err(StepError::Solver)?;
+        Ok(true)
     }
 
     /// The gain of the last successful solve (`None` before the first, or after a reset).
@@ -281,23 +422,24 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// LQR: the arming design (armed here at the first state if not yet armed), restamped.
     /// Out of line, as are the other laws' solves: inlined, the moves of their reports made
-    /// `solve` a 1.5 kB frame on the A53 under every CARE solve (flight-image/README.md
-    /// "Memory budget").
+    /// `solve` a large frame on the A53 under every CARE solve (flight-image/README.md,
+    /// "Memory budget", with its size).
     #[inline(never)]
-    fn lqr_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
+    fn lqr_solve(&mut self, x: At<'_, N>) -> Solved {
         let mut care = None;
         if self.lqr.is_none() {
             self.update_sdc(x)?;
             let rep = self.solve_care(CareSolve::Cold)?;
             self.k.copy_from(self.care.stabilizing());
-            let i = self.form_gain(at, Mode::Lqr)?;
+            let i = self.form_gain(Mode::Lqr)?;
             self.lqr.fill_from(&self.gains[i]);
             care = Some(rep);
         }
         let i = self.good.map_or(0, |i| 1 - i);
         if let Some(lqr) = self.lqr.get() {
             self.gains[i].clone_from(lqr);
-            self.gains[i].state = at;
+            self.gains[i].state = self.plan.at;
+            self.gains[i].compensation = self.plan.compensated;
         }
         self.good = Some(i);
         self.solution = Solution::Infinite;
@@ -308,11 +450,13 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     /// form), then K(t) = K- + kappa(t)^-1 and X; the margins from this solve's E~. Out of
     /// line (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn finite_time_solve(&mut self, at: Stamp, x: &State<N>) -> Solved {
+    fn finite_time_solve(&mut self, x: At<'_, N>) -> Solved {
         self.update_sdc(x)?;
         let care = self.solve_care(CareSolve::WarmAntistabilizing)?;
-        let ft = self.finite_time_gain(at.t).map_err(StepError::Solver)?;
-        self.good = Some(self.form_gain(at, Mode::FiniteTime)?);
+        let ft = self
+            .finite_time_gain(self.plan.t)
+            .map_err(StepError::Solver)?;
+        self.good = Some(self.form_gain(Mode::FiniteTime)?);
         self.solution = Solution::FiniteTime;
         let margins = self.finite.margins(&self.config.q);
         Ok((
@@ -328,22 +472,21 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
     fn finite_time_gain(&mut self, t: f64) -> Result<FiniteTimeReport, LinalgError> {
         let mut lent = self.care.lend();
         let cl = lent.closed_loop_minus.ok_or(NO_CLOSED_LOOP)?;
-        self.finite.gain_factored(
-            cl,
-            lent.g,
-            lent.k_minus,
-            &self.config.f,
-            t,
-            self.config.tf,
-            &mut self.k,
-            &mut lent.scratch,
-        )
+        let problem = Problem {
+            closed_loop: cl,
+            g: lent.g,
+            k_minus: lent.k_minus,
+            f: &self.config.f,
+            tf: self.config.tf,
+        };
+        self.finite
+            .gain_factored(&problem, t, &mut self.k, &mut lent.scratch)
     }
 
     /// Infinite-horizon SDRE (and station keeping past Tf): warm K+ and its X. Out of line
     /// (see [`Self::lqr_solve`]).
     #[inline(never)]
-    fn infinite_horizon_solve(&mut self, at: Stamp, x: &State<N>, mode: Mode) -> Solved {
+    fn infinite_horizon_solve(&mut self, x: At<'_, N>, mode: Mode) -> Solved {
         self.update_sdc(x)?;
         if self.solution == Solution::FiniteTime && self.care.has_solution() {
             self.seed_from_finite_time();
@@ -352,7 +495,7 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         self.solution = Solution::None;
         let care = self.solve_care(CareSolve::WarmStabilizing)?;
         self.k.copy_from(self.care.stabilizing());
-        self.good = Some(self.form_gain(at, mode)?);
+        self.good = Some(self.form_gain(mode)?);
         self.solution = Solution::Infinite;
         Ok((mode, Some(care), None, None))
     }
@@ -374,46 +517,53 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
         }
     }
 
-    /// One CARE solve on this step's SDC pair and the weights.
+    /// One CARE solve on this step's SDC pair and the weights (Q the configuration's
+    /// diagonal, checked by [`Self::configure`]).
     fn solve_care(&mut self, which: CareSolve) -> Result<CareReport, StepError> {
         let Self {
             care,
             sdc,
-            qm,
             rm,
             config,
             ..
         } = self;
         let (a, b, opts) = (&sdc.a, &sdc.b, &config.care);
+        let q = Weight::configured_diagonal(&config.q);
         match which {
-            CareSolve::Cold => care.solve_cold(a, b, qm, rm, opts),
-            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, qm, rm, opts),
-            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, qm, rm, opts),
+            CareSolve::Cold => care.solve_cold(a, b, q, rm, opts),
+            CareSolve::WarmStabilizing => care.solve_warm_stabilizing(a, b, q, rm, opts),
+            CareSolve::WarmAntistabilizing => care.solve_warm_antistabilizing(a, b, q, rm, opts),
         }
         .map_err(StepError::Solver)
     }
 
-    fn update_sdc(&mut self, x: &State<N>) -> Result<(), StepError> {
-        let Robot::Set(model) = &self.model else {
+    /// The SDC pair A(x), B(x) at the snapshot or the predicted state.
+    fn update_sdc(&mut self, x: At<'_, N>) -> Result<(), StepError> {
+        let Self {
+            model,
+            data,
+            sdc: pair,
+            config,
+            prediction,
+            ..
+        } = self;
+        let Robot::Set(model) = model else {
             return Err(StepError::Solver(LinalgError::NotReady {
                 what: "gain solver not configured",
             }));
         };
-        sdc(
-            model,
-            &mut self.data,
-            &mut self.sdc,
-            &x.q,
-            &x.qd,
-            self.config.coriolis,
-        )
-        .map_err(StepError::Dynamics)
+        let x = match x {
+            At::Snapshot(x) => x,
+            At::Predicted => &prediction.x,
+        };
+        sdc(model, data, pair, &x.q, &x.qd, config.coriolis).map_err(StepError::Dynamics)
     }
 
-    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped `at`, with the target, into the gain
-    /// buffer that does not hold the last good gain; its index, or an error for a non-finite X
-    /// (the last good gain untouched either way).
-    fn form_gain(&mut self, at: Stamp, mode: Mode) -> Result<usize, StepError> {
+    /// X = R^-1 B' K (R diagonal, Eq. 14), stamped with the plan's (`self.plan`) snapshot, lead
+    /// and compensations, with the target, into the gain buffer that does not hold the last good
+    /// gain; its index, or an error for a non-finite X (the last good gain untouched either
+    /// way).
+    fn form_gain(&mut self, mode: Mode) -> Result<usize, StepError> {
         let i = self.good.map_or(0, |i| 1 - i);
         let g = &mut self.gains[i];
         // The SDC's B = [0; M^-1] (NX = 2N) with M^-1 exactly symmetric (mirrored by its
@@ -439,7 +589,14 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
             }
         }
         g.x_ref.copy_from(&self.config.x_ref);
-        g.state = at;
+        let plan = &self.plan;
+        g.state = plan.at;
+        g.lead = plan.lead;
+        g.compensation = plan.compensated;
+        g.horizon_end = match mode {
+            Mode::FiniteTime => self.config.tf,
+            _ => f64::INFINITY,
+        };
         g.mode = mode;
         g.serial = 0;
         if g.is_finite() {
@@ -505,6 +662,18 @@ impl<const N: usize, const NX: usize, const NH: usize> GainSolver<N, NX, NH> {
 
     /// Size of the solver's state and buffers, bytes (all static).
     pub const BYTES: usize = core::mem::size_of::<Self>();
+}
+
+impl Plan {
+    /// The gain of the snapshot at `at` itself (issue 13's).
+    const fn of_snapshot(at: Stamp) -> Self {
+        Plan {
+            at,
+            lead: GainAge::ZERO,
+            t: at.t,
+            compensated: Compensated::NONE,
+        }
+    }
 }
 
 /// The finite-time law without the current Schur form of A - S K-.

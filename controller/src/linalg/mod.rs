@@ -31,7 +31,7 @@ mod test_util;
 
 pub use care::{
     Accuracy, BalancedScratch, CareAllocator, CareOptions, CarePath, CareReport, CareWorkspace,
-    Lent, SolutionReport, LENT_BLOCKS,
+    Lent, SolutionReport, Weight, LENT_BLOCKS,
 };
 pub use checks::all_finite;
 pub use cholesky::{CholeskyWorkspace, PivotRange};
@@ -47,5 +47,3 @@ pub use norms::{norm1, norm_fro};
 pub(crate) use checks::check_finite;
 pub(crate) use dense::{filled, symmetrize};
 pub(crate) use norms::{fro_slice, sqrt};
-#[cfg(test)]
-pub(crate) use test_util::test_uniform;

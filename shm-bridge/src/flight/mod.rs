@@ -2,7 +2,7 @@
 //!
 //! Loop: wait for the next state with a deadline; take the newest waiting state (older ones are
 //! skipped unanswered and counted); check it and run the law through
-//! [`crate::model::guarded_step`]; publish the command with the echoed sequence number, session
+//! [`crate::laws::seams::guarded_step`]; publish the command with the echoed sequence number, session
 //! and compute time.
 //!
 //! Waiting (`--wait`): `event` (default) blocks on the plant's state-ready event (`ppoll` on
@@ -21,11 +21,11 @@
 mod control_loop;
 mod recorder;
 
-use crate::records::write_json;
 pub use crate::records::WaitMode;
-use crate::rig::{build, RigArgs};
+use crate::records::{write_json, RecordError};
+use crate::rig_choice::{build, RigArgs, RigError};
 use crate::timing::{install_stop_handler, setup_realtime, RtRequest};
-use crate::transport::{open_flight, quiet_iceoryx_logs};
+use crate::transport::{open_flight, quiet_iceoryx_logs, TransportError};
 use control_loop::ControlLoop;
 use std::path::PathBuf;
 
@@ -88,7 +88,18 @@ pub fn run(args: FlightArgs) -> i32 {
     }
 }
 
-fn run_inner(args: FlightArgs) -> Result<i32, String> {
+/// Why `sms-flight` could not run (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum FlightProcessError {
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Records(#[from] RecordError),
+}
+
+fn run_inner(args: FlightArgs) -> Result<i32, FlightProcessError> {
     install_stop_handler();
     quiet_iceoryx_logs();
     let rt = setup_realtime(&RtRequest {

@@ -1,22 +1,47 @@
 //! The real rig: the plant-sim plant (ABA + integrator) and the flight controller crate's
 //! regulator, built from a scenario file, behind the bridge's two seams.
 
+use crate::laws::seams::{clamp_command, ArmingError, FlightLaw, PlantError, PlantModel};
+use crate::laws::two_rate::{RobotTwoRateLaw, TwoRateReference};
+use crate::laws::two_task::TwoTaskLaw;
 use crate::messages::robot_bits as bits;
 use crate::messages::{health, Health, DOF};
-use crate::model::{FlightLaw, PlantModel};
-use crate::two_task::{TwoRateLaw, TwoTaskLaw};
 use controller::control::command::{CommandLaw, CommandOptions};
 use controller::control::gain_solver::GainSolver;
 use controller::linalg::CarePath;
 use controller::models::SMS20;
-use controller::regulator::{Mode, Sms20Controller};
+use controller::regulator::Sms20Controller;
 use controller::JointKind;
 use controller::State;
 use nalgebra::SVector;
 use plant_sim::plant::Plant;
 use plant_sim::run::{build_models, build_plant, command_options, controller_config};
 use plant_sim::scenario::{LawChoice, Scenario};
-use std::path::Path;
+use plant_sim::two_rate::Schedule;
+use std::path::{Path, PathBuf};
+
+/// A scenario the bridge cannot fly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioPairError {
+    /// The scenario file does not load (plant-sim's message names the file and the field).
+    #[error("{0}")]
+    Scenario(String),
+    #[error("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display())]
+    OpenLoop { path: PathBuf },
+    #[error("{}: model: the bridge flies the built-in 20-DoF robot only", path.display())]
+    OwnModel { path: PathBuf },
+    /// The scenario's plant or controller model, or its integrator, cannot be built.
+    #[error("{}: {message}", path.display())]
+    Models { path: PathBuf, message: String },
+    /// The controller refused the scenario's configuration (`what`: `command law`,
+    /// `controller`).
+    #[error("{}: {what}: {detail}", path.display())]
+    Controller {
+        path: PathBuf,
+        what: &'static str,
+        detail: String,
+    },
+}
 
 /// How the scenario's controller runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,9 +51,9 @@ pub enum LawPlan {
     /// Command and gain tasks on two threads ([`TwoTaskLaw`]); every solve padded to
     /// `gain_min_ms`.
     TwoTasks { gain_min_ms: f64 },
-    /// The two-rate law in one thread ([`TwoRateLaw`]): the gain every `period` ticks from the
-    /// state `latency` ticks earlier (the in-process reference of a two-task run).
-    TwoRate { period: u64, latency: u64 },
+    /// The simulator's two-rate law in one thread ([`TwoRateReference`]): a snapshot every P
+    /// ticks, its gain applied L ticks later (the in-process reference of a two-task run).
+    TwoRate(Schedule),
 }
 
 /// The plant of a scenario.
@@ -41,11 +66,11 @@ impl PlantModel for RobotPlant {
     fn state(&self) -> ([f64; DOF], [f64; DOF]) {
         (self.x.q.into(), self.x.qd.into())
     }
-    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), String> {
+    fn advance(&mut self, u: &[f64; DOF], dt: f64) -> Result<(), PlantError> {
         self.x = self
             .plant
             .step(&self.x, &SVector::from(*u), dt)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| PlantError::Simulator(e.to_string()))?;
         Ok(())
     }
 }
@@ -58,29 +83,19 @@ pub struct RobotLaw {
 
 impl FlightLaw for RobotLaw {
     /// Arming on the initial state, before the clock runs (`Controller::arm`: the LQR fallback
-    /// and the cold start, sign-function CAREs of a few ms); the first tick then starts warm.
-    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), String> {
+    /// and the cold start, both sign-function CAREs); the first tick then starts warm.
+    fn prepare(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Result<(), ArmingError> {
         self.ctrl
             .arm(t, &State::from_arrays(q, qd))
             .map(|_| ())
-            .map_err(|e| format!("arming at the initial state: {e:?}"))
+            .map_err(ArmingError::Controller)
     }
 
     fn step(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF], u: &mut [f64; DOF]) -> Health {
         let h = self.ctrl.step(t, &State::from_arrays(q, qd));
         u.copy_from_slice(self.ctrl.u.as_slice());
-        if let Some(lim) = &self.max_abs_u {
-            for i in 0..DOF {
-                u[i] = u[i].clamp(-lim[i], lim[i]);
-            }
-        }
-        let mut flags = match h.mode {
-            Mode::FiniteTime => bits::MODE_FINITE_TIME,
-            Mode::StationKeeping => bits::MODE_STATION_KEEPING,
-            Mode::InfiniteHorizon => bits::MODE_INFINITE_HORIZON,
-            Mode::Lqr => bits::MODE_LQR,
-            Mode::Safe => health::LAW_ERROR,
-        };
+        clamp_command(u, self.max_abs_u.as_ref());
+        let mut flags = bits::of_mode(h.mode);
         let (mut iterations, mut residual) = (0, 0.0);
         if let Some(c) = h.care {
             if c.path == CarePath::Cold {
@@ -99,9 +114,9 @@ impl FlightLaw for RobotLaw {
             iterations,
             residual,
             time_to_go: h.time_to_go,
-            aux: h.lyapunov_residual.unwrap_or(0.0),
             ..Health::NOMINAL
         }
+        .with_lyapunov_residual(h.lyapunov_residual)
         .with_margins(h.margins)
     }
 }
@@ -116,24 +131,27 @@ pub struct RobotRig {
 }
 
 /// Build the rig of the scenario file at `path`, its controller run as `plan` says.
-pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
+pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, ScenarioPairError> {
     let revolute: Vec<bool> = SMS20
         .joints
         .iter()
         .map(|j| j.kind == JointKind::Revolute)
         .collect();
-    let s = Scenario::load(path, &revolute).map_err(|e| e.to_string())?;
+    let s =
+        Scenario::load(path, &revolute).map_err(|e| ScenarioPairError::Scenario(e.to_string()))?;
+    let path_buf = || path.to_path_buf();
     if s.law == LawChoice::OpenLoopFl {
-        return Err(format!("{}: law = \"open_loop_fl\" is an open-loop test, not a flight law; the bridge flies closed-loop laws", path.display()));
+        return Err(ScenarioPairError::OpenLoop { path: path_buf() });
     }
     if s.model.is_some() {
-        return Err(format!(
-            "{}: model: the bridge flies the built-in 20-DoF robot only",
-            path.display()
-        ));
+        return Err(ScenarioPairError::OwnModel { path: path_buf() });
     }
-    let (plant_model, ctrl_model) = build_models(&SMS20, &s)?;
-    let plant = build_plant(plant_model, &s)?;
+    let models = |message: String| ScenarioPairError::Models {
+        path: path_buf(),
+        message,
+    };
+    let (plant_model, ctrl_model) = build_models(&SMS20, &s).map_err(models)?;
+    let plant = build_plant(plant_model, &s).map_err(models)?;
     let x = State::new(
         SVector::from_column_slice(&s.q0),
         SVector::from_column_slice(&s.qd0),
@@ -156,11 +174,8 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
             gain_min_ms,
             max_abs_u,
         )),
-        LawPlan::TwoRate { period, latency } => Box::new(TwoRateLaw::new(
-            gain_solver(path, ctrl_model, config)?,
-            command_law(path, options)?,
-            period,
-            latency,
+        LawPlan::TwoRate(schedule) => Box::new(TwoRateReference::new(
+            two_rate_law(path, ctrl_model, config, options, schedule)?,
             max_abs_u,
         )),
     };
@@ -176,8 +191,20 @@ pub fn build_robot(path: &Path, plan: LawPlan) -> Result<RobotRig, String> {
 }
 
 /// The command law with the scenario's options (its gain-age limit).
-fn command_law(path: &Path, options: CommandOptions) -> Result<CommandLaw<DOF, 40>, String> {
-    CommandLaw::new(options).map_err(|e| format!("{}: command law: {e:?}", path.display()))
+fn command_law(
+    path: &Path,
+    options: CommandOptions,
+) -> Result<CommandLaw<DOF, 40>, ScenarioPairError> {
+    CommandLaw::new(options).map_err(|e| controller_error(path, "command law", e))
+}
+
+/// The controller crate refused a configuration (its errors are `Debug` values).
+fn controller_error(path: &Path, what: &'static str, e: impl std::fmt::Debug) -> ScenarioPairError {
+    ScenarioPairError::Controller {
+        path: path.to_path_buf(),
+        what,
+        detail: format!("{e:?}"),
+    }
 }
 
 /// The single-task controller, boxed. Apart from [`gain_solver`] (and not inlined) so that the
@@ -188,20 +215,38 @@ fn one_task_controller(
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
     options: CommandOptions,
-) -> Result<Box<Sms20Controller>, String> {
+) -> Result<Box<Sms20Controller>, ScenarioPairError> {
     Sms20Controller::with_options(model, config, options)
         .map(Box::new)
-        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
+        .map_err(|e| controller_error(path, "controller", e))
 }
 
-/// The gain solver of the two-task and two-rate laws, boxed (see [`one_task_controller`]).
+/// The gain solver of the two-task law, boxed (see [`one_task_controller`]).
 #[inline(never)]
 fn gain_solver(
     path: &Path,
     model: controller::Model<DOF>,
     config: controller::regulator::Config<DOF, 40>,
-) -> Result<Box<crate::two_task::Solver>, String> {
+) -> Result<Box<crate::laws::two_task::Solver>, ScenarioPairError> {
     GainSolver::new(model, config)
         .map(Box::new)
-        .map_err(|e| format!("{}: controller: {e:?}", path.display()))
+        .map_err(|e| controller_error(path, "controller", e))
+}
+
+/// The simulator's two-rate law, boxed (see [`one_task_controller`]).
+#[inline(never)]
+fn two_rate_law(
+    path: &Path,
+    model: controller::Model<DOF>,
+    config: controller::regulator::Config<DOF, 40>,
+    options: CommandOptions,
+    schedule: Schedule,
+) -> Result<Box<RobotTwoRateLaw>, ScenarioPairError> {
+    RobotTwoRateLaw::new(model, config, options, schedule)
+        .map(Box::new)
+        .map_err(|detail| ScenarioPairError::Controller {
+            path: path.to_path_buf(),
+            what: "two-rate law",
+            detail,
+        })
 }
