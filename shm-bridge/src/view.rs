@@ -87,6 +87,7 @@ pub fn hil_page(dir: &Path) -> Result<Page, PageError> {
         tracks,
         target,
         sections,
+        campaign: None,
     })
 }
 
