@@ -99,6 +99,13 @@ pub fn write_hil_page(dir: &Path) -> Result<(PathBuf, usize), PageError> {
     Ok((out, bytes))
 }
 
+/// `sms-hil --view`, `--view-only`: write `dir/index.html` and say where, and how large.
+pub fn write_and_say(dir: &Path) -> Result<(), PageError> {
+    let (path, bytes) = write_hil_page(dir)?;
+    println!("wrote {} ({:.2} MB)", path.display(), bytes as f64 / 1e6);
+    Ok(())
+}
+
 type Robot = (
     SceneModel,
     plant_sim::output::page::scene::Track,

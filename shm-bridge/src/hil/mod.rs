@@ -211,7 +211,8 @@ pub fn run(args: HilArgs) -> i32 {
 
 fn run_inner(args: HilArgs) -> Result<i32, HilError> {
     if args.view_only {
-        return write_page(&args.out).map(|_| 0);
+        crate::view::write_and_say(&args.out)?;
+        return Ok(0);
     }
     quiet_iceoryx_logs();
     let plan = plan(args)?;
@@ -245,16 +246,9 @@ fn run_inner(args: HilArgs) -> Result<i32, HilError> {
     let an = analyze(&data);
     summary::write_and_print(&plan.args, plan.ticks, plan.period_ns, plan.budget_ns, &an)?;
     if plan.args.view {
-        write_page(&plan.args.out)?;
+        crate::view::write_and_say(&plan.args.out)?;
     }
     Ok(if an.report.pass { 0 } else { 1 })
-}
-
-/// `--view`, `--view-only`: the rehearsal's page (`crate::view`).
-fn write_page(out: &Path) -> Result<(), HilError> {
-    let (path, bytes) = crate::view::write_hil_page(out)?;
-    println!("wrote {} ({:.2} MB)", path.display(), bytes as f64 / 1e6);
-    Ok(())
 }
 
 /// Checks the options, builds the rig once (a bad scenario fails here, before any process
