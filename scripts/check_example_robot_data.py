@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Every URDF of the `example-robot-data` package through `sms-sim dynamics`, against Pinocchio.
 
-    pip install pin==4.1.0 example-robot-data==6.0.0     # PyPI names; numpy comes with pin
+    pip install pin==4.1.0 example-robot-data==6.0.0     # names in the Python package index; numpy comes with pin
     cargo build --release -p plant-sim                      # target/release/sms-sim
     python3 scripts/check_example_robot_data.py             # the acceptance table and rate
     python3 scripts/check_example_robot_data.py --fixtures  # also rewrite the committed fixtures
