@@ -16,7 +16,7 @@ use controller::control::compensation::Compensation;
 use serde::Deserialize;
 use std::path::Path;
 
-mod compensation;
+pub mod compensation;
 pub mod realism;
 
 pub use realism::{Criteria, SensorSpec};

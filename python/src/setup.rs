@@ -5,9 +5,7 @@
 use crate::arrays::vector;
 use crate::errors::{ConfigError, ScenarioError};
 use controller::control::command::CommandOptions;
-use controller::control::compensation::{
-    Compensation, GainInterpolation, LatencyOptions, SolveTime, StatePrediction,
-};
+use controller::control::compensation::{Compensation, LatencyOptions};
 use controller::models::SMS20;
 use controller::paper;
 use controller::regulator::{Config, Law};
@@ -166,33 +164,23 @@ pub fn arrays(a: &ArrayArgs<'_, '_>) -> PyResult<Setup> {
     })
 }
 
-/// The compensation named by `TwoTask.set_compensation`'s keywords (the scenario's
-/// `[controller.compensation]` names; a wrong name is a ConfigError naming field and value).
+/// The compensation named by `TwoTask.set_compensation`'s keywords (the names of the
+/// scenario's `[controller.compensation]`, `plant_sim::scenario::compensation`; a wrong name is
+/// a ConfigError naming field and value).
 pub fn compensation(
     solve_time: &str,
     state: &str,
     interpolation: &str,
     latency: LatencyOptions,
 ) -> PyResult<Compensation> {
-    let bad = |field: &str, value: &str, allowed: &str| {
-        ConfigError::new_err(format!("{field} = {value:?}: must be {allowed}"))
+    use plant_sim::scenario::compensation::{pick, INTERPOLATIONS, SOLVE_TIMES, STATES};
+    let named = || -> Result<Compensation, String> {
+        Ok(Compensation {
+            solve_time: pick("solve_time", solve_time, &SOLVE_TIMES)?,
+            state: pick("state", state, &STATES)?,
+            interpolation: pick("interpolation", interpolation, &INTERPOLATIONS)?,
+            latency,
+        })
     };
-    Ok(Compensation {
-        solve_time: match solve_time {
-            "snapshot" => SolveTime::Snapshot,
-            "expected_use" => SolveTime::ExpectedUse,
-            v => return Err(bad("solve_time", v, "\"snapshot\" or \"expected_use\"")),
-        },
-        state: match state {
-            "snapshot" => StatePrediction::Snapshot,
-            "sdc_model" => StatePrediction::SdcModel,
-            v => return Err(bad("state", v, "\"snapshot\" or \"sdc_model\"")),
-        },
-        interpolation: match interpolation {
-            "hold" => GainInterpolation::Hold,
-            "extrapolate" => GainInterpolation::Extrapolate,
-            v => return Err(bad("interpolation", v, "\"hold\" or \"extrapolate\"")),
-        },
-        latency,
-    })
+    named().map_err(ConfigError::new_err)
 }

@@ -41,55 +41,45 @@ struct LatencyFile {
     max_s: Option<f64>,
 }
 
-/// One of `choices` (the name as written, the value) for `field`, or `default` when absent.
-fn pick<T: Copy>(
-    field: &str,
-    v: &Option<String>,
-    default: T,
-    choices: &[(&str, T)],
-) -> Result<T, String> {
-    let Some(v) = v else {
-        return Ok(default);
-    };
-    if let Some((_, c)) = choices.iter().find(|(name, _)| name == v) {
+/// The names of the choices, as scenario files and the Python bindings write them.
+pub const SOLVE_TIMES: [(&str, SolveTime); 2] = [
+    ("snapshot", SolveTime::Snapshot),
+    ("expected_use", SolveTime::ExpectedUse),
+];
+pub const STATES: [(&str, StatePrediction); 2] = [
+    ("snapshot", StatePrediction::Snapshot),
+    ("sdc_model", StatePrediction::SdcModel),
+];
+pub const INTERPOLATIONS: [(&str, GainInterpolation); 2] = [
+    ("hold", GainInterpolation::Hold),
+    ("extrapolate", GainInterpolation::Extrapolate),
+];
+
+/// The choice named `v` among `choices`, or an error naming `field` and the value.
+pub fn pick<T: Copy>(field: &str, v: &str, choices: &[(&str, T)]) -> Result<T, String> {
+    if let Some((_, c)) = choices.iter().find(|(name, _)| *name == v) {
         return Ok(*c);
     }
     let names: Vec<String> = choices.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-    Err(format!(
-        "{FIELD}.{field} = \"{v}\": must be {}",
-        names.join(" or ")
-    ))
+    Err(format!("{field} = \"{v}\": must be {}", names.join(" or ")))
+}
+
+/// The file's choice for `[controller.compensation] field`, off (the default) when absent.
+fn choice<T: Copy + Default>(
+    field: &str,
+    v: &Option<String>,
+    choices: &[(&str, T)],
+) -> Result<T, String> {
+    v.as_deref().map_or(Ok(T::default()), |v| {
+        pick(&format!("{FIELD}.{field}"), v, choices)
+    })
 }
 
 /// The checked compensation (every error names the field and its value).
 pub(super) fn compensation(f: &CompensationFile) -> Result<Compensation, String> {
-    let solve_time = pick(
-        "solve_time",
-        &f.solve_time,
-        SolveTime::Snapshot,
-        &[
-            ("snapshot", SolveTime::Snapshot),
-            ("expected_use", SolveTime::ExpectedUse),
-        ],
-    )?;
-    let state = pick(
-        "state",
-        &f.state,
-        StatePrediction::Snapshot,
-        &[
-            ("snapshot", StatePrediction::Snapshot),
-            ("sdc_model", StatePrediction::SdcModel),
-        ],
-    )?;
-    let interpolation = pick(
-        "interpolation",
-        &f.interpolation,
-        GainInterpolation::Hold,
-        &[
-            ("hold", GainInterpolation::Hold),
-            ("extrapolate", GainInterpolation::Extrapolate),
-        ],
-    )?;
+    let solve_time = choice("solve_time", &f.solve_time, &SOLVE_TIMES)?;
+    let state = choice("state", &f.state, &STATES)?;
+    let interpolation = choice("interpolation", &f.interpolation, &INTERPOLATIONS)?;
     let d = LatencyOptions::DEFAULT;
     let l = &f.latency;
     let window = match &l.window {
