@@ -103,18 +103,15 @@ type Group<'a> = criterion::BenchmarkGroup<'a, criterion::measurement::WallTime>
 /// with the mid-trajectory solution for the closed-loop benches.
 fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
     let (q, r, opts, steps) = (&w.q, &w.r, w.opts, probs.len());
+    // Checked once, as the gain solver checks its weight once when configured: the CARE's
+    // calls take it as proof, and the benches time the solves, not the check.
+    let qw = Weight::dense(q).unwrap();
     let mut care = Box::new(Care::new(U40, U20, U80).unwrap());
     let mid = &probs[steps / 2];
     g.bench_function("care_cold", |bch| {
         bch.iter(|| {
-            care.solve_cold(
-                black_box(&mid.a),
-                &mid.b,
-                Weight::dense(&q).unwrap(),
-                &r,
-                &opts,
-            )
-            .unwrap()
+            care.solve_cold(black_box(&mid.a), &mid.b, qw, &r, &opts)
+                .unwrap()
         })
     });
     g.bench_function("care_warm_antistabilizing", |bch| {
@@ -126,25 +123,13 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
                 &mut *ws,
                 |ws, k| {
                     ws.invalidate();
-                    ws.solve_warm_antistabilizing(
-                        &probs[k].a,
-                        &probs[k].b,
-                        Weight::dense(&q).unwrap(),
-                        &r,
-                        &opts,
-                    )
-                    .unwrap();
+                    ws.solve_warm_antistabilizing(&probs[k].a, &probs[k].b, qw, &r, &opts)
+                        .unwrap();
                 },
                 |ws, k| {
                     black_box(
-                        ws.solve_warm_antistabilizing(
-                            &probs[k].a,
-                            &probs[k].b,
-                            Weight::dense(&q).unwrap(),
-                            &r,
-                            &opts,
-                        )
-                        .unwrap(),
+                        ws.solve_warm_antistabilizing(&probs[k].a, &probs[k].b, qw, &r, &opts)
+                            .unwrap(),
                     );
                 },
             )
@@ -159,25 +144,13 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
                 &mut *ws,
                 |ws, k| {
                     ws.invalidate();
-                    ws.solve_warm(
-                        &probs[k].a,
-                        &probs[k].b,
-                        Weight::dense(&q).unwrap(),
-                        &r,
-                        &opts,
-                    )
-                    .unwrap();
+                    ws.solve_warm(&probs[k].a, &probs[k].b, qw, &r, &opts)
+                        .unwrap();
                 },
                 |ws, k| {
                     black_box(
-                        ws.solve_warm(
-                            &probs[k].a,
-                            &probs[k].b,
-                            Weight::dense(&q).unwrap(),
-                            &r,
-                            &opts,
-                        )
-                        .unwrap(),
+                        ws.solve_warm(&probs[k].a, &probs[k].b, qw, &r, &opts)
+                            .unwrap(),
                     );
                 },
             )
@@ -191,7 +164,7 @@ fn care_benches(g: &mut Group, probs: &[Problem], w: &Weights) -> Box<Care> {
 /// `tau` = t - tf.
 fn closed_loop_benches(g: &mut Group, care: &mut Care, mid: &Problem, w: &Weights, tau: f64) {
     let (q, r, opts) = (&w.q, &w.r, w.opts);
-    care.solve_warm_antistabilizing(&mid.a, &mid.b, Weight::dense(&q).unwrap(), &r, &opts)
+    care.solve_warm_antistabilizing(&mid.a, &mid.b, Weight::dense(q).unwrap(), &r, &opts)
         .unwrap();
     let s = Box::new(care.s_matrix());
     let acl = Box::new(*mid.a - *s * *care.antistabilizing());
